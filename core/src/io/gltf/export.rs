@@ -1,0 +1,256 @@
+//! GLB writer: the character as it was read (nodes, skins, meshes, extensions) plus new animations.
+
+use glam::{Mat4, Quat, Vec3};
+use serde_json::{Value, json};
+
+use crate::{io::Imported, math::Transform, motion::Clip};
+
+/// Why a GLB could not be written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExportError {
+    /// The kept document is not a JSON object as expected.
+    #[error("the source glTF document is malformed: {0}")]
+    Document(String),
+    /// A clip does not fit the character's skeleton.
+    #[error("clip {clip:?} animates joint #{joint}, but the character has {count} joints")]
+    ClipMismatch {
+        /// Clip name.
+        clip: String,
+        /// Offending joint index.
+        joint: usize,
+        /// Joints in the skeleton.
+        count: usize,
+    },
+    /// The output would exceed the 4 GiB GLB limit.
+    #[error("the GLB would be larger than 4 GiB")]
+    TooLarge,
+}
+
+/// Writes a `.glb` with the character of `imported` and `clips` (on its skeleton) as new
+/// animations, after any animations the file already had. A character without a glTF source
+/// (a BVH skeleton) is written as a node hierarchy.
+pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, ExportError> {
+    let skeleton = &imported.skeleton;
+    let mut bin: Vec<u8> = Vec::new();
+    let (mut root, joint_nodes, joint_pre): (Value, Vec<usize>, Vec<Mat4>) = match &imported.gltf {
+        Some(doc) => {
+            let mut root = doc.json.clone();
+            let obj = root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
+            // Merge every buffer into the GLB binary chunk.
+            let mut base = Vec::with_capacity(doc.buffers.len());
+            for b in &doc.buffers {
+                align4(&mut bin);
+                base.push(bin.len());
+                bin.extend_from_slice(b);
+            }
+            if let Some(views) = obj.get_mut("bufferViews").and_then(Value::as_array_mut) {
+                for v in views {
+                    let old = v.get("buffer").and_then(Value::as_u64).unwrap_or(0) as usize;
+                    let off = v.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
+                    let b = base.get(old).copied().unwrap_or(0);
+                    v["buffer"] = json!(0);
+                    v["byteOffset"] = json!(b + off);
+                }
+            }
+            // Embed images that were given by URI.
+            let mut new_views = Vec::new();
+            if let Some(images) = obj.get_mut("images").and_then(Value::as_array_mut) {
+                for (i, img) in images.iter_mut().enumerate() {
+                    if let Some(Some((bytes, mime))) = doc.uri_images.get(i)
+                        && let Some(o) = img.as_object_mut()
+                    {
+                        align4(&mut bin);
+                        new_views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()}));
+                        bin.extend_from_slice(bytes);
+                        o.remove("uri");
+                        o.insert("mimeType".into(), json!(mime));
+                        o.insert("bufferView".into(), json!(usize::MAX)); // patched below
+                    }
+                }
+            }
+            let views = obj.entry("bufferViews").or_insert_with(|| json!([]));
+            let views = views.as_array_mut().ok_or_else(|| ExportError::Document("bufferViews is not a list".into()))?;
+            let first_new = views.len();
+            views.extend(new_views);
+            if let Some(images) = obj.get_mut("images").and_then(Value::as_array_mut) {
+                let mut k = first_new;
+                for img in images {
+                    if img.get("bufferView").and_then(Value::as_u64) == Some(usize::MAX as u64) {
+                        img["bufferView"] = json!(k);
+                        k += 1;
+                    }
+                }
+            }
+            (root, doc.joint_nodes.clone(), doc.joint_pre.clone())
+        }
+        None => {
+            let mut nodes = Vec::with_capacity(skeleton.len());
+            for j in 0..skeleton.len() {
+                let t = skeleton.rest_local()[j];
+                let children: Vec<usize> = skeleton.children(j).collect();
+                let mut n = json!({
+                    "name": skeleton.name(j),
+                    "translation": t.translation.to_array(),
+                    "rotation": t.rotation.normalize().to_array(),
+                });
+                if t.scale != Vec3::ONE {
+                    n["scale"] = json!(t.scale.to_array());
+                }
+                if !children.is_empty() {
+                    n["children"] = json!(children);
+                }
+                nodes.push(n);
+            }
+            let root = json!({
+                "asset": {"version": "2.0", "generator": "Retarget Studio"},
+                "scene": 0,
+                "scenes": [{"nodes": [0]}],
+                "nodes": nodes,
+            });
+            (root, (0..skeleton.len()).collect(), vec![Mat4::IDENTITY; skeleton.len()])
+        }
+    };
+
+    for clip in clips {
+        if let Some(t) = clip.tracks().iter().find(|t| t.joint >= skeleton.len()) {
+            return Err(ExportError::ClipMismatch { clip: clip.name().into(), joint: t.joint, count: skeleton.len() });
+        }
+        add_animation(&mut root, &mut bin, imported, clip, &joint_nodes, &joint_pre)?;
+    }
+
+    align4(&mut bin);
+    let obj = root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
+    if bin.is_empty() {
+        obj.remove("buffers");
+    } else {
+        obj.insert("buffers".into(), json!([{"byteLength": bin.len()}]));
+    }
+    let asset = obj.entry("asset").or_insert_with(|| json!({"version": "2.0"}));
+    asset["generator"] = json!("Retarget Studio");
+    let json_bytes = serde_json::to_vec(&root).map_err(|e| ExportError::Document(e.to_string()))?;
+    glb(json_bytes, bin)
+}
+
+fn add_animation(
+    root: &mut Value,
+    bin: &mut Vec<u8>,
+    imported: &Imported,
+    clip: &Clip,
+    joint_nodes: &[usize],
+    joint_pre: &[Mat4],
+) -> Result<(), ExportError> {
+    let skeleton = &imported.skeleton;
+    let frames = clip.frame_count();
+    let times: Vec<f32> = (0..frames).map(|f| clip.frame_time(f)).collect();
+    let mut pose = skeleton.rest_local().to_vec();
+    // Node-local samples per animated joint.
+    let animated: Vec<usize> = clip.tracks().iter().map(|t| t.joint).collect();
+    let mut tr: Vec<Vec<Vec3>> = vec![Vec::with_capacity(frames); animated.len()];
+    let mut ro: Vec<Vec<Quat>> = vec![Vec::with_capacity(frames); animated.len()];
+    let mut sc: Vec<Vec<Vec3>> = vec![Vec::with_capacity(frames); animated.len()];
+    let inv_pre: Vec<Mat4> = animated.iter().map(|&j| joint_pre[j].inverse()).collect();
+    for &t in &times {
+        clip.sample(skeleton, t, &mut pose);
+        for (k, &j) in animated.iter().enumerate() {
+            let local = if inv_pre[k].abs_diff_eq(Mat4::IDENTITY, 1e-7) {
+                pose[j]
+            } else {
+                Transform::from_mat4(&(inv_pre[k] * pose[j].to_mat4()))
+            };
+            tr[k].push(local.translation);
+            let q = local.rotation.normalize();
+            let q = match ro[k].last() {
+                Some(prev) => crate::math::same_hemisphere(*prev, q),
+                None => q,
+            };
+            ro[k].push(q);
+            sc[k].push(local.scale);
+        }
+    }
+    let obj = root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
+    let min_t = times.first().copied().unwrap_or(0.0);
+    let max_t = times.last().copied().unwrap_or(0.0);
+    let input = push_accessor(obj, bin, &times, frames, "SCALAR", Some((json!([min_t]), json!([max_t]))));
+    let mut samplers = Vec::new();
+    let mut channels = Vec::new();
+    for (k, &j) in animated.iter().enumerate() {
+        let track = &clip.tracks()[k];
+        let node = joint_nodes[j];
+        let mut add = |obj: &mut serde_json::Map<String, Value>, data: Vec<f32>, ty: &str, path: &str| {
+            let out = push_accessor(obj, bin, &data, frames, ty, None);
+            samplers.push(json!({"input": input, "output": out, "interpolation": "LINEAR"}));
+            channels.push(json!({"sampler": samplers.len() - 1, "target": {"node": node, "path": path}}));
+        };
+        add(obj, ro[k].iter().flat_map(|q| q.to_array()).collect(), "VEC4", "rotation");
+        if track.translation.is_some() || j == 0 {
+            add(obj, tr[k].iter().flat_map(|v| v.to_array()).collect(), "VEC3", "translation");
+        }
+        if track.scale.is_some() {
+            add(obj, sc[k].iter().flat_map(|v| v.to_array()).collect(), "VEC3", "scale");
+        }
+    }
+    let anims = obj.entry("animations").or_insert_with(|| json!([]));
+    if let Some(a) = anims.as_array_mut() {
+        a.push(json!({"name": clip.name(), "samplers": samplers, "channels": channels}));
+    }
+    Ok(())
+}
+
+/// Appends float data as a new bufferView + accessor; returns the accessor index.
+fn push_accessor(
+    obj: &mut serde_json::Map<String, Value>,
+    bin: &mut Vec<u8>,
+    data: &[f32],
+    count: usize,
+    ty: &str,
+    min_max: Option<(Value, Value)>,
+) -> usize {
+    align4(bin);
+    let offset = bin.len();
+    for v in data {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    let views = obj.entry("bufferViews").or_insert_with(|| json!([]));
+    let view_index = views.as_array().map_or(0, Vec::len);
+    if let Some(v) = views.as_array_mut() {
+        v.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": data.len() * 4}));
+    }
+    let mut acc = json!({"bufferView": view_index, "componentType": 5126, "count": count, "type": ty});
+    if let Some((min, max)) = min_max {
+        acc["min"] = min;
+        acc["max"] = max;
+    }
+    let accessors = obj.entry("accessors").or_insert_with(|| json!([]));
+    let index = accessors.as_array().map_or(0, Vec::len);
+    if let Some(a) = accessors.as_array_mut() {
+        a.push(acc);
+    }
+    index
+}
+
+fn align4(v: &mut Vec<u8>) {
+    while v.len() % 4 != 0 {
+        v.push(0);
+    }
+}
+
+fn glb(mut json: Vec<u8>, bin: Vec<u8>) -> Result<Vec<u8>, ExportError> {
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
+    let total32 = u32::try_from(total).map_err(|_| ExportError::TooLarge)?;
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&total32.to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    if !bin.is_empty() {
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+    }
+    Ok(out)
+}

@@ -1,0 +1,255 @@
+//! Importers and exporters. Everything here takes and returns bytes; only the app touches paths.
+//!
+//! ```text
+//! bytes --import()--> Imported { skeleton, clips, meshes, frame, rest, humanoid, warnings }
+//! Imported + clips --bvh::write / gltf::export_glb--> bytes
+//! ```
+
+pub mod bvh;
+pub mod gltf;
+
+use glam::Vec3;
+use serde::Serialize;
+
+use crate::{
+    frame::{self, CoordinateFrame, Provenance},
+    motion::Clip,
+    skeleton::Skeleton,
+};
+
+pub use self::gltf::{GltfDocument, HumanoidTable, Mesh, MeshKind, Primitive, Skin, Texture};
+
+/// File formats the importer understands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// Biovision Hierarchy text.
+    Bvh,
+    /// glTF 2.0 JSON (`.gltf`).
+    Gltf,
+    /// glTF 2.0 binary (`.glb`).
+    Glb,
+    /// VRM avatar (a GLB with `VRM` or `VRMC_vrm`).
+    Vrm,
+    /// VRM animation (a GLB with `VRMC_vrm_animation`).
+    Vrma,
+}
+
+impl Format {
+    /// Format from a file extension (`bvh`, `gltf`, `glb`, `vrm`, `vrma`), case-insensitive.
+    #[must_use]
+    pub fn from_extension(ext: &str) -> Option<Self> {
+        match ext.to_ascii_lowercase().as_str() {
+            "bvh" => Some(Self::Bvh),
+            "gltf" => Some(Self::Gltf),
+            "glb" => Some(Self::Glb),
+            "vrm" => Some(Self::Vrm),
+            "vrma" => Some(Self::Vrma),
+            _ => None,
+        }
+    }
+}
+
+/// Why a file could not be imported. The caller adds the file name.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ImportError {
+    /// Zero bytes.
+    #[error("the file is empty")]
+    Empty,
+    /// The bytes are not in any supported format.
+    #[error("{0}")]
+    UnknownFormat(String),
+    /// BVH syntax or content error.
+    #[error("{0}")]
+    Bvh(#[from] bvh::BvhError),
+    /// glTF structure or content error; `place` is a JSON path such as `skins[0].joints[3]`.
+    #[error("{place}: {message}")]
+    Gltf {
+        /// Where in the document.
+        place: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl ImportError {
+    pub(crate) fn gltf(place: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Gltf { place: place.into(), message: message.into() }
+    }
+}
+
+/// Which transforms the skeleton's rest pose was taken from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub enum RestSource {
+    /// BVH `OFFSET`s with zero rotation.
+    Offsets,
+    /// glTF node transforms.
+    NodeTransforms,
+    /// glTF skin `inverseBindMatrices` (the node transforms hold a different pose).
+    InverseBindMatrices,
+}
+
+/// How the rest pose was found.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct RestInfo {
+    /// Source of the rest pose.
+    pub source: RestSource,
+    /// Largest joint-position difference between node transforms and bind pose, relative to height
+    /// (glTF files with inverse bind matrices only).
+    pub node_vs_bind_position: Option<f32>,
+    /// Largest joint-rotation difference between node transforms and bind pose, degrees.
+    pub node_vs_bind_degrees: Option<f32>,
+}
+
+/// Everything read from one file.
+#[derive(Clone, Debug)]
+pub struct Imported {
+    /// The file's format.
+    pub format: Format,
+    /// The validated skeleton.
+    pub skeleton: Skeleton,
+    /// Animation clips (BVH: one; glTF: one per animation).
+    pub clips: Vec<Clip>,
+    /// Units and axes (detected or from the spec).
+    pub frame: CoordinateFrame,
+    /// Where the rest pose came from.
+    pub rest: RestInfo,
+    /// Skins (glTF).
+    pub skins: Vec<Skin>,
+    /// Meshes (glTF).
+    pub meshes: Vec<Mesh>,
+    /// Encoded images (PNG/JPEG) referenced by mesh materials.
+    pub textures: Vec<Texture>,
+    /// The file's own humanoid bone table (VRM 0.x/1.0, VRMA).
+    pub humanoid: Option<HumanoidTable>,
+    /// BVH channels per joint (for inspection and export).
+    pub bvh_channels: Option<Vec<Vec<bvh::Channel>>>,
+    /// The glTF document, kept for writing the character back with new animations.
+    pub gltf: Option<GltfDocument>,
+    /// The common parent node added as root because the skin's joints had several roots.
+    pub added_root: Option<String>,
+    /// Non-fatal problems.
+    pub warnings: Vec<String>,
+}
+
+/// Imports a file's bytes. `hint` is the format suggested by the file extension; the bytes decide
+/// when they clearly belong to another format. `name` names clips (e.g. the file stem).
+/// `resolve` loads external resources of a `.gltf` (buffers, images) by relative URI.
+pub fn import(
+    bytes: &[u8],
+    hint: Option<Format>,
+    name: &str,
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+) -> Result<Imported, ImportError> {
+    if bytes.is_empty() {
+        return Err(ImportError::Empty);
+    }
+    let sniffed = sniff(bytes);
+    let format = match (sniffed, hint) {
+        (Some(Format::Glb), Some(h @ (Format::Vrm | Format::Vrma | Format::Glb))) => h,
+        (Some(s), _) => s,
+        (None, _) => return Err(ImportError::UnknownFormat(describe_unknown(bytes))),
+    };
+    match format {
+        Format::Bvh => import_bvh(bytes, name),
+        _ => gltf::import(bytes, format, name, resolve),
+    }
+}
+
+fn sniff(bytes: &[u8]) -> Option<Format> {
+    if bytes.starts_with(b"glTF") {
+        return Some(Format::Glb);
+    }
+    let text_start = bytes.iter().position(|b| !b.is_ascii_whitespace() && *b != 0xEF && *b != 0xBB && *b != 0xBF)?;
+    let rest = &bytes[text_start..];
+    if rest.first() == Some(&b'{') {
+        return Some(Format::Gltf);
+    }
+    if rest.len() >= 9 && rest[..9].eq_ignore_ascii_case(b"HIERARCHY") {
+        return Some(Format::Bvh);
+    }
+    None
+}
+
+fn describe_unknown(bytes: &[u8]) -> String {
+    let kind = if bytes.starts_with(b"\x89PNG") {
+        " (it looks like a PNG image)"
+    } else if bytes.starts_with(b"\xFF\xD8\xFF") {
+        " (it looks like a JPEG image)"
+    } else if bytes.starts_with(b"Kaydara FBX Binary") || bytes.windows(12).take(512).any(|w| w == b"FBXHeaderExt") {
+        " (it looks like FBX, which is not supported yet)"
+    } else if bytes.starts_with(b"PK\x03\x04") {
+        " (it looks like a ZIP archive)"
+    } else {
+        ""
+    };
+    let head: Vec<String> = bytes.iter().take(8).map(|b| format!("{b:02X}")).collect();
+    format!(
+        "not a BVH, glTF, GLB, VRM or VRMA file{kind}: it starts with bytes {} (expected \"HIERARCHY\", \"{{\" or \"glTF\")",
+        head.join(" ")
+    )
+}
+
+fn import_bvh(bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
+    let f = bvh::parse(bytes, name)?;
+    let positions = f.skeleton.rest_positions();
+    let tips: Vec<Vec3> = tip_positions(&f.skeleton);
+    let frame = frame::detect(&positions, f.skeleton.parents(), &tips);
+    let mut warnings = f.warnings;
+    if frame.unit == "unknown" {
+        warnings.push(format!(
+            "could not tell the length unit from the height ({:.3} units); assuming an adult of 1.7 m (override with --unit)",
+            frame.height
+        ));
+    }
+    Ok(Imported {
+        format: Format::Bvh,
+        skeleton: f.skeleton,
+        clips: f.clip.into_iter().collect(),
+        frame,
+        rest: RestInfo { source: RestSource::Offsets, node_vs_bind_position: None, node_vs_bind_degrees: None },
+        skins: Vec::new(),
+        meshes: Vec::new(),
+        textures: Vec::new(),
+        humanoid: None,
+        bvh_channels: Some(f.channels),
+        gltf: None,
+        added_root: None,
+        warnings,
+    })
+}
+
+/// Model-space positions of every end site in the rest pose.
+#[must_use]
+pub fn tip_positions(skeleton: &Skeleton) -> Vec<Vec3> {
+    let model = skeleton.rest_model();
+    skeleton
+        .end_sites()
+        .iter()
+        .enumerate()
+        .filter_map(|(j, e)| e.map(|e| model[j].transform_point3(e)))
+        .collect()
+}
+
+impl Imported {
+    /// Overrides the detected up axis (e.g. `--up z`).
+    pub fn set_up(&mut self, up: frame::Axis) {
+        self.frame.up = up;
+        self.frame.up_source = Provenance::User;
+        let positions = self.skeleton.rest_positions();
+        let (lo, hi) = positions.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| {
+            let h = p.dot(up.vector());
+            (lo.min(h), hi.max(h))
+        });
+        self.frame.height = (hi - lo).max(0.0);
+    }
+
+    /// Overrides the detected unit (metres per unit and its name, e.g. `--unit cm`).
+    pub fn set_unit(&mut self, name: &str, metres_per_unit: f32) {
+        self.frame.unit = name.to_string();
+        self.frame.metres_per_unit = metres_per_unit;
+        self.frame.unit_source = Provenance::User;
+    }
+}

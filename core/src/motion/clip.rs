@@ -1,0 +1,145 @@
+//! A clip: a set of joint tracks with a nominal frame rate.
+
+use glam::{Quat, Vec3};
+
+use super::track::Track;
+use crate::{
+    math::Transform,
+    skeleton::{JointIndex, Skeleton},
+};
+
+/// The animated channels of one joint. A missing channel keeps the joint's rest value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointTrack {
+    /// Joint in the clip's skeleton.
+    pub joint: JointIndex,
+    /// Local translation, where the file animates it (BVH position channels, glTF translation).
+    pub translation: Option<Track<Vec3>>,
+    /// Local rotation.
+    pub rotation: Option<Track<Quat>>,
+    /// Local scale (glTF only).
+    pub scale: Option<Track<Vec3>>,
+}
+
+/// Why a clip was rejected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClipError {
+    /// Frame rate not finite and positive.
+    #[error("frame rate {0} is not a positive number")]
+    BadFrameRate(f32),
+    /// A track names a joint the skeleton does not have.
+    #[error("a track animates joint #{joint}, but the skeleton has {count} joints")]
+    JointOutOfRange {
+        /// Joint index in the track.
+        joint: usize,
+        /// Joints in the skeleton.
+        count: usize,
+    },
+    /// Two tracks animate the same joint.
+    #[error("two tracks animate joint #{0}")]
+    DuplicateJoint(usize),
+}
+
+/// Motion for one skeleton.
+///
+/// Invariants: `frame_rate > 0`, `duration >= 0`, tracks sorted by joint and unique per joint,
+/// every joint index `< skeleton.len()` of the skeleton it was built for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clip {
+    name: String,
+    frame_rate: f32,
+    duration: f32,
+    tracks: Vec<JointTrack>,
+}
+
+impl Clip {
+    /// Builds a clip for a skeleton with `joint_count` joints. The duration is the last key time.
+    pub fn new(
+        name: impl Into<String>,
+        frame_rate: f32,
+        mut tracks: Vec<JointTrack>,
+        joint_count: usize,
+    ) -> Result<Self, ClipError> {
+        if !(frame_rate.is_finite() && frame_rate > 0.0) {
+            return Err(ClipError::BadFrameRate(frame_rate));
+        }
+        tracks.sort_by_key(|t| t.joint);
+        for (i, t) in tracks.iter().enumerate() {
+            if t.joint >= joint_count {
+                return Err(ClipError::JointOutOfRange { joint: t.joint, count: joint_count });
+            }
+            if i > 0 && tracks[i - 1].joint == t.joint {
+                return Err(ClipError::DuplicateJoint(t.joint));
+            }
+        }
+        let mut duration: f32 = 0.0;
+        for t in &tracks {
+            for times in [
+                t.translation.as_ref().map(Track::times),
+                t.rotation.as_ref().map(Track::times),
+                t.scale.as_ref().map(Track::times),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                duration = duration.max(times[times.len() - 1]);
+            }
+        }
+        Ok(Self { name: name.into(), frame_rate, duration, tracks })
+    }
+
+    /// Clip name (BVH: the file stem the caller gives; glTF: the animation name).
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Nominal frames per second (BVH: 1 / Frame Time; glTF: estimated from key spacing).
+    #[must_use]
+    pub fn frame_rate(&self) -> f32 {
+        self.frame_rate
+    }
+
+    /// Seconds from time 0 to the last key.
+    #[must_use]
+    pub fn duration(&self) -> f32 {
+        self.duration
+    }
+
+    /// Number of frames at the nominal rate, counting both ends.
+    #[must_use]
+    pub fn frame_count(&self) -> usize {
+        (self.duration * self.frame_rate).round() as usize + 1
+    }
+
+    /// The tracks, sorted by joint.
+    #[must_use]
+    pub fn tracks(&self) -> &[JointTrack] {
+        &self.tracks
+    }
+
+    /// Time of frame `f` at the nominal rate.
+    #[must_use]
+    pub fn frame_time(&self, f: usize) -> f32 {
+        (f as f32 / self.frame_rate).min(self.duration)
+    }
+
+    /// Samples the pose at `t` seconds (clamped) into `out`, which must hold one transform per
+    /// joint of `skeleton`. Joints and channels without a track take the rest pose. No allocation.
+    pub fn sample(&self, skeleton: &Skeleton, t: f32, out: &mut [Transform]) {
+        let n = out.len().min(skeleton.len());
+        out[..n].copy_from_slice(&skeleton.rest_local()[..n]);
+        for track in &self.tracks {
+            let Some(o) = out.get_mut(track.joint) else { continue };
+            if let Some(tr) = &track.translation {
+                o.translation = tr.sample(t);
+            }
+            if let Some(r) = &track.rotation {
+                o.rotation = r.sample(t);
+            }
+            if let Some(s) = &track.scale {
+                o.scale = s.sample(t);
+            }
+        }
+    }
+}

@@ -1,0 +1,7 @@
+//! Animation clips: keyframed per-joint tracks and sampling.
+
+mod clip;
+mod track;
+
+pub use clip::{Clip, ClipError, JointTrack};
+pub use track::{Interpolation, Track, TrackError};
