@@ -1,1 +1,5 @@
+//! Retarget Studio application: the egui studio and the headless CLI behind the `retarget` binary.
 
+pub mod cli;
+pub mod load;
+pub mod studio;

@@ -161,87 +161,45 @@ pub struct CoordinateFrame {
 /// Assumed height of an adult when no unit fits.
 const TYPICAL_HEIGHT_M: f32 = 1.7;
 
-/// Guesses up, forward and unit from model-space joint positions (`positions[0]` is the root;
-/// `parents` gives the hierarchy; `tips` adds end-site positions as extra leaf points).
+/// Guesses up, forward and unit from one or more poses (model-space joint positions, joint 0 is
+/// the root; `parents` gives the hierarchy). Each pose votes; the height is the median.
 ///
-/// Up: of the three axes, the lateral one is mirror-symmetric about the root and the up one is
-/// not; up is the larger remaining extent, its sign toward where most joints lie (the upper body
-/// has more joints than the legs). Forward: the horizontal direction from leaf joints in the lower
-/// third (feet) away from their parents (toes point forward), else +Z-like default.
+/// Up axis: of the two larger extents, the lateral one is mirror-symmetric about the root and the
+/// up one is not (unless one extent clearly dominates, as with arms down). Up sign: toward the
+/// upper body, which is the subtree with the most joints at the first branching joint. Forward:
+/// the horizontal direction from low leaf joints (toes, foot tips) away from their parents.
 #[must_use]
-pub fn detect(positions: &[Vec3], parents: &[Option<usize>], tips: &[Vec3]) -> CoordinateFrame {
-    let root = positions.first().copied().unwrap_or(Vec3::ZERO);
-    let all: Vec<Vec3> = positions.iter().chain(tips).copied().collect();
-    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for p in &all {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
-    }
-    let extent = (hi - lo).max(Vec3::ZERO);
-    // Asymmetry of each axis about the root: sorted offsets vs. sorted negated offsets.
-    let mut asym = [0.0f32; 3];
-    for (a, slot) in asym.iter_mut().enumerate() {
-        let mut v: Vec<f32> = all.iter().map(|p| p[a] - root[a]).collect();
-        v.sort_by(f32::total_cmp);
-        let n = v.len();
-        let s: f32 = (0..n).map(|i| (v[i] + v[n - 1 - i]).abs()).sum::<f32>() / n.max(1) as f32;
-        *slot = s / extent[a].max(1e-6);
-    }
-    // Depth (forward) axis: smallest extent. Of the other two, up is the less symmetric, unless
-    // one clearly dominates in extent (arms-down / A-pose).
-    let mut axes = [0usize, 1, 2];
-    axes.sort_by(|&a, &b| extent[a].total_cmp(&extent[b]));
-    let depth = axes[0];
-    let (a, b) = (axes[1], axes[2]);
-    let up_i = if extent[b] > 1.35 * extent[a] {
-        b
-    } else if asym[a] > asym[b] {
-        a
-    } else {
-        b
-    };
-    let mean_up: f32 = positions.iter().map(|p| p[up_i] - root[up_i]).sum::<f32>();
-    let up = Axis::from_index(up_i, mean_up >= 0.0);
-    let upv = up.vector();
-    let height = extent[up_i];
-
-    // Forward: lower-third leaves pointing away from their parents, projected on the ground.
-    let low = lo[up_i].min(hi[up_i]);
-    let mut fwd = Vec3::ZERO;
-    let has_child: Vec<bool> = {
-        let mut h = vec![false; positions.len()];
-        for p in parents.iter().flatten() {
-            if let Some(x) = h.get_mut(*p) {
-                *x = true;
-            }
-        }
-        h
-    };
-    let lowest = positions.iter().map(|p| p.dot(upv)).fold(f32::INFINITY, f32::min);
-    let _ = low;
-    for (j, p) in positions.iter().enumerate() {
-        if has_child[j] {
+pub fn detect(poses: &[&[Vec3]], parents: &[Option<usize>]) -> CoordinateFrame {
+    // Votes weighted by each pose's quality, so a meaningless pose (a zero-rotation rest built
+    // from rotated local frames, or a broken frame) is outvoted by good ones.
+    let mut up_votes = [0.0f32; 6];
+    let mut fwd_votes = [0.0f32; 6];
+    let mut heights = Vec::new();
+    for pose in poses {
+        if pose.is_empty() || pose.len() != parents.len() {
             continue;
         }
-        let Some(Some(par)) = parents.get(j) else { continue };
-        if p.dot(upv) - lowest > height * 0.2 {
-            continue;
-        }
-        let d = *p - positions[*par];
-        fwd += d - upv * d.dot(upv);
+        let (up, fwd, h, q) = detect_one(pose, parents);
+        let w = q * q + 1e-3;
+        up_votes[axis_slot(up)] += w;
+        fwd_votes[axis_slot(fwd)] += w;
+        heights.push((q, h));
     }
-    let forward = if fwd.length() > height * 1e-3 {
-        let mut best = 0;
-        for i in 0..3 {
-            if i != up_i && fwd[i].abs() > fwd[best].abs() || best == up_i {
-                best = i;
-            }
+    let best = |v: &[f32; 6]| (0..6).max_by(|&i, &j| v[i].total_cmp(&v[j]).then((i == 2).cmp(&(j == 2)))).unwrap_or(2);
+    let up = slot_axis(best(&up_votes));
+    // Forward must be perpendicular to up: drop votes along the up axis.
+    for (i, v) in fwd_votes.iter_mut().enumerate() {
+        if slot_axis(i).index() == up.index() {
+            *v = 0.0;
         }
-        Axis::from_index(best, fwd[best] >= 0.0)
+    }
+    let forward = if fwd_votes.iter().all(|&v| v == 0.0) {
+        Axis::from_index(if up.index() == 2 { 1 } else { 2 }, true)
     } else {
-        Axis::from_index(depth, true)
+        slot_axis(best(&fwd_votes))
     };
-
+    // Height of the best-quality pose.
+    let height = heights.iter().max_by(|a, b| a.0.total_cmp(&b.0)).map_or(0.0, |x| x.1);
     let (unit, metres_per_unit) = guess_unit(height);
     CoordinateFrame {
         up,
@@ -253,6 +211,116 @@ pub fn detect(positions: &[Vec3], parents: &[Option<usize>], tips: &[Vec3]) -> C
         unit_source: Provenance::Detected,
         height,
     }
+}
+
+fn axis_slot(a: Axis) -> usize {
+    a.index() * 2 + usize::from(matches!(a, Axis::NegX | Axis::NegY | Axis::NegZ))
+}
+
+fn slot_axis(i: usize) -> Axis {
+    Axis::from_index(i / 2, i % 2 == 0)
+}
+
+/// Detects (up, forward, height, quality) for one pose. Quality is how cleanly the upper body and
+/// the legs separate along the chosen up axis (about 1 for a standing pose).
+fn detect_one(p: &[Vec3], parents: &[Option<usize>]) -> (Axis, Axis, f32, f32) {
+    let n = p.len();
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (j, par) in parents.iter().enumerate() {
+        if let Some(par) = par
+            && *par < j
+        {
+            children[*par].push(j);
+        }
+    }
+    let mut size = vec![1usize; n];
+    for j in (1..n).rev() {
+        if let Some(par) = parents[j]
+            && par < j
+        {
+            size[par] += size[j];
+        }
+    }
+    // The branching joint (hips for a humanoid): the first joint with two or more children.
+    let mut branch = 0;
+    while children[branch].len() == 1 {
+        branch = children[branch][0];
+    }
+    // Which child subtree of the branch every joint belongs to (parents precede children).
+    let mut owner = vec![usize::MAX; n];
+    for &c in &children[branch] {
+        owner[c] = c;
+    }
+    for j in branch + 1..n {
+        if owner[j] == usize::MAX
+            && let Some(q) = parents[j]
+            && q < j
+        {
+            owner[j] = owner[q];
+        }
+    }
+    let members: Vec<usize> = (0..n).filter(|&j| j == branch || owner[j] != usize::MAX).collect();
+    let origin = p[branch];
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for &j in &members {
+        lo = lo.min(p[j]);
+        hi = hi.max(p[j]);
+    }
+    let extent = (hi - lo).max(Vec3::ZERO);
+    let m = members.len();
+    let mut asym = [0.0f32; 3];
+    for (a, slot) in asym.iter_mut().enumerate() {
+        let mut v: Vec<f32> = members.iter().map(|&j| p[j][a] - origin[a]).collect();
+        v.sort_by(f32::total_cmp);
+        let s: f32 = (0..m).map(|i| (v[i] + v[m - 1 - i]).abs()).sum::<f32>() / m.max(1) as f32;
+        *slot = s / extent[a].max(1e-9);
+    }
+    let mut axes = [0usize, 1, 2];
+    axes.sort_by(|&a, &b| extent[a].total_cmp(&extent[b]));
+    let (a, b) = (axes[1], axes[2]);
+    let up_i = if extent[b] > 1.35 * extent[a] || asym[b] >= asym[a] { b } else { a };
+    // Sign: the upper body (the largest subtree at the branch) reaches farthest toward the head,
+    // the other subtrees (legs) toward the feet. Farthest points are robust to arms hanging
+    // below the hips, where a centroid is not.
+    let upper = children[branch].iter().copied().max_by_key(|&c| size[c]);
+    let mut far_upper = (0.0f32, 0.0f32);
+    let mut far_other = (0.0f32, 0.0f32);
+    for &j in &members {
+        if j == branch {
+            continue;
+        }
+        let d = p[j] - origin;
+        let slot = if Some(owner[j]) == upper { &mut far_upper } else { &mut far_other };
+        if d.length() > slot.0 {
+            *slot = (d.length(), d[up_i]);
+        }
+    }
+    let sign = far_upper.1 - far_other.1;
+    let height = extent[up_i];
+    let quality = (sign.abs() / height.max(1e-9)).min(1.0);
+    let up = Axis::from_index(up_i, sign >= 0.0);
+    let upv = up.vector();
+    let lowest = members.iter().map(|&j| p[j].dot(upv)).fold(f32::INFINITY, f32::min);
+    let mut fwd = Vec3::ZERO;
+    for &j in &members {
+        if !children[j].is_empty() {
+            continue;
+        }
+        let Some(par) = parents[j] else { continue };
+        if p[j].dot(upv) - lowest > height * 0.2 {
+            continue;
+        }
+        let d = p[j] - p[par];
+        fwd += d - upv * d.dot(upv);
+    }
+    let mut best = if up_i == 2 { 1 } else { 2 };
+    for i in 0..3 {
+        if i != up_i && fwd[i].abs() > fwd[best].abs() {
+            best = i;
+        }
+    }
+    let forward = Axis::from_index(best, fwd[best] >= 0.0);
+    (up, forward, height, quality)
 }
 
 /// The unit that makes `height` closest to an adult's height; `unknown` if none is within 2x.

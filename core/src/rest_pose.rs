@@ -75,7 +75,9 @@ pub fn classify_positions(skeleton: &Skeleton, p: &[Vec3], up: Vec3) -> RestPose
     }
     let horiz = |v: Vec3| v - up * v.dot(up);
     let root_h = p[0].dot(up);
-    let mut best: Option<(f32, usize, usize, usize)> = None; // (height, chest, armA, armB)
+    // (score, chest, armA, armB); score = sideways reach of both chains (arms reach farther
+    // sideways than ears, hair or tails, whatever the pose).
+    let mut best: Option<(f32, usize, usize, usize)> = None;
     for c in 0..n {
         if p[c].dot(up) < root_h + 0.1 * h {
             continue;
@@ -93,9 +95,9 @@ pub fn classify_positions(skeleton: &Skeleton, p: &[Vec3], up: Vec3) -> RestPose
         for a in 0..arms.len() {
             for b in a + 1..arms.len() {
                 if arms[a].1.normalize().dot(arms[b].1.normalize()) < -0.5 {
-                    let height = p[c].dot(up);
-                    if best.is_none_or(|bst| height > bst.0) {
-                        best = Some((height, c, arms[a].0, arms[b].0));
+                    let score = arms[a].1.length() + arms[b].1.length();
+                    if best.is_none_or(|bst| score > bst.0 * 1.001) {
+                        best = Some((score, c, arms[a].0, arms[b].0));
                     }
                 }
             }

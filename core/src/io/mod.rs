@@ -194,9 +194,7 @@ fn describe_unknown(bytes: &[u8]) -> String {
 
 fn import_bvh(bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
     let f = bvh::parse(bytes, name)?;
-    let positions = f.skeleton.rest_positions();
-    let tips: Vec<Vec3> = tip_positions(&f.skeleton);
-    let frame = frame::detect(&positions, f.skeleton.parents(), &tips);
+    let frame = detect_frame(&f.skeleton, f.clip.as_ref());
     let mut warnings = f.warnings;
     if frame.unit == "unknown" {
         warnings.push(format!(
@@ -221,16 +219,43 @@ fn import_bvh(bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
     })
 }
 
-/// Model-space positions of every end site in the rest pose.
+/// Detects units and axes from a few frames of `clip` spread over its length (the zero-rotation
+/// rest pose of some BVH files is not a meaningful pose), or from the rest pose without a clip.
+/// End sites count as extra leaf points.
 #[must_use]
-pub fn tip_positions(skeleton: &Skeleton) -> Vec<Vec3> {
-    let model = skeleton.rest_model();
-    skeleton
-        .end_sites()
-        .iter()
-        .enumerate()
-        .filter_map(|(j, e)| e.map(|e| model[j].transform_point3(e)))
-        .collect()
+pub fn detect_frame(skeleton: &Skeleton, clip: Option<&Clip>) -> CoordinateFrame {
+    let n = skeleton.len();
+    let mut parents: Vec<Option<usize>> = skeleton.parents().to_vec();
+    for (j, e) in skeleton.end_sites().iter().enumerate() {
+        if e.is_some() {
+            parents.push(Some(j));
+        }
+    }
+    let mut local = skeleton.rest_local().to_vec();
+    let mut model = vec![glam::Mat4::IDENTITY; n];
+    let mut poses: Vec<Vec<Vec3>> = Vec::new();
+    let mut times: Vec<Option<f32>> = vec![None];
+    match clip {
+        Some(c) if c.duration() > 0.0 => times.extend((0..5).map(|k| Some(c.duration() * k as f32 / 4.0))),
+        Some(_) => times.push(Some(0.0)),
+        None => {}
+    }
+    for t in times {
+        match (t, clip) {
+            (Some(t), Some(c)) => c.sample(skeleton, t, &mut local),
+            _ => local.copy_from_slice(skeleton.rest_local()),
+        }
+        crate::pose::local_to_model(skeleton, &local, &mut model);
+        let mut p: Vec<Vec3> = model.iter().map(|m| m.w_axis.truncate()).collect();
+        for (j, e) in skeleton.end_sites().iter().enumerate() {
+            if let Some(e) = e {
+                p.push(model[j].transform_point3(*e));
+            }
+        }
+        poses.push(p);
+    }
+    let refs: Vec<&[Vec3]> = poses.iter().map(Vec::as_slice).collect();
+    frame::detect(&refs, &parents)
 }
 
 impl Imported {

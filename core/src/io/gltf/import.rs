@@ -180,9 +180,13 @@ fn import_inner(
         added_root = Some(node_name(&nodes[lca]));
     }
 
-    // Bind pose: inverse of the first inverse bind matrix given for each joint node.
-    let mut bind_world: HashMap<usize, Mat4> = HashMap::new();
+    // Bind pose. At bind time `joint_world * ibm = M` for every joint, where M places the mesh data
+    // in the world; the spec says M = identity, exporters differ (mesh node or armature space).
+    // M cancels between parent and child, so only the root's placement depends on it; the
+    // candidate that best matches the node transforms is used.
+    let mut ibm_of: HashMap<usize, Mat4> = HashMap::new();
     let mut skins: Vec<(String, Vec<usize>, Vec<Mat4>)> = Vec::new();
+    let mut m_candidates: Vec<Mat4> = vec![Mat4::IDENTITY];
     for s in &skins_doc {
         let reader = s.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
         let ibms: Vec<Mat4> = match reader.read_inverse_bind_matrices() {
@@ -198,9 +202,8 @@ fn import_inner(
         }
         for (slot, &n) in joints.iter().enumerate() {
             if let Some(m) = ibms.get(slot) {
-                let inv = m.inverse();
-                if inv.is_finite() && m.determinant().abs() > 1e-30 {
-                    bind_world.entry(n).or_insert(inv);
+                if m.is_finite() && m.determinant().abs() > 1e-30 && m.inverse().is_finite() {
+                    ibm_of.entry(n).or_insert(*m);
                 } else {
                     warnings.push(format!(
                         "skins[{}]: the inverse bind matrix of joint {:?} is singular; node transforms are used for it",
@@ -210,9 +213,31 @@ fn import_inner(
                 }
             }
         }
+        for mesh_node in nodes.iter().filter(|n| n.skin().is_some_and(|k| k.index() == s.index())) {
+            m_candidates.push(world[mesh_node.index()]);
+        }
         let name = s.name().map_or_else(|| format!("skin{}", s.index()), str::to_string);
         skins.push((name, joints, ibms));
     }
+    for &r in &roots {
+        if let Some(p) = parent[r] {
+            m_candidates.push(world[p]);
+        }
+    }
+    let mismatch = |m: &Mat4| -> f32 {
+        let mut d: Vec<f32> = ibm_of
+            .iter()
+            .map(|(&n, ibm)| ((*m * ibm.inverse()).w_axis - world[n].w_axis).truncate().length())
+            .collect();
+        d.sort_by(f32::total_cmp);
+        d.get(d.len() / 2).copied().unwrap_or(0.0)
+    };
+    let mesh_space = m_candidates
+        .iter()
+        .copied()
+        .min_by(|a, b| mismatch(a).total_cmp(&mismatch(b)))
+        .unwrap_or(Mat4::IDENTITY);
+    let bind_world: HashMap<usize, Mat4> = ibm_of.iter().map(|(&n, ibm)| (n, mesh_space * ibm.inverse())).collect();
 
     // Raw skeleton in node order of joint_nodes.
     let node_to_raw: HashMap<usize, usize> = joint_nodes.iter().enumerate().map(|(i, &n)| (n, i)).collect();
@@ -261,9 +286,26 @@ fn import_inner(
     }
     let use_bind = has_bind && (max_pos > 1e-3 || max_deg > 0.5);
     if use_bind {
-        let rest_world: Vec<Mat4> =
-            (0..joint_nodes.len()).map(|i| bind_rest_world[i].unwrap_or(node_rest_world[i])).collect();
-        for i in 0..joint_nodes.len() {
+        // Bind world where given; elsewhere the parent's rest world times the node's own local.
+        let count = joint_nodes.len();
+        let mut rest_world: Vec<Option<Mat4>> = bind_rest_world.clone();
+        for start in 0..count {
+            let mut chain = Vec::new();
+            let mut cur = Some(start);
+            while let Some(c) = cur {
+                if rest_world[c].is_some() {
+                    break;
+                }
+                chain.push(c);
+                cur = raw.joints[c].parent;
+            }
+            for &c in chain.iter().rev() {
+                let pw = raw.joints[c].parent.and_then(|p| rest_world[p]).unwrap_or(Mat4::IDENTITY);
+                rest_world[c] = Some(pw * raw.joints[c].rest.to_mat4());
+            }
+        }
+        let rest_world: Vec<Mat4> = rest_world.into_iter().map(|m| m.unwrap_or(Mat4::IDENTITY)).collect();
+        for i in 0..count {
             let parent_world = raw.joints[i].parent.map_or(Mat4::IDENTITY, |p| rest_world[p]);
             let l = parent_world.inverse() * rest_world[i];
             if l.is_finite() {
@@ -375,7 +417,7 @@ fn import_inner(
 
     // Axes: glTF is Y-up and metres by specification; forward is detected (VRM 0.x faces -Z).
     let positions = skeleton.rest_positions();
-    let mut fr = frame::detect(&positions, skeleton.parents(), &[]);
+    let mut fr = frame::detect(&[&positions], skeleton.parents());
     if fr.up != Axis::PosY {
         warnings.push(format!(
             "the skeleton's geometry suggests {} is up, but glTF is Y-up; Y-up is used (override with --up)",

@@ -1,0 +1,269 @@
+//! Headless command-line interface. Exit codes: 0 success, 2 unreadable or malformed input,
+//! 1 anything else (bad arguments, failed writes).
+
+use std::{ffi::OsString, io::Write, path::PathBuf};
+
+use clap::{Args, Parser, Subcommand};
+use retarget_core::{Imported, io::MeshKind, rest_pose};
+use serde_json::json;
+
+use crate::load::{self, LoadError, LoadOptions};
+
+/// Exit code: success.
+pub const EXIT_OK: i32 = 0;
+/// Exit code: anything else (bad arguments, failed output).
+pub const EXIT_OTHER: i32 = 1;
+/// Exit code: input cannot be read or is malformed.
+pub const EXIT_INPUT: i32 = 2;
+
+/// Retarget Studio: automatic joint mapping and motion retargeting for humanoid characters.
+#[derive(Parser, Debug)]
+#[command(name = "retarget", version, about, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    /// Subcommand; without one the studio opens.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// Files to open in the studio (BVH, glTF, GLB, VRM, VRMA).
+    pub files: Vec<PathBuf>,
+    /// Studio: render a few frames, save a screenshot to this PNG and quit (for CI and docs).
+    #[arg(long, value_name = "PNG")]
+    pub smoke: Option<PathBuf>,
+}
+
+/// Headless subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Print a file's joint tree, units, axes, rest pose, skins, meshes, clips and warnings.
+    Inspect(InspectArgs),
+}
+
+/// Unit and axis overrides shared by subcommands.
+#[derive(Args, Debug, Clone, Default)]
+pub struct FrameArgs {
+    /// Up axis of the file: x, y, z, -x, -y, -z (default: detected).
+    #[arg(long, value_parser = load::parse_axis)]
+    pub up: Option<retarget_core::Axis>,
+    /// Length unit of the file: m, dm, cm, mm, in, ft, asf, or metres per unit (default: detected).
+    #[arg(long, value_parser = load::parse_unit)]
+    pub unit: Option<(String, f32)>,
+}
+
+impl FrameArgs {
+    fn options(&self) -> LoadOptions {
+        LoadOptions { up: self.up, unit: self.unit.clone() }
+    }
+}
+
+/// `retarget inspect`.
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    /// The file to inspect.
+    pub file: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Unit and axis overrides.
+    #[command(flatten)]
+    pub frame: FrameArgs,
+}
+
+/// Parses arguments; on `--help`/`--version` or a usage error, prints and returns the exit code.
+pub fn parse(args: Vec<OsString>, out: &mut dyn Write, err: &mut dyn Write) -> Result<Cli, i32> {
+    Cli::try_parse_from(args).map_err(|e| {
+        let code = if e.use_stderr() { EXIT_OTHER } else { EXIT_OK };
+        let text = e.render().ansi().to_string();
+        let _ = if e.use_stderr() { write!(err, "{text}") } else { write!(out, "{text}") };
+        code
+    })
+}
+
+/// Runs a headless subcommand and returns the process exit code.
+pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    match command {
+        Command::Inspect(a) => inspect(a, out, err),
+    }
+}
+
+fn report_load_error(e: &LoadError, err: &mut dyn Write) -> i32 {
+    let _ = writeln!(err, "error: {e}");
+    EXIT_INPUT
+}
+
+fn inspect(a: &InspectArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    let imported = match load::load_path(&a.file, &a.frame.options()) {
+        Ok(i) => i,
+        Err(e) => return report_load_error(&e, err),
+    };
+    let r = if a.json {
+        let v = inspect_json(&a.file, &imported);
+        serde_json::to_writer_pretty(&mut *out, &v).map_err(std::io::Error::other).and_then(|()| writeln!(out))
+    } else {
+        write!(out, "{}", inspect_text(&a.file, &imported))
+    };
+    match r {
+        Ok(()) => EXIT_OK,
+        Err(e) => {
+            let _ = writeln!(err, "error: cannot write the output: {e}");
+            EXIT_OTHER
+        }
+    }
+}
+
+/// The rest pose classified with the file's up axis.
+#[must_use]
+pub fn rest_pose_of(imported: &Imported) -> rest_pose::RestPose {
+    rest_pose::classify(&imported.skeleton, imported.frame.up.vector())
+}
+
+/// `inspect --json` object.
+#[must_use]
+pub fn inspect_json(path: &std::path::Path, im: &Imported) -> serde_json::Value {
+    let s = &im.skeleton;
+    let depths = s.depths();
+    let joints: Vec<serde_json::Value> = (0..s.len())
+        .map(|j| {
+            let mut v = json!({
+                "name": s.name(j),
+                "parent": s.parent(j).map(|p| s.name(p)),
+                "depth": depths[j],
+            });
+            if let Some(ch) = im.bvh_channels.as_ref().and_then(|c| c.get(j)) {
+                v["channels"] = json!(ch.len());
+            }
+            v
+        })
+        .collect();
+    let rp = rest_pose_of(im);
+    let meshes: Vec<serde_json::Value> = im
+        .meshes
+        .iter()
+        .map(|m| {
+            json!({
+                "name": m.name,
+                "kind": match m.kind { MeshKind::Skinned { .. } => "skinned", MeshKind::Rigid { .. } => "rigid", MeshKind::Static { .. } => "static" },
+                "primitives": m.primitives.len(),
+                "vertices": m.primitives.iter().map(|p| p.positions.len()).sum::<usize>(),
+                "triangles": m.triangle_count(),
+            })
+        })
+        .collect();
+    json!({
+        "file": path.display().to_string(),
+        "format": im.format,
+        "jointCount": s.len(),
+        "maxDepth": depths.iter().max().copied().unwrap_or(0),
+        "joints": joints,
+        "units": {
+            "unit": im.frame.unit,
+            "metresPerUnit": im.frame.metres_per_unit,
+            "source": im.frame.unit_source,
+            "height": im.frame.height,
+            "heightMetres": im.frame.height * im.frame.metres_per_unit,
+        },
+        "up": { "axis": im.frame.up, "source": im.frame.up_source },
+        "forward": { "axis": im.frame.forward, "source": im.frame.forward_source },
+        "restPose": {
+            "kind": rp.kind,
+            "armAngleBelowHorizontalDeg": rp.arm_angle_below_horizontal,
+            "source": im.rest.source,
+            "nodeVsBindPosition": im.rest.node_vs_bind_position,
+            "nodeVsBindDegrees": im.rest.node_vs_bind_degrees,
+        },
+        "addedRoot": im.added_root,
+        "skins": im.skins.iter().map(|k| json!({"name": k.name, "joints": k.joints.len()})).collect::<Vec<_>>(),
+        "meshes": meshes,
+        "textures": im.textures.len(),
+        "clips": im.clips.iter().map(|c| json!({
+            "name": c.name(),
+            "frames": c.frame_count(),
+            "frameRate": c.frame_rate(),
+            "duration": c.duration(),
+            "animatedJoints": c.tracks().len(),
+        })).collect::<Vec<_>>(),
+        "humanoid": im.humanoid.as_ref().map(|h| json!({
+            "source": h.source,
+            "bones": h.bones.iter().map(|(b, j)| (b.clone(), json!(j))).collect::<serde_json::Map<_, _>>(),
+        })),
+        "warnings": im.warnings,
+    })
+}
+
+/// `inspect` text report.
+#[must_use]
+pub fn inspect_text(path: &std::path::Path, im: &Imported) -> String {
+    use std::fmt::Write as _;
+    let s = &im.skeleton;
+    let depths = s.depths();
+    let mut o = String::new();
+    let f = &im.frame;
+    let _ = writeln!(o, "File:      {}", path.display());
+    let _ = writeln!(o, "Format:    {:?}", im.format);
+    let _ = writeln!(o, "Joints:    {} (max depth {})", s.len(), depths.iter().max().copied().unwrap_or(0));
+    let _ = writeln!(
+        o,
+        "Units:     {} ({}), 1 unit = {} m; height {:.3} units = {:.2} m",
+        f.unit,
+        prov(f.unit_source),
+        f.metres_per_unit,
+        f.height,
+        f.height * f.metres_per_unit
+    );
+    let _ = writeln!(o, "Up:        {} ({})   Forward: {} ({})", f.up.label(), prov(f.up_source), f.forward.label(), prov(f.forward_source));
+    let rp = rest_pose_of(im);
+    let angle = rp.arm_angle_below_horizontal.map_or(String::new(), |a| format!(", arms {a:.1}° below horizontal"));
+    let src = match im.rest.source {
+        retarget_core::io::RestSource::Offsets => "BVH offsets".to_string(),
+        retarget_core::io::RestSource::NodeTransforms => "node transforms".to_string(),
+        retarget_core::io::RestSource::InverseBindMatrices => format!(
+            "inverse bind matrices (node transforms differ by up to {:.1}% of height, {:.1}°)",
+            im.rest.node_vs_bind_position.unwrap_or(0.0) * 100.0,
+            im.rest.node_vs_bind_degrees.unwrap_or(0.0)
+        ),
+    };
+    let _ = writeln!(o, "Rest pose: {}{angle}; from {src}", rp.kind.label());
+    let _ = writeln!(o, "Skins:     {}", im.skins.len());
+    for k in &im.skins {
+        let _ = writeln!(o, "  {} ({} joints)", k.name, k.joints.len());
+    }
+    let tris: usize = im.meshes.iter().map(|m| m.triangle_count()).sum();
+    let _ = writeln!(o, "Meshes:    {} ({} triangles, {} textures)", im.meshes.len(), tris, im.textures.len());
+    let _ = writeln!(o, "Clips:     {}", im.clips.len());
+    for c in &im.clips {
+        let _ = writeln!(
+            o,
+            "  {:<32} {:>6} frames  {:>7.2} fps  {:>8.3} s",
+            c.name(),
+            c.frame_count(),
+            c.frame_rate(),
+            c.duration()
+        );
+    }
+    if let Some(h) = &im.humanoid {
+        let _ = writeln!(o, "Humanoid:  {} table with {} bones", h.source, h.bones.len());
+        for (b, j) in &h.bones {
+            let _ = writeln!(o, "  {b:<24} {j}");
+        }
+    }
+    let _ = writeln!(o, "Joint tree:");
+    for j in 0..s.len() {
+        let ch = im.bvh_channels.as_ref().and_then(|c| c.get(j)).map_or(String::new(), |c| format!("  [{} ch]", c.len()));
+        let _ = writeln!(o, "  {}{}{ch}", "  ".repeat(depths[j]), s.name(j));
+    }
+    if im.warnings.is_empty() {
+        let _ = writeln!(o, "Warnings:  none");
+    } else {
+        let _ = writeln!(o, "Warnings:");
+        for w in &im.warnings {
+            let _ = writeln!(o, "  - {w}");
+        }
+    }
+    o
+}
+
+fn prov(p: retarget_core::frame::Provenance) -> &'static str {
+    match p {
+        retarget_core::frame::Provenance::Spec => "format spec",
+        retarget_core::frame::Provenance::Detected => "detected",
+        retarget_core::frame::Provenance::User => "set by user",
+    }
+}
