@@ -1,1 +1,139 @@
+//! Acceptance (issue 1): every corpus file loads, joint counts and labelled names match, and the
+//! rest pose of skinned files matches the one the labels measured from inverse bind matrices.
 
+use retarget_core::io::RestSource;
+use retarget_tests::{corpus, files_with, labelled_names, labels, load};
+use serde_json::Value;
+
+#[test]
+fn every_bvh_loads_with_labelled_joints() {
+    let Some(c) = corpus("every_bvh_loads_with_labelled_joints") else { return };
+    let mut checked = 0;
+    for dir in ["bvh", "paired"] {
+        for f in files_with(&c.join(dir), &["bvh"]) {
+            let im = load(&f);
+            let l = labels(&f);
+            if let Some(n) = l.pointer("/stats/joints").and_then(Value::as_u64) {
+                assert_eq!(im.skeleton.len() as u64, n, "{}: joint count", f.display());
+            }
+            if let Some(frames) = l.pointer("/stats/frames").and_then(Value::as_u64) {
+                assert_eq!(im.clips[0].frame_count() as u64, frames, "{}: frame count", f.display());
+            }
+            for name in labelled_names(&l) {
+                assert!(im.skeleton.find(&name).is_some(), "{}: labelled joint {name:?} missing", f.display());
+            }
+            checked += 1;
+        }
+    }
+    println!("{checked} BVH files loaded");
+    assert!(checked >= 27, "expected the whole BVH corpus, found {checked}");
+}
+
+#[test]
+fn every_gltf_vrm_loads_with_labelled_joints() {
+    let Some(c) = corpus("every_gltf_vrm_loads_with_labelled_joints") else { return };
+    let files = files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma"]);
+    assert!(files.len() >= 12, "expected the model corpus, found {}", files.len());
+    for f in &files {
+        let im = load(f);
+        let l = labels(f);
+        if let Some(n) = l.pointer("/verify/jointCount").and_then(Value::as_u64) {
+            // A skin whose joints form several trees gets their common parent node as root.
+            let extra = u64::from(im.added_root.is_some());
+            assert_eq!(im.skeleton.len() as u64, n + extra, "{}: joint count", f.display());
+        }
+        for name in labelled_names(&l) {
+            assert!(im.skeleton.find(&name).is_some(), "{}: labelled joint {name:?} missing", f.display());
+        }
+        if let Some(tris) = l.pointer("/verify/triangles").and_then(Value::as_u64) {
+            let ours: usize = im.meshes.iter().map(|m| m.triangle_count()).sum();
+            assert_eq!(ours as u64, tris, "{}: triangles", f.display());
+        }
+        println!("{}: {} joints, {} meshes, {} clips", f.display(), im.skeleton.len(), im.meshes.len(), im.clips.len());
+    }
+}
+
+#[test]
+fn vrm_humanoid_tables_are_exposed() {
+    let Some(c) = corpus("vrm_humanoid_tables_are_exposed") else { return };
+    for f in files_with(&c.join("models"), &["vrm", "vrma"]) {
+        let im = load(&f);
+        let table = im.humanoid.as_ref().unwrap_or_else(|| panic!("{}: no humanoid table", f.display()));
+        let l = labels(&f);
+        // The file's own table (copied into the labels, except where the labels say otherwise).
+        let file_table = l.get("fileHumanoid").and_then(Value::as_object).or_else(|| l.get("map").and_then(Value::as_object));
+        let Some(expected) = file_table else { continue };
+        let mut agree = 0;
+        for (bone, joint) in expected {
+            let Some(joint) = joint.as_str() else { continue };
+            if table.joint(bone) == Some(joint) {
+                agree += 1;
+            }
+        }
+        let share = agree as f32 / expected.len().max(1) as f32;
+        println!("{}: {} table, {} bones, {:.0}% agree with the labels", f.display(), table.source, table.bones.len(), share * 100.0);
+        assert!(share >= 0.9, "{}: only {agree}/{} bones agree", f.display(), expected.len());
+    }
+}
+
+#[test]
+fn rest_pose_matches_bind_pose_labels() {
+    let Some(c) = corpus("rest_pose_matches_bind_pose_labels") else { return };
+    let mut checked = 0;
+    for f in files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma"]) {
+        let l = labels(&f);
+        let Some(kind) = l.pointer("/verify/restPoseBind").and_then(Value::as_str) else { continue };
+        if !matches!(kind, "T-pose" | "A-pose") {
+            continue;
+        }
+        let im = load(&f);
+        let rp = retarget_app::cli::rest_pose_of(&im);
+        assert_eq!(rp.kind.label(), kind, "{}: rest pose kind", f.display());
+        if let Some(angle) = l.pointer("/verify/armAngleBelowHorizontalDeg/bind").and_then(Value::as_f64) {
+            let ours = rp.arm_angle_below_horizontal.expect("arms found") as f64;
+            assert!((ours - angle).abs() < 6.0, "{}: arm angle {ours:.1} vs labelled {angle:.1}", f.display());
+        }
+        let node_kind = l.pointer("/verify/restPoseNodeTRS").and_then(Value::as_str).unwrap_or("");
+        if node_kind != kind {
+            // The node transforms hold another pose: the bind pose must have been used.
+            assert_eq!(im.rest.source, RestSource::InverseBindMatrices, "{}", f.display());
+        }
+        println!("{}: {} ({:?}), source {:?}", f.display(), rp.kind.label(), rp.arm_angle_below_horizontal, im.rest.source);
+        checked += 1;
+    }
+    assert!(checked >= 8, "expected at least 8 labelled bind poses, found {checked}");
+}
+
+#[test]
+fn detected_units_and_axes_follow_the_index() {
+    let Some(c) = corpus("detected_units_and_axes_follow_the_index") else { return };
+    // Facts stated in the corpus INDEX/labels for files with unusual axes or units.
+    let cases = [
+        ("bvh/animdrawings_fair1_zup_walk.bvh", "+z", None),
+        ("bvh/makehuman_default_173_zup_tpose.bvh", "+z", Some("dm")),
+        ("bvh/makehuman_legacy_game_rig_walk.bvh", "+z", Some("dm")),
+        ("bvh/pymo_emotional_8walk_inches.bvh", "+y", Some("in")),
+        ("bvh/cmu_cgspeed_metres_pfnn.bvh", "+y", Some("m")),
+        ("bvh/mixamo_prefix_freebvh.bvh", "+y", Some("cm")),
+        ("bvh/bandai_namco_walk_normal.bvh", "+y", Some("cm")),
+        ("bvh/lafan1_walk1_subject1_first5.bvh", "+y", Some("cm")),
+        ("bvh/max_character_studio_csbvh.bvh", "+y", Some("in")),
+        ("bvh/unity_humanbodybones_shadermotion.bvh", "+y", Some("m")),
+    ];
+    for (file, up, unit) in cases {
+        let im = load(&c.join(file));
+        assert_eq!(im.frame.up.label(), up, "{file}: up");
+        if let Some(u) = unit {
+            assert_eq!(im.frame.unit, u, "{file}: unit");
+        }
+    }
+    // Every humanoid BVH is detected upright with a plausible human height in metres.
+    for f in files_with(&c.join("bvh"), &["bvh"]) {
+        if labels(&f).get("humanoid").and_then(Value::as_bool) != Some(true) {
+            continue;
+        }
+        let im = load(&f);
+        let h = im.frame.height * im.frame.metres_per_unit;
+        assert!((1.0..2.7).contains(&h), "{}: height {h:.2} m", f.display());
+    }
+}

@@ -1,1 +1,133 @@
+//! Helpers shared by the end-to-end tests: the third-party corpus, label files, the glTF validator.
+//!
+//! The corpus is read from `$RETARGET_CORPUS` (CI sets `../shared/corpus`, relative to the
+//! repository root). When the variable is unset the corpus tests print that they are skipped.
 
+use std::path::{Path, PathBuf};
+
+use retarget_core::Imported;
+use serde_json::Value;
+
+/// Repository root.
+#[must_use]
+pub fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+}
+
+/// The corpus folder, or `None` (after printing "skipped") when `RETARGET_CORPUS` is unset.
+///
+/// # Panics
+/// When the variable is set but the folder does not exist: a misconfigured CI must fail.
+#[must_use]
+pub fn corpus(test: &str) -> Option<PathBuf> {
+    let Some(v) = std::env::var_os("RETARGET_CORPUS") else {
+        // Written to the real stderr (not the captured test output) so a run shows the skip.
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "skipped {test}: RETARGET_CORPUS is not set (CI sets it to ../shared/corpus)");
+        return None;
+    };
+    let p = PathBuf::from(v);
+    let p = if p.is_absolute() { p } else { repo_root().join(p) };
+    assert!(p.is_dir(), "RETARGET_CORPUS={} is not a folder", p.display());
+    Some(p)
+}
+
+/// Files in `dir` whose extension (lower case) is one of `exts`, sorted.
+#[must_use]
+pub fn files_with(dir: &Path, exts: &[&str]) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|rd| rd.filter_map(Result::ok).map(|e| e.path()).collect())
+        .unwrap_or_default();
+    v.retain(|p| p.extension().and_then(|e| e.to_str()).is_some_and(|e| exts.contains(&e.to_ascii_lowercase().as_str())));
+    v.sort();
+    v
+}
+
+/// The `.labels.json` next to a corpus file.
+///
+/// # Panics
+/// When the label file is missing or not JSON.
+#[must_use]
+pub fn labels(file: &Path) -> Value {
+    let mut p = file.as_os_str().to_owned();
+    p.push(".labels.json");
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", PathBuf::from(&p).display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", PathBuf::from(&p).display()))
+}
+
+/// Every joint name a label file mentions (map, spineChain, twist, unmapped, extraJoints,
+/// alternatives, partialMap), without nulls. `acceptAlso` is left out: some of its entries are
+/// descriptions ("ENDSITE (node 0, the head end site)") rather than names.
+#[must_use]
+pub fn labelled_names(l: &Value) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut push = |v: &Value| match v {
+        Value::String(s) => out.push(s.clone()),
+        Value::Array(a) => out.extend(a.iter().filter_map(|x| x.as_str().map(str::to_string))),
+        _ => {}
+    };
+    for key in ["map", "partialMap", "alternatives"] {
+        if let Some(o) = l.get(key).and_then(Value::as_object) {
+            for v in o.values() {
+                push(v);
+            }
+        }
+    }
+    for key in ["spineChain", "twist", "unmapped", "extraJoints"] {
+        if let Some(v) = l.get(key) {
+            push(v);
+        }
+    }
+    out.sort();
+    out.dedup();
+    out
+}
+
+/// Loads a file through the app's loader (the same code path as the CLI and studio).
+///
+/// # Panics
+/// When the file does not load.
+#[must_use]
+pub fn load(path: &Path) -> Imported {
+    retarget_app::load::load_path(path, &retarget_app::load::LoadOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Result of running the Khronos glTF validator.
+pub enum Validation {
+    /// The report's error count and the report.
+    Report(u64, Value),
+    /// The validator is not installed (outside CI only).
+    Unavailable(String),
+}
+
+/// Runs `tools/gltf-validator/validate.mjs` on a file.
+///
+/// # Panics
+/// In CI (`CI` set) when node or the validator is missing.
+#[must_use]
+pub fn validate_gltf(file: &Path) -> Validation {
+    let script = repo_root().join("tools/gltf-validator/validate.mjs");
+    let installed = repo_root().join("tools/gltf-validator/node_modules/gltf-validator").is_dir();
+    let out = if installed { std::process::Command::new("node").arg(&script).arg(file).output().ok() } else { None };
+    let Some(out) = out else {
+        let why = "the glTF validator is not installed (run `npm ci --prefix tools/gltf-validator`)".to_string();
+        assert!(std::env::var_os("CI").is_none(), "{why}");
+        return Validation::Unavailable(why);
+    };
+    let report: Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("validator output is not JSON ({e}): {}", String::from_utf8_lossy(&out.stderr)));
+    let errors = report.pointer("/issues/numErrors").and_then(Value::as_u64).unwrap_or(u64::MAX);
+    Validation::Report(errors, report)
+}
+
+/// World (model-space) positions of every joint at time `t` of a clip.
+#[must_use]
+pub fn positions_at(im: &Imported, clip: &retarget_core::Clip, t: f32) -> Vec<glam::Vec3> {
+    let s = &im.skeleton;
+    let mut local = s.rest_local().to_vec();
+    clip.sample(s, t, &mut local);
+    let mut m = vec![glam::Mat4::IDENTITY; s.len()];
+    retarget_core::pose::local_to_model(s, &local, &mut m);
+    m.iter().map(|x| x.w_axis.truncate()).collect()
+}

@@ -42,12 +42,15 @@ pub enum ClipError {
 
 /// Motion for one skeleton.
 ///
-/// Invariants: `frame_rate > 0`, `duration >= 0`, tracks sorted by joint and unique per joint,
+/// Invariants: `frame_period > 0`, `duration >= 0`, tracks sorted by joint and unique per joint,
 /// every joint index `< skeleton.len()` of the skeleton it was built for.
+///
+/// The nominal frame timing is kept as a period (seconds per frame), as BVH stores it, so frame
+/// `f` is at exactly `f * period` and BVH keys are hit exactly.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clip {
     name: String,
-    frame_rate: f32,
+    frame_period: f32,
     duration: f32,
     tracks: Vec<JointTrack>,
 }
@@ -85,7 +88,19 @@ impl Clip {
                 duration = duration.max(times[times.len() - 1]);
             }
         }
-        Ok(Self { name: name.into(), frame_rate, duration, tracks })
+        Ok(Self { name: name.into(), frame_period: 1.0 / frame_rate, duration, tracks })
+    }
+
+    /// Builds a clip whose frames are `frame_period` seconds apart (BVH `Frame Time`).
+    pub fn with_frame_period(
+        name: impl Into<String>,
+        frame_period: f32,
+        tracks: Vec<JointTrack>,
+        joint_count: usize,
+    ) -> Result<Self, ClipError> {
+        let mut c = Self::new(name, 1.0 / frame_period, tracks, joint_count)?;
+        c.frame_period = frame_period;
+        Ok(c)
     }
 
     /// Clip name (BVH: the file stem the caller gives; glTF: the animation name).
@@ -97,7 +112,13 @@ impl Clip {
     /// Nominal frames per second (BVH: 1 / Frame Time; glTF: estimated from key spacing).
     #[must_use]
     pub fn frame_rate(&self) -> f32 {
-        self.frame_rate
+        1.0 / self.frame_period
+    }
+
+    /// Seconds per frame.
+    #[must_use]
+    pub fn frame_period(&self) -> f32 {
+        self.frame_period
     }
 
     /// Seconds from time 0 to the last key.
@@ -109,7 +130,7 @@ impl Clip {
     /// Number of frames at the nominal rate, counting both ends.
     #[must_use]
     pub fn frame_count(&self) -> usize {
-        (self.duration * self.frame_rate).round() as usize + 1
+        (self.duration / self.frame_period).round() as usize + 1
     }
 
     /// The tracks, sorted by joint.
@@ -121,7 +142,7 @@ impl Clip {
     /// Time of frame `f` at the nominal rate.
     #[must_use]
     pub fn frame_time(&self, f: usize) -> f32 {
-        (f as f32 / self.frame_rate).min(self.duration)
+        (f as f32 * self.frame_period).min(self.duration)
     }
 
     /// Samples the pose at `t` seconds (clamped) into `out`, which must hold one transform per

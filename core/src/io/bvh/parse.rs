@@ -378,7 +378,7 @@ fn build_clip(
         };
         tracks.push(JointTrack { joint: j, translation, rotation, scale: None });
     }
-    Clip::new(name, 1.0 / frame_time, tracks, skeleton.len()).map_err(|e| e.to_string())
+    Clip::with_frame_period(name, frame_time, tracks, skeleton.len()).map_err(|e| e.to_string())
 }
 
 fn parse_vec3<'a>(mut toks: impl Iterator<Item = &'a str>, line: usize, what: &str) -> Result<Vec3, BvhError> {

@@ -7,8 +7,12 @@ use glam::Vec3;
 use super::parse::euler_degrees;
 use crate::{math::Transform, motion::Clip, skeleton::Skeleton};
 
-/// Channel order written for rotations (Z, X, Y: the most common BVH order).
-const ROT_ORDER: [u8; 3] = [2, 0, 1];
+/// Rotation channel orders to choose from, the most common BVH order first.
+const ORDERS: [[u8; 3]; 6] = [[2, 0, 1], [2, 1, 0], [0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0]];
+
+fn order_name(order: [u8; 3]) -> String {
+    order.iter().map(|a| format!("{}rotation", ["X", "Y", "Z"][*a as usize])).collect::<Vec<_>>().join(" ")
+}
 
 /// Writes `skeleton` and (optionally) `clip` as BVH text.
 ///
@@ -27,22 +31,23 @@ pub fn write(skeleton: &Skeleton, clip: Option<&Clip>, frame_rate: Option<f32>) 
             }
         }
     }
-    // Accumulated uniform scale of each joint's parent chain (world scale applied to its offset).
     let rest = skeleton.rest_local();
+    let period = frame_rate.map(|r| 1.0 / r).or(clip.map(Clip::frame_period)).unwrap_or(1.0 / 30.0);
+    let frames = clip.map_or(1, |c| ((c.duration() / period).round() as usize) + 1);
+    let orders = choose_orders(skeleton, clip, period, frames);
+    // Accumulated uniform scale of each joint's parent chain (world scale applied to its offset).
     let parent_scale = parent_scales(skeleton, rest);
     let mut out = String::with_capacity(64 * n);
     out.push_str("HIERARCHY\n");
-    write_joint(skeleton, 0, 0, &moving, &parent_scale, &mut out);
+    write_joint(skeleton, 0, 0, &moving, &orders, &parent_scale, &mut out);
     out.push_str("MOTION\n");
-    let rate = frame_rate.or(clip.map(Clip::frame_rate)).unwrap_or(30.0);
-    let frames = clip.map_or(1, |c| ((c.duration() * rate).round() as usize) + 1);
     let _ = writeln!(out, "Frames: {frames}");
-    let _ = writeln!(out, "Frame Time: {}", 1.0 / rate);
+    let _ = writeln!(out, "Frame Time: {period}");
     let mut pose = rest.to_vec();
     let mut scales = parent_scale.clone();
     for f in 0..frames {
         if let Some(c) = clip {
-            c.sample(skeleton, (f as f32 / rate).min(c.duration()), &mut pose);
+            c.sample(skeleton, (f as f32 * period).min(c.duration()), &mut pose);
             scales = parent_scales(skeleton, &pose);
         }
         let mut first = true;
@@ -53,7 +58,7 @@ pub fn write(skeleton: &Skeleton, clip: Option<&Clip>, frame_rate: Option<f32>) 
                     push_num(&mut out, v, &mut first);
                 }
             }
-            for v in euler_degrees(t.rotation, ROT_ORDER) {
+            for v in euler_degrees(t.rotation, orders[j]) {
                 push_num(&mut out, v, &mut first);
             }
         }
@@ -97,7 +102,46 @@ fn push_num(out: &mut String, v: f32, first: &mut bool) {
     let _ = write!(out, "{v}");
 }
 
-fn write_joint(skeleton: &Skeleton, j: usize, depth: usize, moving: &[bool], parent_scale: &[f32], out: &mut String) {
+/// Per joint, the Euler order that stays farthest from gimbal lock (middle angle near ±90°)
+/// over the clip, so angles written and read back reproduce the rotation precisely.
+fn choose_orders(skeleton: &Skeleton, clip: Option<&Clip>, period: f32, frames: usize) -> Vec<[u8; 3]> {
+    let n = skeleton.len();
+    let Some(c) = clip else { return vec![ORDERS[0]; n] };
+    let mut worst = vec![[0.0f32; 6]; n];
+    let mut pose = skeleton.rest_local().to_vec();
+    for f in 0..frames {
+        c.sample(skeleton, (f as f32 * period).min(c.duration()), &mut pose);
+        for (j, w) in worst.iter_mut().enumerate() {
+            for (k, order) in ORDERS.iter().enumerate() {
+                let mid = euler_degrees(pose[j].rotation, *order)[1].abs();
+                w[k] = w[k].max(mid);
+            }
+        }
+    }
+    worst
+        .iter()
+        .map(|w| {
+            // Keep the common order unless it comes within 30° of the lock and another is better.
+            let mut best = 0;
+            for k in 1..6 {
+                if w[0] > 60.0 && w[k] < w[best] {
+                    best = k;
+                }
+            }
+            ORDERS[best]
+        })
+        .collect()
+}
+
+fn write_joint(
+    skeleton: &Skeleton,
+    j: usize,
+    depth: usize,
+    moving: &[bool],
+    orders: &[[u8; 3]],
+    parent_scale: &[f32],
+    out: &mut String,
+) {
     let ind = "\t".repeat(depth);
     let kw = if j == 0 { "ROOT" } else { "JOINT" };
     let _ = writeln!(out, "{ind}{kw} {}", skeleton.name(j));
@@ -105,14 +149,14 @@ fn write_joint(skeleton: &Skeleton, j: usize, depth: usize, moving: &[bool], par
     let off = skeleton.rest_local()[j].translation * parent_scale[j];
     let _ = writeln!(out, "{ind}\tOFFSET {} {} {}", clean(off.x), clean(off.y), clean(off.z));
     if moving[j] {
-        let _ = writeln!(out, "{ind}\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation");
+        let _ = writeln!(out, "{ind}\tCHANNELS 6 Xposition Yposition Zposition {}", order_name(orders[j]));
     } else {
-        let _ = writeln!(out, "{ind}\tCHANNELS 3 Zrotation Xrotation Yrotation");
+        let _ = writeln!(out, "{ind}\tCHANNELS 3 {}", order_name(orders[j]));
     }
     let mut has_child = false;
     for c in skeleton.children(j) {
         has_child = true;
-        write_joint(skeleton, c, depth + 1, moving, parent_scale, out);
+        write_joint(skeleton, c, depth + 1, moving, orders, parent_scale, out);
     }
     if !has_child {
         let own = mean_scale(skeleton.rest_local()[j].scale) * parent_scale[j];

@@ -229,8 +229,10 @@ fn import_inner(
             .iter()
             .map(|(&n, ibm)| ((*m * ibm.inverse()).w_axis - world[n].w_axis).truncate().length())
             .collect();
+        // A low percentile: the right M matches the joints the node pose did not move exactly,
+        // however many others (arms in an A-pose over a T-pose bind) it moved.
         d.sort_by(f32::total_cmp);
-        d.get(d.len() / 2).copied().unwrap_or(0.0)
+        d.get(d.len() / 5).copied().unwrap_or(0.0)
     };
     let mesh_space = m_candidates
         .iter()
