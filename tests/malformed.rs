@@ -1,1 +1,161 @@
+//! Acceptance (issue 1): malformed inputs give exit code 2 and a message that names the file
+//! and the problem, through the real CLI code path, and never panic.
 
+use std::path::{Path, PathBuf};
+
+use retarget_app::cli;
+
+/// Runs `retarget inspect FILE` in-process; returns (exit code, stdout, stderr).
+fn inspect(path: &Path) -> (i32, String, String) {
+    let args = vec!["retarget".into(), "inspect".into(), path.as_os_str().to_owned()];
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    let code = match cli::parse(args, &mut out, &mut err) {
+        Ok(c) => cli::run(c.command.as_ref().expect("subcommand"), &mut out, &mut err),
+        Err(code) => code,
+    };
+    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
+}
+
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).expect("write test file");
+    p
+}
+
+/// Asserts exit code 2 and a stderr naming the file and containing every `needle`.
+fn rejects(path: &Path, needles: &[&str]) {
+    let (code, out, err) = inspect(path);
+    assert_eq!(code, cli::EXIT_INPUT, "exit code for {}: stdout {out} stderr {err}", path.display());
+    assert!(out.is_empty(), "nothing on stdout on failure: {out}");
+    assert!(err.contains(&path.display().to_string()), "message names the file: {err}");
+    for n in needles {
+        assert!(err.contains(n), "message for {} should contain {n:?}: {err}", path.display());
+    }
+}
+
+const BVH: &str = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  JOINT Spine\n  {\n    OFFSET 0 10 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 10 0\n    }\n  }\n}\nMOTION\nFrames: 3\nFrame Time: 0.0333333\n0 90 0 0 0 0 1 2 3\n0 90 1 0 0 0 1 2 3\n0 90 2 0 0 0 1 2 3\n";
+
+#[test]
+fn good_bvh_is_accepted() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let p = write(d.path(), "good.bvh", BVH.as_bytes());
+    let (code, out, err) = inspect(&p);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("Joints:    2"), "{out}");
+}
+
+#[test]
+fn truncated_bvh() {
+    let d = tempfile::tempdir().expect("tempdir");
+    // Cut after a whole frame, and in the middle of a frame.
+    let last_line = BVH.trim_end().rfind('\n').expect("lines") + 1;
+    rejects(&write(d.path(), "truncated.bvh", BVH[..last_line].as_bytes()), &["ends after 2 of the 3 frames"]);
+    rejects(&write(d.path(), "cut.bvh", BVH[..last_line + 7].as_bytes()), &["line 21", "frame 3 has 3 numbers, expected 9"]);
+    let header_only = &BVH[..BVH.find("  JOINT").expect("joint")];
+    rejects(&write(d.path(), "cut_in_hierarchy.bvh", header_only.as_bytes()), &["ends inside the HIERARCHY"]);
+}
+
+#[test]
+fn wrong_channel_counts() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let bad_decl = BVH.replace("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 4 Zrotation Xrotation Yrotation");
+    rejects(&write(d.path(), "channels.bvh", bad_decl.as_bytes()), &["line 9", "CHANNELS says 4 channels but lists 3"]);
+    let short_row = BVH.replace("0 90 1 0 0 0 1 2 3", "0 90 1 0 0 0 1 2");
+    rejects(&write(d.path(), "short_row.bvh", short_row.as_bytes()), &["line 20", "frame 2 has 8 numbers, expected 9"]);
+    let long_row = BVH.replace("0 90 1 0 0 0 1 2 3", "0 90 1 0 0 0 1 2 3 4");
+    rejects(&write(d.path(), "long_row.bvh", long_row.as_bytes()), &["line 20", "more than the 9 numbers"]);
+}
+
+#[test]
+fn nan_values() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let nan_motion = BVH.replace("0 90 2 0 0 0 1 2 3", "0 90 2 0 nan 0 1 2 3");
+    rejects(&write(d.path(), "nan.bvh", nan_motion.as_bytes()), &["line 21", "not finite"]);
+    let nan_offset = BVH.replace("OFFSET 0 10 0\n    CHANNELS", "OFFSET 0 NaN 0\n    CHANNELS");
+    rejects(&write(d.path(), "nan_offset.bvh", nan_offset.as_bytes()), &["line 8", "OFFSET value NaN is not finite"]);
+    let inf = gltf_doc(r#"[{"name":"a","children":[1],"translation":[0,1e39,0]},{"name":"b"}]"#, "");
+    rejects(&write(d.path(), "inf.gltf", inf.as_bytes()), &["nodes[0]"]);
+}
+
+/// A minimal glTF with the given nodes and optional skins, scene with node 0.
+fn gltf_doc(nodes: &str, skins: &str) -> String {
+    let skins = if skins.is_empty() { String::new() } else { format!(r#","skins":{skins}"#) };
+    format!(r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":{nodes}{skins}}}"#)
+}
+
+#[test]
+fn gltf_node_cycle() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let doc = gltf_doc(r#"[{"name":"root","children":[1]},{"name":"a","children":[2]},{"name":"b","children":[1]}]"#, "");
+    rejects(&write(d.path(), "cycle.gltf", doc.as_bytes()), &["cycle"]);
+    let self_loop = gltf_doc(r#"[{"name":"root","children":[0]}]"#, "");
+    rejects(&write(d.path(), "self.gltf", self_loop.as_bytes()), &["nodes[0]"]);
+}
+
+#[test]
+fn gltf_skin_joint_outside_node_list() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let doc = gltf_doc(r#"[{"name":"root","children":[1]},{"name":"a"}]"#, r#"[{"joints":[0,1,7]}]"#);
+    rejects(&write(d.path(), "skin.gltf", doc.as_bytes()), &["skins[0].joints[2]", "index that does not exist"]);
+}
+
+#[test]
+fn empty_file() {
+    let d = tempfile::tempdir().expect("tempdir");
+    for name in ["empty.bvh", "empty.glb", "empty.gltf"] {
+        rejects(&write(d.path(), name, b""), &["empty"]);
+    }
+}
+
+#[test]
+fn png_renamed_glb() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x01\0\0\0\x01\x08\x06\0\0\0\x1f\x15\xc4\x89";
+    rejects(&write(d.path(), "picture.glb", png), &["looks like a PNG", "89 50 4E 47"]);
+}
+
+#[test]
+fn truncated_and_garbage_binaries() {
+    let d = tempfile::tempdir().expect("tempdir");
+    // A GLB header that promises more than the file holds.
+    let mut glb = b"glTF".to_vec();
+    glb.extend_from_slice(&2u32.to_le_bytes());
+    glb.extend_from_slice(&1000u32.to_le_bytes());
+    glb.extend_from_slice(&[0u8; 10]);
+    rejects(&write(d.path(), "short.glb", &glb), &["GLB"]);
+    // Deterministic pseudo-random bytes.
+    let mut x: u32 = 12345;
+    let noise: Vec<u8> = (0..4096)
+        .map(|_| {
+            x = x.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            (x >> 16) as u8
+        })
+        .collect();
+    rejects(&write(d.path(), "noise.bvh", &noise), &["not a BVH"]);
+    // A buffer view that points past its buffer.
+    let doc = r#"{"asset":{"version":"2.0"},"nodes":[{"name":"a"}],"buffers":[{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="}],"bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":64}]}"#;
+    rejects(&write(d.path(), "view.gltf", doc.as_bytes()), &["bufferViews[0]", "outside its buffer"]);
+}
+
+#[test]
+fn corpus_files_cut_short_are_rejected_without_panic() {
+    let Some(c) = retarget_tests::corpus("corpus_files_cut_short_are_rejected_without_panic") else { return };
+    let d = tempfile::tempdir().expect("tempdir");
+    for f in ["bvh/cmu_daz_friendly_02_02_walk.bvh", "models/mixamo-xbot__Xbot.glb", "models/vrm0-godette__Godette_vrm_v4.vrm"] {
+        let bytes = std::fs::read(c.join(f)).expect("corpus file");
+        let name = Path::new(f).file_name().and_then(|n| n.to_str()).expect("name");
+        for frac in [0.9, 0.5, 0.1] {
+            let cut = &bytes[..(bytes.len() as f64 * frac) as usize];
+            let (code, _, err) = inspect(&write(d.path(), name, cut));
+            assert_eq!(code, cli::EXIT_INPUT, "{f} cut to {frac}: {err}");
+            assert!(err.contains(name), "{err}");
+        }
+    }
+}
+
+#[test]
+fn missing_file_is_an_input_error() {
+    let (code, _, err) = inspect(Path::new("/nonexistent/dir/nothing.bvh"));
+    assert_eq!(code, cli::EXIT_INPUT);
+    assert!(err.contains("/nonexistent/dir/nothing.bvh") && err.contains("cannot read"), "{err}");
+}
