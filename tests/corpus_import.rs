@@ -61,7 +61,8 @@ fn vrm_humanoid_tables_are_exposed() {
         let table = im.humanoid.as_ref().unwrap_or_else(|| panic!("{}: no humanoid table", f.display()));
         let l = labels(&f);
         // The file's own table (copied into the labels, except where the labels say otherwise).
-        let file_table = l.get("fileHumanoid").and_then(Value::as_object).or_else(|| l.get("map").and_then(Value::as_object));
+        let file_table =
+            l.get("fileHumanoid").and_then(Value::as_object).or_else(|| l.get("map").and_then(Value::as_object));
         let Some(expected) = file_table else { continue };
         let mut agree = 0;
         for (bone, joint) in expected {
@@ -71,7 +72,13 @@ fn vrm_humanoid_tables_are_exposed() {
             }
         }
         let share = agree as f32 / expected.len().max(1) as f32;
-        println!("{}: {} table, {} bones, {:.0}% agree with the labels", f.display(), table.source, table.bones.len(), share * 100.0);
+        println!(
+            "{}: {} table, {} bones, {:.0}% agree with the labels",
+            f.display(),
+            table.source,
+            table.bones.len(),
+            share * 100.0
+        );
         assert!(share >= 0.9, "{}: only {agree}/{} bones agree", f.display(), expected.len());
     }
 }
@@ -98,7 +105,13 @@ fn rest_pose_matches_bind_pose_labels() {
             // The node transforms hold another pose: the bind pose must have been used.
             assert_eq!(im.rest.source, RestSource::InverseBindMatrices, "{}", f.display());
         }
-        println!("{}: {} ({:?}), source {:?}", f.display(), rp.kind.label(), rp.arm_angle_below_horizontal, im.rest.source);
+        println!(
+            "{}: {} ({:?}), source {:?}",
+            f.display(),
+            rp.kind.label(),
+            rp.arm_angle_below_horizontal,
+            im.rest.source
+        );
         checked += 1;
     }
     assert!(checked >= 8, "expected at least 8 labelled bind poses, found {checked}");

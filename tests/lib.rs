@@ -23,7 +23,8 @@ pub fn corpus(test: &str) -> Option<PathBuf> {
     let Some(v) = std::env::var_os("RETARGET_CORPUS") else {
         // Written to the real stderr (not the captured test output) so a run shows the skip.
         use std::io::Write as _;
-        let _ = writeln!(std::io::stderr(), "skipped {test}: RETARGET_CORPUS is not set (CI sets it to ../shared/corpus)");
+        let _ =
+            writeln!(std::io::stderr(), "skipped {test}: RETARGET_CORPUS is not set (CI sets it to ../shared/corpus)");
         return None;
     };
     let p = PathBuf::from(v);
@@ -35,10 +36,11 @@ pub fn corpus(test: &str) -> Option<PathBuf> {
 /// Files in `dir` whose extension (lower case) is one of `exts`, sorted.
 #[must_use]
 pub fn files_with(dir: &Path, exts: &[&str]) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map(|rd| rd.filter_map(Result::ok).map(|e| e.path()).collect())
-        .unwrap_or_default();
-    v.retain(|p| p.extension().and_then(|e| e.to_str()).is_some_and(|e| exts.contains(&e.to_ascii_lowercase().as_str())));
+    let mut v: Vec<PathBuf> =
+        std::fs::read_dir(dir).map(|rd| rd.filter_map(Result::ok).map(|e| e.path()).collect()).unwrap_or_default();
+    v.retain(|p| {
+        p.extension().and_then(|e| e.to_str()).is_some_and(|e| exts.contains(&e.to_ascii_lowercase().as_str()))
+    });
     v.sort();
     v
 }
@@ -89,8 +91,7 @@ pub fn labelled_names(l: &Value) -> Vec<String> {
 /// When the file does not load.
 #[must_use]
 pub fn load(path: &Path) -> Imported {
-    retarget_app::load::load_path(path, &retarget_app::load::LoadOptions::default())
-        .unwrap_or_else(|e| panic!("{e}"))
+    retarget_app::load::load_path(path, &retarget_app::load::LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Result of running the Khronos glTF validator.

@@ -49,8 +49,11 @@ fn truncated_bvh() {
     let d = tempfile::tempdir().expect("tempdir");
     // Cut after a whole frame, and in the middle of a frame.
     let last_line = BVH.trim_end().rfind('\n').expect("lines") + 1;
-    rejects(&write(d.path(), "truncated.bvh", BVH[..last_line].as_bytes()), &["ends after 2 of the 3 frames"]);
-    rejects(&write(d.path(), "cut.bvh", BVH[..last_line + 7].as_bytes()), &["line 21", "frame 3 has 3 numbers, expected 9"]);
+    rejects(&write(d.path(), "truncated.bvh", &BVH.as_bytes()[..last_line]), &["ends after 2 of the 3 frames"]);
+    rejects(
+        &write(d.path(), "cut.bvh", &BVH.as_bytes()[..last_line + 7]),
+        &["line 21", "frame 3 has 3 numbers, expected 9"],
+    );
     let header_only = &BVH[..BVH.find("  JOINT").expect("joint")];
     rejects(&write(d.path(), "cut_in_hierarchy.bvh", header_only.as_bytes()), &["ends inside the HIERARCHY"]);
 }
@@ -86,7 +89,8 @@ fn gltf_doc(nodes: &str, skins: &str) -> String {
 #[test]
 fn gltf_node_cycle() {
     let d = tempfile::tempdir().expect("tempdir");
-    let doc = gltf_doc(r#"[{"name":"root","children":[1]},{"name":"a","children":[2]},{"name":"b","children":[1]}]"#, "");
+    let doc =
+        gltf_doc(r#"[{"name":"root","children":[1]},{"name":"a","children":[2]},{"name":"b","children":[1]}]"#, "");
     rejects(&write(d.path(), "cycle.gltf", doc.as_bytes()), &["cycle"]);
     let self_loop = gltf_doc(r#"[{"name":"root","children":[0]}]"#, "");
     rejects(&write(d.path(), "self.gltf", self_loop.as_bytes()), &["nodes[0]"]);
@@ -141,7 +145,11 @@ fn truncated_and_garbage_binaries() {
 fn corpus_files_cut_short_are_rejected_without_panic() {
     let Some(c) = retarget_tests::corpus("corpus_files_cut_short_are_rejected_without_panic") else { return };
     let d = tempfile::tempdir().expect("tempdir");
-    for f in ["bvh/cmu_daz_friendly_02_02_walk.bvh", "models/mixamo-xbot__Xbot.glb", "models/vrm0-godette__Godette_vrm_v4.vrm"] {
+    for f in [
+        "bvh/cmu_daz_friendly_02_02_walk.bvh",
+        "models/mixamo-xbot__Xbot.glb",
+        "models/vrm0-godette__Godette_vrm_v4.vrm",
+    ] {
         let bytes = std::fs::read(c.join(f)).expect("corpus file");
         let name = Path::new(f).file_name().and_then(|n| n.to_str()).expect("name");
         for frac in [0.9, 0.5, 0.1] {

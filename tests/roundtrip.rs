@@ -70,7 +70,10 @@ fn check_glb(original: &io::Imported, glb: &[u8], name: &str, clip: &Clip) {
     match validate_gltf(&path) {
         Validation::Report(errors, report) => {
             assert_eq!(errors, 0, "{name}: validator errors: {report}");
-            println!("{name}: gltf-validator: 0 errors, {} warnings", report.pointer("/issues/numWarnings").unwrap_or(&serde_json::Value::Null));
+            println!(
+                "{name}: gltf-validator: 0 errors, {} warnings",
+                report.pointer("/issues/numWarnings").unwrap_or(&serde_json::Value::Null)
+            );
         }
         Validation::Unavailable(why) => println!("{name}: validation skipped: {why}"),
     }
@@ -92,7 +95,12 @@ fn check_glb(original: &io::Imported, glb: &[u8], name: &str, clip: &Clip) {
 #[test]
 fn glb_export_validates_and_reimports() {
     let Some(c) = corpus("glb_export_validates_and_reimports") else { return };
-    for file in ["models/mixamo-xbot__Xbot.glb", "models/threejs-soldier__Soldier.glb", "models/godot-xr-hand__LeftHandHumanoid.gltf", "models/vrm1-minimal__VRMC_vrm_expressions_isBinary_Overridden.vrm"] {
+    for file in [
+        "models/mixamo-xbot__Xbot.glb",
+        "models/threejs-soldier__Soldier.glb",
+        "models/godot-xr-hand__LeftHandHumanoid.gltf",
+        "models/vrm1-minimal__VRMC_vrm_expressions_isBinary_Overridden.vrm",
+    ] {
         let im = load(&c.join(file));
         let clip = test_clip(&im);
         let glb = io::gltf::export_glb(&im, &[&clip]).expect("export");

@@ -208,7 +208,14 @@ pub fn inspect_text(path: &std::path::Path, im: &Imported) -> String {
         f.height,
         f.height * f.metres_per_unit
     );
-    let _ = writeln!(o, "Up:        {} ({})   Forward: {} ({})", f.up.label(), prov(f.up_source), f.forward.label(), prov(f.forward_source));
+    let _ = writeln!(
+        o,
+        "Up:        {} ({})   Forward: {} ({})",
+        f.up.label(),
+        prov(f.up_source),
+        f.forward.label(),
+        prov(f.forward_source)
+    );
     let rp = rest_pose_of(im);
     let angle = rp.arm_angle_below_horizontal.map_or(String::new(), |a| format!(", arms {a:.1}° below horizontal"));
     let src = match im.rest.source {
@@ -245,9 +252,10 @@ pub fn inspect_text(path: &std::path::Path, im: &Imported) -> String {
         }
     }
     let _ = writeln!(o, "Joint tree:");
-    for j in 0..s.len() {
-        let ch = im.bvh_channels.as_ref().and_then(|c| c.get(j)).map_or(String::new(), |c| format!("  [{} ch]", c.len()));
-        let _ = writeln!(o, "  {}{}{ch}", "  ".repeat(depths[j]), s.name(j));
+    for (j, depth) in depths.iter().enumerate() {
+        let ch =
+            im.bvh_channels.as_ref().and_then(|c| c.get(j)).map_or(String::new(), |c| format!("  [{} ch]", c.len()));
+        let _ = writeln!(o, "  {}{}{ch}", "  ".repeat(*depth), s.name(j));
     }
     if im.warnings.is_empty() {
         let _ = writeln!(o, "Warnings:  none");

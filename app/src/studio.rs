@@ -143,7 +143,11 @@ impl StudioApp {
             }
             if let Some(d) = &self.session.document {
                 ui.separator();
-                ui.label(d.path.file_name().map_or_else(|| d.path.display().to_string(), |n| n.to_string_lossy().into_owned()));
+                ui.label(
+                    d.path
+                        .file_name()
+                        .map_or_else(|| d.path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+                );
                 if !d.imported.clips.is_empty() {
                     let label = if self.session.playing { "⏸ Pause" } else { "▶ Play" };
                     if ui.button(label).clicked() {
@@ -260,7 +264,13 @@ impl StudioApp {
         }
         if let Some(j) = self.session.selected {
             let p = to_screen(self.model[j].w_axis.truncate());
-            painter.text(p + egui::vec2(8.0, -8.0), egui::Align2::LEFT_BOTTOM, skel.name(j), egui::FontId::proportional(14.0), Color32::WHITE);
+            painter.text(
+                p + egui::vec2(8.0, -8.0),
+                egui::Align2::LEFT_BOTTOM,
+                skel.name(j),
+                egui::FontId::proportional(14.0),
+                Color32::WHITE,
+            );
         }
         painter.text(
             rect.left_top() + egui::vec2(10.0, 10.0),
@@ -300,7 +310,13 @@ impl StudioApp {
     }
 }
 
-fn joint_tree_ui(ui: &mut egui::Ui, skel: &retarget_core::Skeleton, j: usize, selected: Option<usize>, cmds: &mut Vec<Command>) {
+fn joint_tree_ui(
+    ui: &mut egui::Ui,
+    skel: &retarget_core::Skeleton,
+    j: usize,
+    selected: Option<usize>,
+    cmds: &mut Vec<Command>,
+) {
     let children: Vec<usize> = skel.children(j).collect();
     if children.is_empty() {
         ui.horizontal(|ui| {
@@ -351,7 +367,10 @@ impl eframe::App for StudioApp {
                 ui.label("Ready");
             }
         });
-        egui::Panel::left("skeleton_panel").default_size(300.0).resizable(true).show(ui, |ui| self.side_panel(ui, &mut cmds));
+        egui::Panel::left("skeleton_panel")
+            .default_size(300.0)
+            .resizable(true)
+            .show(ui, |ui| self.side_panel(ui, &mut cmds));
         egui::CentralPanel::default().show(ui, |ui| self.viewport(ui, &mut cmds));
         for c in cmds {
             self.session.apply(c);

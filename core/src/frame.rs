@@ -218,7 +218,7 @@ fn axis_slot(a: Axis) -> usize {
 }
 
 fn slot_axis(i: usize) -> Axis {
-    Axis::from_index(i / 2, i % 2 == 0)
+    Axis::from_index(i / 2, i.is_multiple_of(2))
 }
 
 /// Detects (up, forward, height, quality) for one pose. Quality is how cleanly the upper body and

@@ -21,29 +21,18 @@ impl Default for Transform {
 
 impl Transform {
     /// No translation, rotation or scale.
-    pub const IDENTITY: Self = Self {
-        translation: Vec3::ZERO,
-        rotation: Quat::IDENTITY,
-        scale: Vec3::ONE,
-    };
+    pub const IDENTITY: Self = Self { translation: Vec3::ZERO, rotation: Quat::IDENTITY, scale: Vec3::ONE };
 
     /// A pure translation.
     #[must_use]
     pub fn from_translation(translation: Vec3) -> Self {
-        Self {
-            translation,
-            ..Self::IDENTITY
-        }
+        Self { translation, ..Self::IDENTITY }
     }
 
     /// Translation and rotation, unit scale.
     #[must_use]
     pub fn from_translation_rotation(translation: Vec3, rotation: Quat) -> Self {
-        Self {
-            translation,
-            rotation,
-            scale: Vec3::ONE,
-        }
+        Self { translation, rotation, scale: Vec3::ONE }
     }
 
     /// The matrix `T * R * S`.
@@ -56,11 +45,7 @@ impl Transform {
     #[must_use]
     pub fn from_mat4(m: &Mat4) -> Self {
         let (scale, rotation, translation) = m.to_scale_rotation_translation();
-        Self {
-            translation,
-            rotation: rotation.normalize(),
-            scale,
-        }
+        Self { translation, rotation: rotation.normalize(), scale }
     }
 
     /// True when every component is finite.

@@ -85,7 +85,8 @@ pub fn classify_positions(skeleton: &Skeleton, p: &[Vec3], up: Vec3) -> RestPose
         // Children whose subtree reaches far sideways.
         let mut arms: Vec<(usize, Vec3)> = Vec::new();
         for ch in skeleton.children(c) {
-            let far = (ch..end[ch]).max_by(|&a, &b| horiz(p[a] - p[c]).length().total_cmp(&horiz(p[b] - p[c]).length()));
+            let far =
+                (ch..end[ch]).max_by(|&a, &b| horiz(p[a] - p[c]).length().total_cmp(&horiz(p[b] - p[c]).length()));
             let Some(far) = far else { continue };
             let lat = horiz(p[far] - p[c]);
             if (p[far] - p[c]).length() > 0.2 * h && lat.length() > 0.05 * h {

@@ -156,12 +156,7 @@ impl<T: Animatable> Track<T> {
             Interpolation::Linear => T::lerp(self.values[k0], self.values[k1], u),
             Interpolation::CubicSpline => {
                 let (u2, u3) = (u * u, u * u * u);
-                let h = [
-                    2.0 * u3 - 3.0 * u2 + 1.0,
-                    dt * (u3 - 2.0 * u2 + u),
-                    -2.0 * u3 + 3.0 * u2,
-                    dt * (u3 - u2),
-                ];
+                let h = [2.0 * u3 - 3.0 * u2 + 1.0, dt * (u3 - 2.0 * u2 + u), -2.0 * u3 + 3.0 * u2, dt * (u3 - u2)];
                 let p0 = self.values[k0 * 3 + 1];
                 let m0 = self.values[k0 * 3 + 2];
                 let p1 = self.values[k1 * 3 + 1];
@@ -197,12 +192,8 @@ mod tests {
 
     #[test]
     fn slerp_rotation() {
-        let q = Track::new(
-            vec![0.0, 1.0],
-            vec![Quat::IDENTITY, Quat::from_rotation_y(1.0)],
-            Interpolation::Linear,
-        )
-        .unwrap();
+        let q = Track::new(vec![0.0, 1.0], vec![Quat::IDENTITY, Quat::from_rotation_y(1.0)], Interpolation::Linear)
+            .unwrap();
         assert!(crate::math::quat_angle(q.sample(0.5), Quat::from_rotation_y(0.5)) < 1e-4);
     }
 

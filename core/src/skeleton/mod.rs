@@ -94,11 +94,7 @@ impl Skeleton {
             if let Some(p) = j.parent
                 && p >= n
             {
-                return Err(SkeletonError::ParentOutOfRange {
-                    joint: j.name.clone(),
-                    parent: p,
-                    count: n,
-                });
+                return Err(SkeletonError::ParentOutOfRange { joint: j.name.clone(), parent: p, count: n });
             }
             if !j.rest.is_finite() || j.end_site.is_some_and(|e| !e.is_finite()) {
                 return Err(SkeletonError::NonFinite(j.name.clone()));
@@ -132,9 +128,7 @@ impl Skeleton {
             0 => return Err(SkeletonError::Cycle(raw.joints[0].name.clone())),
             1 => {}
             _ => {
-                return Err(SkeletonError::SeveralRoots(
-                    roots.iter().map(|&r| raw.joints[r].name.clone()).collect(),
-                ));
+                return Err(SkeletonError::SeveralRoots(roots.iter().map(|&r| raw.joints[r].name.clone()).collect()));
             }
         }
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];

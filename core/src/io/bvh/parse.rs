@@ -200,7 +200,10 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
                         };
                         let joint = &mut raw.joints[*j];
                         if joint.end_site.is_some() {
-                            warnings.push(format!("line {l}: joint {:?} has several End Sites; the first is kept", joint.name));
+                            warnings.push(format!(
+                                "line {l}: joint {:?} has several End Sites; the first is kept",
+                                joint.name
+                            ));
                         } else {
                             joint.end_site = Some(v);
                         }
@@ -243,7 +246,13 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
                 break;
             }
             other => {
-                return err(l, format!("expected ROOT, JOINT, End Site, OFFSET, CHANNELS, '{{', '}}' or MOTION, found {:?}", truncate(other)));
+                return err(
+                    l,
+                    format!(
+                        "expected ROOT, JOINT, End Site, OFFSET, CHANNELS, '{{', '}}' or MOTION, found {:?}",
+                        truncate(other)
+                    ),
+                );
             }
         }
     }
@@ -258,14 +267,18 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
     let channels = ordered_channels;
 
     // MOTION header.
-    let (l, line) = lines.next_nonempty().ok_or(BvhError { line: lines.line, message: "the file ends after MOTION (expected Frames:)".into() })?;
+    let (l, line) = lines
+        .next_nonempty()
+        .ok_or(BvhError { line: lines.line, message: "the file ends after MOTION (expected Frames:)".into() })?;
     let frames = header_value(line, "frames", l)?;
     let frames: usize = match frames.parse::<usize>() {
         Ok(f) if f <= MAX_FRAMES => f,
         Ok(f) => return err(l, format!("Frames: {f} is more than the {MAX_FRAMES} supported")),
         Err(_) => return err(l, format!("Frames: {:?} is not a whole number", truncate(frames))),
     };
-    let (l, line) = lines.next_nonempty().ok_or(BvhError { line: lines.line, message: "the file ends after Frames: (expected Frame Time:)".into() })?;
+    let (l, line) = lines
+        .next_nonempty()
+        .ok_or(BvhError { line: lines.line, message: "the file ends after Frames: (expected Frame Time:)".into() })?;
     let ft = header_value(line, "frame time", l)?;
     let frame_time: f32 = match ft.parse::<f32>() {
         Ok(v) if v.is_finite() && v > 0.0 => v,
@@ -290,7 +303,10 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
                 return err(l, format!("frame {}: value {tok} is not finite", read_frames + 1));
             }
             if data.len() - before == stride {
-                return err(l, format!("frame {} has more than the {stride} numbers the channels need", read_frames + 1));
+                return err(
+                    l,
+                    format!("frame {} has more than the {stride} numbers the channels need", read_frames + 1),
+                );
             }
             data.push(v);
         }
@@ -310,7 +326,10 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
     let clip = if frames == 0 {
         None
     } else {
-        Some(build_clip(&skeleton, &channels, &data, frames, frame_time, clip_name).map_err(|m| BvhError { line: 0, message: m })?)
+        Some(
+            build_clip(&skeleton, &channels, &data, frames, frame_time, clip_name)
+                .map_err(|m| BvhError { line: 0, message: m })?,
+        )
     };
     Ok(BvhFile { skeleton, channels, frame_time, clip, warnings })
 }

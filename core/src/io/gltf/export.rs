@@ -69,7 +69,8 @@ pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, Expor
                 }
             }
             let views = obj.entry("bufferViews").or_insert_with(|| json!([]));
-            let views = views.as_array_mut().ok_or_else(|| ExportError::Document("bufferViews is not a list".into()))?;
+            let views =
+                views.as_array_mut().ok_or_else(|| ExportError::Document("bufferViews is not a list".into()))?;
             let first_new = views.len();
             views.extend(new_views);
             if let Some(images) = obj.get_mut("images").and_then(Value::as_array_mut) {
@@ -229,13 +230,13 @@ fn push_accessor(
 }
 
 fn align4(v: &mut Vec<u8>) {
-    while v.len() % 4 != 0 {
+    while !v.len().is_multiple_of(4) {
         v.push(0);
     }
 }
 
 fn glb(mut json: Vec<u8>, bin: Vec<u8>) -> Result<Vec<u8>, ExportError> {
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };

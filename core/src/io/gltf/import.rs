@@ -165,7 +165,11 @@ fn import_inner(
             let names: Vec<String> = roots.iter().map(|&r| node_name(&nodes[r])).collect();
             return Err(ImportError::gltf(
                 "skins",
-                format!("the joints form {} separate trees ({}) with no common parent node", roots.len(), names.join(", ")),
+                format!(
+                    "the joints form {} separate trees ({}) with no common parent node",
+                    roots.len(),
+                    names.join(", ")
+                ),
             ));
         };
         is_joint[lca] = true;
@@ -234,11 +238,8 @@ fn import_inner(
         d.sort_by(f32::total_cmp);
         d.get(d.len() / 5).copied().unwrap_or(0.0)
     };
-    let mesh_space = m_candidates
-        .iter()
-        .copied()
-        .min_by(|a, b| mismatch(a).total_cmp(&mismatch(b)))
-        .unwrap_or(Mat4::IDENTITY);
+    let mesh_space =
+        m_candidates.iter().copied().min_by(|a, b| mismatch(a).total_cmp(&mismatch(b))).unwrap_or(Mat4::IDENTITY);
     let bind_world: HashMap<usize, Mat4> = ibm_of.iter().map(|(&n, ibm)| (n, mesh_space * ibm.inverse())).collect();
 
     // Raw skeleton in node order of joint_nodes.
@@ -265,7 +266,8 @@ fn import_inner(
         *count += 1;
         if *count > 1 {
             let new = format!("{name}#{count}");
-            warnings.push(format!("nodes[{n}]: joint name {name:?} is used more than once; this one is called {new:?}"));
+            warnings
+                .push(format!("nodes[{n}]: joint name {name:?} is used more than once; this one is called {new:?}"));
             name = new;
         }
         raw.joints.push(RawJoint::new(name, jp.map(|p| node_to_raw[&p]), Transform::from_mat4(&(pre * local[n]))));
@@ -409,8 +411,12 @@ fn import_inner(
         );
         match read_animation(&anim, &buffers, &node_to_joint, &joint_pre, &skeleton, &aname, &mut warnings) {
             Ok(Some(c)) => clips.push(c),
-            Ok(None) => warnings.push(format!("animations[{}] ({aname:?}) animates no joint and is left out", anim.index())),
-            Err(m) => warnings.push(format!("animations[{}] ({aname:?}): {m}; the animation is left out", anim.index())),
+            Ok(None) => {
+                warnings.push(format!("animations[{}] ({aname:?}) animates no joint and is left out", anim.index()))
+            }
+            Err(m) => {
+                warnings.push(format!("animations[{}] ({aname:?}): {m}; the animation is left out", anim.index()))
+            }
         }
     }
 
@@ -488,7 +494,12 @@ fn check_accessor(a: &gltf::Accessor) -> Result<(), ImportError> {
             if need.is_none_or(|need| need > view.length()) {
                 return Err(ImportError::gltf(
                     &place,
-                    format!("{} elements of {size} bytes do not fit in bufferViews[{}] ({} bytes)", a.count(), view.index(), view.length()),
+                    format!(
+                        "{} elements of {size} bytes do not fit in bufferViews[{}] ({} bytes)",
+                        a.count(),
+                        view.index(),
+                        view.length()
+                    ),
                 ));
             }
         }
@@ -500,11 +511,22 @@ fn check_accessor(a: &gltf::Accessor) -> Result<(), ImportError> {
             gltf::accessor::sparse::IndexType::U16 => 2,
             gltf::accessor::sparse::IndexType::U32 => 4,
         };
-        let ok_i = sp.count().checked_mul(isz).and_then(|x| x.checked_add(idx.offset())).is_some_and(|e| e <= idx.view().length());
+        let ok_i = sp
+            .count()
+            .checked_mul(isz)
+            .and_then(|x| x.checked_add(idx.offset()))
+            .is_some_and(|e| e <= idx.view().length());
         let vals = sp.values();
-        let ok_v = sp.count().checked_mul(size).and_then(|x| x.checked_add(vals.offset())).is_some_and(|e| e <= vals.view().length());
+        let ok_v = sp
+            .count()
+            .checked_mul(size)
+            .and_then(|x| x.checked_add(vals.offset()))
+            .is_some_and(|e| e <= vals.view().length());
         if !ok_i || !ok_v || sp.count() > a.count() {
-            return Err(ImportError::gltf(format!("{place}.sparse"), "sparse indices or values do not fit in their buffer views"));
+            return Err(ImportError::gltf(
+                format!("{place}.sparse"),
+                "sparse indices or values do not fit in their buffer views",
+            ));
         }
     }
     Ok(())
@@ -715,7 +737,8 @@ fn read_animation(
         };
         let pre = Transform::from_mat4(&joint_pre[j]);
         let pre_is_identity = joint_pre[j].abs_diff_eq(Mat4::IDENTITY, 1e-7);
-        let entry = per_joint.entry(j).or_insert(JointTrack { joint: j, translation: None, rotation: None, scale: None });
+        let entry =
+            per_joint.entry(j).or_insert(JointTrack { joint: j, translation: None, rotation: None, scale: None });
         let place = format!("channels[{}]", ch.index());
         match reader.read_outputs() {
             Some(ReadOutputs::Translations(it)) => {
@@ -748,7 +771,8 @@ fn read_animation(
                 }
             }
             Some(ReadOutputs::Scales(it)) => {
-                let v: Vec<Vec3> = it.map(|s| if pre_is_identity { Vec3::from(s) } else { pre.scale * Vec3::from(s) }).collect();
+                let v: Vec<Vec3> =
+                    it.map(|s| if pre_is_identity { Vec3::from(s) } else { pre.scale * Vec3::from(s) }).collect();
                 match Track::new(times, v, interp) {
                     Ok(t) => entry.scale = Some(t),
                     Err(e) => warnings.push(format!("animation {name:?} {place}: {e}; channel ignored")),
@@ -771,5 +795,10 @@ fn read_animation(
 /// Rounds an estimated frame rate to a common one when within 2 %.
 fn snap_rate(r: f32) -> f32 {
     const COMMON: [f32; 11] = [12.0, 15.0, 24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 90.0, 120.0, 240.0];
-    COMMON.iter().copied().find(|c| (r - c).abs() / c < 0.02).unwrap_or((r * 100.0).round() / 100.0).clamp(1.0, 10_000.0)
+    COMMON
+        .iter()
+        .copied()
+        .find(|c| (r - c).abs() / c < 0.02)
+        .unwrap_or((r * 100.0).round() / 100.0)
+        .clamp(1.0, 10_000.0)
 }

@@ -4,8 +4,8 @@ mod export;
 mod import;
 mod vrm;
 
-use glam::Mat4;
 use crate::skeleton::JointIndex;
+use glam::Mat4;
 
 pub use export::{ExportError, export_glb};
 pub use import::import;

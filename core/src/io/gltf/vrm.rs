@@ -61,7 +61,9 @@ pub(super) fn read(
     } else if let Some(v) = ext.and_then(|e| e.get("VRM")) {
         if let Some(list) = v.pointer("/humanoid/humanBones").and_then(Value::as_array) {
             for b in list {
-                if let (Some(bone), Some(n)) = (b.get("bone").and_then(Value::as_str), b.get("node").and_then(Value::as_u64)) {
+                if let (Some(bone), Some(n)) =
+                    (b.get("bone").and_then(Value::as_str), b.get("node").and_then(Value::as_u64))
+                {
                     entries.push((vrm0_to_vrm1(bone), n));
                 }
             }
@@ -84,7 +86,9 @@ pub(super) fn read(
     for (bone, node) in entries {
         match usize::try_from(node).ok().and_then(|n| node_to_joint.get(&n)) {
             Some(&j) => bones.push((bone, skeleton.name(j).to_string())),
-            None => warnings.push(format!("{source} humanoid bone {bone:?} refers to nodes[{node}], which is not a joint")),
+            None => {
+                warnings.push(format!("{source} humanoid bone {bone:?} refers to nodes[{node}], which is not a joint"))
+            }
         }
     }
     (fmt, Some(HumanoidTable { source: source.to_string(), bones }))
