@@ -149,7 +149,7 @@ impl StudioApp {
                         .map_or_else(|| d.path.display().to_string(), |n| n.to_string_lossy().into_owned()),
                 );
                 if !d.imported.clips.is_empty() {
-                    let label = if self.session.playing { "⏸ Pause" } else { "▶ Play" };
+                    let label = if self.session.playing { "Pause" } else { "Play" };
                     if ui.button(label).clicked() {
                         cmds.push(Command::SetPlaying(!self.session.playing));
                     }

@@ -1,1 +1,70 @@
-fn main() {}
+//! Parsing a ~50 MB BVH (issue 1: "well under a second").
+//!
+//! The file is generated here: a 55-joint Mixamo-like hierarchy (6 channels on the root, 3 on
+//! every other joint) with smooth motion, repeated until it reaches 50 MB.
+
+use std::fmt::Write as _;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+
+fn big_bvh(target_bytes: usize) -> String {
+    let joints = 55;
+    let mut s = String::from(
+        "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 90 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n",
+    );
+    for j in 1..joints {
+        let _ = write!(
+            s,
+            "{}JOINT J{j}\n{}{{\n{}OFFSET 0 5.5 1.25\n{}CHANNELS 3 Zrotation Xrotation Yrotation\n",
+            "\t".repeat(j),
+            "\t".repeat(j),
+            "\t".repeat(j + 1),
+            "\t".repeat(j + 1)
+        );
+    }
+    let _ = write!(
+        s,
+        "{}End Site\n{}{{\n{}OFFSET 0 5 0\n{}}}\n",
+        "\t".repeat(joints),
+        "\t".repeat(joints),
+        "\t".repeat(joints + 1),
+        "\t".repeat(joints)
+    );
+    for j in (0..joints).rev() {
+        let _ = writeln!(s, "{}}}", "\t".repeat(j));
+    }
+    let header_len = s.len();
+    let mut body = String::with_capacity(target_bytes);
+    let mut frames = 0usize;
+    while header_len + body.len() < target_bytes {
+        let t = frames as f32 / 120.0;
+        let _ = write!(body, "{:.4} {:.4} {:.4}", t * 100.0, 90.0 + (t * 6.0).sin(), 0.5 * (t * 3.0).cos());
+        for j in 0..joints {
+            let a = (t * 2.0 + j as f32 * 0.1).sin() * 30.0;
+            let _ = write!(body, " {:.4} {:.4} {:.4}", a, -a * 0.5, a * 0.25);
+        }
+        body.push('\n');
+        frames += 1;
+    }
+    let _ = write!(s, "MOTION\nFrames: {frames}\nFrame Time: 0.0083333\n");
+    s.push_str(&body);
+    s
+}
+
+fn bench(c: &mut Criterion) {
+    let text = big_bvh(50 * 1024 * 1024);
+    let mut g = c.benchmark_group("bvh");
+    g.sample_size(10);
+    g.throughput(Throughput::Bytes(text.len() as u64));
+    g.bench_function("parse_50MB", |b| {
+        b.iter(|| {
+            let f = retarget_core::io::bvh::parse(text.as_bytes(), "big").expect("parses");
+            assert!(f.clip.is_some());
+            f
+        });
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -246,6 +246,10 @@ fn detect_one(p: &[Vec3], parents: &[Option<usize>]) -> (Axis, Axis, f32, f32) {
     while children[branch].len() == 1 {
         branch = children[branch][0];
     }
+    if children[branch].is_empty() {
+        // A single chain: no branching joint, measure from the root.
+        branch = 0;
+    }
     // Which child subtree of the branch every joint belongs to (parents precede children).
     let mut owner = vec![usize::MAX; n];
     for &c in &children[branch] {

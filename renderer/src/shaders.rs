@@ -1,0 +1,7 @@
+//! WGSL sources, embedded from the workspace `shaders/` folder.
+
+/// Thick world-space lines (bones, trajectories), one instanced quad per segment.
+pub const LINES: &str = include_str!("../../shaders/lines.wgsl");
+
+/// Every embedded shader with its file name (used by the naga validation test).
+pub const ALL: &[(&str, &str)] = &[("lines.wgsl", LINES)];
