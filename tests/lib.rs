@@ -132,3 +132,65 @@ pub fn positions_at(im: &Imported, clip: &retarget_core::Clip, t: f32) -> Vec<gl
     retarget_core::pose::local_to_model(s, &local, &mut m);
     m.iter().map(|x| x.w_axis.truncate()).collect()
 }
+
+/// Canonical bones that acceptance counts as "core".
+pub const CORE_BONES: &[&str] = &[
+    "hips",
+    "neck",
+    "head",
+    "leftShoulder",
+    "leftUpperArm",
+    "leftLowerArm",
+    "leftHand",
+    "leftUpperLeg",
+    "leftLowerLeg",
+    "leftFoot",
+    "leftToes",
+    "rightShoulder",
+    "rightUpperArm",
+    "rightLowerArm",
+    "rightHand",
+    "rightUpperLeg",
+    "rightLowerLeg",
+    "rightFoot",
+    "rightToes",
+];
+
+/// Whether `predicted` (a joint name) is an accepted answer for `bone` under the labels
+/// (`map`, `alternatives`, `acceptAlso`; a bone absent from `map` may be left unmapped).
+#[must_use]
+pub fn accepted(l: &Value, bone: &str, predicted: Option<&str>) -> bool {
+    let expected = l.pointer(&format!("/map/{bone}")).and_then(Value::as_str);
+    let mut alts: Vec<Option<String>> = Vec::new();
+    for key in ["alternatives", "acceptAlso"] {
+        match l.get(key).and_then(|o| o.get(bone)) {
+            Some(Value::Array(a)) => alts.extend(a.iter().map(|v| v.as_str().map(str::to_string))),
+            Some(Value::String(s)) => alts.push(Some(s.clone())),
+            Some(Value::Null) => alts.push(None),
+            _ => {}
+        }
+    }
+    if expected.is_none() {
+        alts.push(None);
+    }
+    let pred = predicted.map(str::to_string);
+    expected.map(str::to_string) == pred || alts.contains(&pred)
+}
+
+/// The humanoid corpus files the mapping acceptance covers (BVH and glTF/VRM, not FBX).
+#[must_use]
+pub fn humanoid_files(c: &Path) -> Vec<PathBuf> {
+    let mut v = files_with(&c.join("bvh"), &["bvh"]);
+    v.extend(files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma"]));
+    v.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool) == Some(true));
+    v
+}
+
+/// The non-humanoid corpus files (BVH and glTF).
+#[must_use]
+pub fn non_humanoid_files(c: &Path) -> Vec<PathBuf> {
+    let mut v = files_with(&c.join("bvh"), &["bvh"]);
+    v.extend(files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma"]));
+    v.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool) == Some(false));
+    v
+}

@@ -4,7 +4,7 @@
 use std::{ffi::OsString, io::Write, path::PathBuf};
 
 use clap::{Args, Parser, Subcommand};
-use retarget_core::{Imported, io::MeshKind, rest_pose};
+use retarget_core::{Imported, io::MeshKind, mapping, rest_pose};
 use serde_json::json;
 
 use crate::load::{self, LoadError, LoadOptions};
@@ -15,6 +15,8 @@ pub const EXIT_OK: i32 = 0;
 pub const EXIT_OTHER: i32 = 1;
 /// Exit code: input cannot be read or is malformed.
 pub const EXIT_INPUT: i32 = 2;
+/// Exit code of `map`: the skeleton is not a humanoid (the report is still printed).
+pub const EXIT_NOT_HUMANOID: i32 = 3;
 
 /// Retarget Studio: automatic joint mapping and motion retargeting for humanoid characters.
 #[derive(Parser, Debug)]
@@ -35,6 +37,24 @@ pub struct Cli {
 pub enum Command {
     /// Print a file's joint tree, units, axes, rest pose, skins, meshes, clips and warnings.
     Inspect(InspectArgs),
+    /// Guess the joint map to the canonical humanoid, with confidence and runner-up per bone.
+    Map(MapArgs),
+}
+
+/// `retarget map`.
+#[derive(Args, Debug)]
+pub struct MapArgs {
+    /// The character or motion file.
+    pub file: PathBuf,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the map as a mapping file (`.map.json`).
+    #[arg(long, value_name = "OUT.map.json")]
+    pub save: Option<PathBuf>,
+    /// Unit and axis overrides.
+    #[command(flatten)]
+    pub frame: FrameArgs,
 }
 
 /// Unit and axis overrides shared by subcommands.
@@ -81,6 +101,7 @@ pub fn parse(args: Vec<OsString>, out: &mut dyn Write, err: &mut dyn Write) -> R
 pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     match command {
         Command::Inspect(a) => inspect(a, out, err),
+        Command::Map(a) => map(a, out, err),
     }
 }
 
@@ -107,6 +128,118 @@ fn inspect(a: &InspectArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             EXIT_OTHER
         }
     }
+}
+
+fn map(a: &MapArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    let imported = match load::load_path(&a.file, &a.frame.options()) {
+        Ok(i) => i,
+        Err(e) => return report_load_error(&e, err),
+    };
+    let report = mapping::auto_map_imported(&imported);
+    let r = if a.json {
+        let v = map_json(&a.file, &imported, &report);
+        serde_json::to_writer_pretty(&mut *out, &v).map_err(std::io::Error::other).and_then(|()| writeln!(out))
+    } else {
+        write!(out, "{}", map_text(&a.file, &imported, &report))
+    };
+    if let Err(e) = r {
+        let _ = writeln!(err, "error: cannot write the output: {e}");
+        return EXIT_OTHER;
+    }
+    if let Some(path) = &a.save {
+        let file = mapping::MapFile::new(&imported.skeleton, &mapping::JointMap::from_report(&report));
+        if let Err(e) = crate::save::write_atomic(path, file.to_json().as_bytes()) {
+            let _ = writeln!(err, "error: {}: cannot write the mapping file: {e}", path.display());
+            return EXIT_OTHER;
+        }
+    }
+    if report.humanoid { EXIT_OK } else { EXIT_NOT_HUMANOID }
+}
+
+/// `map --json` object (the contract other tools rely on).
+#[must_use]
+pub fn map_json(path: &std::path::Path, im: &Imported, r: &mapping::MappingReport) -> serde_json::Value {
+    let s = &im.skeleton;
+    let name = |j: Option<usize>| j.map(|j| s.name(j).to_string());
+    let mut map = serde_json::Map::new();
+    for g in &r.bones {
+        if let Some(j) = g.joint {
+            map.insert(mapping::HUMANOID[g.bone].name.to_string(), json!(s.name(j)));
+        }
+    }
+    let bones: Vec<serde_json::Value> = r
+        .bones
+        .iter()
+        .filter(|g| g.joint.is_some() || mapping::HUMANOID[g.bone].required)
+        .map(|g| {
+            json!({
+                "bone": mapping::HUMANOID[g.bone].name,
+                "joint": name(g.joint),
+                "confidence": (g.confidence * 1000.0).round() / 1000.0,
+                "runnerUp": name(g.runner_up),
+                "reason": g.reason,
+            })
+        })
+        .collect();
+    let mut warnings = r.warnings.clone();
+    if let Some(why) = &r.reason {
+        warnings.insert(0, format!("not a humanoid: {why}"));
+    }
+    json!({
+        "file": path.display().to_string(),
+        "humanoid": r.humanoid,
+        "map": map,
+        "bones": bones,
+        "ambiguous": r.ambiguous().iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>(),
+        "missingRequired": r.missing_required().iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>(),
+        "warnings": warnings,
+    })
+}
+
+/// `map` table: one row per bone, ambiguous rows marked.
+#[must_use]
+pub fn map_text(path: &std::path::Path, im: &Imported, r: &mapping::MappingReport) -> String {
+    use std::fmt::Write as _;
+    let s = &im.skeleton;
+    let mut o = String::new();
+    let _ = writeln!(o, "File:      {}", path.display());
+    match &r.reason {
+        Some(why) => {
+            let _ = writeln!(o, "Humanoid:  no — {why}");
+        }
+        None => {
+            let _ = writeln!(o, "Humanoid:  yes");
+        }
+    }
+    let _ = writeln!(o, "\n  {:<24} {:<32} {:>5}  {:<28} reason", "bone", "joint", "conf", "runner-up");
+    for g in &r.bones {
+        let def = &mapping::HUMANOID[g.bone];
+        if g.joint.is_none() && !def.required {
+            continue;
+        }
+        let flag = match g.joint {
+            None => "!",
+            Some(_) if g.confidence < mapping::AMBIGUOUS => "?",
+            _ => " ",
+        };
+        let _ = writeln!(
+            o,
+            "{flag} {:<24} {:<32} {:>5.2}  {:<28} {}",
+            def.name,
+            g.joint.map_or("-", |j| s.name(j)),
+            g.confidence,
+            g.runner_up.map_or("-", |j| s.name(j)),
+            g.reason
+        );
+    }
+    let amb = r.ambiguous();
+    let miss = r.missing_required();
+    let _ = writeln!(o, "\n? ambiguous ({}): {}", amb.len(), amb.iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(o, "! missing required ({}): {}", miss.len(), miss.iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>().join(", "));
+    for w in &r.warnings {
+        let _ = writeln!(o, "warning: {w}");
+    }
+    o
 }
 
 /// The rest pose classified with the file's up axis.

@@ -213,6 +213,17 @@ pub fn detect(poses: &[&[Vec3]], parents: &[Option<usize>]) -> CoordinateFrame {
     }
 }
 
+/// The up axis a single pose suggests and how much the pose looks like a standing body along it
+/// (0..1: upper body and legs separate cleanly). Used to pick a representative pose when the rest pose is meaningless.
+#[must_use]
+pub fn pose_quality(positions: &[Vec3], parents: &[Option<usize>]) -> (Axis, f32) {
+    if positions.is_empty() || positions.len() != parents.len() {
+        return (Axis::PosY, 0.0);
+    }
+    let (up, _, _, q) = detect_one(positions, parents);
+    (up, q)
+}
+
 fn axis_slot(a: Axis) -> usize {
     a.index() * 2 + usize::from(matches!(a, Axis::NegX | Axis::NegY | Axis::NegZ))
 }

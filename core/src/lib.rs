@@ -10,6 +10,7 @@
 
 pub mod frame;
 pub mod io;
+pub mod mapping;
 pub mod math;
 pub mod motion;
 pub mod pose;

@@ -258,7 +258,57 @@ pub fn detect_frame(skeleton: &Skeleton, clip: Option<&Clip>) -> CoordinateFrame
     frame::detect(&refs, &parents)
 }
 
+/// A pose in model space: joint and end-site positions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferencePose {
+    /// Joint positions.
+    pub positions: Vec<Vec3>,
+    /// End-site positions per joint, where the file has them.
+    pub tips: Vec<Option<Vec3>>,
+    /// Clip time of the pose (`None`: the rest pose).
+    pub time: Option<f32>,
+}
+
 impl Imported {
+    /// The pose that best shows the body: the rest pose, unless a frame of the first clip looks
+    /// much more like a standing body (files whose zero-rotation rest is built from rotated
+    /// local frames).
+    #[must_use]
+    pub fn reference_pose(&self) -> ReferencePose {
+        let s = &self.skeleton;
+        let mut local = s.rest_local().to_vec();
+        let mut model = vec![glam::Mat4::IDENTITY; s.len()];
+        let mut pose_at = |t: Option<f32>| -> ReferencePose {
+            match (t, self.clips.first()) {
+                (Some(t), Some(c)) => c.sample(s, t, &mut local),
+                _ => local.copy_from_slice(s.rest_local()),
+            }
+            crate::pose::local_to_model(s, &local, &mut model);
+            let positions = model.iter().map(|m| m.w_axis.truncate()).collect();
+            let tips = s.end_sites().iter().enumerate().map(|(j, e)| e.map(|e| model[j].transform_point3(e))).collect();
+            ReferencePose { positions, tips, time: t }
+        };
+        // A pose counts only if it stands along the file's up axis; the rest pose is preferred
+        // unless a frame is clearly better.
+        let score = |pose: &ReferencePose| {
+            let (up, q) = frame::pose_quality(&pose.positions, s.parents());
+            if up == self.frame.up { q } else { -1.0 + q * 0.1 }
+        };
+        let rest = pose_at(None);
+        let rest_q = score(&rest);
+        let Some(clip) = self.clips.first() else { return rest };
+        let mut best = (rest_q, rest);
+        for k in 0..5 {
+            let t = clip.duration() * k as f32 / 4.0;
+            let pose = pose_at(Some(t));
+            let q = score(&pose);
+            if q > best.0 + 0.15 {
+                best = (q, pose);
+            }
+        }
+        best.1
+    }
+
     /// Overrides the detected up axis (e.g. `--up z`).
     pub fn set_up(&mut self, up: frame::Axis) {
         self.frame.up = up;

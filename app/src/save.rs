@@ -1,0 +1,38 @@
+//! Crash-safe file writes: write a temporary file next to the target, flush it to disk, then
+//! rename it over the target, so a reader sees the old file or the new one, never half of one.
+
+use std::{io::Write as _, path::Path};
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replaces_the_file_and_leaves_no_temp() {
+        let d = tempfile::tempdir().expect("tempdir");
+        let p = d.path().join("a.map.json");
+        write_atomic(&p, b"one").expect("write");
+        write_atomic(&p, b"two").expect("write");
+        assert_eq!(std::fs::read(&p).expect("read"), b"two");
+        let names: Vec<_> = std::fs::read_dir(d.path()).expect("dir").filter_map(Result::ok).collect();
+        assert_eq!(names.len(), 1);
+        assert!(write_atomic(&d.path().join("missing/dir/x"), b"x").is_err());
+    }
+}

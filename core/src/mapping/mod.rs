@@ -1,0 +1,90 @@
+//! Joint mapping to the canonical humanoid: the profile table, name evidence, the automatic
+//! mapper and mapping files.
+
+mod auto;
+pub mod file;
+pub mod names;
+pub mod profile;
+
+pub use auto::{AMBIGUOUS, BoneGuess, MapInput, MappingReport, auto_map, auto_map_with};
+pub use file::{JointMap, MapFile, MapFileError};
+pub use profile::{Bone, BoneDef, Group, HUMANOID, Side, bone};
+
+/// Maps an imported file's skeleton in its [`crate::io::Imported::reference_pose`], with the
+/// detected up and forward axes. When the file has motion, a first pass finds the limbs and the
+/// facing is then measured over the motion (knees bend forward, elbows backward) for a second
+/// pass, so left and right do not hang on one pose.
+#[must_use]
+pub fn auto_map_imported(imported: &crate::io::Imported) -> MappingReport {
+    let pose = imported.reference_pose();
+    let mut input = MapInput {
+        positions: &pose.positions,
+        tips: &pose.tips,
+        up: imported.frame.up.vector(),
+        forward: Some(imported.frame.forward.vector()),
+        motion_forward: None,
+    };
+    let first = auto_map_with(&imported.skeleton, &input);
+    if !first.humanoid {
+        return first;
+    }
+    match motion_forward(imported, &first, input.up, pose.time) {
+        Some(f) => {
+            input.motion_forward = Some(f);
+            auto_map_with(&imported.skeleton, &input)
+        }
+        None => first,
+    }
+}
+
+/// Facing measured over the first clip from the mapped limbs: knees lie ahead of the hip-ankle
+/// line, elbows behind the shoulder-wrist line. Each frame's evidence is taken into the hips'
+/// frame and brought back into the reference pose (`ref_time`), so a character that turns
+/// during the clip still votes consistently. `None` when the motion does not bend them.
+fn motion_forward(
+    im: &crate::io::Imported,
+    r: &MappingReport,
+    up: glam::Vec3,
+    ref_time: Option<f32>,
+) -> Option<glam::Vec3> {
+    let clip = im.clips.first()?;
+    let s = &im.skeleton;
+    let j = |name: &str| bone(name).and_then(|b| r.joint(b));
+    let hips = j("hips")?;
+    let legs: Vec<[usize; 3]> = ["left", "right"]
+        .iter()
+        .filter_map(|side| Some([j(&format!("{side}UpperLeg"))?, j(&format!("{side}LowerLeg"))?, j(&format!("{side}Foot"))?]))
+        .collect();
+    let arms: Vec<[usize; 3]> = ["left", "right"]
+        .iter()
+        .filter_map(|side| Some([j(&format!("{side}UpperArm"))?, j(&format!("{side}LowerArm"))?, j(&format!("{side}Hand"))?]))
+        .collect();
+    let mut local = s.rest_local().to_vec();
+    let mut model = vec![glam::Mat4::IDENTITY; s.len()];
+    if let Some(t) = ref_time {
+        clip.sample(s, t, &mut local);
+    }
+    crate::pose::local_to_model(s, &local, &mut model);
+    let ref_hips = crate::math::Transform::from_mat4(&model[hips]).rotation;
+    let frames = clip.frame_count().clamp(1, 40);
+    let mut sum = glam::Vec3::ZERO;
+    let flat = |v: glam::Vec3| v - up * v.dot(up);
+    for k in 0..frames {
+        let t = if frames > 1 { clip.duration() * k as f32 / (frames - 1) as f32 } else { 0.0 };
+        clip.sample(s, t, &mut local);
+        crate::pose::local_to_model(s, &local, &mut model);
+        let p = |i: usize| model[i].w_axis.truncate();
+        let mut v = glam::Vec3::ZERO;
+        for [a, b, c] in &legs {
+            v += (p(*b) - (p(*a) + p(*c)) * 0.5) * 2.0;
+        }
+        for [a, b, c] in &arms {
+            v -= p(*b) - (p(*a) + p(*c)) * 0.5;
+        }
+        let hips_rot = crate::math::Transform::from_mat4(&model[hips]).rotation;
+        sum += flat(ref_hips * (hips_rot.inverse() * v));
+    }
+    let mean = sum / frames as f32;
+    if std::env::var_os("DBG_MAP").is_some() { eprintln!("motion forward {mean:?} h {}", im.frame.height); }
+    (mean.length() > 0.01 * im.frame.height.max(1e-6)).then_some(mean)
+}
