@@ -68,23 +68,37 @@ fn auto_map_matches_the_labels() {
                 }
             }
         }
-        let twist: Vec<&str> =
-            l.get("twist").and_then(Value::as_array).map(|a| a.iter().filter_map(Value::as_str).collect()).unwrap_or_default();
+        let twist: Vec<&str> = l
+            .get("twist")
+            .and_then(Value::as_array)
+            .map(|a| a.iter().filter_map(Value::as_str).collect())
+            .unwrap_or_default();
         for g in &r.bones {
             if let Some(j) = g.joint
                 && twist.contains(&im.skeleton.name(j))
             {
-                twist_failures.push(format!("{file}: twist/helper {} mapped to {}", im.skeleton.name(j), HUMANOID[g.bone].name));
+                twist_failures.push(format!(
+                    "{file}: twist/helper {} mapped to {}",
+                    im.skeleton.name(j),
+                    HUMANOID[g.bone].name
+                ));
             }
         }
-        table.push_str(&format!("{file:<58} {}\n", if misses.is_empty() { "ok".to_string() } else { misses.join("; ") }));
+        table.push_str(&format!(
+            "{file:<58} {}\n",
+            if misses.is_empty() { "ok".to_string() } else { misses.join("; ") }
+        ));
     }
     let core = core_ok as f32 / core_n as f32;
     let fingers = fing_ok as f32 / fing_n.max(1) as f32;
     let flagged = wrong_conf.iter().filter(|&&c| c < mapping::AMBIGUOUS).count();
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
     println!("{table}");
-    println!("core bones: {core_ok}/{core_n} = {:.1}%   fingers: {fing_ok}/{fing_n} = {:.1}%", core * 100.0, fingers * 100.0);
+    println!(
+        "core bones: {core_ok}/{core_n} = {:.1}%   fingers: {fing_ok}/{fing_n} = {:.1}%",
+        core * 100.0,
+        fingers * 100.0
+    );
     println!(
         "confidence: right guesses mean {:.2}, wrong guesses mean {:.2}; {flagged}/{} wrong core guesses flagged ambiguous",
         mean(&right_conf),
@@ -99,7 +113,11 @@ fn auto_map_matches_the_labels() {
     assert!(spine_failures.is_empty(), "spine chain: {spine_failures:?}");
     assert!(twist_failures.is_empty(), "twist joints mapped: {twist_failures:?}");
     if !wrong_conf.is_empty() {
-        assert!(flagged as f32 / wrong_conf.len() as f32 >= 0.8, "only {flagged}/{} wrong guesses flagged", wrong_conf.len());
+        assert!(
+            flagged as f32 / wrong_conf.len() as f32 >= 0.8,
+            "only {flagged}/{} wrong guesses flagged",
+            wrong_conf.len()
+        );
         assert!(mean(&wrong_conf) < mean(&right_conf));
     }
 }

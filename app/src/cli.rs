@@ -234,8 +234,18 @@ pub fn map_text(path: &std::path::Path, im: &Imported, r: &mapping::MappingRepor
     }
     let amb = r.ambiguous();
     let miss = r.missing_required();
-    let _ = writeln!(o, "\n? ambiguous ({}): {}", amb.len(), amb.iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>().join(", "));
-    let _ = writeln!(o, "! missing required ({}): {}", miss.len(), miss.iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        o,
+        "\n? ambiguous ({}): {}",
+        amb.len(),
+        amb.iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>().join(", ")
+    );
+    let _ = writeln!(
+        o,
+        "! missing required ({}): {}",
+        miss.len(),
+        miss.iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>().join(", ")
+    );
     for w in &r.warnings {
         let _ = writeln!(o, "warning: {w}");
     }

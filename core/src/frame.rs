@@ -293,26 +293,48 @@ fn detect_one(p: &[Vec3], parents: &[Option<usize>]) -> (Axis, Axis, f32, f32) {
     let mut axes = [0usize, 1, 2];
     axes.sort_by(|&a, &b| extent[a].total_cmp(&extent[b]));
     let (a, b) = (axes[1], axes[2]);
-    let up_i = if extent[b] > 1.35 * extent[a] || asym[b] >= asym[a] { b } else { a };
-    // Sign: the upper body (the largest subtree at the branch) reaches farthest toward the head,
-    // the other subtrees (legs) toward the feet. Farthest points are robust to arms hanging
-    // below the hips, where a centroid is not.
     let upper = children[branch].iter().copied().max_by_key(|&c| size[c]);
-    let mut far_upper = (0.0f32, 0.0f32);
-    let mut far_other = (0.0f32, 0.0f32);
+    // The legs: the other subtrees at the branching joint. From their far ends (the feet) to
+    // the branching joint (the hips) points up in nearly every pose (standing, walking, T, A).
+    let mut leg_far: Vec<(f32, Vec3)> = Vec::new();
+    for &c in &children[branch] {
+        if Some(c) != upper {
+            leg_far.push((0.0, origin));
+        }
+    }
+    let leg_slot = |c: usize| children[branch].iter().filter(|&&x| Some(x) != upper).position(|&x| x == c);
+    let mut far_upper = (0.0f32, Vec3::ZERO);
     for &j in &members {
         if j == branch {
             continue;
         }
         let d = p[j] - origin;
-        let slot = if Some(owner[j]) == upper { &mut far_upper } else { &mut far_other };
-        if d.length() > slot.0 {
-            *slot = (d.length(), d[up_i]);
+        if Some(owner[j]) == upper {
+            if d.length() > far_upper.0 {
+                far_upper = (d.length(), d);
+            }
+        } else if let Some(k) = leg_slot(owner[j])
+            && d.length() > leg_far[k].0
+        {
+            leg_far[k] = (d.length(), p[j]);
         }
     }
-    let sign = far_upper.1 - far_other.1;
+    let reach: f32 = leg_far.iter().map(|l| l.0).sum::<f32>() / leg_far.len().max(1) as f32;
+    let feet = leg_far.iter().map(|l| l.1).sum::<Vec3>() / leg_far.len().max(1) as f32;
+    let v = origin - feet;
+    let (up_i, sign, quality) = if !leg_far.is_empty() && reach > 0.0 && v.length() > 0.3 * reach {
+        let i = (0..3).max_by(|&x, &y| v[x].abs().total_cmp(&v[y].abs())).unwrap_or(1);
+        // Quality: legs long, parallel and along one axis; the upper body on the other side.
+        let along = v[i].abs() / v.length();
+        let upper_side = if far_upper.0 > 0.0 { (far_upper.1[i] * v[i].signum() / far_upper.0).max(0.0) } else { 0.0 };
+        (i, v[i], (v.length() / reach).min(1.0) * along * (0.5 + 0.5 * upper_side))
+    } else {
+        // No legs to go by: of the two larger extents, the less mirror-symmetric one.
+        let i = if asym[b] >= asym[a] || extent[b] > 1.35 * extent[a] { b } else { a };
+        let s = far_upper.1[i];
+        (i, s, 0.2 * (s.abs() / extent[i].max(1e-9)).min(1.0))
+    };
     let height = extent[up_i];
-    let quality = (sign.abs() / height.max(1e-9)).min(1.0);
     let up = Axis::from_index(up_i, sign >= 0.0);
     let upv = up.vector();
     let lowest = members.iter().map(|&j| p[j].dot(upv)).fold(f32::INFINITY, f32::min);

@@ -288,8 +288,9 @@ impl Imported {
             let tips = s.end_sites().iter().enumerate().map(|(j, e)| e.map(|e| model[j].transform_point3(e))).collect();
             ReferencePose { positions, tips, time: t }
         };
-        // A pose counts only if it stands along the file's up axis; the rest pose is preferred
-        // unless a frame is clearly better.
+        // The rest pose, unless it does not stand along the file's up axis or barely stands at
+        // all (zero-rotation rests built from rotated local frames); then the frame of the first
+        // clip that stands best.
         let score = |pose: &ReferencePose| {
             let (up, q) = frame::pose_quality(&pose.positions, s.parents());
             if up == self.frame.up { q } else { -1.0 + q * 0.1 }
@@ -297,12 +298,15 @@ impl Imported {
         let rest = pose_at(None);
         let rest_q = score(&rest);
         let Some(clip) = self.clips.first() else { return rest };
+        if rest_q >= 0.3 {
+            return rest;
+        }
         let mut best = (rest_q, rest);
         for k in 0..5 {
             let t = clip.duration() * k as f32 / 4.0;
             let pose = pose_at(Some(t));
             let q = score(&pose);
-            if q > best.0 + 0.15 {
+            if q > best.0 + 0.1 {
                 best = (q, pose);
             }
         }

@@ -382,7 +382,9 @@ impl<'a> Mapper<'a> {
     fn run(&mut self) {
         let n = self.s.len();
         if n < 8 {
-            self.not_humanoid(format!("only {n} joints: a humanoid needs at least hips, spine, head, two arms and two legs"));
+            self.not_humanoid(format!(
+                "only {n} joints: a humanoid needs at least hips, spine, head, two arms and two legs"
+            ));
             return;
         }
         let Some((hips, leg_a, leg_b, leg_q)) = self.find_legs() else {
@@ -426,7 +428,8 @@ impl<'a> Mapper<'a> {
             self.not_humanoid("the arms have no upper arm, elbow and wrist");
             return;
         };
-        let (legs_swapped, arms_swapped, side_conf) = self.sides([&pla, &plb], [&paa, &pab], [leg_a, leg_b], [arm_a, arm_b]);
+        let (legs_swapped, arms_swapped, side_conf) =
+            self.sides([&pla, &plb], [&paa, &pab], [leg_a, leg_b], [arm_a, arm_b]);
         let (left_leg, right_leg) = if legs_swapped { (plb, pla) } else { (pla, plb) };
         let (left_arm, right_arm) = if arms_swapped { (pab, paa) } else { (paa, pab) };
 
@@ -591,7 +594,13 @@ impl<'a> Mapper<'a> {
             && self.names[*only].says(Part::Neck)
             && !self.names[*only].says(Part::Head)
         {
-            self.set("neck", Some(*only), 0.8, None, "the only joint above the arms, named neck (no head joint)".into());
+            self.set(
+                "neck",
+                Some(*only),
+                0.8,
+                None,
+                "the only joint above the arms, named neck (no head joint)".into(),
+            );
             return (Some(*only), None);
         }
         // Head: a non-helper joint named head; else the last joint well below the top of the chain.
@@ -610,7 +619,11 @@ impl<'a> Mapper<'a> {
             (None, None) => (last_real.unwrap_or(chain[0]), 0.4, "the last joint of the neck chain"),
         };
         let head_idx = chain.iter().position(|&c| c == head).unwrap_or(0);
-        let runner = if head_idx + 1 < chain.len() { Some(chain[head_idx + 1]) } else { chain.get(head_idx.wrapping_sub(1)).copied() };
+        let runner = if head_idx + 1 < chain.len() {
+            Some(chain[head_idx + 1])
+        } else {
+            chain.get(head_idx.wrapping_sub(1)).copied()
+        };
         // Neck: the first joint above the chest when the head is not right there. When the arms
         // branch from the neck itself (Biped, some Biovision files), the chest joint is the neck.
         let mut neck = if head_idx > 0 { Some(chain[0]) } else { None };
@@ -618,7 +631,8 @@ impl<'a> Mapper<'a> {
         if neck.is_none() {
             let d = self.p[head].distance(self.p[chest]) / self.h;
             let named_neck = self.names[chest].says(Part::Neck);
-            if named_neck || (d < 0.07 && !self.names[chest].says(Part::Chest) && !self.names[chest].says(Part::Spine)) {
+            if named_neck || (d < 0.07 && !self.names[chest].says(Part::Chest) && !self.names[chest].says(Part::Spine))
+            {
                 neck = Some(chest);
                 neck_why = "the arms branch from it just below the head".into();
             }
@@ -687,7 +701,13 @@ impl<'a> Mapper<'a> {
     /// are overruled (with a warning) when they contradict the geometry.
     /// Returns (legs swapped, arms swapped, confidence factor); "not swapped" means chain a is
     /// the left one.
-    fn sides(&mut self, legs: [&Pick; 2], arms: [&Pick; 2], leg_roots: [usize; 2], arm_roots: [usize; 2]) -> (bool, bool, f32) {
+    fn sides(
+        &mut self,
+        legs: [&Pick; 2],
+        arms: [&Pick; 2],
+        leg_roots: [usize; 2],
+        arm_roots: [usize; 2],
+    ) -> (bool, bool, f32) {
         let mut toes = Vec3::ZERO;
         let mut bend = Vec3::ZERO;
         for leg in legs {
@@ -719,7 +739,8 @@ impl<'a> Mapper<'a> {
             (Vec3::ZERO, 0.0, "nothing")
         };
         let left_axis = self.up.cross(fwd).normalize_or_zero();
-        let lat_of = |a: usize, b: usize, me: &Self| me.horizontal(me.centroid(a) - me.centroid(b)).dot(left_axis) / me.h;
+        let lat_of =
+            |a: usize, b: usize, me: &Self| me.horizontal(me.centroid(a) - me.centroid(b)).dot(left_axis) / me.h;
         let geo_leg = lat_of(leg_roots[0], leg_roots[1], self);
         let geo_arm = lat_of(arm_roots[0], arm_roots[1], self);
         // Names: +1 when chain a is named left (or b right).
@@ -846,7 +867,13 @@ impl<'a> Mapper<'a> {
             if !end_marker && plausible {
                 let named = self.name_agrees(t, Part::Toes);
                 let conf = adjust(if is_leaf && self.tip[t].is_none() { 0.55 } else { 0.8 }, named) * side_conf;
-                self.set(&format!("{prefix}Toes"), Some(t), conf, path.get(fi + 2).copied(), format!("the joint after the ankle{}", suffix(named)));
+                self.set(
+                    &format!("{prefix}Toes"),
+                    Some(t),
+                    conf,
+                    path.get(fi + 2).copied(),
+                    format!("the joint after the ankle{}", suffix(named)),
+                );
             }
         }
     }
@@ -864,11 +891,12 @@ impl<'a> Mapper<'a> {
     /// Returns the hand.
     fn arm_pick(&self, root: usize) -> Option<Pick> {
         let path = self.main_path(root);
-        if std::env::var_os("DBG_MAP").is_some() { eprintln!("arm_pick {} path {:?}", self.s.name(root), path.iter().map(|&j| self.s.name(j)).collect::<Vec<_>>()); }
         let mut hyps: Vec<Hyp> = Vec::new();
         for iw in 2..path.len() {
             let w = path[iw];
-            let real_kids = self.children[w].iter().filter(|&&c| !self.helper(c)).count();
+            // Branches that carry something: non-helper children, or helpers with children of their own.
+            let real_kids =
+                self.children[w].iter().filter(|&&c| !self.helper(c) || !self.children[c].is_empty()).count();
             let last = iw + 1 == path.len();
             let before_leaf = iw + 2 == path.len() && self.children[path[iw + 1]].is_empty();
             let hand_bonus = if real_kids >= 3 {
@@ -926,6 +954,22 @@ impl<'a> Mapper<'a> {
             let conf = adjust(conf, named) * side_conf;
             self.set(&format!("{prefix}{role}"), Some(j), conf, runner, format!("{}{}", reasons[i], suffix(named)));
         }
+        // No wrist joint: the finger chains branch from the forearm itself (the chosen "wrist"
+        // is then only the start of one finger).
+        let (e, w) = (hyps[best].joints[1], hyps[best].joints[2]);
+        let branches =
+            |j: usize| self.children[j].iter().filter(|&&c| !self.helper(c) || !self.children[c].is_empty()).count();
+        let mut finger_root = w;
+        if branches(e) >= 3 && branches(w) < 2 {
+            self.set(
+                &format!("{prefix}Hand"),
+                None,
+                0.0,
+                Some(w),
+                "the fingers branch from the forearm: no wrist joint".into(),
+            );
+            finger_root = e;
+        }
         let u = hyps[best].joints[0];
         let iu = path.iter().position(|&x| x == u).unwrap_or(0);
         if iu > 0 {
@@ -940,7 +984,7 @@ impl<'a> Mapper<'a> {
                 format!("clavicle between the chest and the upper arm{}", suffix(named)),
             );
         }
-        Some(hyps[best].joints[2])
+        Some(finger_root)
     }
 
     /// Fingers: chains from the hand; the thumb is the chain set apart; the others ordered
@@ -953,7 +997,11 @@ impl<'a> Mapper<'a> {
             if self.helper(c) && self.children[c].is_empty() {
                 continue;
             }
-            let real: Vec<usize> = self.children[c].iter().copied().filter(|&g| !self.children[g].is_empty() || self.tip[g].is_some() || !self.helper(g)).collect();
+            let real: Vec<usize> = self.children[c]
+                .iter()
+                .copied()
+                .filter(|&g| !self.children[g].is_empty() || self.tip[g].is_some() || !self.helper(g))
+                .collect();
             if real.len() >= 2 && !self.names[c].says(Part::Thumb) {
                 for g in real {
                     chains.push(self.main_path(g));
@@ -968,7 +1016,13 @@ impl<'a> Mapper<'a> {
                 let Some(&last) = ch.last() else { break };
                 let prev = ch[ch.len() - 2];
                 let short = self.p[last].distance(self.p[prev]) < 0.002 * self.h;
-                if self.helper(last) && !self.names[last].parts.iter().any(|p| matches!(p, Part::Thumb | Part::Index | Part::Middle | Part::Ring | Part::Little)) || short {
+                if self.helper(last)
+                    && !self.names[last]
+                        .parts
+                        .iter()
+                        .any(|p| matches!(p, Part::Thumb | Part::Index | Part::Middle | Part::Ring | Part::Little))
+                    || short
+                {
                     ch.pop();
                 } else {
                     break;
@@ -985,6 +1039,15 @@ impl<'a> Mapper<'a> {
         chains.retain(|c| !c.is_empty());
         if chains.is_empty() {
             return;
+        }
+        // Metacarpals: chains whose first joints coincide (they all start at the wrist) begin
+        // with a metacarpal; the finger proper starts after it.
+        let starts: Vec<Vec3> = chains.iter().map(|c| self.p[c[0]]).collect();
+        for (i, ch) in chains.iter_mut().enumerate() {
+            let shared = starts.iter().enumerate().any(|(k, s)| k != i && s.distance(starts[i]) < 0.01 * self.h);
+            if shared && ch.len() >= 2 && self.p[ch[0]].distance(self.p[hand]) > 0.01 * self.h {
+                ch.remove(0);
+            }
         }
         // Where each finger lies: the mean of its joints (knuckles alone cluster when the chains
         // start with metacarpals at the wrist).
@@ -1004,7 +1067,9 @@ impl<'a> Mapper<'a> {
                     let dir_i = (self.p[*chains[i].last().unwrap_or(&chains[i][0])] - self.p[hand]).normalize_or_zero();
                     let dir_o: Vec3 = (0..chains.len())
                         .filter(|&k| k != i)
-                        .map(|k| (self.p[*chains[k].last().unwrap_or(&chains[k][0])] - self.p[hand]).normalize_or_zero())
+                        .map(|k| {
+                            (self.p[*chains[k].last().unwrap_or(&chains[k][0])] - self.p[hand]).normalize_or_zero()
+                        })
                         .sum::<Vec3>()
                         .normalize_or_zero();
                     knuckle(i).distance(mean) / self.h * 20.0 + (1.0 - dir_i.dot(dir_o))
@@ -1012,7 +1077,13 @@ impl<'a> Mapper<'a> {
                 iso(a).total_cmp(&iso(b))
             })
         });
-        let thumb_conf = if named_thumb.is_some() { 0.9 } else if chains.len() >= 4 { 0.7 } else { 0.45 };
+        let thumb_conf = if named_thumb.is_some() {
+            0.9
+        } else if chains.len() >= 4 {
+            0.7
+        } else {
+            0.45
+        };
         if let Some(t) = thumb {
             let ch = chains[t].clone();
             let roles = ["ThumbMetacarpal", "ThumbProximal", "ThumbDistal"];
@@ -1039,7 +1110,11 @@ impl<'a> Mapper<'a> {
             .iter()
             .map(|&k| {
                 chains[k].iter().take(2).find_map(|&j| {
-                    self.names[j].parts.iter().copied().find(|p| matches!(p, Part::Index | Part::Middle | Part::Ring | Part::Little))
+                    self.names[j]
+                        .parts
+                        .iter()
+                        .copied()
+                        .find(|p| matches!(p, Part::Index | Part::Middle | Part::Ring | Part::Little))
                 })
             })
             .collect();

@@ -145,8 +145,7 @@ impl MapFile {
 
     /// Resolves joint names on a skeleton. Errors list every unknown bone or missing joint.
     pub fn apply(&self, s: &Skeleton) -> Result<JointMap, MapFileError> {
-        let unknown: Vec<String> =
-            self.map.keys().chain(&self.locked).filter(|b| bone(b).is_none()).cloned().collect();
+        let unknown: Vec<String> = self.map.keys().chain(&self.locked).filter(|b| bone(b).is_none()).cloned().collect();
         if !unknown.is_empty() {
             return Err(MapFileError::UnknownBones(unknown));
         }
@@ -188,7 +187,9 @@ mod tests {
         let joints = names
             .iter()
             .enumerate()
-            .map(|(i, n)| RawJoint::new(*n, if i == 0 { None } else { Some(i - 1) }, Transform::from_translation(Vec3::Y)))
+            .map(|(i, n)| {
+                RawJoint::new(*n, if i == 0 { None } else { Some(i - 1) }, Transform::from_translation(Vec3::Y))
+            })
             .collect();
         Skeleton::from_raw(&RawSkeleton { joints }).unwrap().0
     }

@@ -53,11 +53,15 @@ fn motion_forward(
     let hips = j("hips")?;
     let legs: Vec<[usize; 3]> = ["left", "right"]
         .iter()
-        .filter_map(|side| Some([j(&format!("{side}UpperLeg"))?, j(&format!("{side}LowerLeg"))?, j(&format!("{side}Foot"))?]))
+        .filter_map(|side| {
+            Some([j(&format!("{side}UpperLeg"))?, j(&format!("{side}LowerLeg"))?, j(&format!("{side}Foot"))?])
+        })
         .collect();
     let arms: Vec<[usize; 3]> = ["left", "right"]
         .iter()
-        .filter_map(|side| Some([j(&format!("{side}UpperArm"))?, j(&format!("{side}LowerArm"))?, j(&format!("{side}Hand"))?]))
+        .filter_map(|side| {
+            Some([j(&format!("{side}UpperArm"))?, j(&format!("{side}LowerArm"))?, j(&format!("{side}Hand"))?])
+        })
         .collect();
     let mut local = s.rest_local().to_vec();
     let mut model = vec![glam::Mat4::IDENTITY; s.len()];
@@ -85,6 +89,5 @@ fn motion_forward(
         sum += flat(ref_hips * (hips_rot.inverse() * v));
     }
     let mean = sum / frames as f32;
-    if std::env::var_os("DBG_MAP").is_some() { eprintln!("motion forward {mean:?} h {}", im.frame.height); }
     (mean.length() > 0.01 * im.frame.height.max(1e-6)).then_some(mean)
 }

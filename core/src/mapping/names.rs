@@ -197,8 +197,8 @@ fn part_words(t: &str) -> Option<&'static [Part]> {
     use Part::*;
     Some(match t {
         "hips" | "hip" | "pelvis" | "pelv" | "cog" => &[Hips],
-        "spine" | "spn" | "torso" | "back" | "lowerback" | "ab" | "abdomen" | "abdomen2" | "waist" | "belly" | "stomach"
-        | "tummy" => &[Spine],
+        "spine" | "spn" | "torso" | "back" | "lowerback" | "ab" | "abdomen" | "abdomen2" | "waist" | "belly"
+        | "stomach" | "tummy" => &[Spine],
         "chest" | "thorax" | "upperback" | "breastbone" | "sternum" | "ribcage" | "ribs" => &[Chest],
         "neck" | "lowerneck" | "upperneck" | "nck" => &[Neck],
         "head" | "skull" | "skullbase" | "cranium" | "hed" => &[Head],
@@ -221,8 +221,10 @@ fn part_words(t: &str) -> Option<&'static [Part]> {
         "pinky" | "pinkie" | "little" | "small" | "pinky1" => &[Little],
         "twist" | "roll" | "tw" | "helper" | "ik" | "pole" | "polevector" | "target" | "ctrl" | "control" | "nub"
         | "end" | "top" | "tip" | "site" | "dummy" | "prop" | "weapon" | "null" | "socket" | "attach" | "rigmesh"
-        | "corrective" | "share" | "bend" | "buttock" | "breast" | "hair" | "ear" | "ears" | "tail" | "cloth" | "skirt"
-        | "coat" | "scarf" | "hat" | "cape" | "locator" | "effector" | "endsite" | "goal" | "aux" | "dyn" => &[Helper],
+        | "corrective" | "share" | "bend" | "buttock" | "breast" | "hair" | "ear" | "ears" | "tail" | "cloth"
+        | "skirt" | "coat" | "scarf" | "hat" | "cape" | "locator" | "effector" | "endsite" | "goal" | "aux" | "dyn" => {
+            &[Helper]
+        }
         _ => return None,
     })
 }
@@ -423,10 +425,11 @@ mod tests {
 
     #[test]
     fn finds_shared_prefixes() {
-        let names: Vec<String> = ["mixamorig:Hips", "mixamorig:Spine", "mixamorig:Head", "mixamorig:LeftArm", "LeftEye"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let names: Vec<String> =
+            ["mixamorig:Hips", "mixamorig:Spine", "mixamorig:Head", "mixamorig:LeftArm", "LeftEye"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
         assert_eq!(shared_prefix(&names), "mixamorig:");
         let none: Vec<String> = ["Hips", "Spine", "Head", "LeftArm"].iter().map(|s| s.to_string()).collect();
         assert_eq!(shared_prefix(&none), "");
