@@ -568,24 +568,45 @@ impl<'a> Mapper<'a> {
         if self.highest(top) <= up_of(self.p[chest], self.up) - self.floor {
             return None;
         }
-        // Follow the child that rises highest.
+        // Follow the single child upward; stop where the chain branches (the head, where eyes,
+        // jaw, face or hair start), where it turns down, or at its end.
         let mut chain = vec![top];
         let mut cur = top;
         loop {
-            let next = self.children[cur]
+            let kids: Vec<usize> = self.children[cur]
                 .iter()
                 .copied()
-                .filter(|&c| !self.helper(c) || self.children[c].len() > 0)
-                .max_by(|&x, &y| self.highest(x).total_cmp(&self.highest(y)));
-            match next {
-                Some(nx) if !self.names[nx].says(Part::Eye) => {
-                    chain.push(nx);
-                    cur = nx;
-                }
-                _ => break,
+                .filter(|&c| !self.helper(c) || !self.children[c].is_empty())
+                .collect();
+            if self.head_branches(cur) >= 2 || kids.is_empty() {
+                break;
             }
+            // The child that carries on (the longest), past short helper stubs.
+            let Some(nx) =
+                kids.iter().copied().max_by(|&a, &b| self.reach(a, self.p[cur]).total_cmp(&self.reach(b, self.p[cur])))
+            else {
+                break;
+            };
+            if up_of(self.p[nx] - self.p[cur], self.up) < -0.01 * self.h || self.names[nx].says(Part::Eye) {
+                break;
+            }
+            chain.push(nx);
+            cur = nx;
         }
         Some(chain)
+    }
+
+    /// Children of a neck-chain joint that start something (eyes, jaw, face, hair, the head):
+    /// helpers and stubs shorter than 2 % of the height do not count.
+    fn head_branches(&self, j: usize) -> usize {
+        let named_helpers = self.children[j].iter().filter(|&&c| self.helper(c) && self.children[c].is_empty()).count();
+        self.children[j]
+            .iter()
+            .filter(|&&c| {
+                (!self.helper(c) || !self.children[c].is_empty()) && self.reach(c, self.p[j]) >= 0.02 * self.h
+            })
+            .count()
+            + named_helpers.min(1) * usize::from(self.children[j].len() >= 3)
     }
 
     fn neck_and_head(&mut self, chest: usize, chain: &[usize]) -> (Option<usize>, Option<usize>) {
@@ -603,20 +624,29 @@ impl<'a> Mapper<'a> {
             );
             return (Some(*only), None);
         }
-        // Head: a non-helper joint named head; else the last joint well below the top of the chain.
-        let top = chain.iter().map(|&c| self.highest(c)).fold(f32::NEG_INFINITY, f32::max);
+        // Head by name: a non-helper joint named head.
         let named = chain.iter().copied().find(|&c| self.names[c].says(Part::Head) && !self.helper(c));
-        let geometric = chain
-            .iter()
-            .copied()
-            .filter(|&c| !self.helper(c))
-            .rfind(|&c| top - (up_of(self.p[c], self.up) - self.floor) >= 0.045 * self.h);
-        let last_real = chain.iter().copied().rfind(|&c| !self.helper(c)).or(chain.last().copied());
-        let (head, head_conf, why) = match (named, geometric) {
-            (Some(a), Some(b)) if a == b => (a, 0.95, "named head, and the top of the head lies above it"),
-            (Some(a), _) => (a, 0.8, "named head"),
-            (None, Some(b)) => (b, 0.7, "the highest joint with the top of the head above it"),
-            (None, None) => (last_real.unwrap_or(chain[0]), 0.4, "the last joint of the neck chain"),
+        // Head by structure: the chain was followed up to where it branches (eyes, jaw, face,
+        // hair); a chain that ends in a leaf ends either at the head (its End Site or nothing
+        // above it) or at a head-top marker a head's height above the real head.
+        let last = chain[chain.len() - 1];
+        let branches = self.head_branches(last);
+        let is_leaf = self.children[last].is_empty();
+        let tip = self.tip[last].map_or(0.0, |t| t.distance(self.p[last]));
+        let bone = self.s.parent(last).map_or(0.0, |p| self.p[last].distance(self.p[p]));
+        let (geometric, geo_conf, geo_why) = if branches >= 2 {
+            (last, 0.75, "where the eyes, jaw or face branch at the top of the neck chain")
+        } else if is_leaf && chain.len() >= 2 && tip < 0.03 * self.h && (bone > 0.105 * self.h || bone < 0.01 * self.h)
+        {
+            // A head-top marker a head's height above the head, or a zero-length end marker.
+            (chain[chain.len() - 2], 0.45, "below the end marker at the top of the neck chain")
+        } else {
+            (last, 0.45, "the end of the neck chain")
+        };
+        let (head, head_conf, why) = match named {
+            Some(a) if a == geometric => (a, 0.95, "named head, where the neck chain ends or branches"),
+            Some(a) => (a, 0.8, "named head"),
+            None => (geometric, geo_conf, geo_why),
         };
         let head_idx = chain.iter().position(|&c| c == head).unwrap_or(0);
         let runner = if head_idx + 1 < chain.len() {
@@ -640,7 +670,13 @@ impl<'a> Mapper<'a> {
         self.set("head", Some(head), head_conf, runner, why.into());
         if let Some(nk) = neck {
             let named = self.names[nk].says(Part::Neck);
-            let conf = if named { 0.9 } else { 0.65 };
+            let conf = if named {
+                0.9
+            } else if head_conf >= 0.7 {
+                0.65
+            } else {
+                0.45
+            };
             let runner = if head_idx > 1 { Some(chain[1]) } else { self.s.parent(nk) };
             self.set("neck", Some(nk), conf, runner, format!("{neck_why}{}", if named { "; name agrees" } else { "" }));
         }
@@ -809,7 +845,7 @@ impl<'a> Mapper<'a> {
                     if thigh < 0.05 * self.h || shin < 0.05 * self.h {
                         continue;
                     }
-                    let mut c = 2.0 * (thigh / shin).ln().abs();
+                    let mut c = 2.0 * (thigh / shin).ln().abs() + 0.4 * iu.saturating_sub(1) as f32;
                     c += 0.5 * ((thigh + shin) / (0.47 * self.h)).ln().abs();
                     if self.lateral_dist(u) < 0.025 * self.h {
                         c += 1.0;
@@ -902,7 +938,7 @@ impl<'a> Mapper<'a> {
             let hand_bonus = if real_kids >= 3 {
                 -0.6
             } else if real_kids == 2 {
-                -0.25
+                -0.4
             } else if last || before_leaf {
                 0.0
             } else {
@@ -916,7 +952,8 @@ impl<'a> Mapper<'a> {
                     if upper < 0.04 * self.h || fore < 0.04 * self.h {
                         continue;
                     }
-                    let mut c = hand_bonus + 2.0 * (upper / fore / 1.15).ln().abs();
+                    // A clavicle may precede the upper arm; more skipped joints are unlikely.
+                    let mut c = hand_bonus + 2.0 * (upper / fore / 1.15).ln().abs() + 0.4 * iu.saturating_sub(1) as f32;
                     c += 0.5 * ((upper + fore) / (0.33 * self.h)).ln().abs();
                     if self.lateral_dist(u) < 0.045 * self.h {
                         c += 1.0;
@@ -973,9 +1010,12 @@ impl<'a> Mapper<'a> {
         let u = hyps[best].joints[0];
         let iu = path.iter().position(|&x| x == u).unwrap_or(0);
         if iu > 0 {
-            let clav = path[..iu].iter().copied().find(|&x| !self.helper(x)).unwrap_or(path[0]);
+            let zero = |x: usize| self.s.parent(x).is_some_and(|p| self.p[x].distance(self.p[p]) < 0.003 * self.h);
+            let clav = path[..iu].iter().copied().find(|&x| !self.helper(x) && !zero(x)).unwrap_or(path[0]);
             let named = self.name_agrees(clav, Part::Shoulder);
-            let conf = adjust(0.8, named) * side_conf;
+            let candidates = path[..iu].iter().filter(|&&x| !self.helper(x) && !zero(x)).count();
+            let base = if candidates > 1 { 0.45 } else { 0.8 };
+            let conf = adjust(base, named) * side_conf;
             self.set(
                 &format!("{prefix}Shoulder"),
                 Some(clav),
