@@ -64,3 +64,94 @@ fn broken_input_exits_2_naming_the_file() {
     assert!(err.contains("bad.glb") && err.contains("PNG"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+fn corpus() -> Option<std::path::PathBuf> {
+    let Some(v) = std::env::var_os("RETARGET_CORPUS") else {
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "skipped: RETARGET_CORPUS is not set");
+        return None;
+    };
+    let p = std::path::PathBuf::from(v);
+    let p = if p.is_absolute() { p } else { std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(p) };
+    assert!(p.is_dir(), "RETARGET_CORPUS={} is not a folder", p.display());
+    Some(p)
+}
+
+/// Checks the `map --json` contract: keys, types, and that map and bones agree.
+fn check_map_contract(v: &serde_json::Value) {
+    for key in ["file", "humanoid", "map", "bones", "ambiguous", "missingRequired", "warnings"] {
+        assert!(v.get(key).is_some(), "missing key {key}: {v}");
+    }
+    assert!(v["file"].is_string() && v["humanoid"].is_boolean());
+    let map = v["map"].as_object().expect("map is an object");
+    for b in v["bones"].as_array().expect("bones is a list") {
+        let bone = b["bone"].as_str().expect("bone");
+        let c = b["confidence"].as_f64().expect("confidence");
+        assert!((0.0..=1.0).contains(&c));
+        assert!(b["reason"].is_string());
+        assert!(b["runnerUp"].is_string() || b["runnerUp"].is_null());
+        match b["joint"].as_str() {
+            Some(j) => assert_eq!(map.get(bone).and_then(|x| x.as_str()), Some(j)),
+            None => assert!(map.get(bone).is_none()),
+        }
+    }
+    for key in ["ambiguous", "missingRequired", "warnings"] {
+        assert!(v[key].as_array().expect("list").iter().all(serde_json::Value::is_string));
+    }
+}
+
+#[test]
+fn map_json_contract_on_bvh_glb_and_vrm() {
+    let Some(c) = corpus() else { return };
+    let cases = [
+        ("bvh/mixamo_prefix_freebvh.bvh", "mixamorig:LeftForeArm"),
+        ("models/mixamo-xbot__Xbot.glb", "mixamorig:LeftForeArm"),
+        ("models/vrm0-godette__Godette_vrm_v4.vrm", "lowerarm.l_Armature"),
+    ];
+    for (file, left_lower_arm) in cases {
+        let path = c.join(file);
+        let (code, out, err) = retarget(&["map", path.to_str().expect("path"), "--json"]);
+        assert_eq!(code, 0, "{file}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).expect("one JSON object");
+        check_map_contract(&v);
+        assert_eq!(v["humanoid"], true);
+        let got = v["map"]["leftLowerArm"].as_str();
+        assert!(got == Some(left_lower_arm), "{file}: leftLowerArm = {got:?}");
+        assert!(v["missingRequired"].as_array().is_some_and(Vec::is_empty), "{file}: {}", v["missingRequired"]);
+    }
+}
+
+#[test]
+fn map_exit_codes_and_saved_file() {
+    let Some(c) = corpus() else { return };
+    // Non-humanoids: exit 3, JSON still printed.
+    for file in [
+        "bvh/nonhuman_truebones_crab.bvh",
+        "bvh/nonhuman_vr_3point_godot.bvh",
+        "models/godot-xr-hand__LeftHandHumanoid.gltf",
+    ] {
+        let path = c.join(file);
+        let (code, out, _) = retarget(&["map", path.to_str().expect("path"), "--json"]);
+        assert_eq!(code, 3, "{file}");
+        let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+        check_map_contract(&v);
+        assert_eq!(v["humanoid"], false);
+    }
+    // Table output marks ambiguous rows; --save writes a mapping file that loads back.
+    let d = tempfile::tempdir().expect("tempdir");
+    let save = d.path().join("godette.map.json");
+    let path = c.join("models/vrm0-godette__Godette_vrm_v4.vrm");
+    let (code, out, err) = retarget(&["map", path.to_str().expect("path"), "--save", save.to_str().expect("path")]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("? leftLittleProximal"), "ambiguous rows are marked: {out}");
+    let text = std::fs::read_to_string(&save).expect("saved");
+    let file = retarget_core::mapping::MapFile::from_json(&text).expect("valid mapping file");
+    assert_eq!(file.version, 1);
+    assert_eq!(file.map.get("hips").map(String::as_str), Some("pelvis_Armature"), "{text}");
+    // Broken input: exit 2.
+    let bad = d.path().join("bad.bvh");
+    std::fs::write(&bad, "HIERARCHY\nROOT a\n{\n").expect("write");
+    let (code, _, err) = retarget(&["map", bad.to_str().expect("path")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.bvh"), "{err}");
+}

@@ -8,6 +8,7 @@
 //!       -> Clip::sample -> pose::local_to_model -> renderer / io::bvh::write / io::gltf::export_glb
 //! ```
 
+pub mod canonical;
 pub mod frame;
 pub mod io;
 pub mod mapping;

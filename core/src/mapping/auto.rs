@@ -445,7 +445,7 @@ impl<'a> Mapper<'a> {
 
         // Neck, head, spine chain.
         let (neck, head) = self.neck_and_head(chest, &head_chain);
-        self.spine_chain(hips, neck.or(head), neck.is_some());
+        self.spine_chain(hips, neck.or(head));
 
         // Limbs.
         let arm_conf = (0.5 + 0.5 * arm_q).min(1.0) * side_conf;
@@ -686,7 +686,7 @@ impl<'a> Mapper<'a> {
     /// Spine, chest and upper chest from the joints strictly between hips and `top` (the neck,
     /// or the head when there is no neck): 1 -> spine; 2 -> spine, chest; 3 -> spine, chest,
     /// upper chest; 4+ -> first, middle (upper of two), last.
-    fn spine_chain(&mut self, hips: usize, top: Option<usize>, _has_neck: bool) {
+    fn spine_chain(&mut self, hips: usize, top: Option<usize>) {
         let Some(top) = top else { return };
         let mut chain = Vec::new();
         let mut cur = self.s.parent(top);
@@ -1102,7 +1102,7 @@ impl<'a> Mapper<'a> {
             // The chain farthest from the others (roots and directions).
             (0..chains.len()).max_by(|&a, &b| {
                 let iso = |i: usize| -> f32 {
-                    let others: Vec<Vec3> = (0..chains.len()).filter(|&k| k != i).map(|k| knuckle(k)).collect();
+                    let others: Vec<Vec3> = (0..chains.len()).filter(|&k| k != i).map(&knuckle).collect();
                     let mean = others.iter().copied().sum::<Vec3>() / others.len().max(1) as f32;
                     let dir_i = (self.p[*chains[i].last().unwrap_or(&chains[i][0])] - self.p[hand]).normalize_or_zero();
                     let dir_o: Vec3 = (0..chains.len())
@@ -1144,7 +1144,7 @@ impl<'a> Mapper<'a> {
             return;
         }
         // Order across the hand from the thumb side.
-        let from = thumb.map_or_else(|| knuckle(others[0]), |t| knuckle(t));
+        let from = thumb.map_or_else(|| knuckle(others[0]), &knuckle);
         others.sort_by(|&a, &b| knuckle(a).distance(from).total_cmp(&knuckle(b).distance(from)));
         let finger_names: Vec<Option<Part>> = others
             .iter()

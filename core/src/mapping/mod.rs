@@ -25,15 +25,38 @@ pub fn auto_map_imported(imported: &crate::io::Imported) -> MappingReport {
         motion_forward: None,
     };
     let first = auto_map_with(&imported.skeleton, &input);
-    if !first.humanoid {
-        return first;
-    }
-    match motion_forward(imported, &first, input.up, pose.time) {
-        Some(f) => {
-            input.motion_forward = Some(f);
-            auto_map_with(&imported.skeleton, &input)
+    let mut report = if !first.humanoid {
+        first
+    } else {
+        match motion_forward(imported, &first, input.up, pose.time) {
+            Some(f) => {
+                input.motion_forward = Some(f);
+                auto_map_with(&imported.skeleton, &input)
+            }
+            None => first,
         }
-        None => first,
+    };
+    compare_with_file_table(imported, &mut report);
+    report
+}
+
+/// Reports where the file's own humanoid table (VRM/VRMA) disagrees with the guess.
+fn compare_with_file_table(imported: &crate::io::Imported, report: &mut MappingReport) {
+    let Some(table) = &imported.humanoid else { return };
+    let s = &imported.skeleton;
+    for (bone_name, joint) in &table.bones {
+        let Some(b) = bone(bone_name) else {
+            report.warnings.push(format!("the file's {} table names an unknown bone {bone_name:?}", table.source));
+            continue;
+        };
+        let guess = report.joint(b).map(|j| s.name(j));
+        if guess != Some(joint.as_str()) {
+            report.warnings.push(format!(
+                "the file's {} table maps {bone_name} to {joint:?}, the guess is {}",
+                table.source,
+                guess.map_or_else(|| "nothing".to_string(), |g| format!("{g:?}"))
+            ));
+        }
     }
 }
 

@@ -348,7 +348,9 @@ pub fn read(name: &str, prefix: &str) -> NameInfo {
         }
         match t {
             "finger" | "fingers" | "fing" => {}
-            "inhand" | "metacarpal" | "metatarsal" | "carpals" => add(&mut parts, Part::Helper),
+            // Finger metacarpals are not canonical bones, but VRM's thumb metacarpal is.
+            "metacarpal" if !toks.iter().any(|x| x == "thumb") => add(&mut parts, Part::Helper),
+            "inhand" | "metatarsal" | "carpals" => add(&mut parts, Part::Helper),
             _ => {}
         }
     }
