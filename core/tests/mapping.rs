@@ -205,3 +205,47 @@ fn one_missing_bone_does_not_abort() {
     assert_eq!(b("leftHand").as_deref(), Some("leftHand"));
     let _ = Vec3::ZERO;
 }
+
+#[test]
+fn japanese_mmd_names_are_evidence() {
+    let mmd = [
+        ("hips", "下半身"),
+        ("spine", "上半身"),
+        ("chest", "上半身2"),
+        ("neck", "首"),
+        ("head", "頭"),
+        ("leftShoulder", "左肩"),
+        ("leftUpperArm", "左腕"),
+        ("leftLowerArm", "左ひじ"),
+        ("leftHand", "左手首"),
+        ("leftUpperLeg", "左足"),
+        ("leftLowerLeg", "左ひざ"),
+        ("leftFoot", "左足首"),
+        ("leftToes", "左つま先"),
+        ("rightShoulder", "右肩"),
+        ("rightUpperArm", "右腕"),
+        ("rightLowerArm", "右ひじ"),
+        ("rightHand", "右手首"),
+        ("rightUpperLeg", "右足"),
+        ("rightLowerLeg", "右ひざ"),
+        ("rightFoot", "右足首"),
+        ("rightToes", "右つま先"),
+    ];
+    let mut raw = canonical::raw();
+    for j in &mut raw.joints {
+        if let Some((_, jp)) = mmd.iter().find(|(en, _)| *en == j.name) {
+            j.name = (*jp).to_string();
+        }
+    }
+    let s = Skeleton::from_raw(&raw).unwrap().0;
+    let r = auto_map(&s);
+    assert!(r.humanoid, "{:?}", r.reason);
+    for (en, jp) in mmd {
+        let g = &r.bones[retarget_core::mapping::bone(en).unwrap()];
+        assert_eq!(g.joint.map(|j| s.name(j)), Some(jp), "{en}");
+        if en.contains("Arm") || en.contains("Leg") || en.ends_with("Hand") || en.ends_with("Foot") {
+            assert!(g.reason.contains("name agrees"), "{en}: {}", g.reason);
+        }
+    }
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+}
