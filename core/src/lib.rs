@@ -12,10 +12,12 @@ pub mod canonical;
 pub mod frame;
 pub mod io;
 pub mod mapping;
+pub mod metrics;
 pub mod math;
 pub mod motion;
 pub mod pose;
 pub mod rest_pose;
+pub mod retarget;
 pub mod skeleton;
 
 pub use frame::{Axis, CoordinateFrame};

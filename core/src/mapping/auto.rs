@@ -471,12 +471,18 @@ impl<'a> Mapper<'a> {
         let mut most_legs = (0usize, 0usize);
         for j in 0..n {
             let from = self.p[j];
+            // Measured against the joint's own height above the floor, not the whole figure's,
+            // so short-legged characters with big heads still have legs.
+            let above = up_of(from, self.up) - self.floor;
+            if above < 0.15 * self.h {
+                continue;
+            }
             let kids: Vec<usize> = self.children[j]
                 .iter()
                 .copied()
-                .filter(|&c| self.reach(c, from) >= 0.25 * self.h && self.lowest(c) <= 0.4 * self.h)
+                .filter(|&c| self.reach(c, from) >= 0.45 * above && self.lowest(c) <= 0.7 * above)
                 .collect();
-            let floor_kids = kids.iter().filter(|&&c| self.lowest(c) <= 0.2 * self.h).count();
+            let floor_kids = kids.iter().filter(|&&c| self.lowest(c) <= 0.25 * above).count();
             if floor_kids > most_legs.0 {
                 most_legs = (floor_kids, j);
             }
@@ -487,12 +493,8 @@ impl<'a> Mapper<'a> {
                     if q < 0.35 {
                         continue;
                     }
-                    // Legs end at the floor and hang below their parent.
-                    let low = self.lowest(a).max(self.lowest(b)) / self.h;
-                    let below = (up_of(from, self.up) - self.floor) / self.h;
-                    if below < 0.25 {
-                        continue;
-                    }
+                    // Legs end at the floor.
+                    let low = self.lowest(a).max(self.lowest(b)) / above;
                     let score = q - low;
                     if best.is_none_or(|bst| score > bst.0) {
                         best = Some((score, j, a, b));

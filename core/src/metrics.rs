@@ -1,0 +1,198 @@
+//! Quality of a retargeted clip, in units relative to each character's size so scales cancel.
+//!
+//! - foot slide: mean horizontal speed of each foot (heel or toes, whichever the source has
+//!   planted) on the frames where the source foot is in contact, in leg lengths per second;
+//! - contact F1 between source contacts and contacts detected the same way on the target;
+//! - share of frames with a heel or toe below the floor (by more than 1 % of the leg length);
+//! - jerk ratio: mean |d³p/dt³| of the mapped joints, target over source (each in leg lengths);
+//! - mean angle between source and target world directions of the arm bones;
+//! - largest relative bone-length change of the target over the clip.
+
+use glam::{Quat, Vec3};
+use serde::Serialize;
+
+use crate::{
+    mapping::{HUMANOID, JointMap, bone},
+    math::Transform,
+    motion::Clip,
+    retarget::{Retargeter, footplant::detect_contacts, world_fk},
+    skeleton::Skeleton,
+};
+
+/// The metrics of one transfer.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Metrics {
+    /// Target foot slide during source contacts, leg lengths per second.
+    pub foot_slide: f32,
+    /// The source's own foot slide during its contacts, leg lengths per second.
+    pub source_foot_slide: f32,
+    /// F1 score of target contacts against source contacts.
+    pub contact_f1: f32,
+    /// Share of frames with a foot below the floor.
+    pub below_floor: f32,
+    /// Mean jerk of the target over that of the source.
+    pub jerk_ratio: f32,
+    /// Mean angle between source and target arm-bone directions, degrees.
+    pub arm_direction_error_deg: f32,
+    /// Largest relative change of a target bone length.
+    pub bone_length_change: f32,
+    /// Frames evaluated.
+    pub frames: usize,
+}
+
+struct Track3 {
+    points: Vec<Vec<Vec3>>,
+}
+
+fn world_positions(s: &Skeleton, poses: impl Iterator<Item = Vec<Transform>>, rot: Quat, scale: f32) -> (Track3, Vec<Vec<Quat>>) {
+    let n = s.len();
+    let (mut r, mut p, mut sc) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
+    let mut points = Vec::new();
+    let mut rots = Vec::new();
+    for pose in poses {
+        world_fk(s, &pose, rot, scale, &mut r, &mut p, &mut sc);
+        points.push(p.clone());
+        rots.push(r.clone());
+    }
+    (Track3 { points }, rots)
+}
+
+/// Evaluates `target_poses` (one per frame of `clip`) against the source clip.
+#[must_use]
+pub fn evaluate(
+    rt: &Retargeter,
+    source: &Skeleton,
+    clip: &Clip,
+    src_map: &JointMap,
+    target: &Skeleton,
+    target_poses: &[Vec<Transform>],
+    tgt_map: &JointMap,
+) -> Metrics {
+    let frames = target_poses.len();
+    if frames == 0 {
+        return Metrics::default();
+    }
+    let (_, s_rot, s_scale) = rt.source_world();
+    let (floor, t_rot, t_scale) = rt.target_world();
+    let src_poses = (0..frames).map(|f| {
+        let mut l = source.rest_local().to_vec();
+        clip.sample(source, clip.frame_time(f), &mut l);
+        l
+    });
+    let (sp, _) = world_positions(source, src_poses, s_rot, s_scale);
+    let (tp, _) = world_positions(target, target_poses.iter().cloned(), t_rot, t_scale);
+    let dt = clip.frame_period();
+    let (src_len, tgt_len) = rt.leg_lengths();
+    let (src_len, tgt_len) = (src_len.max(1e-6), tgt_len.max(1e-6));
+
+    // Foot slide and contacts.
+    let (mut slide_t, mut slide_s, mut n_contact) = (0.0f32, 0.0f32, 0usize);
+    let (mut tp_count, mut fp_count, mut fn_count) = (0usize, 0usize, 0usize);
+    let mut below = vec![false; frames];
+    for side in ["left", "right"] {
+        let js = |b: &str| bone(&format!("{side}{b}")).and_then(|b| src_map.get(b));
+        let jt = |b: &str| bone(&format!("{side}{b}")).and_then(|b| tgt_map.get(b));
+        let (Some(sa), Some(ta)) = (js("Foot"), jt("Foot")) else { continue };
+        let st = js("Toes").unwrap_or(sa);
+        let tt = jt("Toes").unwrap_or(ta);
+        for (s_joint, t_joint) in [(sa, ta), (st, tt)] {
+            let s_pts: Vec<Vec3> = sp.points.iter().map(|p| p[s_joint]).collect();
+            let t_pts: Vec<Vec3> = tp.points.iter().map(|p| p[t_joint]).collect();
+            let sc = detect_contacts(&s_pts, src_len, dt);
+            let tc = detect_contacts(&t_pts, tgt_len, dt);
+            for f in 1..frames {
+                if sc[f] && sc[f - 1] {
+                    let h = |a: Vec3, b: Vec3| Vec3::new(a.x - b.x, 0.0, a.z - b.z).length() / dt;
+                    slide_t += h(t_pts[f], t_pts[f - 1]) / tgt_len;
+                    slide_s += h(s_pts[f], s_pts[f - 1]) / src_len;
+                    n_contact += 1;
+                }
+            }
+            for f in 0..frames {
+                match (sc[f], tc[f]) {
+                    (true, true) => tp_count += 1,
+                    (false, true) => fp_count += 1,
+                    (true, false) => fn_count += 1,
+                    _ => {}
+                }
+                if t_pts[f].y < floor - 0.01 * tgt_len {
+                    below[f] = true;
+                }
+            }
+        }
+    }
+    let foot_slide = if n_contact > 0 { slide_t / n_contact as f32 } else { 0.0 };
+    let source_foot_slide = if n_contact > 0 { slide_s / n_contact as f32 } else { 0.0 };
+    let contact_f1 = if tp_count == 0 { 0.0 } else { 2.0 * tp_count as f32 / (2 * tp_count + fp_count + fn_count) as f32 };
+    let below_floor = below.iter().filter(|&&b| b).count() as f32 / frames as f32;
+
+    // Jerk of the mapped joints.
+    let pairs: Vec<(usize, usize)> = (0..HUMANOID.len()).filter_map(|b| Some((src_map.get(b)?, tgt_map.get(b)?))).collect();
+    let jerk = |pts: &Vec<Vec<Vec3>>, joints: &[usize], size: f32| -> f32 {
+        if frames < 4 {
+            return 0.0;
+        }
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        for f in 3..frames {
+            for &j in joints {
+                let d3 = pts[f][j] - pts[f - 1][j] * 3.0 + pts[f - 2][j] * 3.0 - pts[f - 3][j];
+                sum += d3.length() / (dt * dt * dt) / size;
+                n += 1;
+            }
+        }
+        sum / n.max(1) as f32
+    };
+    let sj: Vec<usize> = pairs.iter().map(|p| p.0).collect();
+    let tj: Vec<usize> = pairs.iter().map(|p| p.1).collect();
+    let (js_, jt_) = (jerk(&sp.points, &sj, src_len), jerk(&tp.points, &tj, tgt_len));
+    let jerk_ratio = if js_ > 1e-9 { jt_ / js_ } else { 1.0 };
+
+    // Arm-bone directions.
+    let mut angle_sum = 0.0;
+    let mut angle_n = 0usize;
+    for side in ["left", "right"] {
+        for (a, b) in [("UpperArm", "LowerArm"), ("LowerArm", "Hand")] {
+            let g = |m: &JointMap, x: &str| bone(&format!("{side}{x}")).and_then(|bb| m.get(bb));
+            let (Some(sa), Some(sb), Some(ta), Some(tb)) = (g(src_map, a), g(src_map, b), g(tgt_map, a), g(tgt_map, b)) else {
+                continue;
+            };
+            for f in 0..frames {
+                let ds = (sp.points[f][sb] - sp.points[f][sa]).normalize_or_zero();
+                let dtg = (tp.points[f][tb] - tp.points[f][ta]).normalize_or_zero();
+                angle_sum += ds.dot(dtg).clamp(-1.0, 1.0).acos().to_degrees();
+                angle_n += 1;
+            }
+        }
+    }
+    let arm_direction_error_deg = if angle_n > 0 { angle_sum / angle_n as f32 } else { 0.0 };
+
+    // Bone lengths.
+    let rest = rt.target_rest_positions();
+    let mut change = 0.0f32;
+    for j in 0..target.len() {
+        let Some(p) = target.parent(j) else { continue };
+        // Joints whose translation is animated (the hips) move by design.
+        if target_poses.iter().any(|pose| pose[j].translation != target.rest_local()[j].translation) {
+            continue;
+        }
+        let l0 = rest[j].distance(rest[p]);
+        if l0 < 1e-6 {
+            continue;
+        }
+        for pts in &tp.points {
+            change = change.max((pts[j].distance(pts[p]) - l0).abs() / l0);
+        }
+    }
+    Metrics {
+        foot_slide,
+        source_foot_slide,
+        contact_f1,
+        below_floor,
+        jerk_ratio,
+        arm_direction_error_deg,
+        bone_length_change: change,
+        frames,
+    }
+}

@@ -1,0 +1,287 @@
+//! Foot-plant enforcement after the transfer (paper §4.2, and beyond it).
+//!
+//! 1. Contacts are detected on the source, per foot and separately for heel (ankle) and toes:
+//!    low (relative to that point's lowest height in the clip) and slow (relative to the leg
+//!    length), cleaned of one-frame flickers.
+//! 2. The target foot trajectory is warped from the source's,
+//!    `p'(t + dt) = p'(t) + s_r (p_s(t + dt) − p_s(t))`, starting from the transferred pose at
+//!    each touch-down; a planted point is pinned at its touch-down position exactly.
+//! 3. Into and out of each plant the goal blends with the transferred trajectory (smoothstep over
+//!    a few frames), so there are no pops.
+//! 4. Per frame, a Jacobian pseudo-inverse IK ([`super::ik`]) with a null-space pull toward the
+//!    transferred pose moves hip and knee; the foot keeps its world orientation, and neither
+//!    heel nor toes go below the floor.
+
+use glam::{Quat, Vec3};
+
+use super::{
+    Retargeter,
+    ik::{self, TwoBoneChain, TwoBoneIk},
+    world_fk,
+};
+use crate::{
+    mapping::{JointMap, bone},
+    math::Transform,
+    motion::Clip,
+    skeleton::Skeleton,
+};
+
+/// Frames over which a plant blends in and out.
+const BLEND_FRAMES: usize = 4;
+
+/// Contact flags of one point over a clip: low and slow.
+///
+/// `points` are world positions (Y up) per frame, `size` the leg length, `period` the frame
+/// time. A point is in contact when within 6 % of `size` of its lowest height in the clip and
+/// moving slower than 40 % of `size` per second; runs shorter than 3 frames are dropped and gaps
+/// shorter than 3 frames filled.
+#[must_use]
+pub fn detect_contacts(points: &[Vec3], size: f32, period: f32) -> Vec<bool> {
+    let n = points.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let low = points.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    let mut c: Vec<bool> = (0..n)
+        .map(|f| {
+            let a = points[f.saturating_sub(1)];
+            let b = points[(f + 1).min(n - 1)];
+            let dt = period * ((f + 1).min(n - 1) - f.saturating_sub(1)).max(1) as f32;
+            let v = Vec3::new(b.x - a.x, 0.0, b.z - a.z).length() / dt;
+            points[f].y - low < 0.06 * size && v < 0.4 * size
+        })
+        .collect();
+    // Fill short gaps, then drop short runs.
+    for (want, min_len) in [(false, 3usize), (true, 3usize)] {
+        let mut f = 0;
+        while f < n {
+            if c[f] == want {
+                let start = f;
+                while f < n && c[f] == want {
+                    f += 1;
+                }
+                let bounded = start > 0 && f < n;
+                if f - start < min_len && (bounded || want) {
+                    for x in c.iter_mut().take(f).skip(start) {
+                        *x = !want;
+                    }
+                }
+            } else {
+                f += 1;
+            }
+        }
+    }
+    c
+}
+
+/// One leg of the target (and the matching source joints).
+struct Leg {
+    src_ankle: usize,
+    src_toe: Option<usize>,
+    hip: usize,
+    knee: usize,
+    ankle: usize,
+    toe: Option<usize>,
+}
+
+fn legs(src_map: &JointMap, tgt_map: &JointMap) -> Vec<Leg> {
+    let mut out = Vec::new();
+    for side in ["left", "right"] {
+        let s = |b: &str| bone(&format!("{side}{b}")).and_then(|b| src_map.get(b));
+        let t = |b: &str| bone(&format!("{side}{b}")).and_then(|b| tgt_map.get(b));
+        if let (Some(src_ankle), Some(hip), Some(knee), Some(ankle)) = (s("Foot"), t("UpperLeg"), t("LowerLeg"), t("Foot")) {
+            out.push(Leg { src_ankle, src_toe: s("Toes"), hip, knee, ankle, toe: t("Toes") });
+        }
+    }
+    out
+}
+
+/// Smooth weight 0..1 of frame `f` for a set of pinned frames: 1 inside, easing to 0 over
+/// [`BLEND_FRAMES`] outside.
+fn weight(pinned: &[Option<Vec3>], f: usize) -> (f32, Option<Vec3>) {
+    if let Some(p) = pinned[f] {
+        return (1.0, Some(p));
+    }
+    let mut best: (f32, Option<Vec3>) = (0.0, None);
+    for d in 1..=BLEND_FRAMES {
+        for g in [f.checked_sub(d), f.checked_add(d).filter(|&x| x < pinned.len())].into_iter().flatten() {
+            if let Some(p) = pinned[g] {
+                let t = 1.0 - d as f32 / (BLEND_FRAMES + 1) as f32;
+                let w = t * t * (3.0 - 2.0 * t);
+                if w > best.0 {
+                    best = (w, Some(p));
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Enforces foot plants in place on the transferred target poses (one per source frame).
+pub fn enforce(
+    rt: &Retargeter,
+    source: &Skeleton,
+    clip: &Clip,
+    target: &Skeleton,
+    src_map: &JointMap,
+    tgt_map: &JointMap,
+    poses: &mut [Vec<Transform>],
+) {
+    let frames = poses.len();
+    let legs = legs(src_map, tgt_map);
+    if frames == 0 || legs.is_empty() {
+        return;
+    }
+    let (_, s_rot, s_scale) = rt.source_world();
+    let (floor, t_rot, t_scale) = rt.target_world();
+    let s_r = rt.root_scale();
+    let (sn, tn) = (source.len(), target.len());
+    let (mut srot, mut spos, mut ssc) = (vec![Quat::IDENTITY; sn], vec![Vec3::ZERO; sn], vec![1.0; sn]);
+    let (mut trot, mut tpos, mut tsc) = (vec![Quat::IDENTITY; tn], vec![Vec3::ZERO; tn], vec![1.0; tn]);
+    let mut local = source.rest_local().to_vec();
+    // Source and target world positions of ankles and toes per frame.
+    let mut src_pts: Vec<[Vec<Vec3>; 2]> = legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
+    let mut tgt_pts: Vec<[Vec<Vec3>; 2]> = legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
+    for (f, pose) in poses.iter().enumerate() {
+        clip.sample(source, clip.frame_time(f), &mut local);
+        world_fk(source, &local, s_rot, s_scale, &mut srot, &mut spos, &mut ssc);
+        world_fk(target, pose, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
+        for (k, leg) in legs.iter().enumerate() {
+            src_pts[k][0].push(spos[leg.src_ankle]);
+            src_pts[k][1].push(leg.src_toe.map_or(spos[leg.src_ankle], |t| spos[t]));
+            tgt_pts[k][0].push(tpos[leg.ankle]);
+            tgt_pts[k][1].push(leg.toe.map_or(tpos[leg.ankle], |t| tpos[t]));
+        }
+    }
+    let src_size = rt.src.leg_length;
+    // Rest heights of the target ankle and toes above the floor: the lowest they may go.
+    let rest_ankle_h: Vec<f32> = legs.iter().map(|l| rt.tgt.rest_pos[l.ankle].y - floor).collect();
+    let rest_toe_h: Vec<f32> = legs.iter().map(|l| l.toe.map_or(0.0, |t| rt.tgt.rest_pos[t].y - floor)).collect();
+
+    for (k, leg) in legs.iter().enumerate() {
+        let heel = detect_contacts(&src_pts[k][0], src_size, clip.frame_period());
+        let toes = detect_contacts(&src_pts[k][1], src_size, clip.frame_period());
+        // Pins: the warped trajectory from each touch-down, held exactly while planted.
+        let mut heel_pin: Vec<Option<Vec3>> = vec![None; frames];
+        let mut toe_pin: Vec<Option<Vec3>> = vec![None; frames];
+        for (flags, src, tgt, pins, min_h) in [
+            (&heel, &src_pts[k][0], &tgt_pts[k][0], &mut heel_pin, rest_ankle_h[k] * 0.7),
+            (&toes, &src_pts[k][1], &tgt_pts[k][1], &mut toe_pin, rest_toe_h[k].min(0.0)),
+        ] {
+            let mut f = 0;
+            while f < frames {
+                if !flags[f] {
+                    f += 1;
+                    continue;
+                }
+                let start = f;
+                while f < frames && flags[f] {
+                    f += 1;
+                }
+                // Warp: p'(t) = p'(t0) + s_r (p_s(t) - p_s(t0)); planted, the source barely moves,
+                // and the pin is its mean over the plant, held constant.
+                let mut mean = Vec3::ZERO;
+                for g in start..f {
+                    mean += tgt[start] + (src[g] - src[start]) * s_r;
+                }
+                let mut pin = mean / (f - start) as f32;
+                pin.y = pin.y.max(floor + min_h);
+                for p in pins.iter_mut().take(f).skip(start) {
+                    *p = Some(pin);
+                }
+            }
+        }
+        for f in 0..frames {
+            let ankle = tgt_pts[k][0][f];
+            let toe = tgt_pts[k][1][f];
+            let (wh, ph) = weight(&heel_pin, f);
+            let (wt, pt) = weight(&toe_pin, f);
+            // Goal for the ankle: the heel pin, or the toe pin carried back to the ankle along
+            // the foot as it is oriented in the transferred pose.
+            let mut goal = ankle;
+            if let Some(p) = ph {
+                goal = goal.lerp(p, wh);
+            }
+            if let Some(p) = pt
+                && wt > wh
+            {
+                goal = goal.lerp(p - (toe - ankle), wt);
+            }
+            // Never below the floor: neither heel nor toes.
+            let toe_goal = goal + (toe - ankle);
+            let lift = (floor + rest_ankle_h[k] * 0.5 - goal.y).max(floor - toe_goal.y).max(0.0);
+            goal.y += lift;
+            if goal.distance(ankle) < 1e-5 * src_size.max(1e-3) {
+                continue;
+            }
+            apply_ik(target, &mut poses[f], leg, goal, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn apply_ik(
+    target: &Skeleton,
+    pose: &mut [Transform],
+    leg: &Leg,
+    goal: Vec3,
+    t_rot: Quat,
+    t_scale: f32,
+    rot: &mut [Quat],
+    pos: &mut [Vec3],
+    sc: &mut [f32],
+) {
+    world_fk(target, pose, t_rot, t_scale, rot, pos, sc);
+    let (hip, knee, ankle) = (leg.hip, leg.knee, leg.ankle);
+    let (parent_rot, parent_pos) = match target.parent(hip) {
+        Some(p) => (rot[p], pos[p]),
+        None => (t_rot, Vec3::ZERO),
+    };
+    // Fold any joints between hip, knee and ankle (twist joints) into rigid offsets, in world units.
+    let chain = TwoBoneChain {
+        parent_rot,
+        parent_pos,
+        parent_scale: 1.0,
+        translations: [
+            parent_rot.inverse() * (pos[hip] - parent_pos),
+            rot[hip].inverse() * (pos[knee] - pos[hip]),
+            rot[knee].inverse() * (pos[ankle] - pos[knee]),
+        ],
+        scales: [1.0, 1.0],
+    };
+    let start = [(parent_rot.inverse() * rot[hip]).normalize(), (rot[hip].inverse() * rot[knee]).normalize()];
+    let size = chain.translations[1].length() + chain.translations[2].length();
+    let sol = ik::solve(&TwoBoneIk { chain, start, reference: start, goal, iterations: 16, tolerance: size * 1e-5 });
+    let new_hip_world = (parent_rot * sol.rotations[0]).normalize();
+    let new_knee_world = (new_hip_world * sol.rotations[1]).normalize();
+    // Write back: joints between keep their locals (rigid relative to the hip / knee).
+    pose[hip].rotation = sol.rotations[0];
+    let knee_parent = target.parent(knee).unwrap_or(hip);
+    let knee_parent_world = new_hip_world * (rot[hip].inverse() * rot[knee_parent]);
+    pose[knee].rotation = (knee_parent_world.inverse() * new_knee_world).normalize();
+    let ankle_parent = target.parent(ankle).unwrap_or(knee);
+    let ankle_parent_world = new_knee_world * (rot[knee].inverse() * rot[ankle_parent]);
+    // The foot keeps its world orientation.
+    pose[ankle].rotation = (ankle_parent_world.inverse() * rot[ankle]).normalize();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn contacts_low_and_slow_without_flicker() {
+        // A foot that rests, swings for 10 frames, rests again; one noisy frame inside a rest.
+        let mut pts = Vec::new();
+        for f in 0..40 {
+            let swing = (10..20).contains(&f);
+            let x = if f < 10 { 0.0 } else if swing { (f - 10) as f32 * 0.05 } else { 0.5 };
+            let y = if swing { 0.1 } else if f == 30 { 0.02 } else { 0.0 };
+            pts.push(Vec3::new(x, y, 0.0));
+        }
+        let c = detect_contacts(&pts, 0.9, 1.0 / 30.0);
+        assert!(c[..9].iter().all(|&x| x));
+        assert!(c[11..19].iter().all(|&x| !x));
+        assert!(c[21..].iter().all(|&x| x), "{c:?}");
+    }
+}

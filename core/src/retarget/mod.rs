@@ -1,0 +1,606 @@
+//! Retargeting (paper §4): rest-pose alignment, rotation transfer through canonical world frames,
+//! root translation scaled by the hip-height ratio, then foot-plant enforcement.
+//!
+//! ```text
+//!  source model ──A_S──► canonical world (Y up, Z forward, metres) ◄──A_T── target model
+//!
+//!  rest alignment (once):  W'_T(b) = C(b) · W_T(b),  C(b) turns the target bone b so its world
+//!                          direction in the rest pose matches the source's (root to leaves)
+//!  per frame:              D(b)    = G_S,t(b) · G_S,rest(b)⁻¹      (the source's world delta)
+//!                          G_T,t(b) = D(b) · W'_T(b)                (applied to the aligned rest)
+//!                          local    = G_T,t(parent)⁻¹ · G_T,t(b)
+//! ```
+//! This is the paper's `q' = q_init R_G⁻¹ q R_G` written with world frames: copying the world
+//! delta of each bone is copying `q` in the canonical frame. Unmapped joints between two mapped
+//! bones (extra spine joints, twist joints) take an even share of the relative rotation, so a
+//! chain bends smoothly and twist joints carry part of the twist. Only rotations are transferred,
+//! plus the hips position, so the target's limb lengths never change.
+//!
+//! [`Retargeter::new`] precomputes everything; [`Retargeter::retarget_pose`] works on
+//! caller-owned buffers and allocates nothing. [`bake`] runs a whole clip and then enforces foot
+//! plants ([`footplant`]).
+
+pub mod footplant;
+pub mod ik;
+
+use glam::{Mat3, Mat4, Quat, Vec3};
+
+use crate::{
+    frame::CoordinateFrame,
+    mapping::{HUMANOID, JointMap, bone},
+    math::Transform,
+    motion::{Clip, ClipError, Interpolation, JointTrack, Track},
+    skeleton::{JointIndex, Skeleton},
+};
+
+/// How the root translation is scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RootScale {
+    /// Ratio of rest hip heights above the floor (default).
+    #[default]
+    HipHeight,
+    /// Ratio of thigh + shin lengths.
+    LegLength,
+}
+
+/// Options of a retargeter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RetargetOptions {
+    /// Root translation scaling.
+    pub root_scale: RootScale,
+    /// Enforce foot plants after the transfer.
+    pub foot_plant: bool,
+}
+
+impl Default for RetargetOptions {
+    fn default() -> Self {
+        Self { root_scale: RootScale::HipHeight, foot_plant: true }
+    }
+}
+
+/// Why a retargeter could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RetargetError {
+    /// Bones both skeletons need are missing.
+    #[error("the {which} skeleton lacks required bones: {}", .missing.join(", "))]
+    MissingBones {
+        /// `source` or `target`.
+        which: &'static str,
+        /// VRM names of the missing bones.
+        missing: Vec<String>,
+    },
+    /// A mapped joint index is out of range.
+    #[error("the {0} joint map refers to joints the skeleton does not have")]
+    BadMap(&'static str),
+}
+
+/// One side of a retargeting pair, with what is derived from it once.
+#[derive(Clone, Debug)]
+struct Side {
+    /// `world_from_model` rotation (up -> +Y, forward -> +Z).
+    rot: Quat,
+    /// Metres per model unit.
+    scale: f32,
+    /// Rest world rotation of every joint (including `rot`).
+    rest_world: Vec<Quat>,
+    /// Rest world position of every joint, metres.
+    rest_pos: Vec<Vec3>,
+    /// Floor height (world Y) under the rest pose.
+    floor: f32,
+    /// Hips height above the floor in the rest pose.
+    hip_height: f32,
+    /// Thigh + shin length, metres.
+    leg_length: f32,
+}
+
+/// World rotation that takes the file's up to +Y and forward to +Z.
+#[must_use]
+pub fn world_from_model(frame: &CoordinateFrame) -> Quat {
+    let up = frame.up.vector();
+    let mut fwd = frame.forward.vector();
+    if fwd.cross(up).length_squared() < 1e-6 {
+        fwd = up.any_orthonormal_vector();
+    }
+    let left = up.cross(fwd).normalize();
+    let fwd = left.cross(up).normalize();
+    // Rows (left, up, fwd): R·left = X, R·up = Y, R·fwd = Z.
+    Quat::from_mat3(&Mat3::from_cols(left, up, fwd).transpose()).normalize()
+}
+
+/// Per-joint world rotations, positions and uniform scales from local transforms.
+/// `out_rot`, `out_pos` and `out_scale` are caller-owned, one entry per joint.
+pub fn world_fk(
+    skeleton: &Skeleton,
+    local: &[Transform],
+    root_rot: Quat,
+    root_scale: f32,
+    out_rot: &mut [Quat],
+    out_pos: &mut [Vec3],
+    out_scale: &mut [f32],
+) {
+    let n = skeleton.len().min(local.len()).min(out_rot.len()).min(out_pos.len()).min(out_scale.len());
+    for j in 0..n {
+        let t = &local[j];
+        let s = (t.scale.x + t.scale.y + t.scale.z) / 3.0;
+        match skeleton.parent(j) {
+            Some(p) => {
+                out_pos[j] = out_pos[p] + out_rot[p] * (t.translation * out_scale[p]);
+                out_rot[j] = out_rot[p] * t.rotation;
+                out_scale[j] = out_scale[p] * s;
+            }
+            None => {
+                out_pos[j] = root_rot * (t.translation * root_scale);
+                out_rot[j] = root_rot * t.rotation;
+                out_scale[j] = root_scale * s;
+            }
+        }
+    }
+}
+
+impl Side {
+    fn new(s: &Skeleton, frame: &CoordinateFrame, map: &JointMap) -> Self {
+        let rot = world_from_model(frame);
+        let scale = frame.metres_per_unit;
+        let n = s.len();
+        let (mut rest_world, mut rest_pos, mut sc) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
+        world_fk(s, s.rest_local(), rot, scale, &mut rest_world, &mut rest_pos, &mut sc);
+        let j = |name: &str| bone(name).and_then(|b| map.get(b));
+        let feet: Vec<usize> =
+            ["leftFoot", "rightFoot", "leftToes", "rightToes"].iter().filter_map(|b| j(b)).collect();
+        let floor = if feet.is_empty() {
+            rest_pos.iter().map(|p| p.y).fold(f32::INFINITY, f32::min)
+        } else {
+            feet.iter().map(|&f| rest_pos[f].y).fold(f32::INFINITY, f32::min)
+        };
+        let hips = j("hips").unwrap_or(0);
+        let hip_height = (rest_pos[hips].y - floor).max(1e-4);
+        let mut leg_length = 0.0;
+        let mut legs = 0.0;
+        for side in ["left", "right"] {
+            if let (Some(u), Some(k), Some(f)) =
+                (j(&format!("{side}UpperLeg")), j(&format!("{side}LowerLeg")), j(&format!("{side}Foot")))
+            {
+                leg_length += rest_pos[u].distance(rest_pos[k]) + rest_pos[k].distance(rest_pos[f]);
+                legs += 1.0;
+            }
+        }
+        let leg_length = if legs > 0.0 { leg_length / legs } else { hip_height };
+        Self { rot, scale, rest_world, rest_pos, floor, hip_height, leg_length }
+    }
+}
+
+/// For each canonical bone, the canonical bones whose direction from it defines the bone's
+/// direction, in order of preference.
+fn direction_children(name: &str) -> &'static [&'static str] {
+    match name {
+        "hips" => &["spine", "chest", "upperChest", "neck"],
+        "spine" => &["chest", "upperChest", "neck", "head"],
+        "chest" => &["upperChest", "neck", "head"],
+        "upperChest" => &["neck", "head"],
+        "neck" => &["head"],
+        "leftShoulder" => &["leftUpperArm"],
+        "rightShoulder" => &["rightUpperArm"],
+        "leftUpperArm" => &["leftLowerArm"],
+        "rightUpperArm" => &["rightLowerArm"],
+        "leftLowerArm" => &["leftHand"],
+        "rightLowerArm" => &["rightHand"],
+        "leftHand" => &["leftMiddleProximal", "leftIndexProximal", "leftRingProximal"],
+        "rightHand" => &["rightMiddleProximal", "rightIndexProximal", "rightRingProximal"],
+        "leftUpperLeg" => &["leftLowerLeg"],
+        "rightUpperLeg" => &["rightLowerLeg"],
+        "leftLowerLeg" => &["leftFoot"],
+        "rightLowerLeg" => &["rightFoot"],
+        "leftFoot" => &["leftToes"],
+        "rightFoot" => &["rightToes"],
+        "leftThumbMetacarpal" => &["leftThumbProximal"],
+        "leftThumbProximal" => &["leftThumbDistal"],
+        "rightThumbMetacarpal" => &["rightThumbProximal"],
+        "rightThumbProximal" => &["rightThumbDistal"],
+        n if n.ends_with("Proximal") => match n {
+            "leftIndexProximal" => &["leftIndexIntermediate"],
+            "leftMiddleProximal" => &["leftMiddleIntermediate"],
+            "leftRingProximal" => &["leftRingIntermediate"],
+            "leftLittleProximal" => &["leftLittleIntermediate"],
+            "rightIndexProximal" => &["rightIndexIntermediate"],
+            "rightMiddleProximal" => &["rightMiddleIntermediate"],
+            "rightRingProximal" => &["rightRingIntermediate"],
+            "rightLittleProximal" => &["rightLittleIntermediate"],
+            _ => &[],
+        },
+        n if n.ends_with("Intermediate") => match n {
+            "leftIndexIntermediate" => &["leftIndexDistal"],
+            "leftMiddleIntermediate" => &["leftMiddleDistal"],
+            "leftRingIntermediate" => &["leftRingDistal"],
+            "leftLittleIntermediate" => &["leftLittleDistal"],
+            "rightIndexIntermediate" => &["rightIndexDistal"],
+            "rightMiddleIntermediate" => &["rightMiddleDistal"],
+            "rightRingIntermediate" => &["rightRingDistal"],
+            "rightLittleIntermediate" => &["rightLittleDistal"],
+            _ => &[],
+        },
+        _ => &[],
+    }
+}
+
+/// What the per-frame pass does with one target joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum JointRule {
+    /// Keep the aligned rest local rotation.
+    Rest,
+    /// Take the world rotation of this source joint's delta (index into `pairs`).
+    Mapped(usize),
+    /// An unmapped joint between mapped ones: a share of the rotation from the mapped ancestor
+    /// `anchor` to the mapped descendant `pair`; `k` of `n` joints in the chain.
+    Share { pair: usize, k: u16, n: u16 },
+}
+
+/// A source/target pair, precomputed once.
+#[derive(Clone, Debug)]
+pub struct Retargeter {
+    src_len: usize,
+    tgt_len: usize,
+    src: Side,
+    tgt: Side,
+    /// (source joint, target joint) of every bone mapped on both sides, in target joint order.
+    pairs: Vec<(JointIndex, JointIndex)>,
+    /// Per target joint.
+    rules: Vec<JointRule>,
+    /// Target aligned rest world rotations and local rotations.
+    aligned_world: Vec<Quat>,
+    aligned_local: Vec<Quat>,
+    /// Target joint that receives the root translation (the hips) and the inverse of its parent's
+    /// rest model transform.
+    tgt_hips: JointIndex,
+    src_hips: JointIndex,
+    hips_parent_inv: Mat4,
+    /// Root translation scale, target metres per source metre.
+    root_scale: f32,
+    options: RetargetOptions,
+    target_rest: Vec<Transform>,
+    tgt_parents: Vec<Option<usize>>,
+}
+
+/// Per-frame scratch buffers, sized once for a retargeter (no allocation per frame).
+#[derive(Clone, Debug)]
+pub struct Scratch {
+    src_rot: Vec<Quat>,
+    src_pos: Vec<Vec3>,
+    src_scale: Vec<f32>,
+    tgt_world: Vec<Quat>,
+}
+
+const REQUIRED: &[&str] = &[
+    "hips",
+    "leftUpperLeg",
+    "leftLowerLeg",
+    "leftFoot",
+    "rightUpperLeg",
+    "rightLowerLeg",
+    "rightFoot",
+    "leftUpperArm",
+    "leftLowerArm",
+    "rightUpperArm",
+    "rightLowerArm",
+];
+
+impl Retargeter {
+    /// Builds a retargeter. Both skeletons need their hips, legs and arms mapped.
+    pub fn new(
+        source: (&Skeleton, &CoordinateFrame, &JointMap),
+        target: (&Skeleton, &CoordinateFrame, &JointMap),
+        options: RetargetOptions,
+    ) -> Result<Self, RetargetError> {
+        let (ss, sf, sm) = source;
+        let (ts, tf, tm) = target;
+        for (which, s, m) in [("source", ss, sm), ("target", ts, tm)] {
+            if m.joints.iter().flatten().any(|&j| j >= s.len()) {
+                return Err(RetargetError::BadMap(which));
+            }
+            let missing: Vec<String> =
+                REQUIRED.iter().filter(|b| bone(b).and_then(|b| m.get(b)).is_none()).map(|b| (*b).to_string()).collect();
+            if !missing.is_empty() {
+                return Err(RetargetError::MissingBones { which, missing });
+            }
+        }
+        let src = Side::new(ss, sf, sm);
+        let tgt = Side::new(ts, tf, tm);
+        let n = ts.len();
+
+        // Bones mapped on both sides, by target joint.
+        let mut src_of_tgt: Vec<Option<JointIndex>> = vec![None; n];
+        let mut bone_of_tgt: Vec<Option<usize>> = vec![None; n];
+        for b in 0..HUMANOID.len() {
+            if let (Some(js), Some(jt)) = (sm.get(b), tm.get(b)) {
+                src_of_tgt[jt] = Some(js);
+                bone_of_tgt[jt] = Some(b);
+            }
+        }
+
+        // Rest alignment, root to leaves: turn each mapped target bone so its world direction
+        // matches the source's.
+        let tgt_rest_model = ts.rest_model();
+        let mut aligned_world = vec![Quat::IDENTITY; n];
+        for j in 0..n {
+            let parent_world = ts.parent(j).map_or(tgt.rot, |p| aligned_world[p]);
+            let mut w = parent_world * ts.rest_local()[j].rotation;
+            if let Some(b) = bone_of_tgt[j] {
+                let name = HUMANOID[b].name;
+                let child = direction_children(name).iter().find_map(|c| {
+                    let cb = bone(c)?;
+                    Some((sm.get(cb)?, tm.get(cb)?))
+                });
+                if let (Some((cs, ct)), Some(js)) = (child, src_of_tgt[j]) {
+                    let dir_s = src.rest_pos[cs] - src.rest_pos[js];
+                    // The child's offset in this joint's frame is fixed (joints between keep rest).
+                    let v_local = tgt_rest_model[j].inverse().transform_point3(tgt_rest_model[ct].w_axis.truncate());
+                    let dir_t = w * v_local;
+                    if dir_s.length() > 1e-6 && dir_t.length() > 1e-6 {
+                        let c = Quat::from_rotation_arc(dir_t.normalize(), dir_s.normalize());
+                        w = (c * w).normalize();
+                    }
+                }
+            }
+            aligned_world[j] = w;
+        }
+        let aligned_local: Vec<Quat> = (0..n)
+            .map(|j| {
+                let pw = ts.parent(j).map_or(tgt.rot, |p| aligned_world[p]);
+                (pw.inverse() * aligned_world[j]).normalize()
+            })
+            .collect();
+
+        // Rules. Pairs are listed in target joint order.
+        let mut pairs = Vec::new();
+        let mut rules = vec![JointRule::Rest; n];
+        let mut pair_of = vec![usize::MAX; n];
+        for j in 0..n {
+            if let Some(js) = src_of_tgt[j] {
+                pair_of[j] = pairs.len();
+                rules[j] = JointRule::Mapped(pairs.len());
+                pairs.push((js, j));
+            }
+        }
+        // Unmapped joints on a single-child path from a mapped joint to a mapped descendant.
+        for j in 0..n {
+            if !matches!(rules[j], JointRule::Mapped(_)) {
+                continue;
+            }
+            for c in ts.children(j) {
+                let mut chain = Vec::new();
+                let mut cur = c;
+                loop {
+                    if matches!(rules[cur], JointRule::Mapped(_)) {
+                        break;
+                    }
+                    chain.push(cur);
+                    let kids: Vec<usize> = ts.children(cur).collect();
+                    // Follow the branch that leads to a mapped joint.
+                    let next = kids.iter().copied().find(|&k| (k..n).take_while(|&x| is_desc(ts, x, k)).any(|x| pair_of[x] != usize::MAX));
+                    match next {
+                        Some(nx) => cur = nx,
+                        None => {
+                            chain.clear();
+                            break;
+                        }
+                    }
+                }
+                if !chain.is_empty() && pair_of[cur] != usize::MAX {
+                    let len = chain.len() as u16 + 1;
+                    for (k, &x) in chain.iter().enumerate() {
+                        rules[x] = JointRule::Share { pair: pair_of[cur], k: k as u16 + 1, n: len };
+                    }
+                }
+            }
+        }
+
+        let j_s = |b: &str| bone(b).and_then(|b| sm.get(b)).unwrap_or(0);
+        let j_t = |b: &str| bone(b).and_then(|b| tm.get(b)).unwrap_or(0);
+        let (src_hips, tgt_hips) = (j_s("hips"), j_t("hips"));
+        let hips_parent_inv = ts.parent(tgt_hips).map_or(Mat4::IDENTITY, |p| tgt_rest_model[p].inverse());
+        let root_scale = match options.root_scale {
+            RootScale::HipHeight => tgt.hip_height / src.hip_height,
+            RootScale::LegLength => tgt.leg_length / src.leg_length.max(1e-6),
+        };
+        Ok(Self {
+            src_len: ss.len(),
+            tgt_len: n,
+            src,
+            tgt,
+            pairs,
+            rules,
+            aligned_world,
+            aligned_local,
+            tgt_hips,
+            src_hips,
+            hips_parent_inv,
+            root_scale,
+            options,
+            target_rest: ts.rest_local().to_vec(),
+            tgt_parents: ts.parents().to_vec(),
+        })
+    }
+
+    /// Buffers for [`Self::retarget_pose`].
+    #[must_use]
+    pub fn scratch(&self) -> Scratch {
+        Scratch {
+            src_rot: vec![Quat::IDENTITY; self.src_len],
+            src_pos: vec![Vec3::ZERO; self.src_len],
+            src_scale: vec![1.0; self.src_len],
+            tgt_world: vec![Quat::IDENTITY; self.tgt_len],
+        }
+    }
+
+    /// Target metres per source metre for the root translation.
+    #[must_use]
+    pub fn root_scale(&self) -> f32 {
+        self.root_scale
+    }
+
+    /// The options.
+    #[must_use]
+    pub fn options(&self) -> RetargetOptions {
+        self.options
+    }
+
+    /// Transfers one source pose (local transforms of the source skeleton) onto the target,
+    /// writing target local transforms into `out`. Allocation-free.
+    pub fn retarget_pose(&self, source: &Skeleton, src_local: &[Transform], scratch: &mut Scratch, out: &mut [Transform]) {
+        world_fk(
+            source,
+            src_local,
+            self.src.rot,
+            self.src.scale,
+            &mut scratch.src_rot,
+            &mut scratch.src_pos,
+            &mut scratch.src_scale,
+        );
+        let n = self.tgt_len.min(out.len());
+        for j in 0..n {
+            let parent_world = self.tgt_parents[j].map_or(self.tgt.rot, |p| scratch.tgt_world[p]);
+            let mut t = self.target_rest[j];
+            let world = match self.rules[j] {
+                JointRule::Mapped(k) => self.desired(k, scratch),
+                JointRule::Rest => parent_world * self.aligned_local[j],
+                JointRule::Share { pair, k, n } => {
+                    // The mapped descendant's desired rotation relative to this chain's start:
+                    // spread evenly, each joint taking its share on top of its aligned rest.
+                    let (_, tj) = self.pairs[pair];
+                    let target_world = self.desired(pair, scratch);
+                    let rest_world = self.aligned_world[tj];
+                    let delta = target_world * rest_world.inverse();
+                    let parent_rest = self.tgt_parents[j].map_or(self.tgt.rot, |p| self.aligned_world[p]);
+                    let parent_delta = parent_world * parent_rest.inverse();
+                    let rel = parent_delta.inverse() * delta;
+                    // Joint k of the n - 1 in the chain takes an equal part of what is left.
+                    let share = Quat::IDENTITY.slerp(rel, 1.0 / f32::from(n - k + 1));
+                    (parent_delta * share * self.aligned_world[j]).normalize()
+                }
+            };
+            scratch.tgt_world[j] = world;
+            t.rotation = (parent_world.inverse() * world).normalize();
+            out[j] = t;
+        }
+        // Root translation: the hips follow the source hips, scaled, over the floor.
+        let sp = scratch.src_pos[self.src_hips];
+        let rel = Vec3::new(sp.x, sp.y - self.src.floor, sp.z) * self.root_scale;
+        let world = Vec3::new(rel.x, rel.y + self.tgt.floor, rel.z);
+        let model = (self.tgt.rot.inverse() * world) / self.tgt.scale;
+        if let Some(h) = out.get_mut(self.tgt_hips) {
+            h.translation = self.hips_parent_inv.transform_point3(model);
+        }
+    }
+
+    fn desired(&self, k: usize, scratch: &Scratch) -> Quat {
+        let (sj, tj) = self.pairs[k];
+        let delta = scratch.src_rot[sj] * self.src.rest_world[sj].inverse();
+        (delta * self.aligned_world[tj]).normalize()
+    }
+
+    /// Target floor height (world, metres) and world_from_model rotation and scale.
+    #[must_use]
+    pub fn target_world(&self) -> (f32, Quat, f32) {
+        (self.tgt.floor, self.tgt.rot, self.tgt.scale)
+    }
+
+    /// Leg lengths (thigh + shin, metres) of source and target.
+    #[must_use]
+    pub fn leg_lengths(&self) -> (f32, f32) {
+        (self.src.leg_length, self.tgt.leg_length)
+    }
+
+    /// Rest world positions (metres) of the target joints.
+    #[must_use]
+    pub fn target_rest_positions(&self) -> &[Vec3] {
+        &self.tgt.rest_pos
+    }
+
+    /// Source floor height (world, metres) and world_from_model rotation and scale.
+    #[must_use]
+    pub fn source_world(&self) -> (f32, Quat, f32) {
+        (self.src.floor, self.src.rot, self.src.scale)
+    }
+}
+
+fn is_desc(s: &Skeleton, x: usize, of: usize) -> bool {
+    let mut cur = Some(x);
+    while let Some(c) = cur {
+        if c == of {
+            return true;
+        }
+        if c < of {
+            return false;
+        }
+        cur = s.parent(c);
+    }
+    false
+}
+
+/// Transfers a whole clip, frame by frame at the source's frame rate, then (if enabled) enforces
+/// foot plants. Returns one target pose (local transforms) per source frame.
+#[must_use]
+pub fn bake_poses(
+    rt: &Retargeter,
+    source: &Skeleton,
+    clip: &Clip,
+    target: &Skeleton,
+    src_map: &JointMap,
+    tgt_map: &JointMap,
+) -> Vec<Vec<Transform>> {
+    let frames = clip.frame_count();
+    let mut scratch = rt.scratch();
+    let mut src_local = source.rest_local().to_vec();
+    let mut poses: Vec<Vec<Transform>> = Vec::with_capacity(frames);
+    for f in 0..frames {
+        clip.sample(source, clip.frame_time(f), &mut src_local);
+        let mut out = target.rest_local().to_vec();
+        rt.retarget_pose(source, &src_local, &mut scratch, &mut out);
+        poses.push(out);
+    }
+    if rt.options.foot_plant {
+        footplant::enforce(rt, source, clip, target, src_map, tgt_map, &mut poses);
+    }
+    poses
+}
+
+/// [`bake_poses`] as a clip on the target skeleton (every joint's rotation, and translation
+/// where it moves), at the source's frame timing.
+pub fn bake(
+    rt: &Retargeter,
+    source: &Skeleton,
+    clip: &Clip,
+    target: &Skeleton,
+    src_map: &JointMap,
+    tgt_map: &JointMap,
+) -> Result<Clip, ClipError> {
+    let poses = bake_poses(rt, source, clip, target, src_map, tgt_map);
+    poses_to_clip(clip.name(), clip.frame_period(), target, &poses)
+}
+
+/// Builds a clip from per-frame local poses (linear keys, one per frame): rotation tracks for
+/// every joint, translation tracks where the translation moves.
+pub fn poses_to_clip(name: &str, period: f32, target: &Skeleton, poses: &[Vec<Transform>]) -> Result<Clip, ClipError> {
+    let times: Vec<f32> = (0..poses.len()).map(|f| f as f32 * period).collect();
+    let mut tracks = Vec::with_capacity(target.len());
+    for j in 0..target.len() {
+        let mut prev = Quat::IDENTITY;
+        let rot: Vec<Quat> = poses
+            .iter()
+            .enumerate()
+            .map(|(f, p)| {
+                let q = if f == 0 { p[j].rotation } else { crate::math::same_hemisphere(prev, p[j].rotation) };
+                prev = q;
+                q
+            })
+            .collect();
+        let moves = poses.iter().any(|p| p[j].translation != target.rest_local()[j].translation);
+        let translation = if moves {
+            Track::new(times.clone(), poses.iter().map(|p| p[j].translation).collect(), Interpolation::Linear).ok()
+        } else {
+            None
+        };
+        let rotation = Track::new(times.clone(), rot, Interpolation::Linear).ok();
+        tracks.push(JointTrack { joint: j, translation, rotation, scale: None });
+    }
+    Clip::with_frame_period(name, period, tracks, target.len())
+}
