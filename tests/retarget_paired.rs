@@ -15,7 +15,12 @@ fn map_of(im: &Imported) -> JointMap {
 
 /// Mean squared joint-position error against a reference clip on the same skeleton, divided by
 /// the character's height squared.
-fn mse(rt: &Retargeter, target: &Imported, poses: &[Vec<retarget_core::Transform>], reference: &retarget_core::Clip) -> f32 {
+fn mse(
+    rt: &Retargeter,
+    target: &Imported,
+    poses: &[Vec<retarget_core::Transform>],
+    reference: &retarget_core::Clip,
+) -> f32 {
     let s = &target.skeleton;
     let (_, rot, scale) = rt.target_world();
     let n = s.len();
@@ -41,7 +46,7 @@ fn mousey_onto_ortiz_and_sporty_granny_matches_mixamo() {
     for clip_name in ["Angry", "GangnamStyle"] {
         let src = load(&c.join(format!("paired/Mousey__{clip_name}.bvh")));
         let sm = map_of(&src);
-        for tgt_name in ["Ortiz", "Sporty_Granny"] {
+        for tgt_name in ["Mousey", "Ortiz", "Sporty_Granny"] {
             let tgt = load(&c.join(format!("paired/{tgt_name}__{clip_name}.bvh")));
             let tm = map_of(&tgt);
             for foot_plant in [false, true] {
@@ -56,9 +61,16 @@ fn mousey_onto_ortiz_and_sporty_granny_matches_mixamo() {
                 let e = mse(&rt, &tgt, &poses, &tgt.clips[0]);
                 println!(
                     "{clip_name} -> {tgt_name} (foot plant {foot_plant}): arm {:.2}°, slide {:.4} (source {:.4}), below floor {:.3}, jerk {:.3}, F1 {:.2}, bone change {:.1e}, mse/h² {:.2e}",
-                    m.arm_direction_error_deg, m.foot_slide, m.source_foot_slide, m.below_floor, m.jerk_ratio, m.contact_f1, m.bone_length_change, e
+                    m.arm_direction_error_deg,
+                    m.foot_slide,
+                    m.source_foot_slide,
+                    m.below_floor,
+                    m.jerk_ratio,
+                    m.contact_f1,
+                    m.bone_length_change,
+                    e
                 );
-                if foot_plant {
+                if foot_plant && tgt_name != "Mousey" {
                     let checks = [
                         (m.arm_direction_error_deg <= 3.0, "arm direction error > 3°"),
                         (m.foot_slide <= 1.1 * m.source_foot_slide + 1e-3, "foot slide > 1.1x the source's"),

@@ -45,7 +45,12 @@ struct Track3 {
     points: Vec<Vec<Vec3>>,
 }
 
-fn world_positions(s: &Skeleton, poses: impl Iterator<Item = Vec<Transform>>, rot: Quat, scale: f32) -> (Track3, Vec<Vec<Quat>>) {
+fn world_positions(
+    s: &Skeleton,
+    poses: impl Iterator<Item = Vec<Transform>>,
+    rot: Quat,
+    scale: f32,
+) -> (Track3, Vec<Vec<Quat>>) {
     let n = s.len();
     let (mut r, mut p, mut sc) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
     let mut points = Vec::new();
@@ -124,11 +129,13 @@ pub fn evaluate(
     }
     let foot_slide = if n_contact > 0 { slide_t / n_contact as f32 } else { 0.0 };
     let source_foot_slide = if n_contact > 0 { slide_s / n_contact as f32 } else { 0.0 };
-    let contact_f1 = if tp_count == 0 { 0.0 } else { 2.0 * tp_count as f32 / (2 * tp_count + fp_count + fn_count) as f32 };
+    let contact_f1 =
+        if tp_count == 0 { 0.0 } else { 2.0 * tp_count as f32 / (2 * tp_count + fp_count + fn_count) as f32 };
     let below_floor = below.iter().filter(|&&b| b).count() as f32 / frames as f32;
 
     // Jerk of the mapped joints.
-    let pairs: Vec<(usize, usize)> = (0..HUMANOID.len()).filter_map(|b| Some((src_map.get(b)?, tgt_map.get(b)?))).collect();
+    let pairs: Vec<(usize, usize)> =
+        (0..HUMANOID.len()).filter_map(|b| Some((src_map.get(b)?, tgt_map.get(b)?))).collect();
     let jerk = |pts: &Vec<Vec<Vec3>>, joints: &[usize], size: f32| -> f32 {
         if frames < 4 {
             return 0.0;
@@ -155,7 +162,8 @@ pub fn evaluate(
     for side in ["left", "right"] {
         for (a, b) in [("UpperArm", "LowerArm"), ("LowerArm", "Hand")] {
             let g = |m: &JointMap, x: &str| bone(&format!("{side}{x}")).and_then(|bb| m.get(bb));
-            let (Some(sa), Some(sb), Some(ta), Some(tb)) = (g(src_map, a), g(src_map, b), g(tgt_map, a), g(tgt_map, b)) else {
+            let (Some(sa), Some(sb), Some(ta), Some(tb)) = (g(src_map, a), g(src_map, b), g(tgt_map, a), g(tgt_map, b))
+            else {
                 continue;
             };
             for f in 0..frames {

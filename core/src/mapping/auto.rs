@@ -847,7 +847,7 @@ impl<'a> Mapper<'a> {
                     if thigh < 0.05 * self.h || shin < 0.05 * self.h {
                         continue;
                     }
-                    let mut c = 2.0 * (thigh / shin).ln().abs() + 0.4 * iu.saturating_sub(1) as f32;
+                    let mut c = ratio_cost(thigh / shin, 1.0) + 0.4 * iu.saturating_sub(1) as f32;
                     c += 0.5 * ((thigh + shin) / (0.47 * self.h)).ln().abs();
                     if self.lateral_dist(u) < 0.025 * self.h {
                         c += 1.0;
@@ -955,7 +955,7 @@ impl<'a> Mapper<'a> {
                         continue;
                     }
                     // A clavicle may precede the upper arm; more skipped joints are unlikely.
-                    let mut c = hand_bonus + 2.0 * (upper / fore / 1.15).ln().abs() + 0.4 * iu.saturating_sub(1) as f32;
+                    let mut c = hand_bonus + ratio_cost(upper / fore, 1.15) + 0.4 * iu.saturating_sub(1) as f32;
                     c += 0.5 * ((upper + fore) / (0.33 * self.h)).ln().abs();
                     if self.lateral_dist(u) < 0.045 * self.h {
                         c += 1.0;
@@ -1241,6 +1241,13 @@ impl<'a> Mapper<'a> {
             _ => 1.0,
         }
     }
+}
+
+/// Cost of a bone-length ratio against its typical value: steep near it (it separates twist
+/// joints and clavicles from limb joints), flatter far from it (cartoon proportions are real).
+fn ratio_cost(ratio: f32, ideal: f32) -> f32 {
+    let x = (ratio / ideal).ln().abs();
+    if x <= 0.4 { 2.0 * x } else { 0.8 + 0.5 * (x - 0.4) }
 }
 
 fn best_of(h: &[Hyp]) -> Option<usize> {

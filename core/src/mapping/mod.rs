@@ -61,7 +61,7 @@ fn compare_with_file_table(imported: &crate::io::Imported, report: &mut MappingR
 }
 
 /// Facing measured over the first clip from the mapped limbs: knees lie ahead of the hip-ankle
-/// line, elbows behind the shoulder-wrist line. Each frame's evidence is taken into the hips'
+/// line (elbows behind the shoulder-wrist line, when there are no legs). Each frame's evidence is taken into the hips'
 /// frame and brought back into the reference pose (`ref_time`), so a character that turns
 /// during the clip still votes consistently. `None` when the motion does not bend them.
 fn motion_forward(
@@ -101,12 +101,15 @@ fn motion_forward(
         clip.sample(s, t, &mut local);
         crate::pose::local_to_model(s, &local, &mut model);
         let p = |i: usize| model[i].w_axis.truncate();
+        // Knees only (elbows are the fallback): a wrong first-pass arm chain must not decide.
         let mut v = glam::Vec3::ZERO;
         for [a, b, c] in &legs {
-            v += (p(*b) - (p(*a) + p(*c)) * 0.5) * 2.0;
+            v += p(*b) - (p(*a) + p(*c)) * 0.5;
         }
-        for [a, b, c] in &arms {
-            v -= p(*b) - (p(*a) + p(*c)) * 0.5;
+        if legs.is_empty() {
+            for [a, b, c] in &arms {
+                v -= p(*b) - (p(*a) + p(*c)) * 0.5;
+            }
         }
         let hips_rot = crate::math::Transform::from_mat4(&model[hips]).rotation;
         sum += flat(ref_hips * (hips_rot.inverse() * v));

@@ -89,7 +89,9 @@ fn legs(src_map: &JointMap, tgt_map: &JointMap) -> Vec<Leg> {
     for side in ["left", "right"] {
         let s = |b: &str| bone(&format!("{side}{b}")).and_then(|b| src_map.get(b));
         let t = |b: &str| bone(&format!("{side}{b}")).and_then(|b| tgt_map.get(b));
-        if let (Some(src_ankle), Some(hip), Some(knee), Some(ankle)) = (s("Foot"), t("UpperLeg"), t("LowerLeg"), t("Foot")) {
+        if let (Some(src_ankle), Some(hip), Some(knee), Some(ankle)) =
+            (s("Foot"), t("UpperLeg"), t("LowerLeg"), t("Foot"))
+        {
             out.push(Leg { src_ankle, src_toe: s("Toes"), hip, knee, ankle, toe: t("Toes") });
         }
     }
@@ -140,8 +142,10 @@ pub fn enforce(
     let (mut trot, mut tpos, mut tsc) = (vec![Quat::IDENTITY; tn], vec![Vec3::ZERO; tn], vec![1.0; tn]);
     let mut local = source.rest_local().to_vec();
     // Source and target world positions of ankles and toes per frame.
-    let mut src_pts: Vec<[Vec<Vec3>; 2]> = legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
-    let mut tgt_pts: Vec<[Vec<Vec3>; 2]> = legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
+    let mut src_pts: Vec<[Vec<Vec3>; 2]> =
+        legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
+    let mut tgt_pts: Vec<[Vec<Vec3>; 2]> =
+        legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
     for (f, pose) in poses.iter().enumerate() {
         clip.sample(source, clip.frame_time(f), &mut local);
         world_fk(source, &local, s_rot, s_scale, &mut srot, &mut spos, &mut ssc);
@@ -275,8 +279,20 @@ mod tests {
         let mut pts = Vec::new();
         for f in 0..40 {
             let swing = (10..20).contains(&f);
-            let x = if f < 10 { 0.0 } else if swing { (f - 10) as f32 * 0.05 } else { 0.5 };
-            let y = if swing { 0.1 } else if f == 30 { 0.02 } else { 0.0 };
+            let x = if f < 10 {
+                0.0
+            } else if swing {
+                (f - 10) as f32 * 0.05
+            } else {
+                0.5
+            };
+            let y = if swing {
+                0.1
+            } else if f == 30 {
+                0.02
+            } else {
+                0.0
+            };
             pts.push(Vec3::new(x, y, 0.0));
         }
         let c = detect_contacts(&pts, 0.9, 1.0 / 30.0);

@@ -145,8 +145,7 @@ impl Side {
         let (mut rest_world, mut rest_pos, mut sc) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
         world_fk(s, s.rest_local(), rot, scale, &mut rest_world, &mut rest_pos, &mut sc);
         let j = |name: &str| bone(name).and_then(|b| map.get(b));
-        let feet: Vec<usize> =
-            ["leftFoot", "rightFoot", "leftToes", "rightToes"].iter().filter_map(|b| j(b)).collect();
+        let feet: Vec<usize> = ["leftFoot", "rightFoot", "leftToes", "rightToes"].iter().filter_map(|b| j(b)).collect();
         let floor = if feet.is_empty() {
             rest_pos.iter().map(|p| p.y).fold(f32::INFINITY, f32::min)
         } else {
@@ -296,8 +295,11 @@ impl Retargeter {
             if m.joints.iter().flatten().any(|&j| j >= s.len()) {
                 return Err(RetargetError::BadMap(which));
             }
-            let missing: Vec<String> =
-                REQUIRED.iter().filter(|b| bone(b).and_then(|b| m.get(b)).is_none()).map(|b| (*b).to_string()).collect();
+            let missing: Vec<String> = REQUIRED
+                .iter()
+                .filter(|b| bone(b).and_then(|b| m.get(b)).is_none())
+                .map(|b| (*b).to_string())
+                .collect();
             if !missing.is_empty() {
                 return Err(RetargetError::MissingBones { which, missing });
             }
@@ -375,7 +377,10 @@ impl Retargeter {
                     chain.push(cur);
                     let kids: Vec<usize> = ts.children(cur).collect();
                     // Follow the branch that leads to a mapped joint.
-                    let next = kids.iter().copied().find(|&k| (k..n).take_while(|&x| is_desc(ts, x, k)).any(|x| pair_of[x] != usize::MAX));
+                    let next = kids
+                        .iter()
+                        .copied()
+                        .find(|&k| (k..n).take_while(|&x| is_desc(ts, x, k)).any(|x| pair_of[x] != usize::MAX));
                     match next {
                         Some(nx) => cur = nx,
                         None => {
@@ -445,7 +450,13 @@ impl Retargeter {
 
     /// Transfers one source pose (local transforms of the source skeleton) onto the target,
     /// writing target local transforms into `out`. Allocation-free.
-    pub fn retarget_pose(&self, source: &Skeleton, src_local: &[Transform], scratch: &mut Scratch, out: &mut [Transform]) {
+    pub fn retarget_pose(
+        &self,
+        source: &Skeleton,
+        src_local: &[Transform],
+        scratch: &mut Scratch,
+        out: &mut [Transform],
+    ) {
         world_fk(
             source,
             src_local,

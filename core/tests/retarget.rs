@@ -1,0 +1,158 @@
+#![allow(clippy::unwrap_used)] // Test helpers may unwrap: a failure is a test failure.
+
+//! Retargeting on controlled skeletons: identity, an A-posed copy, a scaled copy.
+
+use glam::{Quat, Vec3};
+use retarget_core::{
+    Clip, Skeleton, canonical,
+    frame::{Axis, CoordinateFrame, Provenance},
+    mapping::{JointMap, auto_map},
+    math::Transform,
+    motion::{Interpolation, JointTrack, Track},
+    retarget::{self, RetargetOptions, Retargeter, world_fk},
+};
+
+fn frame(height: f32) -> CoordinateFrame {
+    CoordinateFrame {
+        up: Axis::PosY,
+        up_source: Provenance::Spec,
+        forward: Axis::PosZ,
+        forward_source: Provenance::Spec,
+        metres_per_unit: 1.0,
+        unit: "m".into(),
+        unit_source: Provenance::Spec,
+        height,
+    }
+}
+
+/// A wave: left arm raised and lowered, elbow bending, hips drifting forward.
+fn wave(s: &Skeleton) -> Clip {
+    let times: Vec<f32> = (0..=30).map(|i| i as f32 / 30.0).collect();
+    let j = |n: &str| s.find(n).unwrap();
+    let rest = s.rest_local();
+    let rot = |joint: usize, f: &dyn Fn(f32) -> Quat| {
+        let v: Vec<Quat> = times.iter().map(|&t| rest[joint].rotation * f(t)).collect();
+        JointTrack {
+            joint,
+            translation: None,
+            rotation: Some(Track::new(times.clone(), v, Interpolation::Linear).unwrap()),
+            scale: None,
+        }
+    };
+    let hips = j("hips");
+    let hips_tr: Vec<Vec3> = times.iter().map(|&t| rest[hips].translation + Vec3::new(0.0, 0.0, t * 0.5)).collect();
+    let tracks = vec![
+        JointTrack {
+            joint: hips,
+            translation: Some(Track::new(times.clone(), hips_tr, Interpolation::Linear).unwrap()),
+            rotation: None,
+            scale: None,
+        },
+        rot(j("leftUpperArm"), &|t| Quat::from_rotation_z(t * 1.2) * Quat::from_rotation_y(t * 0.5)),
+        rot(j("leftLowerArm"), &|t| Quat::from_rotation_y(-t * 1.5)),
+        rot(j("rightUpperArm"), &|t| Quat::from_rotation_x(t * 0.8)),
+        rot(j("spine"), &|t| Quat::from_rotation_y(t * 0.3)),
+    ];
+    Clip::new("wave", 30.0, tracks, s.len()).unwrap()
+}
+
+fn positions(s: &Skeleton, pose: &[Transform]) -> Vec<Vec3> {
+    let n = s.len();
+    let (mut r, mut p, mut sc) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
+    world_fk(s, pose, Quat::IDENTITY, 1.0, &mut r, &mut p, &mut sc);
+    p
+}
+
+fn setup(target: &Skeleton) -> (Skeleton, JointMap, JointMap, Retargeter) {
+    let src = canonical::skeleton();
+    let sm = JointMap::from_report(&auto_map(&src));
+    let tm = JointMap::from_report(&auto_map(target));
+    let opts = RetargetOptions { foot_plant: false, ..Default::default() };
+    let rt = Retargeter::new((&src, &frame(1.75), &sm), (target, &frame(1.75), &tm), opts).unwrap();
+    (src, sm, tm, rt)
+}
+
+#[test]
+fn identity_transfer_reproduces_the_motion() {
+    let tgt = canonical::skeleton();
+    let (src, sm, tm, rt) = setup(&tgt);
+    let clip = wave(&src);
+    let poses = retarget::bake_poses(&rt, &src, &clip, &tgt, &sm, &tm);
+    let mut local = src.rest_local().to_vec();
+    for (f, pose) in poses.iter().enumerate() {
+        clip.sample(&src, clip.frame_time(f), &mut local);
+        let a = positions(&src, &local);
+        let b = positions(&tgt, pose);
+        for (j, (x, y)) in a.iter().zip(&b).enumerate() {
+            assert!(x.distance(*y) < 1e-4, "frame {f} joint {}: {x} vs {y}", src.name(j));
+        }
+    }
+}
+
+#[test]
+fn rest_alignment_between_t_pose_and_a_pose() {
+    // The target is the canonical skeleton with its arms 40° down in the rest pose.
+    let mut raw = canonical::raw();
+    for j in &mut raw.joints {
+        match j.name.as_str() {
+            "leftUpperArm" => j.rest.rotation = Quat::from_rotation_z(-40f32.to_radians()),
+            "rightUpperArm" => j.rest.rotation = Quat::from_rotation_z(40f32.to_radians()),
+            _ => {}
+        }
+    }
+    let tgt = Skeleton::from_raw(&raw).unwrap().0;
+    let (src, sm, tm, rt) = setup(&tgt);
+    // The source at rest (T-pose) must put the A-posed target in a T-pose.
+    let mut scratch = rt.scratch();
+    let mut out = tgt.rest_local().to_vec();
+    rt.retarget_pose(&src, src.rest_local(), &mut scratch, &mut out);
+    let p = positions(&tgt, &out);
+    let (ua, hand) = (tgt.find("leftUpperArm").unwrap(), tgt.find("leftHand").unwrap());
+    assert!((p[hand].y - p[ua].y).abs() < 1e-4, "arm horizontal after alignment");
+    // And the wave's arm directions match the source's.
+    let clip = wave(&src);
+    let poses = retarget::bake_poses(&rt, &src, &clip, &tgt, &sm, &tm);
+    let mut local = src.rest_local().to_vec();
+    for (f, pose) in poses.iter().enumerate() {
+        clip.sample(&src, clip.frame_time(f), &mut local);
+        let a = positions(&src, &local);
+        let b = positions(&tgt, pose);
+        for (x, y) in
+            [("leftUpperArm", "leftLowerArm"), ("leftLowerArm", "leftHand"), ("rightUpperArm", "rightLowerArm")]
+        {
+            let (sx, sy) = (src.find(x).unwrap(), src.find(y).unwrap());
+            let (tx, ty) = (tgt.find(x).unwrap(), tgt.find(y).unwrap());
+            let da = (a[sy] - a[sx]).normalize();
+            let db = (b[ty] - b[tx]).normalize();
+            assert!(da.dot(db) > 0.9999, "frame {f} {x}: {da} vs {db}");
+        }
+    }
+}
+
+#[test]
+fn limb_lengths_never_change_and_root_scales() {
+    // A target 20 % larger.
+    let mut raw = canonical::raw();
+    for j in &mut raw.joints {
+        j.rest.translation *= 1.2;
+    }
+    let tgt = Skeleton::from_raw(&raw).unwrap().0;
+    let (src, sm, tm, rt) = setup(&tgt);
+    assert!((rt.root_scale() - 1.2).abs() < 1e-3, "hip-height ratio {}", rt.root_scale());
+    let clip = wave(&src);
+    let poses = retarget::bake_poses(&rt, &src, &clip, &tgt, &sm, &tm);
+    let rest = positions(&tgt, tgt.rest_local());
+    let last = poses.last().unwrap();
+    let p = positions(&tgt, last);
+    for j in 1..tgt.len() {
+        let par = tgt.parent(j).unwrap();
+        let l0 = rest[j].distance(rest[par]);
+        if j == tgt.find("hips").unwrap() {
+            continue;
+        }
+        assert!((p[j].distance(p[par]) - l0).abs() < 1e-4 * l0.max(1e-3), "{}", tgt.name(j));
+    }
+    // Hips travelled 0.5 m in the source: 0.6 m in the target.
+    let h = tgt.find("hips").unwrap();
+    assert!((p[h].z - rest[h].z - 0.6).abs() < 1e-3, "{}", p[h].z - rest[h].z);
+}
