@@ -35,6 +35,13 @@ fn mse(
         retarget::world_fk(s, pose, rot, scale, &mut r1, &mut p1, &mut s1);
         retarget::world_fk(s, &local, rot, scale, &mut r2, &mut p2, &mut s2);
         sum += p1.iter().zip(&p2).map(|(a, b)| a.distance_squared(*b)).sum::<f32>() / n as f32;
+        if f == frames / 2 && std::env::var_os("MSE_DETAIL").is_some() {
+            let mut v: Vec<(f32, &str)> = (0..n).map(|j| (p1[j].distance(p2[j]) / h, s.name(j))).collect();
+            v.sort_by(|a, b| b.0.total_cmp(&a.0));
+            println!("   worst joints mid-clip: {:?}", &v[..6]);
+            let hips = s.find("mixamorig:Hips").unwrap_or(0);
+            println!("   hips ours {} mixamo {}", p1[hips], p2[hips]);
+        }
     }
     sum / frames.max(1) as f32 / (h * h)
 }

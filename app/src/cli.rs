@@ -39,6 +39,50 @@ pub enum Command {
     Inspect(InspectArgs),
     /// Guess the joint map to the canonical humanoid, with confidence and runner-up per bone.
     Map(MapArgs),
+    /// Retarget a clip onto another character and write BVH or GLB.
+    Transfer(TransferArgs),
+}
+
+/// Root-translation scaling for `transfer`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RootScaleArg {
+    /// Ratio of rest hip heights above the floor.
+    HipHeight,
+    /// Ratio of thigh + shin lengths.
+    LegLength,
+}
+
+/// `retarget transfer`.
+#[derive(Args, Debug)]
+pub struct TransferArgs {
+    /// The clip to transfer (BVH, glTF, GLB, VRM, VRMA).
+    #[arg(long)]
+    pub source: PathBuf,
+    /// The character that receives it (BVH, glTF, GLB, VRM).
+    #[arg(long)]
+    pub target: PathBuf,
+    /// Output file: `.bvh` (the target's joints, one frame per source frame) or `.glb` (the
+    /// target character with the clip as an animation).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Mapping file for the source (default: the automatic map).
+    #[arg(long, value_name = "MAP")]
+    pub source_map: Option<PathBuf>,
+    /// Mapping file for the target (default: the automatic map).
+    #[arg(long, value_name = "MAP")]
+    pub target_map: Option<PathBuf>,
+    /// Which clip of the source (default: the first).
+    #[arg(long)]
+    pub clip: Option<String>,
+    /// Skip foot-plant enforcement.
+    #[arg(long)]
+    pub no_footplant: bool,
+    /// How the root translation is scaled.
+    #[arg(long, value_enum, default_value = "hip-height")]
+    pub root_scale: RootScaleArg,
+    /// Write the quality metrics (with and without foot-plant enforcement) as JSON.
+    #[arg(long, value_name = "REPORT.json")]
+    pub report: Option<PathBuf>,
 }
 
 /// `retarget map`.
@@ -102,6 +146,7 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     match command {
         Command::Inspect(a) => inspect(a, out, err),
         Command::Map(a) => map(a, out, err),
+        Command::Transfer(a) => transfer(a, out, err),
     }
 }
 
@@ -128,6 +173,148 @@ fn inspect(a: &InspectArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             EXIT_OTHER
         }
     }
+}
+
+/// The joint map of a file: from a mapping file, or guessed.
+fn joint_map(
+    im: &Imported,
+    file: &std::path::Path,
+    map_file: Option<&std::path::Path>,
+) -> Result<mapping::JointMap, (i32, String)> {
+    match map_file {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| (EXIT_INPUT, format!("{}: cannot read the mapping file: {e}", p.display())))?;
+            let f = mapping::MapFile::from_json(&text).map_err(|e| (EXIT_INPUT, format!("{}: {e}", p.display())))?;
+            f.apply(&im.skeleton)
+                .map_err(|e| (EXIT_INPUT, format!("{}: does not fit {}: {e}", p.display(), file.display())))
+        }
+        None => {
+            let r = mapping::auto_map_imported(im);
+            if !r.humanoid {
+                return Err((
+                    EXIT_OTHER,
+                    format!("{}: not a humanoid: {}", file.display(), r.reason.unwrap_or_default()),
+                ));
+            }
+            Ok(mapping::JointMap::from_report(&r))
+        }
+    }
+}
+
+fn transfer(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    use retarget_core::retarget::{self, RetargetOptions, RootScale};
+    let fail = |err: &mut dyn Write, code: i32, msg: String| {
+        let _ = writeln!(err, "error: {msg}");
+        code
+    };
+    let ext = a.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("bvh" | "glb")) {
+        return fail(err, EXIT_OTHER, format!("{}: the output must end in .bvh or .glb", a.out.display()));
+    }
+    let opts = LoadOptions::default();
+    let src = match load::load_path(&a.source, &opts) {
+        Ok(i) => i,
+        Err(e) => return report_load_error(&e, err),
+    };
+    let tgt = match load::load_path(&a.target, &opts) {
+        Ok(i) => i,
+        Err(e) => return report_load_error(&e, err),
+    };
+    let clip = match &a.clip {
+        Some(name) => src.clips.iter().find(|c| c.name() == name),
+        None => src.clips.first(),
+    };
+    let Some(clip) = clip else {
+        let names: Vec<&str> = src.clips.iter().map(|c| c.name()).collect();
+        let what = a.clip.as_ref().map_or_else(
+            || "has no animation".to_string(),
+            |n| format!("has no clip {n:?} (clips: {})", names.join(", ")),
+        );
+        return fail(err, EXIT_OTHER, format!("{}: {what}", a.source.display()));
+    };
+    let sm = match joint_map(&src, &a.source, a.source_map.as_deref()) {
+        Ok(m) => m,
+        Err((code, msg)) => return fail(err, code, msg),
+    };
+    let tm = match joint_map(&tgt, &a.target, a.target_map.as_deref()) {
+        Ok(m) => m,
+        Err((code, msg)) => return fail(err, code, msg),
+    };
+    let root_scale = match a.root_scale {
+        RootScaleArg::HipHeight => RootScale::HipHeight,
+        RootScaleArg::LegLength => RootScale::LegLength,
+    };
+    let build = |foot_plant: bool| {
+        retarget::Retargeter::new(
+            (&src.skeleton, &src.frame, &sm),
+            (&tgt.skeleton, &tgt.frame, &tm),
+            RetargetOptions { root_scale, foot_plant },
+        )
+    };
+    let rt = match build(!a.no_footplant) {
+        Ok(r) => r,
+        Err(e) => {
+            return fail(
+                err,
+                EXIT_OTHER,
+                format!("cannot retarget {} onto {}: {e}", a.source.display(), a.target.display()),
+            );
+        }
+    };
+    let poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
+    let baked = match retarget::poses_to_clip(clip.name(), clip.frame_period(), &tgt.skeleton, &poses) {
+        Ok(c) => c,
+        Err(e) => return fail(err, EXIT_OTHER, format!("cannot build the output clip: {e}")),
+    };
+    let bytes = if ext.as_deref() == Some("bvh") {
+        retarget_core::io::bvh::write(&tgt.skeleton, Some(&baked), None).into_bytes()
+    } else {
+        match retarget_core::io::gltf::export_glb(&tgt, &[&baked]) {
+            Ok(b) => b,
+            Err(e) => return fail(err, EXIT_OTHER, format!("cannot write the GLB: {e}")),
+        }
+    };
+    if let Err(e) = crate::save::write_atomic(&a.out, &bytes) {
+        return fail(err, EXIT_OTHER, format!("{}: cannot write: {e}", a.out.display()));
+    }
+    let with = retarget_core::metrics::evaluate(&rt, &src.skeleton, clip, &sm, &tgt.skeleton, &poses, &tm);
+    let without = match build(false) {
+        Ok(rt0) => {
+            let p0 = retarget::bake_poses(&rt0, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
+            retarget_core::metrics::evaluate(&rt0, &src.skeleton, clip, &sm, &tgt.skeleton, &p0, &tm)
+        }
+        Err(_) => with,
+    };
+    let _ = writeln!(
+        out,
+        "wrote {} ({} frames at {:.2} fps); foot slide {:.4} leg lengths/s (source {:.4}, without foot plants {:.4}), arm direction error {:.2}°",
+        a.out.display(),
+        baked.frame_count(),
+        baked.frame_rate(),
+        with.foot_slide,
+        with.source_foot_slide,
+        without.foot_slide,
+        with.arm_direction_error_deg
+    );
+    if let Some(path) = &a.report {
+        let report = json!({
+            "source": a.source.display().to_string(),
+            "target": a.target.display().to_string(),
+            "clip": clip.name(),
+            "frames": baked.frame_count(),
+            "frameRate": baked.frame_rate(),
+            "rootScale": rt.root_scale(),
+            "footPlant": !a.no_footplant,
+            "metrics": with,
+            "withoutFootPlant": without,
+        });
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+        if let Err(e) = crate::save::write_atomic(path, text.as_bytes()) {
+            return fail(err, EXIT_OTHER, format!("{}: cannot write the report: {e}", path.display()));
+        }
+    }
+    EXIT_OK
 }
 
 fn map(a: &MapArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {

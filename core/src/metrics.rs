@@ -186,7 +186,8 @@ pub fn evaluate(
             continue;
         }
         let l0 = rest[j].distance(rest[p]);
-        if l0 < 1e-6 {
+        // Helper stubs a fraction of a millimetre long only measure float noise.
+        if l0 < 0.01 * tgt_len {
             continue;
         }
         for pts in &tp.points {

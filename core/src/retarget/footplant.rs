@@ -162,7 +162,9 @@ pub fn enforce(
     let rest_ankle_h: Vec<f32> = legs.iter().map(|l| rt.tgt.rest_pos[l.ankle].y - floor).collect();
     let rest_toe_h: Vec<f32> = legs.iter().map(|l| l.toe.map_or(0.0, |t| rt.tgt.rest_pos[t].y - floor)).collect();
 
-    for (k, leg) in legs.iter().enumerate() {
+    // Per leg and frame: the ankle goal, where it differs from the transferred pose.
+    let mut goals: Vec<Vec<Option<Vec3>>> = vec![vec![None; frames]; legs.len()];
+    for (k, _) in legs.iter().enumerate() {
         let heel = detect_contacts(&src_pts[k][0], src_size, clip.frame_period());
         let toes = detect_contacts(&src_pts[k][1], src_size, clip.frame_period());
         // Pins: the warped trajectory from each touch-down, held exactly while planted.
@@ -215,10 +217,56 @@ pub fn enforce(
             let toe_goal = goal + (toe - ankle);
             let lift = (floor + rest_ankle_h[k] * 0.5 - goal.y).max(floor - toe_goal.y).max(0.0);
             goal.y += lift;
-            if goal.distance(ankle) < 1e-5 * src_size.max(1e-3) {
-                continue;
+            if goal.distance(ankle) >= 1e-5 * src_size.max(1e-3) {
+                goals[k][f] = Some(goal);
             }
-            apply_ik(target, &mut poses[f], leg, goal, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
+        }
+    }
+
+    // Reach: where a planted leg cannot reach its goal, the pelvis comes down just enough
+    // (smoothed over time so it never pops), as an animator would bend the other knee.
+    let reach: Vec<f32> = legs
+        .iter()
+        .map(|l| {
+            let r = &rt.tgt.rest_pos;
+            (r[l.hip].distance(r[l.knee]) + r[l.knee].distance(r[l.ankle])) * 0.995
+        })
+        .collect();
+    let mut drop = vec![0.0f32; frames];
+    for (f, d) in drop.iter_mut().enumerate() {
+        world_fk(target, &poses[f], t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
+        for (k, leg) in legs.iter().enumerate() {
+            let Some(g) = goals[k][f] else { continue };
+            let h = tpos[leg.hip];
+            let flat = Vec3::new(h.x - g.x, 0.0, h.z - g.z).length();
+            let v = h.y - g.y;
+            if flat < reach[k] && (flat * flat + v * v).sqrt() > reach[k] {
+                *d = d.max(v - (reach[k] * reach[k] - flat * flat).sqrt());
+            }
+        }
+    }
+    let window = BLEND_FRAMES * 2;
+    let peak: Vec<f32> = (0..frames)
+        .map(|f| drop[f.saturating_sub(window)..(f + window + 1).min(frames)].iter().copied().fold(0.0, f32::max))
+        .collect();
+    let smooth: Vec<f32> = (0..frames)
+        .map(|f| {
+            let w = &peak[f.saturating_sub(window)..(f + window + 1).min(frames)];
+            w.iter().sum::<f32>() / w.len() as f32
+        })
+        .collect();
+    let hips = rt.tgt_hips;
+    for (f, pose) in poses.iter_mut().enumerate() {
+        if smooth[f] > 0.0 {
+            let down_world = Vec3::new(0.0, -smooth[f], 0.0);
+            let down_model = (t_rot.inverse() * down_world) / t_scale;
+            let down_local = rt.hips_parent_inv.transform_vector3(down_model);
+            pose[hips].translation += down_local;
+        }
+        for (k, leg) in legs.iter().enumerate() {
+            if let Some(goal) = goals[k][f] {
+                apply_ik(target, pose, leg, goal, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
+            }
         }
     }
 }

@@ -144,6 +144,14 @@ impl Side {
         let n = s.len();
         let (mut rest_world, mut rest_pos, mut sc) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
         world_fk(s, s.rest_local(), rot, scale, &mut rest_world, &mut rest_pos, &mut sc);
+        let mut side =
+            Self { rot, scale, rest_world, rest_pos: Vec::new(), floor: 0.0, hip_height: 1.0, leg_length: 1.0 };
+        side.set_rest_positions(rest_pos, map);
+        side
+    }
+
+    /// Sets the rest positions and derives floor, hip height and leg length from them.
+    fn set_rest_positions(&mut self, rest_pos: Vec<Vec3>, map: &JointMap) {
         let j = |name: &str| bone(name).and_then(|b| map.get(b));
         let feet: Vec<usize> = ["leftFoot", "rightFoot", "leftToes", "rightToes"].iter().filter_map(|b| j(b)).collect();
         let floor = if feet.is_empty() {
@@ -152,7 +160,6 @@ impl Side {
             feet.iter().map(|&f| rest_pos[f].y).fold(f32::INFINITY, f32::min)
         };
         let hips = j("hips").unwrap_or(0);
-        let hip_height = (rest_pos[hips].y - floor).max(1e-4);
         let mut leg_length = 0.0;
         let mut legs = 0.0;
         for side in ["left", "right"] {
@@ -163,8 +170,14 @@ impl Side {
                 legs += 1.0;
             }
         }
+        let hip_height = (rest_pos[hips].y - floor).max(1e-4);
         let leg_length = if legs > 0.0 { leg_length / legs } else { hip_height };
-        Self { rot, scale, rest_world, rest_pos, floor, hip_height, leg_length }
+        // A rest pose whose legs do not stand (a zero-rotation rest built from rotated local
+        // frames) says nothing about the hip height; the leg length stands in for it.
+        self.hip_height = if hip_height < 0.8 * leg_length { leg_length } else { hip_height };
+        self.leg_length = leg_length;
+        self.floor = floor;
+        self.rest_pos = rest_pos;
     }
 }
 
@@ -343,6 +356,28 @@ impl Retargeter {
                 }
             }
             aligned_world[j] = w;
+        }
+        // The aligned rest is the pose the target stands in when the source stands at rest: its
+        // floor and hip height (not those of a zero-rotation rest that may not stand at all).
+        let mut tgt = tgt;
+        {
+            let mut pos = vec![Vec3::ZERO; n];
+            let mut scl = vec![tgt.scale; n];
+            for j in 0..n {
+                let t = &ts.rest_local()[j];
+                let s = (t.scale.x + t.scale.y + t.scale.z) / 3.0;
+                match ts.parent(j) {
+                    Some(p) => {
+                        pos[j] = pos[p] + aligned_world[p] * (t.translation * scl[p]);
+                        scl[j] = scl[p] * s;
+                    }
+                    None => {
+                        pos[j] = tgt.rot * (t.translation * tgt.scale);
+                        scl[j] = tgt.scale * s;
+                    }
+                }
+            }
+            tgt.set_rest_positions(pos, tm);
         }
         let aligned_local: Vec<Quat> = (0..n)
             .map(|j| {
