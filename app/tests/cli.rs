@@ -155,3 +155,76 @@ fn map_exit_codes_and_saved_file() {
     assert_eq!(code, 2);
     assert!(err.contains("bad.bvh"), "{err}");
 }
+
+#[test]
+fn transfer_writes_bvh_and_glb_that_reimport() {
+    let Some(c) = corpus() else { return };
+    let d = tempfile::tempdir().expect("tempdir");
+    let walk = c.join("bvh/cmu_daz_friendly_02_02_walk.bvh");
+    let xbot = c.join("models/mixamo-xbot__Xbot.glb");
+    let s = |p: &std::path::Path| p.to_str().expect("utf-8").to_string();
+    // GLB: the target character with the walk as an animation; passes the validator.
+    let glb = d.path().join("walk_on_xbot.glb");
+    let report = d.path().join("report.json");
+    let (code, out, err) = retarget(&[
+        "transfer",
+        "--source",
+        &s(&walk),
+        "--target",
+        &s(&xbot),
+        "--out",
+        &s(&glb),
+        "--report",
+        &s(&report),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("wrote"), "{out}");
+    let (code, out, _) = retarget(&["inspect", &s(&glb), "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["jointCount"], 65);
+    assert!(
+        v["clips"]
+            .as_array()
+            .expect("clips")
+            .iter()
+            .any(|c| c["name"] == "cmu_daz_friendly_02_02_walk" && c["frames"] == 299)
+    );
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    let on = r["metrics"]["footSlide"].as_f64().expect("slide");
+    let off = r["withoutFootPlant"]["footSlide"].as_f64().expect("slide");
+    assert!(on < off, "foot plants reduce sliding: {on} vs {off}");
+    let validator = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/gltf-validator");
+    if validator.join("node_modules/gltf-validator").is_dir() {
+        let o = Command::new("node").arg(validator.join("validate.mjs")).arg(&glb).output().expect("node");
+        let rep: serde_json::Value = serde_json::from_slice(&o.stdout).expect("validator json");
+        assert_eq!(rep["issues"]["numErrors"], 0, "{rep}");
+    } else {
+        assert!(std::env::var_os("CI").is_none(), "the glTF validator must be installed in CI");
+    }
+    // BVH: the target's joint names and hierarchy, one frame per source frame.
+    let bvh = d.path().join("walk_on_mixamo.bvh");
+    let mixamo = c.join("bvh/mixamo_prefix_freebvh.bvh");
+    let (code, _, err) =
+        retarget(&["transfer", "--source", &s(&walk), "--target", &s(&mixamo), "--out", &s(&bvh), "--no-footplant"]);
+    assert_eq!(code, 0, "{err}");
+    let (code, out, _) = retarget(&["inspect", &s(&bvh), "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["jointCount"], 55);
+    assert_eq!(v["joints"][0]["name"], "mixamorig:Hips");
+    assert_eq!(v["clips"][0]["frames"], 299);
+    // A target that cannot be mapped fails, naming why, and writes nothing.
+    let crab = c.join("bvh/nonhuman_truebones_crab.bvh");
+    let none = d.path().join("crab.bvh");
+    let (code, _, err) = retarget(&["transfer", "--source", &s(&walk), "--target", &s(&crab), "--out", &s(&none)]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("not a humanoid"), "{err}");
+    assert!(!none.exists());
+    // A broken source: exit 2, nothing written.
+    let bad = d.path().join("bad.bvh");
+    std::fs::write(&bad, "HIERARCHY\nROOT x\n").expect("write");
+    let (code, _, err) = retarget(&["transfer", "--source", &s(&bad), "--target", &s(&xbot), "--out", &s(&none)]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("bad.bvh") && !none.exists());
+}

@@ -32,7 +32,8 @@ const BLEND_FRAMES: usize = 4;
 /// Contact flags of one point over a clip: low and slow.
 ///
 /// `points` are world positions (Y up) per frame, `size` the leg length, `period` the frame
-/// time. A point is in contact when within 6 % of `size` of its lowest height in the clip and
+/// time. A point is in contact when within 6 % of `size` of its resting height (the 5th
+/// percentile of its heights over the clip) and
 /// moving slower than 40 % of `size` per second; runs shorter than 3 frames are dropped and gaps
 /// shorter than 3 frames filled.
 #[must_use]
@@ -41,7 +42,11 @@ pub fn detect_contacts(points: &[Vec3], size: f32, period: f32) -> Vec<bool> {
     if n == 0 {
         return Vec::new();
     }
-    let low = points.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    // The point's resting height: a low percentile, not the minimum (mocap files often start
+    // with a reference frame in another place or pose).
+    let mut heights: Vec<f32> = points.iter().map(|p| p.y).collect();
+    heights.sort_by(f32::total_cmp);
+    let low = heights[(n / 20).min(n - 1)];
     let mut c: Vec<bool> = (0..n)
         .map(|f| {
             let a = points[f.saturating_sub(1)];

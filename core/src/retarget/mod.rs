@@ -255,6 +255,8 @@ pub struct Retargeter {
     tgt: Side,
     /// (source joint, target joint) of every bone mapped on both sides, in target joint order.
     pairs: Vec<(JointIndex, JointIndex)>,
+    /// Per pair, `G_S,rest⁻¹ · W'_T`.
+    pair_offset: Vec<Quat>,
     /// Per target joint.
     rules: Vec<JointRule>,
     /// Target aligned rest world rotations and local rotations.
@@ -441,7 +443,10 @@ impl Retargeter {
             RootScale::HipHeight => tgt.hip_height / src.hip_height,
             RootScale::LegLength => tgt.leg_length / src.leg_length.max(1e-6),
         };
+        let pair_offset =
+            pairs.iter().map(|&(sj, tj)| (src.rest_world[sj].inverse() * aligned_world[tj]).normalize()).collect();
         Ok(Self {
+            pair_offset,
             src_len: ss.len(),
             tgt_len: n,
             src,
@@ -502,7 +507,7 @@ impl Retargeter {
             &mut scratch.src_scale,
         );
         let n = self.tgt_len.min(out.len());
-        for j in 0..n {
+        for (j, slot) in out.iter_mut().enumerate().take(n) {
             let parent_world = self.tgt_parents[j].map_or(self.tgt.rot, |p| scratch.tgt_world[p]);
             let mut t = self.target_rest[j];
             let world = match self.rules[j] {
@@ -525,7 +530,7 @@ impl Retargeter {
             };
             scratch.tgt_world[j] = world;
             t.rotation = (parent_world.inverse() * world).normalize();
-            out[j] = t;
+            *slot = t;
         }
         // Root translation: the hips follow the source hips, scaled, over the floor.
         let sp = scratch.src_pos[self.src_hips];
@@ -538,9 +543,9 @@ impl Retargeter {
     }
 
     fn desired(&self, k: usize, scratch: &Scratch) -> Quat {
-        let (sj, tj) = self.pairs[k];
-        let delta = scratch.src_rot[sj] * self.src.rest_world[sj].inverse();
-        (delta * self.aligned_world[tj]).normalize()
+        // (G_S,t · G_S,rest⁻¹) · W'_T = G_S,t · (G_S,rest⁻¹ · W'_T), the bracket precomputed.
+        let (sj, _) = self.pairs[k];
+        (scratch.src_rot[sj] * self.pair_offset[k]).normalize()
     }
 
     /// Target floor height (world, metres) and world_from_model rotation and scale.
