@@ -27,7 +27,7 @@ fn frame() -> CoordinateFrame {
 
 /// A 10 s walk-like cycle at 120 Hz: legs and arms swing, the hips travel forward and bob.
 fn walk(s: &Skeleton, phase: f32) -> Clip {
-    let times: Vec<f32> = (0..1200).map(|i| i as f32 / 120.0).collect();
+    let times: Vec<f32> = (0..1200).map(|i| i as f32 * (1.0 / 120.0)).collect();
     let rest = s.rest_local();
     let mut tracks = Vec::new();
     for (j, rest_j) in rest.iter().enumerate() {
@@ -80,23 +80,37 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group(format!("retarget_20x10s_120Hz_{}_joints", tgt.len()));
     g.sample_size(10);
     g.throughput(Throughput::Elements(bone_frames));
-    for foot_plant in [false, true] {
-        let rt = Retargeter::new(
-            (&src, &frame(), &sm),
-            (&tgt, &frame(), &tm),
-            RetargetOptions { foot_plant, ..Default::default() },
-        )
-        .expect("maps");
-        let label = if foot_plant { "with_foot_plant" } else { "transfer_only" };
-        g.bench_function(label, |b| {
-            b.iter(|| {
-                for clip in &clips {
-                    let poses = retarget::bake_poses(&rt, &src, clip, &tgt, &sm, &tm);
-                    assert_eq!(poses.len(), 1200);
+    // Transfer alone: the per-frame path (sample, transfer) into reused buffers, no allocation.
+    let rt = Retargeter::new(
+        (&src, &frame(), &sm),
+        (&tgt, &frame(), &tm),
+        RetargetOptions { foot_plant: false, ..Default::default() },
+    )
+    .expect("maps");
+    let mut scratch = rt.scratch();
+    let mut src_local = src.rest_local().to_vec();
+    let mut out = tgt.rest_local().to_vec();
+    g.bench_function("transfer_only", |b| {
+        b.iter(|| {
+            for clip in &clips {
+                for f in 0..clip.frame_count() {
+                    clip.sample(&src, clip.frame_time(f), &mut src_local);
+                    rt.retarget_pose(&src, &src_local, &mut scratch, &mut out);
                 }
-            });
+            }
+            out[0].translation
         });
-    }
+    });
+    // Whole clips baked with foot-plant enforcement (contacts, warping, IK), poses returned.
+    let rt = Retargeter::new((&src, &frame(), &sm), (&tgt, &frame(), &tm), RetargetOptions::default()).expect("maps");
+    g.bench_function("bake_with_foot_plant", |b| {
+        b.iter(|| {
+            for clip in &clips {
+                let poses = retarget::bake_poses(&rt, &src, clip, &tgt, &sm, &tm);
+                assert_eq!(poses.len(), 1200);
+            }
+        });
+    });
     g.finish();
 }
 

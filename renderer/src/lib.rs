@@ -1,11 +1,24 @@
 //! Retarget Studio renderer (wgpu only; no egui, no core types).
 //!
-//! This crate grows into the skeleton, skinned-mesh, grid and trajectory renderer. So far it
-//! holds the camera maths, which is pure and tested without a GPU, and the WGSL sources, which a
-//! test validates with naga, also without a GPU.
+//! Draws skeletons (thick bones, round joints with per-joint colours), ground grids and thick
+//! polylines (foot trajectories) into any wgpu target, or offscreen into an image; picks joints.
+//! Skinned meshes are next. The camera maths and the scene building are pure and tested without
+//! a GPU; the WGSL sources are validated by naga without a GPU; pixel tests run on lavapipe.
+//!
+//! ```text
+//! caller: positions + colours --Scene::add_*--> Scene (CPU, Pod instance data)
+//! RenderContext::draw(encoder, target, &[(scene, View)])  -- one pass, a viewport per view
+//! RenderContext::render_to_image(..) -> RgbaImage          -- headless, for tests and the CLI
+//! ```
 
 pub mod camera;
+pub mod context;
+pub mod scene;
 pub mod shaders;
+
+pub use camera::OrbitCamera;
+pub use context::{FORMAT, RenderContext, RenderError, RgbaImage};
+pub use scene::{Scene, SkeletonStyle, View, pick};
 
 /// The wgpu this crate is built against, so dependents never pull a second version.
 pub mod external {

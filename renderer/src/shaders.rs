@@ -3,5 +3,8 @@
 /// Thick world-space lines (bones, trajectories), one instanced quad per segment.
 pub const LINES: &str = include_str!("../../shaders/lines.wgsl");
 
+/// Round joint markers, one instanced quad per disc.
+pub const DISCS: &str = include_str!("../../shaders/discs.wgsl");
+
 /// Every embedded shader with its file name (used by the naga validation test).
-pub const ALL: &[(&str, &str)] = &[("lines.wgsl", LINES)];
+pub const ALL: &[(&str, &str)] = &[("discs.wgsl", DISCS), ("lines.wgsl", LINES)];

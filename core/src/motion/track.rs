@@ -83,6 +83,8 @@ pub struct Track<T> {
     times: Vec<f32>,
     values: Vec<T>,
     interpolation: Interpolation,
+    /// Key spacing when keys are evenly spaced (BVH, baked clips): the key is found directly.
+    step: Option<f32>,
 }
 
 impl<T: Animatable> Track<T> {
@@ -103,7 +105,8 @@ impl<T: Animatable> Track<T> {
         if let Some(i) = values.iter().position(|v| !v.finite()) {
             return Err(TrackError::NonFinite(i));
         }
-        Ok(Self { times, values, interpolation })
+        let step = uniform_step(&times);
+        Ok(Self { times, values, interpolation, step })
     }
 
     /// Key times in seconds.
@@ -145,10 +148,27 @@ impl<T: Animatable> Track<T> {
         if t >= last {
             return self.key_value(n - 1);
         }
-        // Index of the first key after t; 1..n because first < t < last.
-        let k1 = self.times.partition_point(|&x| x <= t);
+        // Index of the first key after t; 1..n because first < t < last. Evenly spaced keys:
+        // guess from the step and correct by a key or two; otherwise binary search.
+        let k1 = match self.step {
+            Some(step) => {
+                let mut k = (((t - first) / step) as usize + 1).clamp(1, n - 1);
+                while k > 1 && self.times[k - 1] > t {
+                    k -= 1;
+                }
+                while k < n - 1 && self.times[k] <= t {
+                    k += 1;
+                }
+                k
+            }
+            None => self.times.partition_point(|&x| x <= t),
+        };
         let k0 = k1 - 1;
         let (t0, t1) = (self.times[k0], self.times[k1]);
+        if t == t0 {
+            // Sampling on a key (baking at the file's own frame times): no interpolation.
+            return self.key_value(k0);
+        }
         let dt = t1 - t0;
         let u = ((t - t0) / dt).clamp(0.0, 1.0);
         match self.interpolation {
@@ -165,6 +185,16 @@ impl<T: Animatable> Track<T> {
             }
         }
     }
+}
+
+/// The common spacing of the key times, if they are evenly spaced (within 0.1 %).
+fn uniform_step(times: &[f32]) -> Option<f32> {
+    if times.len() < 3 {
+        return None;
+    }
+    let step = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f32;
+    let even = times.windows(2).all(|w| ((w[1] - w[0]) - step).abs() <= step * 1e-3);
+    (even && step > 0.0).then_some(step)
 }
 
 #[cfg(test)]
@@ -188,6 +218,27 @@ mod tests {
         .unwrap();
         assert!(cub.sample(1.0).abs_diff_eq(Vec3::Y * 2.0, 1e-5));
         assert!(cub.sample(0.5).y < 1.0);
+    }
+
+    #[test]
+    fn evenly_spaced_keys_sample_like_a_search() {
+        let times: Vec<f32> = (0..100).map(|i| i as f32 * 0.1).collect();
+        let values: Vec<Vec3> = (0..100).map(|i| Vec3::splat((i * i) as f32)).collect();
+        let even = Track::new(times.clone(), values.clone(), Interpolation::Linear).unwrap();
+        assert!(even.step.is_some());
+        let mut jittered = times.clone();
+        jittered[50] += 0.03;
+        let uneven = Track::new(jittered, values, Interpolation::Linear).unwrap();
+        assert!(uneven.step.is_none());
+        for k in 0..1000 {
+            let t = k as f32 * 0.00991;
+            let a = even.sample(t);
+            // Reference: linear search.
+            let i = times.iter().rposition(|&x| x <= t).unwrap_or(0).min(98);
+            let u = ((t - times[i]) / 0.1).clamp(0.0, 1.0);
+            let b = even.values()[i].lerp(even.values()[i + 1], u);
+            assert!(a.abs_diff_eq(b, 1e-2 * b.length().max(1.0)), "t={t}: {a} vs {b}");
+        }
     }
 
     #[test]

@@ -1,0 +1,339 @@
+//! The render context: device, queue and the pipelines, created once; offscreen rendering.
+//!
+//! Colours are display (sRGB-encoded) values written to an `Rgba8Unorm` target, which is what
+//! egui-wgpu expects of user textures and what a PNG stores, so a colour given is the colour read
+//! back. Segments draw first, then discs, both without depth test (an x-ray view of the
+//! skeleton, as animation tools show it).
+
+use wgpu::util::DeviceExt as _;
+
+use crate::{
+    scene::{DiscGpu, Scene, SegmentGpu, View},
+    shaders,
+};
+
+/// Colour format of every target this renderer draws into.
+pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// Why rendering could not start or finish.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// No adapter (no GPU and no software rasteriser).
+    #[error("no graphics adapter found (install Mesa's lavapipe: mesa-vulkan-drivers): {0}")]
+    NoAdapter(String),
+    /// The device could not be created.
+    #[error("cannot create the graphics device: {0}")]
+    Device(String),
+    /// Reading the image back failed.
+    #[error("cannot read the image back: {0}")]
+    Readback(String),
+    /// Zero or huge size.
+    #[error("image size {0}x{1} is not supported")]
+    Size(u32, u32),
+}
+
+/// An RGBA8 image, rows top to bottom.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RgbaImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width * height * 4` bytes.
+    pub pixels: Vec<u8>,
+}
+
+impl RgbaImage {
+    /// The pixel at (x, y), or `None` outside the image.
+    #[must_use]
+    pub fn pixel(&self, x: u32, y: u32) -> Option<[u8; 4]> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = ((y * self.width + x) * 4) as usize;
+        self.pixels.get(i..i + 4).map(|p| [p[0], p[1], p[2], p[3]])
+    }
+}
+
+struct Pipelines {
+    lines: wgpu::RenderPipeline,
+    discs: wgpu::RenderPipeline,
+    globals_layout: wgpu::BindGroupLayout,
+}
+
+/// Device, queue and pipelines.
+pub struct RenderContext {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// Adapter description, for logs ("Vulkan llvmpipe ...").
+    pub adapter: String,
+    pipelines: Pipelines,
+}
+
+fn pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    label: &str,
+    source: &str,
+    instance: wgpu::VertexBufferLayout<'_>,
+) -> wgpu::RenderPipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module: &module,
+            entry_point: Some("vs_main"),
+            buffers: &[Some(instance)],
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+        },
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &module,
+            entry_point: Some("fs_main"),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: FORMAT,
+                blend: Some(wgpu::BlendState::ALPHA_BLENDING),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+            compilation_options: wgpu::PipelineCompilationOptions::default(),
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+impl RenderContext {
+    /// Wraps an existing device (the studio's) and builds the pipelines.
+    #[must_use]
+    pub fn new(device: wgpu::Device, queue: wgpu::Queue, adapter: String) -> Self {
+        let globals_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("retarget_globals_layout"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("retarget_pipeline_layout"),
+            bind_group_layouts: &[Some(&globals_layout)],
+            immediate_size: 0,
+        });
+        let lines = pipeline(
+            &device,
+            &layout,
+            "retarget_lines",
+            shaders::LINES,
+            wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<SegmentGpu>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x3, 3 => Float32, 4 => Float32x4],
+            },
+        );
+        let discs = pipeline(
+            &device,
+            &layout,
+            "retarget_discs",
+            shaders::DISCS,
+            wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<DiscGpu>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x4],
+            },
+        );
+        Self { device, queue, adapter, pipelines: Pipelines { lines, discs, globals_layout } }
+    }
+
+    /// A context of its own, without a window (tests, the CLI). Backends from `WGPU_BACKEND`,
+    /// else Vulkan, Metal, DX12 and GL.
+    pub fn headless() -> Result<Self, RenderError> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY | wgpu::Backends::GL);
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::LowPower,
+            compatible_surface: None,
+            force_fallback_adapter: false,
+            apply_limit_buckets: false,
+        }))
+        .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+        let info = adapter.get_info();
+        let name = format!("{:?} {}", info.backend, info.name);
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("retarget_headless"),
+            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+        Ok(Self::new(device, queue, name))
+    }
+
+    /// Records the draws of `scene` for `view` into a pass on `target` (whole texture; the view's
+    /// rect becomes the viewport). `clear` clears the whole target first.
+    pub fn draw(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        scenes: &[(&Scene, View)],
+        clear: Option<[f32; 4]>,
+    ) {
+        // One uniform buffer, bind group and instance buffers per view.
+        struct Prepared {
+            bind: wgpu::BindGroup,
+            segments: Option<(wgpu::Buffer, u32)>,
+            discs: Option<(wgpu::Buffer, u32)>,
+            rect: [u32; 4],
+        }
+        let prepared: Vec<Prepared> = scenes
+            .iter()
+            .map(|(scene, view)| {
+                let globals = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("retarget_globals"),
+                    contents: bytemuck::bytes_of(&view.globals()),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+                let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("retarget_globals_bind"),
+                    layout: &self.pipelines.globals_layout,
+                    entries: &[wgpu::BindGroupEntry { binding: 0, resource: globals.as_entire_binding() }],
+                });
+                let buf = |label: &str, bytes: &[u8]| {
+                    self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(label),
+                        contents: bytes,
+                        usage: wgpu::BufferUsages::VERTEX,
+                    })
+                };
+                let segments = (!scene.segments.is_empty()).then(|| {
+                    (buf("retarget_segments", bytemuck::cast_slice(&scene.segments)), scene.segments.len() as u32)
+                });
+                let discs = (!scene.discs.is_empty())
+                    .then(|| (buf("retarget_discs", bytemuck::cast_slice(&scene.discs)), scene.discs.len() as u32));
+                Prepared { bind, segments, discs, rect: view.rect }
+            })
+            .collect();
+        let load = match clear {
+            Some(c) => {
+                wgpu::LoadOp::Clear(wgpu::Color { r: c[0].into(), g: c[1].into(), b: c[2].into(), a: c[3].into() })
+            }
+            None => wgpu::LoadOp::Load,
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("retarget_pass"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                resolve_target: None,
+                ops: wgpu::Operations { load, store: wgpu::StoreOp::Store },
+                depth_slice: None,
+            })],
+            depth_stencil_attachment: None,
+            occlusion_query_set: None,
+            timestamp_writes: None,
+            multiview_mask: None,
+        });
+        for p in &prepared {
+            let [x, y, w, h] = p.rect;
+            if w == 0 || h == 0 {
+                continue;
+            }
+            pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
+            pass.set_scissor_rect(x, y, w, h);
+            pass.set_bind_group(0, &p.bind, &[]);
+            if let Some((buf, n)) = &p.segments {
+                pass.set_pipeline(&self.pipelines.lines);
+                pass.set_vertex_buffer(0, buf.slice(..));
+                pass.draw(0..6, 0..*n);
+            }
+            if let Some((buf, n)) = &p.discs {
+                pass.set_pipeline(&self.pipelines.discs);
+                pass.set_vertex_buffer(0, buf.slice(..));
+                pass.draw(0..6, 0..*n);
+            }
+        }
+    }
+
+    /// Renders views into a new `width` x `height` image on `background`.
+    pub fn render_to_image(
+        &self,
+        scenes: &[(&Scene, View)],
+        width: u32,
+        height: u32,
+        background: [f32; 4],
+    ) -> Result<RgbaImage, RenderError> {
+        if width == 0 || height == 0 || width > 8192 || height > 8192 {
+            return Err(RenderError::Size(width, height));
+        }
+        let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("retarget_offscreen"),
+            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let mut encoder =
+            self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("retarget_offscreen") });
+        self.draw(&mut encoder, &view, scenes, Some(background));
+        let unpadded = width * 4;
+        let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("retarget_readback"),
+            size: u64::from(padded) * u64::from(height),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: None },
+            },
+            wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        );
+        let index = self.queue.submit(std::iter::once(encoder.finish()));
+        let slice = buffer.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(index),
+                timeout: Some(std::time::Duration::from_secs(30)),
+            })
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        match rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(RenderError::Readback(e.to_string())),
+            Err(e) => return Err(RenderError::Readback(e.to_string())),
+        }
+        let data = slice.get_mapped_range().map_err(|e| RenderError::Readback(format!("{e:?}")))?;
+        let mut pixels = Vec::with_capacity((unpadded * height) as usize);
+        for row in data.chunks_exact(padded as usize) {
+            pixels.extend_from_slice(&row[..unpadded as usize]);
+        }
+        drop(data);
+        buffer.unmap();
+        Ok(RgbaImage { width, height, pixels })
+    }
+}
