@@ -1,7 +1,11 @@
 //! Headless command-line interface. Exit codes: 0 success, 2 unreadable or malformed input,
 //! 1 anything else (bad arguments, failed writes).
 
-use std::{ffi::OsString, io::Write, path::PathBuf};
+use std::{
+    ffi::OsString,
+    io::Write,
+    path::{Path, PathBuf},
+};
 
 use clap::{Args, Parser, Subcommand};
 use retarget_core::{Imported, io::MeshKind, mapping, rest_pose};
@@ -41,6 +45,39 @@ pub enum Command {
     Map(MapArgs),
     /// Retarget a clip onto another character and write BVH or GLB.
     Transfer(TransferArgs),
+    /// Render a file, or a retarget side by side with foot paths, to a PNG (no window needed).
+    Render(RenderArgs),
+}
+
+/// `retarget render`.
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// The file to render (omit with --source and --target).
+    pub file: Option<PathBuf>,
+    /// Output PNG.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Side-by-side mode: the clip to transfer.
+    #[arg(long, requires = "target", conflicts_with = "file")]
+    pub source: Option<PathBuf>,
+    /// Side-by-side mode: the character that receives it.
+    #[arg(long, requires = "source")]
+    pub target: Option<PathBuf>,
+    /// Which clip (default: the first).
+    #[arg(long)]
+    pub clip: Option<String>,
+    /// Frame of the clip (default 0; the rest pose when the file has no clip).
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// Image size.
+    #[arg(long, default_value = "960x540", value_parser = crate::render::parse_size)]
+    pub size: (u32, u32),
+    /// Camera.
+    #[arg(long, value_enum, default_value = "three-quarter")]
+    pub view: crate::render::ViewPreset,
+    /// Draw only the skeleton (meshes are not drawn yet, so this is the only mode for now).
+    #[arg(long)]
+    pub skeleton_only: bool,
 }
 
 /// Root-translation scaling for `transfer`.
@@ -147,6 +184,7 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Inspect(a) => inspect(a, out, err),
         Command::Map(a) => map(a, out, err),
         Command::Transfer(a) => transfer(a, out, err),
+        Command::Render(a) => render(a, out, err),
     }
 }
 
@@ -315,6 +353,73 @@ fn transfer(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         }
     }
     EXIT_OK
+}
+
+fn render(a: &RenderArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    let fail = |err: &mut dyn Write, code: i32, msg: String| {
+        let _ = writeln!(err, "error: {msg}");
+        code
+    };
+    let req = crate::render::RenderRequest { out: &a.out, size: a.size, view: a.view, frame: a.frame };
+    let opts = LoadOptions::default();
+    fn pick_clip<'i>(im: &'i Imported, name: Option<&String>) -> Option<&'i retarget_core::Clip> {
+        match name {
+            Some(n) => im.clips.iter().find(|c| c.name() == n),
+            None => im.clips.first(),
+        }
+    }
+    // Load first: unreadable input is exit 2 whatever the GPU situation.
+    enum Job {
+        One(Box<Imported>),
+        Pair(Box<Imported>, Box<Imported>, mapping::JointMap, mapping::JointMap),
+    }
+    let job = match (&a.file, &a.source, &a.target) {
+        (Some(f), None, None) => match load::load_path(f, &opts) {
+            Ok(i) => Job::One(Box::new(i)),
+            Err(e) => return report_load_error(&e, err),
+        },
+        (None, Some(s), Some(t)) => {
+            let src = match load::load_path(s, &opts) {
+                Ok(i) => i,
+                Err(e) => return report_load_error(&e, err),
+            };
+            let tgt = match load::load_path(t, &opts) {
+                Ok(i) => i,
+                Err(e) => return report_load_error(&e, err),
+            };
+            let sm = match joint_map(&src, s, None) {
+                Ok(m) => m,
+                Err((code, msg)) => return fail(err, code, msg),
+            };
+            let tm = match joint_map(&tgt, t, None) {
+                Ok(m) => m,
+                Err((code, msg)) => return fail(err, code, msg),
+            };
+            Job::Pair(Box::new(src), Box::new(tgt), sm, tm)
+        }
+        _ => return fail(err, EXIT_OTHER, "give a FILE, or --source and --target".into()),
+    };
+    let ctx = match retarget_renderer::RenderContext::headless() {
+        Ok(c) => c,
+        Err(e) => return fail(err, EXIT_OTHER, e.to_string()),
+    };
+    let result = match &job {
+        Job::One(im) => crate::render::render_file(&ctx, im, pick_clip(im, a.clip.as_ref()), &req),
+        Job::Pair(src, tgt, sm, tm) => match pick_clip(src, a.clip.as_ref()) {
+            Some(clip) => crate::render::render_pair(&ctx, src, sm, tgt, tm, clip, &req),
+            None => Err(format!(
+                "{}: has no animation to transfer",
+                a.source.as_deref().unwrap_or(Path::new("?")).display()
+            )),
+        },
+    };
+    match result {
+        Ok(()) => {
+            let _ = writeln!(out, "wrote {} ({}x{}, {})", a.out.display(), a.size.0, a.size.1, ctx.adapter);
+            EXIT_OK
+        }
+        Err(msg) => fail(err, EXIT_OTHER, msg),
+    }
 }
 
 fn map(a: &MapArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {

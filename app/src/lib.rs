@@ -2,5 +2,6 @@
 
 pub mod cli;
 pub mod load;
+pub mod render;
 pub mod save;
 pub mod studio;

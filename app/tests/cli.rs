@@ -228,3 +228,56 @@ fn transfer_writes_bvh_and_glb_that_reimport() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("bad.bvh") && !none.exists());
 }
+
+#[test]
+fn render_writes_pngs() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let f = d.path().join("small.bvh");
+    std::fs::write(&f, BVH).expect("write");
+    let png = d.path().join("small.png");
+    let (code, out, err) = retarget(&[
+        "render",
+        f.to_str().expect("path"),
+        "--out",
+        png.to_str().expect("path"),
+        "--size",
+        "200x150",
+        "--view",
+        "front",
+    ]);
+    if code == 1 && err.contains("no graphics adapter") {
+        assert!(std::env::var_os("CI").is_none(), "CI must have lavapipe: {err}");
+        return;
+    }
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("wrote"), "{out}");
+    let img = image::open(&png).expect("a PNG").to_rgba8();
+    assert_eq!(img.dimensions(), (200, 150));
+    // Something was drawn: not every pixel is the background.
+    let bg = *img.get_pixel(0, 0);
+    assert!(img.pixels().filter(|p| **p != bg).count() > 100);
+    // Bad input is still exit 2, and a bad size is a usage error.
+    let bad = d.path().join("bad.bvh");
+    std::fs::write(&bad, "HIERARCHY\n").expect("write");
+    let (code, _, err) = retarget(&["render", bad.to_str().expect("path"), "--out", png.to_str().expect("path")]);
+    assert_eq!(code, 2, "{err}");
+    let (code, _, _) = retarget(&["render", f.to_str().expect("path"), "--out", "x.png", "--size", "0x10"]);
+    assert_eq!(code, 1);
+    let Some(c) = corpus() else { return };
+    let pair = d.path().join("pair.png");
+    let walk = c.join("bvh/cmu_cgspeed_12_03_walk.bvh");
+    let xbot = c.join("models/mixamo-xbot__Xbot.glb");
+    let (code, _, err) = retarget(&[
+        "render",
+        "--source",
+        walk.to_str().expect("p"),
+        "--target",
+        xbot.to_str().expect("p"),
+        "--out",
+        pair.to_str().expect("p"),
+        "--frame",
+        "100",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(image::open(&pair).expect("png").to_rgba8().dimensions(), (960, 540));
+}

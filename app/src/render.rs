@@ -1,0 +1,198 @@
+//! `retarget render`: headless images of a file, or of a retarget side by side with foot paths.
+
+use std::path::Path;
+
+use glam::{Quat, Vec3};
+use retarget_core::{
+    Imported, Transform,
+    mapping::{self, JointMap},
+    retarget::{self, RetargetOptions, Retargeter, world_fk, world_from_model},
+};
+use retarget_renderer::{OrbitCamera, RenderContext, Scene, SkeletonStyle, View};
+
+/// Camera presets.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ViewPreset {
+    /// Facing the character.
+    Front,
+    /// From the character's left.
+    Side,
+    /// From above.
+    Top,
+    /// From the front left, a little above.
+    #[default]
+    ThreeQuarter,
+}
+
+impl ViewPreset {
+    fn camera(self) -> OrbitCamera {
+        let (yaw, pitch) = match self {
+            Self::Front => (0.0, 0.05),
+            Self::Side => (std::f32::consts::FRAC_PI_2, 0.05),
+            Self::Top => (0.0, 1.5),
+            Self::ThreeQuarter => (0.6, 0.3),
+        };
+        OrbitCamera { yaw, pitch, ..Default::default() }
+    }
+}
+
+/// Background and palette.
+const BACKGROUND: [f32; 4] = [0.149, 0.157, 0.18, 1.0];
+const GRID: [f32; 4] = [0.3, 0.31, 0.34, 1.0];
+const SOURCE_PATH: [f32; 4] = [0.55, 0.55, 0.6, 1.0];
+const RAW_PATH: [f32; 4] = [0.95, 0.45, 0.35, 1.0];
+const FINAL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
+const CONTACT: [f32; 4] = [1.0, 0.85, 0.3, 1.0];
+
+/// World (Y-up metres) positions of every joint of `im` for a pose.
+fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
+    let n = im.skeleton.len();
+    let (mut r, mut p, mut s) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
+    world_fk(&im.skeleton, pose, world_from_model(&im.frame), im.frame.metres_per_unit, &mut r, &mut p, &mut s);
+    p
+}
+
+fn pose_at(im: &Imported, clip: Option<&retarget_core::Clip>, frame: usize) -> Vec<Transform> {
+    let mut local = im.skeleton.rest_local().to_vec();
+    if let Some(c) = clip {
+        c.sample(&im.skeleton, c.frame_time(frame.min(c.frame_count().saturating_sub(1))), &mut local);
+    }
+    local
+}
+
+fn centroid(points: &[Vec3]) -> Vec3 {
+    points.iter().copied().sum::<Vec3>() / points.len().max(1) as f32
+}
+
+fn floor_of(points: &[Vec3]) -> f32 {
+    points.iter().map(|p| p.y).fold(f32::INFINITY, f32::min)
+}
+
+fn framed(preset: ViewPreset, points: &[Vec3], rect: [u32; 4]) -> View {
+    let mut camera = preset.camera();
+    camera.frame_all(points);
+    View { camera, rect }
+}
+
+/// Encodes and writes a PNG atomically.
+fn write_png(path: &Path, img: &retarget_renderer::RgbaImage) -> Result<(), String> {
+    let buf = image::RgbaImage::from_raw(img.width, img.height, img.pixels.clone()).ok_or("image size mismatch")?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    buf.write_to(&mut bytes, image::ImageFormat::Png).map_err(|e| e.to_string())?;
+    crate::save::write_atomic(path, bytes.get_ref()).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// What to render.
+pub struct RenderRequest<'a> {
+    /// Output PNG.
+    pub out: &'a Path,
+    /// Width and height.
+    pub size: (u32, u32),
+    /// Camera preset.
+    pub view: ViewPreset,
+    /// Frame of the clip.
+    pub frame: usize,
+}
+
+/// Renders one file at a frame of a clip (or its rest pose).
+pub fn render_file(
+    ctx: &RenderContext,
+    im: &Imported,
+    clip: Option<&retarget_core::Clip>,
+    req: &RenderRequest<'_>,
+) -> Result<(), String> {
+    let p = world_positions(im, &pose_at(im, clip, req.frame));
+    let floor = floor_of(&p);
+    let mut scene = Scene::default();
+    let center = centroid(&p);
+    scene.add_grid(Vec3::new(center.x, floor, center.z), 1.5, 0.25, floor, GRID);
+    scene.add_skeleton(&p, im.skeleton.parents(), &SkeletonStyle::default());
+    let view = framed(req.view, &p, [0, 0, req.size.0, req.size.1]);
+    let img = ctx.render_to_image(&[(&scene, view)], req.size.0, req.size.1, BACKGROUND).map_err(|e| e.to_string())?;
+    write_png(req.out, &img)
+}
+
+/// Renders source (left) and retargeted target (right) at a frame, with the feet's paths over
+/// the whole clip: the source's (grey), the target's without foot-plant enforcement (red), the
+/// final one (green), and the source's contacts as markers.
+#[allow(clippy::too_many_arguments)]
+pub fn render_pair(
+    ctx: &RenderContext,
+    src: &Imported,
+    sm: &JointMap,
+    tgt: &Imported,
+    tm: &JointMap,
+    clip: &retarget_core::Clip,
+    req: &RenderRequest<'_>,
+) -> Result<(), String> {
+    let build = |fp: bool| {
+        Retargeter::new(
+            (&src.skeleton, &src.frame, sm),
+            (&tgt.skeleton, &tgt.frame, tm),
+            RetargetOptions { foot_plant: fp, ..Default::default() },
+        )
+        .map_err(|e| e.to_string())
+    };
+    let (rt, rt0) = (build(true)?, build(false)?);
+    let final_poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, sm, tm);
+    let raw_poses = retarget::bake_poses(&rt0, &src.skeleton, clip, &tgt.skeleton, sm, tm);
+    let frame = req.frame.min(final_poses.len().saturating_sub(1));
+    let feet = |m: &JointMap| -> Vec<usize> {
+        ["leftFoot", "rightFoot"].iter().filter_map(|b| mapping::bone(b).and_then(|b| m.get(b))).collect()
+    };
+    let (sf, tf) = (feet(sm), feet(tm));
+    let frames = clip.frame_count();
+    let src_world: Vec<Vec<Vec3>> = (0..frames).map(|f| world_positions(src, &pose_at(src, Some(clip), f))).collect();
+    let final_world: Vec<Vec<Vec3>> = final_poses.iter().map(|p| world_positions(tgt, p)).collect();
+    let raw_world: Vec<Vec<Vec3>> = raw_poses.iter().map(|p| world_positions(tgt, p)).collect();
+    let (w, h) = req.size;
+    let half = w / 2;
+    // Left: the source with its foot paths and contacts.
+    let mut left = Scene::default();
+    let sp = &src_world[frame.min(frames.saturating_sub(1))];
+    let s_floor = floor_of(sp);
+    let sc = centroid(sp);
+    left.add_grid(Vec3::new(sc.x, s_floor, sc.z), 2.0, 0.25, s_floor, GRID);
+    let (src_len, _) = rt.leg_lengths();
+    for &f in &sf {
+        let path: Vec<Vec3> = src_world.iter().map(|p| p[f]).collect();
+        left.add_polyline(&path, 2.0, SOURCE_PATH);
+        let contacts = retarget::footplant::detect_contacts(&path, src_len, clip.frame_period());
+        for (k, c) in contacts.iter().enumerate() {
+            if *c && k % 4 == 0 {
+                left.add_disc(path[k], 2.5, CONTACT);
+            }
+        }
+    }
+    left.add_skeleton(sp, src.skeleton.parents(), &SkeletonStyle::default());
+    // Right: the target, its raw and final foot paths.
+    let mut right = Scene::default();
+    let tp = &final_world[frame];
+    let t_floor = tf.iter().flat_map(|&f| final_world.iter().map(move |p| p[f].y)).fold(floor_of(tp), f32::min);
+    let tc = centroid(tp);
+    right.add_grid(Vec3::new(tc.x, t_floor, tc.z), 2.0, 0.25, t_floor, GRID);
+    for &f in &tf {
+        right.add_polyline(&raw_world.iter().map(|p| p[f]).collect::<Vec<_>>(), 2.0, RAW_PATH);
+        right.add_polyline(&final_world.iter().map(|p| p[f]).collect::<Vec<_>>(), 2.5, FINAL_PATH);
+    }
+    right.add_skeleton(tp, tgt.skeleton.parents(), &SkeletonStyle::default());
+    let mut left_pts: Vec<Vec3> = sp.clone();
+    left_pts.extend(sf.iter().flat_map(|&f| src_world.iter().map(move |p| p[f])));
+    let mut right_pts: Vec<Vec3> = tp.clone();
+    right_pts.extend(tf.iter().flat_map(|&f| final_world.iter().map(move |p| p[f])));
+    let lv = framed(req.view, &left_pts, [0, 0, half, h]);
+    let rv = framed(req.view, &right_pts, [half, 0, w - half, h]);
+    let img = ctx.render_to_image(&[(&left, lv), (&right, rv)], w, h, BACKGROUND).map_err(|e| e.to_string())?;
+    write_png(req.out, &img)
+}
+
+/// Parses `WxH`.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (a, b) = s.split_once(['x', 'X']).ok_or_else(|| format!("size {s:?} is not WxH"))?;
+    let w: u32 = a.trim().parse().map_err(|_| format!("width {a:?} is not a number"))?;
+    let h: u32 = b.trim().parse().map_err(|_| format!("height {b:?} is not a number"))?;
+    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
+        return Err(format!("size {w}x{h} must be between 16 and 8192 on each side"));
+    }
+    Ok((w, h))
+}
