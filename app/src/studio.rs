@@ -1,8 +1,11 @@
 //! The studio window (eframe, wgpu backend).
 //!
-//! State changes only in [`Session::apply`]; panels emit [`Command`]s. This first shell shows the
-//! joint tree and file facts of an opened file and a front view of its skeleton drawn with egui's
-//! painter; the wgpu viewport replaces that view in the renderer issue.
+//! Two slots, a source (the motion) and a target (the character that receives it), each mapped
+//! to the canonical humanoid when opened. With both, the retarget is baked (foot plants on) and
+//! plays beside the source, with the target's foot paths overlaid. The viewport is drawn by the
+//! wgpu renderer into a texture that egui shows; without a wgpu device (UI tests) the same scene
+//! is drawn with egui's painter. State changes only in [`Session::apply`]; panels emit
+//! [`Command`]s.
 
 use std::{
     path::{Path, PathBuf},
@@ -13,16 +16,57 @@ use std::{
 };
 
 use egui::{Color32, Pos2, Stroke, Vec2};
-use retarget_core::{Imported, math::Transform};
+use glam::{Quat, Vec3};
+use retarget_core::{
+    Imported, Transform,
+    mapping::{self, AMBIGUOUS, HUMANOID, JointMap, MappingReport},
+    metrics::{self, Metrics},
+    retarget::{self, RetargetOptions, Retargeter, world_fk, world_from_model},
+};
+use retarget_renderer::{OrbitCamera, RenderContext, Scene, SkeletonStyle, View};
 
 use crate::load::{self, LoadOptions};
 
-/// A loaded file.
+/// Which slot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    /// The motion to transfer.
+    Source,
+    /// The character that receives it.
+    Target,
+}
+
+impl Slot {
+    fn label(self) -> &'static str {
+        match self {
+            Self::Source => "Source",
+            Self::Target => "Target",
+        }
+    }
+}
+
+/// A loaded file and its joint map.
 pub struct Document {
     /// Where it came from.
     pub path: PathBuf,
     /// What was read.
     pub imported: Imported,
+    /// The automatic map.
+    pub report: MappingReport,
+    /// The map in use.
+    pub map: JointMap,
+}
+
+/// The baked retarget of the source's first clip onto the target.
+pub struct Preview {
+    /// One target pose per source frame.
+    pub poses: Vec<Vec<Transform>>,
+    /// Seconds per frame.
+    pub period: f32,
+    /// Quality metrics (with foot-plant enforcement).
+    pub metrics: Metrics,
+    /// World paths of the target's feet (final).
+    pub foot_paths: Vec<Vec<Vec3>>,
 }
 
 /// One line in the status bar.
@@ -37,57 +81,141 @@ pub struct Status {
 /// Everything the user works on. Changed only through [`Session::apply`].
 #[derive(Default)]
 pub struct Session {
-    /// The open file, if any.
-    pub document: Option<Document>,
-    /// Selected joint of the open file.
-    pub selected: Option<usize>,
+    /// The motion.
+    pub source: Option<Document>,
+    /// The character.
+    pub target: Option<Document>,
+    /// The slot the side panel shows.
+    pub active: Option<Slot>,
+    /// Selected joint.
+    pub selected: Option<(Slot, usize)>,
     /// Last message.
     pub status: Option<Status>,
-    /// Play the first clip in the view.
+    /// Playing.
     pub playing: bool,
     /// Playback time, seconds.
     pub time: f32,
+    /// The retarget, when both slots hold humanoids.
+    pub preview: Option<Preview>,
 }
 
 /// Something the UI asks for.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Command {
-    /// Load a file (replacing the open one only if it loads).
+    /// Load a file into the first empty slot (source first), else the target.
     Open(PathBuf),
+    /// Load a file into a slot (replacing it only if it loads).
+    OpenInto(Slot, PathBuf),
+    /// Show a slot in the side panel.
+    Show(Slot),
     /// Select a joint (or clear the selection).
-    Select(Option<usize>),
+    Select(Option<(Slot, usize)>),
     /// Start or stop playback.
     SetPlaying(bool),
+    /// Jump to a time, seconds.
+    SetTime(f32),
 }
 
 impl Session {
-    /// Applies a command. A file that fails to load leaves the current document untouched.
+    /// The document in a slot.
+    #[must_use]
+    pub fn doc(&self, slot: Slot) -> Option<&Document> {
+        match slot {
+            Slot::Source => self.source.as_ref(),
+            Slot::Target => self.target.as_ref(),
+        }
+    }
+
+    /// Length of what plays, seconds.
+    #[must_use]
+    pub fn duration(&self) -> f32 {
+        self.source.as_ref().and_then(|d| d.imported.clips.first()).map_or(0.0, retarget_core::Clip::duration)
+    }
+
+    /// Applies a command. A file that fails to load leaves the session untouched.
     pub fn apply(&mut self, cmd: Command) {
         match cmd {
-            Command::Open(path) => match load::load_path(&path, &LoadOptions::default()) {
+            Command::Open(path) => {
+                let slot = if self.source.is_none() { Slot::Source } else { Slot::Target };
+                self.apply(Command::OpenInto(slot, path));
+            }
+            Command::OpenInto(slot, path) => match load::load_path(&path, &LoadOptions::default()) {
                 Ok(imported) => {
-                    let warnings = imported.warnings.len();
+                    let report = mapping::auto_map_imported(&imported);
+                    let map = JointMap::from_report(&report);
+                    let amb = report.ambiguous().len();
+                    let human =
+                        if report.humanoid { format!("{amb} ambiguous bones") } else { "not a humanoid".to_string() };
                     self.status = Some(Status {
                         text: format!(
-                            "Opened {} — {} joints, {} clips{}",
+                            "Opened {} as {} — {} joints, {} clips, {human}",
                             path.display(),
+                            slot.label().to_lowercase(),
                             imported.skeleton.len(),
-                            imported.clips.len(),
-                            if warnings > 0 { format!(", {warnings} warnings") } else { String::new() }
+                            imported.clips.len()
                         ),
                         is_error: false,
                     });
-                    self.document = Some(Document { path, imported });
+                    let doc = Document { path, imported, report, map };
+                    match slot {
+                        Slot::Source => self.source = Some(doc),
+                        Slot::Target => self.target = Some(doc),
+                    }
+                    self.active = Some(slot);
                     self.selected = None;
                     self.time = 0.0;
-                    self.playing = self.document.as_ref().is_some_and(|d| !d.imported.clips.is_empty());
+                    self.playing = self.source.as_ref().is_some_and(|d| !d.imported.clips.is_empty());
+                    self.rebuild_preview();
                 }
                 Err(e) => self.status = Some(Status { text: format!("Could not open {e}"), is_error: true }),
             },
-            Command::Select(j) => self.selected = j,
+            Command::Show(slot) => self.active = Some(slot),
+            Command::Select(sel) => {
+                self.selected = sel;
+                if let Some((slot, _)) = sel {
+                    self.active = Some(slot);
+                }
+            }
             Command::SetPlaying(p) => self.playing = p,
+            Command::SetTime(t) => self.time = t.clamp(0.0, self.duration()),
         }
     }
+
+    fn rebuild_preview(&mut self) {
+        self.preview = None;
+        let (Some(src), Some(tgt)) = (&self.source, &self.target) else { return };
+        let Some(clip) = src.imported.clips.first() else { return };
+        if !(src.report.humanoid && tgt.report.humanoid) {
+            return;
+        }
+        let rt = match Retargeter::new(
+            (&src.imported.skeleton, &src.imported.frame, &src.map),
+            (&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map),
+            RetargetOptions::default(),
+        ) {
+            Ok(r) => r,
+            Err(e) => {
+                self.status = Some(Status { text: format!("Cannot retarget: {e}"), is_error: true });
+                return;
+            }
+        };
+        let (s, t) = (&src.imported.skeleton, &tgt.imported.skeleton);
+        let poses = retarget::bake_poses(&rt, s, clip, t, &src.map, &tgt.map);
+        let m = metrics::evaluate(&rt, s, clip, &src.map, t, &poses, &tgt.map);
+        let feet: Vec<usize> =
+            ["leftFoot", "rightFoot"].iter().filter_map(|b| mapping::bone(b).and_then(|b| tgt.map.get(b))).collect();
+        let world: Vec<Vec<Vec3>> = poses.iter().map(|p| world_positions(&tgt.imported, p)).collect();
+        let foot_paths = feet.iter().map(|&f| world.iter().map(|p| p[f]).collect()).collect();
+        self.preview = Some(Preview { poses, period: clip.frame_period(), metrics: m, foot_paths });
+    }
+}
+
+/// World (Y-up metres) positions of every joint for a pose.
+fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
+    let n = im.skeleton.len();
+    let (mut r, mut p, mut s) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
+    world_fk(&im.skeleton, pose, world_from_model(&im.frame), im.frame.metres_per_unit, &mut r, &mut p, &mut s);
+    p
 }
 
 /// Screenshot-and-quit mode for CI (`--smoke out.png`).
@@ -99,21 +227,36 @@ struct Smoke {
     ok: Arc<AtomicBool>,
 }
 
+/// The viewport texture and the renderer drawing into it.
+struct GpuView {
+    ctx: RenderContext,
+    target: Option<(wgpu::Texture, wgpu::TextureView, egui::TextureId, [u32; 2])>,
+}
+
 /// The eframe application.
 pub struct StudioApp {
     /// The user's work.
     pub session: Session,
     smoke: Option<Smoke>,
-    pose: Vec<Transform>,
-    model: Vec<glam::Mat4>,
+    camera: OrbitCamera,
+    zoom: f32,
+    gpu: Option<GpuView>,
 }
 
+const COL_JOINT: [f32; 4] = [0.86, 0.88, 0.92, 1.0];
+const COL_MAPPED: [f32; 4] = [0.45, 0.75, 1.0, 1.0];
+const COL_AMBIGUOUS: [f32; 4] = [1.0, 0.6, 0.2, 1.0];
+const COL_SELECTED: [f32; 4] = [1.0, 0.85, 0.25, 1.0];
+const COL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
+const COL_GRID: [f32; 4] = [0.27, 0.28, 0.31, 1.0];
+const BACKGROUND: [f32; 4] = [0.149, 0.157, 0.18, 1.0];
+
 impl StudioApp {
-    /// Creates the app and opens `files` (the first that loads).
+    /// Creates the app and opens `files` (source, then target).
     #[must_use]
     pub fn new(files: &[PathBuf], smoke: Option<&Path>) -> Self {
         let mut session = Session::default();
-        for f in files {
+        for f in files.iter().take(2) {
             session.apply(Command::Open(f.clone()));
         }
         Self {
@@ -125,8 +268,9 @@ impl StudioApp {
                 done: Arc::new(AtomicBool::new(false)),
                 ok: Arc::new(AtomicBool::new(false)),
             }),
-            pose: Vec::new(),
-            model: Vec::new(),
+            camera: OrbitCamera { yaw: 0.5, pitch: 0.25, ..Default::default() },
+            zoom: 1.35,
+            gpu: None,
         }
     }
 
@@ -134,37 +278,52 @@ impl StudioApp {
         ui.horizontal(|ui| {
             ui.heading("Retarget Studio");
             ui.separator();
-            if ui.button("Open…").on_hover_text("Open a BVH, glTF, GLB, VRM or VRMA file").clicked()
-                && let Some(p) = rfd::FileDialog::new()
-                    .add_filter("Characters and motion", &["bvh", "gltf", "glb", "vrm", "vrma"])
-                    .pick_file()
-            {
-                cmds.push(Command::Open(p));
+            for slot in [Slot::Source, Slot::Target] {
+                let label = format!("Open {}…", slot.label().to_lowercase());
+                if ui.button(label).on_hover_text("BVH, glTF, GLB, VRM or VRMA").clicked()
+                    && let Some(p) = rfd::FileDialog::new()
+                        .add_filter("Characters and motion", &["bvh", "gltf", "glb", "vrm", "vrma"])
+                        .pick_file()
+                {
+                    cmds.push(Command::OpenInto(slot, p));
+                }
             }
-            if let Some(d) = &self.session.document {
-                ui.separator();
-                ui.label(
-                    d.path
+            ui.separator();
+            for slot in [Slot::Source, Slot::Target] {
+                if let Some(d) = self.session.doc(slot) {
+                    let name = d
+                        .path
                         .file_name()
-                        .map_or_else(|| d.path.display().to_string(), |n| n.to_string_lossy().into_owned()),
-                );
-                if !d.imported.clips.is_empty() {
-                    let label = if self.session.playing { "Pause" } else { "Play" };
-                    if ui.button(label).clicked() {
-                        cmds.push(Command::SetPlaying(!self.session.playing));
-                    }
+                        .map_or_else(|| d.path.display().to_string(), |n| n.to_string_lossy().into_owned());
+                    ui.label(format!("{}: {name}", slot.label()));
                 }
             }
         });
     }
 
     fn side_panel(&self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
-        let Some(doc) = &self.session.document else {
+        if self.session.source.is_none() && self.session.target.is_none() {
             ui.add_space(8.0);
             ui.label("No file open.");
-            ui.label("Drop a BVH, glTF, GLB, VRM or VRMA file here, use Open…, or pass a file on the command line.");
+            ui.label(
+                "Open a motion (source) and a character (target), drop files here, or pass them on the command line.",
+            );
             return;
-        };
+        }
+        ui.horizontal(|ui| {
+            for slot in [Slot::Source, Slot::Target] {
+                let on = self.session.active == Some(slot);
+                if ui
+                    .add_enabled(self.session.doc(slot).is_some(), egui::Button::selectable(on, slot.label()))
+                    .clicked()
+                {
+                    cmds.push(Command::Show(slot));
+                }
+            }
+        });
+        ui.separator();
+        let Some(slot) = self.session.active else { return };
+        let Some(doc) = self.session.doc(slot) else { return };
         let im = &doc.imported;
         let f = &im.frame;
         egui::Grid::new("file_facts").num_columns(2).striped(true).show(ui, |ui| {
@@ -174,9 +333,15 @@ impl StudioApp {
                 ("Units", format!("{} ({:.2} m tall)", f.unit, f.height * f.metres_per_unit)),
                 ("Up / forward", format!("{} / {}", f.up.label(), f.forward.label())),
                 ("Rest pose", crate::cli::rest_pose_of(im).kind.label().to_string()),
-                ("Skins / meshes", format!("{} / {}", im.skins.len(), im.meshes.len())),
                 ("Clips", im.clips.len().to_string()),
-                ("Warnings", im.warnings.len().to_string()),
+                (
+                    "Humanoid",
+                    if doc.report.humanoid {
+                        format!("yes, {} ambiguous", doc.report.ambiguous().len())
+                    } else {
+                        doc.report.reason.clone().unwrap_or_else(|| "no".into())
+                    },
+                ),
             ];
             for (k, v) in rows {
                 ui.label(k);
@@ -185,103 +350,225 @@ impl StudioApp {
             }
         });
         ui.separator();
-        ui.strong("Joints");
-        egui::ScrollArea::vertical().auto_shrink([false, false]).show(ui, |ui| {
-            joint_tree_ui(ui, &im.skeleton, 0, self.session.selected, cmds);
+        egui::ScrollArea::vertical().id_salt("side_scroll").auto_shrink([false, false]).show(ui, |ui| {
+            egui::CollapsingHeader::new("Joint map").id_salt(("map", slot.label())).default_open(true).show(ui, |ui| {
+                map_table_ui(ui, doc, slot, self.session.selected, cmds);
+            });
+            egui::CollapsingHeader::new("Joints").id_salt(("joints", slot.label())).default_open(false).show(
+                ui,
+                |ui| {
+                    joint_tree_ui(ui, &im.skeleton, 0, slot, self.session.selected, cmds);
+                },
+            );
         });
     }
 
-    fn viewport(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
-        let (rect, response) = ui.allocate_exact_size(ui.available_size(), egui::Sense::click());
+    fn timeline(&self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
+        let duration = self.session.duration();
+        ui.horizontal(|ui| {
+            let label = if self.session.playing { "Pause" } else { "Play" };
+            if ui.add_enabled(duration > 0.0, egui::Button::new(label)).clicked() {
+                cmds.push(Command::SetPlaying(!self.session.playing));
+            }
+            let mut t = self.session.time;
+            let slider = egui::Slider::new(&mut t, 0.0..=duration.max(1e-3)).text("Time (s)").max_decimals(2);
+            if ui.add_enabled(duration > 0.0, slider).changed() {
+                cmds.push(Command::SetTime(t));
+            }
+            if let Some(p) = &self.session.preview {
+                ui.separator();
+                let m = &p.metrics;
+                ui.label(format!(
+                    "Foot slide {:.3} (source {:.3}) · arm error {:.1}° · below floor {:.1}%",
+                    m.foot_slide,
+                    m.source_foot_slide,
+                    m.arm_direction_error_deg,
+                    m.below_floor * 100.0
+                ));
+            }
+        });
+    }
+
+    /// The scenes (one per filled slot) at the current time, with views fitted into `rect`.
+    fn scenes(&self, rect: egui::Rect, ppp: f32) -> Vec<(Slot, Scene, View, Vec<Vec3>)> {
+        let mut slots: Vec<Slot> = Vec::new();
+        if self.session.source.is_some() {
+            slots.push(Slot::Source);
+        }
+        if self.session.target.is_some() {
+            slots.push(Slot::Target);
+        }
+        let n = slots.len().max(1) as f32;
+        let (w, h) = ((rect.width() * ppp) as u32, (rect.height() * ppp) as u32);
+        let mut out = Vec::new();
+        for (i, slot) in slots.into_iter().enumerate() {
+            let Some(doc) = self.session.doc(slot) else { continue };
+            let im = &doc.imported;
+            let pose: Vec<Transform> = match (slot, &self.session.preview) {
+                (Slot::Target, Some(p)) if !p.poses.is_empty() => {
+                    let f = ((self.session.time / p.period).round() as usize).min(p.poses.len() - 1);
+                    p.poses[f].clone()
+                }
+                _ => {
+                    let mut l = im.skeleton.rest_local().to_vec();
+                    if let (Slot::Source, Some(c)) = (slot, im.clips.first()) {
+                        c.sample(&im.skeleton, self.session.time.min(c.duration()), &mut l);
+                    }
+                    l
+                }
+            };
+            let p = world_positions(im, &pose);
+            let colors: Vec<[f32; 4]> = (0..p.len())
+                .map(|j| {
+                    if self.session.selected == Some((slot, j)) {
+                        return COL_SELECTED;
+                    }
+                    match doc.report.bones.iter().find(|g| g.joint == Some(j)) {
+                        Some(g) if g.confidence < AMBIGUOUS => COL_AMBIGUOUS,
+                        Some(_) => COL_MAPPED,
+                        None => COL_JOINT,
+                    }
+                })
+                .collect();
+            let floor = p.iter().map(|x| x.y).fold(f32::INFINITY, f32::min);
+            let center = p.iter().copied().sum::<Vec3>() / p.len().max(1) as f32;
+            let mut scene = Scene::default();
+            scene.add_grid(Vec3::new(center.x, floor, center.z), 2.0, 0.25, floor, COL_GRID);
+            if let (Slot::Target, Some(prev)) = (slot, &self.session.preview) {
+                for path in &prev.foot_paths {
+                    scene.add_polyline(path, 2.0, COL_PATH);
+                }
+            }
+            let style = SkeletonStyle { joint_colors: Some(colors), ..Default::default() };
+            scene.add_skeleton(&p, im.skeleton.parents(), &style);
+            let mut camera = self.camera;
+            camera.frame_all(&p);
+            camera.distance *= self.zoom;
+            let x0 = (w as f32 * i as f32 / n) as u32;
+            let x1 = (w as f32 * (i + 1) as f32 / n) as u32;
+            let view = View { camera, rect: [x0, 0, x1 - x0, h.max(1)] };
+            out.push((slot, scene, view, p));
+        }
+        out
+    }
+
+    fn viewport(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame, cmds: &mut Vec<Command>) {
+        let (rect, response) = ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
         let painter = ui.painter_at(rect);
-        painter.rect_filled(rect, 0.0, Color32::from_rgb(38, 40, 46));
-        let Some(doc) = &self.session.document else {
+        painter.rect_filled(rect, 0.0, color32(BACKGROUND));
+        if self.session.source.is_none() && self.session.target.is_none() {
             painter.text(
                 rect.center(),
                 egui::Align2::CENTER_CENTER,
-                "Open or drop a character or motion file",
+                "Open or drop a motion and a character",
                 egui::FontId::proportional(18.0),
                 Color32::from_gray(170),
             );
             return;
-        };
-        let im = &doc.imported;
-        let skel = &im.skeleton;
-        self.pose.clear();
-        self.pose.extend_from_slice(skel.rest_local());
-        if let Some(clip) = im.clips.first() {
-            let t = if clip.duration() > 0.0 { self.session.time % clip.duration() } else { 0.0 };
-            clip.sample(skel, t, &mut self.pose);
         }
-        self.model.resize(skel.len(), glam::Mat4::IDENTITY);
-        retarget_core::pose::local_to_model(skel, &self.pose, &mut self.model);
-        // Front view: lateral axis to the right, up axis up.
-        let up = im.frame.up.vector();
-        let fwd = im.frame.forward.vector();
-        let right = fwd.cross(up).normalize_or_zero();
-        let right = if right == glam::Vec3::ZERO { up.any_orthonormal_vector() } else { right };
-        let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
-        let rest = skel.rest_positions();
-        for p in &rest {
-            let q = Vec2::new(p.dot(-right), p.dot(up));
-            lo = lo.min(q);
-            hi = hi.max(q);
+        // Camera input: drag orbits, scroll zooms (both views together).
+        if response.dragged() {
+            let d = response.drag_delta();
+            self.camera.orbit(glam::Vec2::new(d.x, d.y), 0.01);
         }
-        let size = (hi - lo).max(Vec2::splat(1e-6));
-        let scale = (rect.width() / size.x).min(rect.height() / size.y) * 0.8;
-        let center = (lo + hi) * 0.5;
-        let root_shift = {
-            let r = self.model[0].w_axis.truncate() - rest[0];
-            Vec2::new(r.dot(-right), 0.0)
-        };
-        let to_screen = |p: glam::Vec3| -> Pos2 {
-            let q = Vec2::new(p.dot(-right), p.dot(up)) - root_shift;
-            rect.center() + egui::vec2((q.x - center.x) * scale, -(q.y - center.y) * scale)
-        };
-        // Ground line.
-        let ground = rect.center().y + (center.y - lo.y) * scale;
-        painter.line_segment(
-            [Pos2::new(rect.left() + 20.0, ground), Pos2::new(rect.right() - 20.0, ground)],
-            Stroke::new(1.0, Color32::from_gray(80)),
-        );
-        let mut hovered = None;
-        let pointer = response.hover_pos();
-        for j in 0..skel.len() {
-            let p = to_screen(self.model[j].w_axis.truncate());
-            if let Some(par) = skel.parent(j) {
-                let q = to_screen(self.model[par].w_axis.truncate());
-                painter.line_segment([q, p], Stroke::new(3.0, Color32::from_rgb(120, 170, 230)));
-            }
-            if pointer.is_some_and(|m| m.distance(p) < 6.0) {
-                hovered = Some(j);
-            }
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if response.hovered() && scroll != 0.0 {
+            self.zoom = (self.zoom * (-scroll * 0.002).exp()).clamp(0.2, 5.0);
         }
-        for j in 0..skel.len() {
-            let p = to_screen(self.model[j].w_axis.truncate());
-            let sel = self.session.selected == Some(j);
-            let color = if sel { Color32::from_rgb(255, 200, 60) } else { Color32::from_rgb(220, 225, 235) };
-            painter.circle_filled(p, if sel { 6.0 } else { 3.0 }, color);
+        let ppp = ui.ctx().pixels_per_point();
+        let scenes = self.scenes(rect, ppp);
+        // Click: pick the joint under the cursor in the view it lands in.
+        if response.clicked()
+            && let Some(pos) = response.interact_pointer_pos()
+        {
+            let px = glam::Vec2::new((pos.x - rect.left()) * ppp, (pos.y - rect.top()) * ppp);
+            let hit = scenes.iter().find_map(|(slot, _, view, p)| {
+                let [x, _, w, _] = view.rect;
+                (px.x >= x as f32 && px.x < (x + w) as f32)
+                    .then(|| retarget_renderer::pick(view, p, px, 8.0 * ppp).map(|j| (*slot, j)))
+                    .flatten()
+            });
+            cmds.push(Command::Select(hit));
         }
-        if let Some(j) = self.session.selected {
-            let p = to_screen(self.model[j].w_axis.truncate());
+        let drawn = self.draw_gpu(frame, &scenes, rect, ppp, &painter);
+        if !drawn {
+            draw_with_painter(&painter, rect, ppp, &scenes);
+        }
+        // Labels over the views.
+        for (slot, _, view, p) in &scenes {
+            let x = rect.left() + view.rect[0] as f32 / ppp + 10.0;
             painter.text(
-                p + egui::vec2(8.0, -8.0),
-                egui::Align2::LEFT_BOTTOM,
-                skel.name(j),
+                Pos2::new(x, rect.top() + 8.0),
+                egui::Align2::LEFT_TOP,
+                slot.label(),
                 egui::FontId::proportional(14.0),
-                Color32::WHITE,
+                Color32::from_gray(200),
             );
+            if let Some((s, j)) = self.session.selected
+                && s == *slot
+                && let (Some(q), Some(doc)) = (p.get(j).and_then(|q| view.project(*q)), self.session.doc(s))
+            {
+                let at = Pos2::new(rect.left() + q.x / ppp + 8.0, rect.top() + q.y / ppp - 8.0);
+                painter.text(
+                    at,
+                    egui::Align2::LEFT_BOTTOM,
+                    doc.imported.skeleton.name(j),
+                    egui::FontId::proportional(13.0),
+                    Color32::WHITE,
+                );
+            }
         }
-        painter.text(
-            rect.left_top() + egui::vec2(10.0, 10.0),
-            egui::Align2::LEFT_TOP,
-            "Front view (preview)",
-            egui::FontId::proportional(13.0),
-            Color32::from_gray(160),
-        );
-        if response.clicked() {
-            cmds.push(Command::Select(hovered));
+    }
+
+    /// Renders the scenes with wgpu into a texture shown in `rect`. False without a device.
+    fn draw_gpu(
+        &mut self,
+        frame: &eframe::Frame,
+        scenes: &[(Slot, Scene, View, Vec<Vec3>)],
+        rect: egui::Rect,
+        ppp: f32,
+        painter: &egui::Painter,
+    ) -> bool {
+        let Some(rs) = frame.wgpu_render_state() else { return false };
+        let gpu = self.gpu.get_or_insert_with(|| GpuView {
+            ctx: RenderContext::new(
+                rs.device.clone(),
+                rs.queue.clone(),
+                format!("{:?}", rs.adapter.get_info().backend),
+            ),
+            target: None,
+        });
+        let size = [((rect.width() * ppp) as u32).max(1), ((rect.height() * ppp) as u32).max(1)];
+        if gpu.target.as_ref().is_none_or(|t| t.3 != size) {
+            let texture = rs.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("studio_viewport"),
+                size: wgpu::Extent3d { width: size[0], height: size[1], depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: retarget_renderer::FORMAT,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            });
+            let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+            let mut renderer = rs.renderer.write();
+            let id = match gpu.target.take() {
+                Some((_, _, id, _)) => {
+                    renderer.update_egui_texture_from_wgpu_texture(&rs.device, &view, wgpu::FilterMode::Linear, id);
+                    id
+                }
+                None => renderer.register_native_texture(&rs.device, &view, wgpu::FilterMode::Linear),
+            };
+            gpu.target = Some((texture, view, id, size));
         }
+        let Some((_, view, id, _)) = &gpu.target else { return false };
+        let list: Vec<(&Scene, View)> = scenes.iter().map(|(_, s, v, _)| (s, *v)).collect();
+        let mut encoder =
+            rs.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("studio_viewport") });
+        gpu.ctx.draw(&mut encoder, view, &list, Some(BACKGROUND));
+        rs.queue.submit(std::iter::once(encoder.finish()));
+        painter.image(*id, rect, egui::Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+        true
     }
 
     fn handle_smoke(&mut self, ctx: &egui::Context) {
@@ -293,10 +580,7 @@ impl StudioApp {
         }
         if s.frames >= 5 && !s.requested {
             s.requested = true;
-            let path = s.path.clone();
-            let done = s.done.clone();
-            let ok = s.ok.clone();
-            let ctx2 = ctx.clone();
+            let (path, done, ok, ctx2) = (s.path.clone(), s.done.clone(), s.ok.clone(), ctx.clone());
             ctx.request_screenshot(move |img| {
                 let [w, h] = img.size;
                 let saved = image::RgbaImage::from_raw(w as u32, h as u32, img.as_raw().to_vec())
@@ -310,39 +594,103 @@ impl StudioApp {
     }
 }
 
+fn color32(c: [f32; 4]) -> Color32 {
+    let b = c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8);
+    Color32::from_rgba_unmultiplied(b[0], b[1], b[2], b[3])
+}
+
+/// The same scenes drawn with egui's painter (no wgpu device: UI tests, software fallbacks).
+fn draw_with_painter(painter: &egui::Painter, rect: egui::Rect, ppp: f32, scenes: &[(Slot, Scene, View, Vec<Vec3>)]) {
+    let to_screen =
+        |v: &View, p: Vec3| v.project(p).map(|q| Pos2::new(rect.left() + q.x / ppp, rect.top() + q.y / ppp));
+    for (_, scene, view, _) in scenes {
+        let clip = egui::Rect::from_min_size(
+            Pos2::new(rect.left() + view.rect[0] as f32 / ppp, rect.top()),
+            Vec2::new(view.rect[2] as f32 / ppp, rect.height()),
+        );
+        let p = painter.with_clip_rect(clip);
+        for s in &scene.segments {
+            if let (Some(a), Some(b)) = (to_screen(view, Vec3::from(s.a)), to_screen(view, Vec3::from(s.b))) {
+                p.line_segment([a, b], Stroke::new(s.width_px / ppp, color32(s.color)));
+            }
+        }
+        for d in &scene.discs {
+            if let Some(c) = to_screen(view, Vec3::from(d.center)) {
+                p.circle_filled(c, d.radius_px / ppp, color32(d.color));
+            }
+        }
+    }
+}
+
+fn map_table_ui(
+    ui: &mut egui::Ui,
+    doc: &Document,
+    slot: Slot,
+    selected: Option<(Slot, usize)>,
+    cmds: &mut Vec<Command>,
+) {
+    let s = &doc.imported.skeleton;
+    egui::Grid::new(("map_table", slot.label())).num_columns(3).striped(true).show(ui, |ui| {
+        for g in &doc.report.bones {
+            let def = &HUMANOID[g.bone];
+            if g.joint.is_none() && !def.required {
+                continue;
+            }
+            let (text, color) = match g.joint {
+                None => ("missing".to_string(), Color32::from_rgb(255, 110, 100)),
+                Some(j) if g.confidence < AMBIGUOUS => (s.name(j).to_string(), Color32::from_rgb(255, 170, 80)),
+                Some(j) => (s.name(j).to_string(), ui.visuals().text_color()),
+            };
+            ui.label(egui::RichText::new(def.name).color(color)).on_hover_text(&g.reason);
+            let is_sel = g.joint.is_some() && selected == g.joint.map(|j| (slot, j));
+            if ui.selectable_label(is_sel, egui::RichText::new(&text).color(color)).on_hover_text(&g.reason).clicked() {
+                cmds.push(Command::Select(g.joint.map(|j| (slot, j))));
+            }
+            let runner = g.runner_up.map_or(String::new(), |r| format!("runner-up: {}", s.name(r)));
+            ui.add(
+                egui::ProgressBar::new(g.confidence).desired_width(60.0).text(format!("{:.0}%", g.confidence * 100.0)),
+            )
+            .on_hover_text(runner);
+            ui.end_row();
+        }
+    });
+}
+
 fn joint_tree_ui(
     ui: &mut egui::Ui,
     skel: &retarget_core::Skeleton,
     j: usize,
-    selected: Option<usize>,
+    slot: Slot,
+    selected: Option<(Slot, usize)>,
     cmds: &mut Vec<Command>,
 ) {
     let children: Vec<usize> = skel.children(j).collect();
+    let is_sel = selected == Some((slot, j));
     if children.is_empty() {
         ui.horizontal(|ui| {
             ui.add_space(18.0);
-            if ui.selectable_label(selected == Some(j), skel.name(j)).clicked() {
-                cmds.push(Command::Select(Some(j)));
+            if ui.selectable_label(is_sel, skel.name(j)).clicked() {
+                cmds.push(Command::Select(Some((slot, j))));
             }
         });
         return;
     }
-    let id = ui.make_persistent_id(("joint", j));
+    let id = ui.make_persistent_id(("joint", slot.label(), j));
     let mut clicked = false;
     egui::collapsing_header::CollapsingState::load_with_default_open(ui.ctx(), id, true)
-        .show_header(ui, |ui| clicked = ui.selectable_label(selected == Some(j), skel.name(j)).clicked())
+        .show_header(ui, |ui| clicked = ui.selectable_label(is_sel, skel.name(j)).clicked())
         .body(|ui| {
             for c in children {
-                joint_tree_ui(ui, skel, c, selected, cmds);
+                joint_tree_ui(ui, skel, c, slot, selected, cmds);
             }
         });
     if clicked {
-        cmds.push(Command::Select(Some(j)));
+        cmds.push(Command::Select(Some((slot, j))));
     }
 }
 
 impl eframe::App for StudioApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         let mut cmds = Vec::new();
         for f in ctx.input(|i| i.raw.dropped_files.clone()) {
@@ -351,8 +699,14 @@ impl eframe::App for StudioApp {
                 cmds.push(Command::Open(p.to_path_buf()));
             }
         }
+        if ctx.input(|i| i.key_pressed(egui::Key::Space)) && self.session.duration() > 0.0 {
+            cmds.push(Command::SetPlaying(!self.session.playing));
+        }
         if self.session.playing {
-            self.session.time += ctx.input(|i| i.stable_dt).min(0.1);
+            let d = self.session.duration();
+            if d > 0.0 {
+                self.session.time = (self.session.time + ctx.input(|i| i.stable_dt).min(0.1)) % d;
+            }
             ctx.request_repaint();
         }
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui, &mut cmds));
@@ -367,11 +721,12 @@ impl eframe::App for StudioApp {
                 ui.label("Ready");
             }
         });
-        egui::Panel::left("skeleton_panel")
-            .default_size(300.0)
+        egui::Panel::bottom("timeline").show(ui, |ui| self.timeline(ui, &mut cmds));
+        egui::Panel::left("side_panel")
+            .default_size(340.0)
             .resizable(true)
             .show(ui, |ui| self.side_panel(ui, &mut cmds));
-        egui::CentralPanel::default().show(ui, |ui| self.viewport(ui, &mut cmds));
+        egui::CentralPanel::default().show(ui, |ui| self.viewport(ui, frame, &mut cmds));
         for c in cmds {
             self.session.apply(c);
         }

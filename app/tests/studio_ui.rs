@@ -1,61 +1,105 @@
-//! Studio shell flows driven through egui_kittest (no GPU needed for these: they query the
-//! accessibility tree and click widgets by label).
+//! Studio flows driven through egui_kittest (no GPU needed: they query the accessibility tree
+//! and click widgets by label; the viewport falls back to egui's painter).
 
 use std::path::PathBuf;
 
 use egui_kittest::{Harness, kittest::Queryable as _};
-use retarget_app::studio::{Command, StudioApp};
+use retarget_app::studio::{Command, Slot, StudioApp};
 
-const BVH: &str = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 90 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  JOINT LeftUpLeg\n  {\n    OFFSET 10 0 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 -80 0\n    }\n  }\n  JOINT RightUpLeg\n  {\n    OFFSET -10 0 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 -80 0\n    }\n  }\n  JOINT Spine\n  {\n    OFFSET 0 20 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 60 0\n    }\n  }\n}\nMOTION\nFrames: 2\nFrame Time: 0.0333333\n0 90 0 0 0 0 0 0 0 0 0 0 0 0 0\n0 90 1 0 0 0 0 0 0 0 0 0 0 0 0\n";
-
-fn files() -> (tempfile::TempDir, PathBuf, PathBuf) {
+/// The canonical skeleton with a short arm wave, written as BVH, and a copy whose joints are
+/// renamed Biped-style: a source and a target that both map.
+fn files() -> (tempfile::TempDir, PathBuf, PathBuf, PathBuf) {
     let d = tempfile::tempdir().expect("tempdir");
-    let good = d.path().join("walk.bvh");
-    std::fs::write(&good, BVH).expect("write");
+    let s = retarget_core::canonical::skeleton();
+    let j = s.find("leftUpperArm").expect("joint");
+    let times: Vec<f32> = (0..=20).map(|i| i as f32 / 20.0).collect();
+    let rot: Vec<glam::Quat> = times.iter().map(|t| glam::Quat::from_rotation_z(t * 1.0)).collect();
+    let track =
+        retarget_core::motion::Track::new(times, rot, retarget_core::motion::Interpolation::Linear).expect("track");
+    let clip = retarget_core::Clip::new(
+        "wave",
+        20.0,
+        vec![retarget_core::motion::JointTrack { joint: j, translation: None, rotation: Some(track), scale: None }],
+        s.len(),
+    )
+    .expect("clip");
+    let source = d.path().join("canonical_wave.bvh");
+    std::fs::write(&source, retarget_core::io::bvh::write(&s, Some(&clip), None)).expect("write");
+    let mut raw = s.to_raw();
+    for j in &mut raw.joints {
+        j.name = format!("Bip01 {}", j.name);
+    }
+    let renamed = retarget_core::Skeleton::from_raw(&raw).expect("valid").0;
+    let target = d.path().join("biped.bvh");
+    std::fs::write(&target, retarget_core::io::bvh::write(&renamed, None, None)).expect("write");
     let bad = d.path().join("broken.glb");
     std::fs::write(&bad, b"\x89PNG\r\n\x1a\n not a model").expect("write");
-    (d, good, bad)
+    (d, source, target, bad)
+}
+
+fn harness(files: &[PathBuf]) -> Harness<'static, StudioApp> {
+    let files = files.to_vec();
+    Harness::builder().with_size(egui::vec2(1280.0, 720.0)).build_eframe(move |_cc| StudioApp::new(&files, None))
 }
 
 #[test]
-fn opens_a_file_and_shows_its_joint_tree() {
-    let (_d, good, _) = files();
-    let mut h =
-        Harness::builder().with_size(egui::vec2(1280.0, 720.0)).build_eframe(|_cc| StudioApp::new(&[good], None));
+fn opens_a_file_and_shows_its_joint_map() {
+    let (_d, source, _, _) = files();
+    let mut h = harness(&[source]);
     h.run_steps(3);
-    h.get_by_label("Hips");
-    h.get_by_label("Spine");
-    h.get_by_label("walk.bvh");
-    // Clicking a joint in the tree selects it.
-    h.get_by_label("Spine").click();
+    h.get_by_label("Source: canonical_wave.bvh");
+    h.get_by_label("Joint map");
+    // The map table lists the bone and the joint it found (same names here).
+    assert!(h.query_all_by_label("leftUpperArm").count() >= 2);
+    // Clicking the joint in the table (the first row, in view) selects it.
+    let joint = h.state().session.source.as_ref().and_then(|d| d.imported.skeleton.find("hips")).expect("joint");
+    h.query_all_by_label("hips").nth(1).expect("joint cell").click();
     h.run_steps(2);
-    let spine = h.state().session.document.as_ref().and_then(|d| d.imported.skeleton.find("Spine"));
-    assert_eq!(h.state().session.selected, spine);
+    assert_eq!(h.state().session.selected, Some((Slot::Source, joint)));
+}
+
+#[test]
+fn source_and_target_retarget_and_play() {
+    let (_d, source, target, _) = files();
+    let mut h = harness(&[source, target]);
+    h.run_steps(3);
+    let s = &h.state().session;
+    assert!(s.target.is_some());
+    let preview = s.preview.as_ref().expect("both map, so the retarget is baked");
+    assert_eq!(preview.poses.len(), 21);
+    assert!(preview.metrics.arm_direction_error_deg < 0.5, "{}", preview.metrics.arm_direction_error_deg);
+    h.get_by_label_contains("Foot slide");
+    h.get_by_label("Target: biped.bvh");
+    // Pause, then the target panel shows the Biped names.
+    h.get_by_label("Pause").click();
+    h.run_steps(2);
+    assert!(!h.state().session.playing);
+    h.get_by_label("Target").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session.active, Some(Slot::Target));
+    h.get_by_label("Bip01 leftHand");
 }
 
 #[test]
 fn a_bad_file_shows_an_error_and_keeps_the_session() {
-    let (_d, good, bad) = files();
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 720.0))
-        .build_eframe(|_cc| StudioApp::new(std::slice::from_ref(&good), None));
+    let (_d, source, _, bad) = files();
+    let mut h = harness(std::slice::from_ref(&source));
     h.run_steps(2);
-    h.state_mut().session.apply(Command::Open(bad.clone()));
+    h.state_mut().session.apply(Command::OpenInto(Slot::Source, bad.clone()));
     h.run_steps(2);
     let status = h.state().session.status.clone().expect("status");
     assert!(status.is_error);
     assert!(status.text.contains("broken.glb") && status.text.contains("PNG"), "{}", status.text);
     h.get_by_label_contains("looks like a PNG");
-    // The file that was open is still open.
-    let doc = h.state().session.document.as_ref().expect("document kept");
-    assert_eq!(doc.path, good);
-    h.get_by_label("Hips");
+    let doc = h.state().session.source.as_ref().expect("document kept");
+    assert_eq!(doc.path, source);
 }
 
 #[test]
 fn starts_empty_without_files() {
-    let mut h = Harness::builder().with_size(egui::vec2(1280.0, 720.0)).build_eframe(|_cc| StudioApp::new(&[], None));
+    let mut h = harness(&[]);
     h.run_steps(2);
     h.get_by_label("No file open.");
-    h.get_by_label("Open…");
+    h.get_by_label("Open source…");
+    h.get_by_label("Open target…");
 }
