@@ -523,6 +523,8 @@ impl Retargeter {
                     let parent_rest = self.tgt_parents[j].map_or(self.tgt.rot, |p| self.aligned_world[p]);
                     let parent_delta = parent_world * parent_rest.inverse();
                     let rel = parent_delta.inverse() * delta;
+                    // The short way round: q and -q are the same rotation, slerp from identity is not.
+                    let rel = if rel.w < 0.0 { -rel } else { rel };
                     // Joint k of the n - 1 in the chain takes an equal part of what is left.
                     let share = Quat::IDENTITY.slerp(rel, 1.0 / f32::from(n - k + 1));
                     (parent_delta * share * self.aligned_world[j]).normalize()
@@ -546,6 +548,45 @@ impl Retargeter {
         // (G_S,t · G_S,rest⁻¹) · W'_T = G_S,t · (G_S,rest⁻¹ · W'_T), the bracket precomputed.
         let (sj, _) = self.pairs[k];
         (scratch.src_rot[sj] * self.pair_offset[k]).normalize()
+    }
+
+    /// A copy whose source floor is where the feet of `clip` actually rest (the 5th percentile
+    /// of the lowest foot each frame), not the rest pose's: mocap files often place their
+    /// ground elsewhere than the zero pose suggests.
+    #[must_use]
+    pub fn with_source_floor_from(&self, source: &Skeleton, clip: &Clip, src_map: &JointMap) -> Self {
+        let feet: Vec<usize> = ["leftFoot", "rightFoot", "leftToes", "rightToes"]
+            .iter()
+            .filter_map(|b| bone(b).and_then(|b| src_map.get(b)))
+            .collect();
+        let frames = clip.frame_count();
+        if feet.is_empty() || frames == 0 {
+            return self.clone();
+        }
+        let step = (frames / 200).max(1);
+        let mut local = source.rest_local().to_vec();
+        let mut scratch = self.scratch();
+        let mut lows = Vec::with_capacity(frames / step + 1);
+        for f in (0..frames).step_by(step) {
+            clip.sample(source, clip.frame_time(f), &mut local);
+            world_fk(
+                source,
+                &local,
+                self.src.rot,
+                self.src.scale,
+                &mut scratch.src_rot,
+                &mut scratch.src_pos,
+                &mut scratch.src_scale,
+            );
+            lows.push(feet.iter().map(|&j| scratch.src_pos[j].y).fold(f32::INFINITY, f32::min));
+        }
+        lows.sort_by(f32::total_cmp);
+        let floor = lows[lows.len() / 20];
+        let mut out = self.clone();
+        if floor.is_finite() {
+            out.src.floor = floor;
+        }
+        out
     }
 
     /// Target floor height (world, metres) and world_from_model rotation and scale.
@@ -599,6 +640,8 @@ pub fn bake_poses(
     tgt_map: &JointMap,
 ) -> Vec<Vec<Transform>> {
     let frames = clip.frame_count();
+    let grounded = rt.with_source_floor_from(source, clip, src_map);
+    let rt = &grounded;
     let mut scratch = rt.scratch();
     let mut src_local = source.rest_local().to_vec();
     let mut poses: Vec<Vec<Transform>> = Vec::with_capacity(frames);
