@@ -6,6 +6,7 @@
 //! ```
 
 pub mod bvh;
+mod fbx;
 pub mod gltf;
 
 use glam::Vec3;
@@ -33,6 +34,8 @@ pub enum Format {
     Vrm,
     /// VRM animation (a GLB with `VRMC_vrm_animation`).
     Vrma,
+    /// Autodesk FBX (binary or ASCII).
+    Fbx,
 }
 
 impl Format {
@@ -45,6 +48,7 @@ impl Format {
             "glb" => Some(Self::Glb),
             "vrm" => Some(Self::Vrm),
             "vrma" => Some(Self::Vrma),
+            "fbx" => Some(Self::Fbx),
             _ => None,
         }
     }
@@ -154,6 +158,7 @@ pub fn import(
     };
     match format {
         Format::Bvh => import_bvh(bytes, name),
+        Format::Fbx => fbx::import(bytes, name),
         _ => gltf::import(bytes, format, name, resolve),
     }
 }
@@ -161,6 +166,9 @@ pub fn import(
 fn sniff(bytes: &[u8]) -> Option<Format> {
     if bytes.starts_with(b"glTF") {
         return Some(Format::Glb);
+    }
+    if bytes.starts_with(b"Kaydara FBX Binary") || bytes.windows(13).take(4096).any(|w| w == b"FBXHeaderExte") {
+        return Some(Format::Fbx);
     }
     let text_start = bytes.iter().position(|b| !b.is_ascii_whitespace() && *b != 0xEF && *b != 0xBB && *b != 0xBF)?;
     let rest = &bytes[text_start..];
@@ -178,8 +186,6 @@ fn describe_unknown(bytes: &[u8]) -> String {
         " (it looks like a PNG image)"
     } else if bytes.starts_with(b"\xFF\xD8\xFF") {
         " (it looks like a JPEG image)"
-    } else if bytes.starts_with(b"Kaydara FBX Binary") || bytes.windows(12).take(512).any(|w| w == b"FBXHeaderExt") {
-        " (it looks like FBX, which is not supported yet)"
     } else if bytes.starts_with(b"PK\x03\x04") {
         " (it looks like a ZIP archive)"
     } else {
@@ -187,7 +193,7 @@ fn describe_unknown(bytes: &[u8]) -> String {
     };
     let head: Vec<String> = bytes.iter().take(8).map(|b| format!("{b:02X}")).collect();
     format!(
-        "not a BVH, glTF, GLB, VRM or VRMA file{kind}: it starts with bytes {} (expected \"HIERARCHY\", \"{{\" or \"glTF\")",
+        "not a BVH, glTF, GLB, VRM, VRMA or FBX file{kind}: it starts with bytes {} (expected \"HIERARCHY\", \"{{\", \"glTF\" or an FBX header)",
         head.join(" ")
     )
 }

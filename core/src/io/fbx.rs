@@ -1,0 +1,230 @@
+//! FBX (binary 6.x/7.x and ASCII) through the `ufbx` crate: the skeleton from the limb-node
+//! hierarchy with pre/post-rotations and rotation orders folded by ufbx, converted to Y-up metres;
+//! the bind pose from the skin clusters when the node pose is an animation frame; animation
+//! stacks sampled at the file's frame rate. Meshes are not read yet.
+
+use std::collections::HashMap;
+
+use glam::{Mat4, Vec3, Vec4};
+
+use crate::{
+    frame::{Axis, Provenance},
+    io::{Format, ImportError, Imported, RestInfo, RestSource, detect_frame},
+    math::{Transform, quat_angle},
+    motion::{Clip, Interpolation, JointTrack, Track},
+    skeleton::{RawJoint, RawSkeleton, Skeleton},
+};
+
+/// Most frames sampled from one animation stack.
+const MAX_FRAMES: usize = 100_000;
+
+fn mat(m: &ufbx::Matrix) -> Mat4 {
+    Mat4::from_cols(
+        Vec4::new(m.m00 as f32, m.m10 as f32, m.m20 as f32, 0.0),
+        Vec4::new(m.m01 as f32, m.m11 as f32, m.m21 as f32, 0.0),
+        Vec4::new(m.m02 as f32, m.m12 as f32, m.m22 as f32, 0.0),
+        Vec4::new(m.m03 as f32, m.m13 as f32, m.m23 as f32, 1.0),
+    )
+}
+
+fn err(place: &str, message: impl Into<String>) -> ImportError {
+    ImportError::Gltf { place: place.into(), message: message.into() }
+}
+
+/// Imports FBX bytes.
+pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
+    let opts = ufbx::LoadOpts {
+        target_axes: ufbx::CoordinateAxes::right_handed_y_up(),
+        target_unit_meters: 1.0,
+        space_conversion: ufbx::SpaceConversion::AdjustTransforms,
+        ignore_geometry: true,
+        load_external_files: false,
+        ..Default::default()
+    };
+    let scene = ufbx::load_memory(bytes, opts)
+        .map_err(|e| err("FBX", format!("{} {}", e.description, e.info()).trim().to_string()))?;
+    let nodes: Vec<&ufbx::Node> = scene.nodes.iter().map(|n| &**n).collect();
+    let index_of = |n: &ufbx::Node| n.element.typed_id as usize;
+    let mut is_joint = vec![false; nodes.len()];
+    for n in &nodes {
+        if n.bone.is_some() && !n.is_root {
+            is_joint[index_of(n)] = true;
+        }
+    }
+    let mut bind: HashMap<usize, Mat4> = HashMap::new();
+    for c in scene.skin_clusters.iter() {
+        if let Some(b) = c.bone_node.as_ref() {
+            is_joint[index_of(b)] = true;
+            bind.entry(index_of(b)).or_insert_with(|| mat(&c.bind_to_world));
+        }
+    }
+    let joint_nodes: Vec<usize> = (0..nodes.len()).filter(|&i| is_joint[i]).collect();
+    if joint_nodes.is_empty() {
+        return Err(err("FBX", "the file has no skeleton (no limb nodes and no skin clusters)"));
+    }
+    let parent_of = |i: usize| nodes[i].parent.as_ref().map(|p| index_of(p));
+    let joint_parent = |i: usize, is_joint: &[bool]| {
+        let mut p = parent_of(i);
+        while let Some(x) = p {
+            if is_joint[x] {
+                return Some(x);
+            }
+            p = parent_of(x);
+        }
+        None
+    };
+    let mut warnings = Vec::new();
+    let mut joint_nodes = joint_nodes;
+    let roots: Vec<usize> = joint_nodes.iter().copied().filter(|&n| joint_parent(n, &is_joint).is_none()).collect();
+    if roots.len() > 1 {
+        // Their nearest common ancestor (not the scene root) becomes the skeleton root.
+        let ancestors = |n: usize| {
+            let mut v = Vec::new();
+            let mut p = parent_of(n);
+            while let Some(x) = p {
+                v.push(x);
+                p = parent_of(x);
+            }
+            v
+        };
+        let first = ancestors(roots[0]);
+        let lca =
+            first.into_iter().find(|a| !nodes[*a].is_root && roots[1..].iter().all(|&r| ancestors(r).contains(a)));
+        let Some(lca) = lca else {
+            let names: Vec<&str> = roots.iter().map(|&r| &*nodes[r].element.name).collect();
+            return Err(err("FBX", format!("the skeleton has {} separate roots ({})", roots.len(), names.join(", "))));
+        };
+        is_joint[lca] = true;
+        joint_nodes.push(lca);
+        warnings.push(format!(
+            "the joints have {} roots; their common parent {:?} was added as the root",
+            roots.len(),
+            &*nodes[lca].element.name
+        ));
+    }
+    let node_world: Vec<Mat4> = nodes.iter().map(|n| mat(&n.node_to_world)).collect();
+    // Rest pose: the skin clusters' bind pose where the node pose differs from it.
+    let height = {
+        let ys: Vec<f32> = joint_nodes.iter().map(|&n| node_world[n].w_axis.y).collect();
+        let (lo, hi) = ys.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), y| (a.min(*y), b.max(*y)));
+        (hi - lo).max(1e-6)
+    };
+    let (mut max_pos, mut max_deg) = (0.0f32, 0.0f32);
+    for (&n, b) in &bind {
+        let a = Transform::from_mat4(&node_world[n]);
+        let c = Transform::from_mat4(b);
+        max_pos = max_pos.max(a.translation.distance(c.translation) / height);
+        max_deg = max_deg.max(quat_angle(a.rotation, c.rotation).to_degrees());
+    }
+    let use_bind = !bind.is_empty() && (max_pos > 1e-3 || max_deg > 0.5);
+    let rest_world = |n: usize| if use_bind { bind.get(&n).copied().unwrap_or(node_world[n]) } else { node_world[n] };
+    let raw_index: HashMap<usize, usize> = joint_nodes.iter().enumerate().map(|(i, &n)| (n, i)).collect();
+    let mut raw = RawSkeleton::default();
+    let mut seen: HashMap<String, usize> = HashMap::new();
+    for &n in &joint_nodes {
+        let jp = joint_parent(n, &is_joint);
+        let parent_world = jp.map_or(Mat4::IDENTITY, rest_world);
+        let local = parent_world.inverse() * rest_world(n);
+        let mut name = nodes[n].element.name.to_string();
+        if name.is_empty() {
+            name = format!("node{n}");
+        }
+        let count = seen.entry(name.clone()).or_insert(0);
+        *count += 1;
+        if *count > 1 {
+            name = format!("{name}#{count}");
+        }
+        let t = Transform::from_mat4(&local);
+        if !t.is_finite() {
+            return Err(err(&format!("node {name:?}"), "transform holds NaN or infinity"));
+        }
+        raw.joints.push(RawJoint::new(name, jp.map(|p| raw_index[&p]), t));
+    }
+    let (skeleton, raw_to_joint) = Skeleton::from_raw(&raw).map_err(|e| err("FBX skeleton", e.to_string()))?;
+    let joint_of_raw = |r: usize| raw_to_joint[r];
+
+    // Animation stacks, sampled at the file's rate.
+    let fps = if scene.settings.frames_per_second > 0.0 { scene.settings.frames_per_second } else { 30.0 };
+    let mut clips = Vec::new();
+    for (k, stack) in scene.anim_stacks.iter().enumerate() {
+        let span = (stack.time_end - stack.time_begin).max(0.0);
+        let frames = ((span * fps).round() as usize + 1).min(MAX_FRAMES);
+        if frames < 2 {
+            continue;
+        }
+        let times: Vec<f32> = (0..frames).map(|f| (f as f64 / fps) as f32).collect();
+        let mut tr: Vec<Vec<Vec3>> = vec![Vec::with_capacity(frames); joint_nodes.len()];
+        let mut ro: Vec<Vec<glam::Quat>> = vec![Vec::with_capacity(frames); joint_nodes.len()];
+        let mut sc: Vec<Vec<Vec3>> = vec![Vec::with_capacity(frames); joint_nodes.len()];
+        for f in 0..frames {
+            let t = stack.time_begin + f as f64 / fps;
+            let ev = ufbx::evaluate_scene(&scene, &stack.anim, t, ufbx::EvaluateOpts::default())
+                .map_err(|e| err("FBX animation", e.description.to_string()))?;
+            let world: Vec<Mat4> = ev.nodes.iter().map(|n| mat(&n.node_to_world)).collect();
+            for (r, &n) in joint_nodes.iter().enumerate() {
+                let pw = joint_parent(n, &is_joint)
+                    .map_or(Mat4::IDENTITY, |p| world.get(p).copied().unwrap_or(Mat4::IDENTITY));
+                let w = world.get(n).copied().unwrap_or(Mat4::IDENTITY);
+                let l = Transform::from_mat4(&(pw.inverse() * w));
+                let q = match ro[r].last() {
+                    Some(prev) => crate::math::same_hemisphere(*prev, l.rotation),
+                    None => l.rotation,
+                };
+                tr[r].push(l.translation);
+                ro[r].push(q);
+                sc[r].push(l.scale);
+            }
+        }
+        let mut tracks = Vec::new();
+        for r in 0..joint_nodes.len() {
+            let translation = Track::new(times.clone(), std::mem::take(&mut tr[r]), Interpolation::Linear).ok();
+            let rotation = Track::new(times.clone(), std::mem::take(&mut ro[r]), Interpolation::Linear).ok();
+            let scale_vals = std::mem::take(&mut sc[r]);
+            let scale = if scale_vals.iter().any(|s| (*s - Vec3::ONE).abs().max_element() > 1e-4) {
+                Track::new(times.clone(), scale_vals, Interpolation::Linear).ok()
+            } else {
+                None
+            };
+            tracks.push(JointTrack { joint: joint_of_raw(r), translation, rotation, scale });
+        }
+        let name =
+            if stack.element.name.is_empty() { format!("{clip_name}{k}") } else { stack.element.name.to_string() };
+        match Clip::with_frame_period(name, (1.0 / fps) as f32, tracks, skeleton.len()) {
+            Ok(c) => clips.push(c),
+            Err(e) => warnings.push(format!("animation stack {k}: {e}; left out")),
+        }
+    }
+
+    let mut frame = detect_frame(&skeleton, None);
+    frame.up = Axis::PosY;
+    frame.up_source = Provenance::Spec;
+    frame.metres_per_unit = 1.0;
+    frame.unit = "m".into();
+    frame.unit_source = Provenance::Spec;
+    let positions = skeleton.rest_positions();
+    let (lo, hi) = positions.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p.y), b.max(p.y)));
+    frame.height = (hi - lo).max(0.0);
+    warnings.push(format!(
+        "converted from the file's units ({} m per unit) and axes to Y-up metres",
+        scene.settings.original_unit_meters
+    ));
+    Ok(Imported {
+        format: Format::Fbx,
+        skeleton,
+        clips,
+        frame,
+        rest: RestInfo {
+            source: if use_bind { RestSource::InverseBindMatrices } else { RestSource::NodeTransforms },
+            node_vs_bind_position: (!bind.is_empty()).then_some(max_pos),
+            node_vs_bind_degrees: (!bind.is_empty()).then_some(max_deg),
+        },
+        skins: Vec::new(),
+        meshes: Vec::new(),
+        textures: Vec::new(),
+        humanoid: None,
+        bvh_channels: None,
+        gltf: None,
+        added_root: None,
+        warnings,
+    })
+}
