@@ -873,22 +873,32 @@ impl<'a> Mapper<'a> {
         Some(Pick { path, hyps, best })
     }
 
+    /// Sets the three bones of a limb chain (upper, lower, end) from the chosen hypothesis, each
+    /// with its confidence against the runner-up, adjusted by whether the joint's name agrees.
+    fn assign_limb_chain(&mut self, prefix: &str, pick: &Pick, side_conf: f32, roles: [(&str, Part, &str); 3]) {
+        let (hyps, best) = (&pick.hyps, pick.best);
+        for (i, (role, part, reason)) in roles.into_iter().enumerate() {
+            let (conf, runner) = confidence(hyps, best, i);
+            let j = hyps[best].joints[i];
+            let named = self.name_agrees(j, part);
+            let conf = adjust(conf, named) * side_conf;
+            self.set(&format!("{prefix}{role}"), Some(j), conf, runner, format!("{reason}{}", suffix(named)));
+        }
+    }
+
     fn assign_leg(&mut self, side: Side, pick: &Pick, side_conf: f32) {
         let prefix = if side == Side::Left { "left" } else { "right" };
         let (path, hyps, best) = (&pick.path, &pick.hyps, pick.best);
-        let names = ["UpperLeg", "LowerLeg", "Foot"];
-        let reasons = [
-            "start of the leg chain below the hips",
-            "knee: thigh and shin of similar length",
-            "ankle at the lower end of the shin",
-        ];
-        for (i, role) in names.iter().enumerate() {
-            let (conf, runner) = confidence(hyps, best, i);
-            let j = hyps[best].joints[i];
-            let named = self.name_agrees(j, [Part::UpperLeg, Part::LowerLeg, Part::Foot][i]);
-            let conf = adjust(conf, named) * side_conf;
-            self.set(&format!("{prefix}{role}"), Some(j), conf, runner, format!("{}{}", reasons[i], suffix(named)));
-        }
+        self.assign_limb_chain(
+            prefix,
+            pick,
+            side_conf,
+            [
+                ("UpperLeg", Part::UpperLeg, "start of the leg chain below the hips"),
+                ("LowerLeg", Part::LowerLeg, "knee: thigh and shin of similar length"),
+                ("Foot", Part::Foot, "ankle at the lower end of the shin"),
+            ],
+        );
         // Toes: the next joint after the ankle, unless the foot fans out into several toes or
         // that joint is only an end marker.
         let f = hyps[best].joints[2];
@@ -980,19 +990,16 @@ impl<'a> Mapper<'a> {
     fn assign_arm(&mut self, side: Side, pick: &Pick, side_conf: f32) -> Option<usize> {
         let prefix = if side == Side::Left { "left" } else { "right" };
         let (path, hyps, best) = (&pick.path, &pick.hyps, pick.best);
-        let roles = ["UpperArm", "LowerArm", "Hand"];
-        let reasons = [
-            "start of the arm proper, off the mid-line",
-            "elbow: upper arm a little longer than the forearm",
-            "wrist: where the fingers branch or the arm ends",
-        ];
-        for (i, role) in roles.iter().enumerate() {
-            let (conf, runner) = confidence(hyps, best, i);
-            let j = hyps[best].joints[i];
-            let named = self.name_agrees(j, [Part::UpperArm, Part::LowerArm, Part::Hand][i]);
-            let conf = adjust(conf, named) * side_conf;
-            self.set(&format!("{prefix}{role}"), Some(j), conf, runner, format!("{}{}", reasons[i], suffix(named)));
-        }
+        self.assign_limb_chain(
+            prefix,
+            pick,
+            side_conf,
+            [
+                ("UpperArm", Part::UpperArm, "start of the arm proper, off the mid-line"),
+                ("LowerArm", Part::LowerArm, "elbow: upper arm a little longer than the forearm"),
+                ("Hand", Part::Hand, "wrist: where the fingers branch or the arm ends"),
+            ],
+        );
         // No wrist joint: the finger chains branch from the forearm itself (the chosen "wrist"
         // is then only the start of one finger).
         let (e, w) = (hyps[best].joints[1], hyps[best].joints[2]);
