@@ -45,7 +45,7 @@ const FINAL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
 const CONTACT: [f32; 4] = [1.0, 0.85, 0.3, 1.0];
 
 /// World (Y-up metres) positions of every joint of `im` for a pose.
-fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
+pub(crate) fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
     let n = im.skeleton.len();
     let (mut r, mut p, mut s) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
     world_fk(&im.skeleton, pose, world_from_model(&im.frame), im.frame.metres_per_unit, &mut r, &mut p, &mut s);

@@ -16,16 +16,17 @@ use std::{
 };
 
 use egui::{Color32, Pos2, Stroke, Vec2};
-use glam::{Quat, Vec3};
+use glam::Vec3;
 use retarget_core::{
     Imported, Transform,
     mapping::{self, AMBIGUOUS, HUMANOID, JointMap, MappingReport},
     metrics::{self, Metrics},
-    retarget::{self, RetargetOptions, Retargeter, world_fk, world_from_model},
+    retarget::{self, RetargetOptions, Retargeter},
 };
 use retarget_renderer::{OrbitCamera, RenderContext, Scene, SkeletonStyle, View};
 
 use crate::load::{self, LoadOptions};
+use crate::render::world_positions;
 
 /// Which slot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -208,14 +209,6 @@ impl Session {
         let foot_paths = feet.iter().map(|&f| world.iter().map(|p| p[f]).collect()).collect();
         self.preview = Some(Preview { poses, period: clip.frame_period(), metrics: m, foot_paths });
     }
-}
-
-/// World (Y-up metres) positions of every joint for a pose.
-fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
-    let n = im.skeleton.len();
-    let (mut r, mut p, mut s) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
-    world_fk(&im.skeleton, pose, world_from_model(&im.frame), im.frame.metres_per_unit, &mut r, &mut p, &mut s);
-    p
 }
 
 /// Screenshot-and-quit mode for CI (`--smoke out.png`).
