@@ -8,6 +8,7 @@
 //!       -> Clip::sample -> pose::local_to_model -> renderer / io::bvh::write / io::gltf::export_glb
 //! ```
 
+pub mod behaviors;
 pub mod canonical;
 pub mod frame;
 pub mod io;
@@ -19,6 +20,7 @@ pub mod pose;
 pub mod rest_pose;
 pub mod retarget;
 pub mod skeleton;
+pub mod synth;
 
 pub use frame::{Axis, CoordinateFrame};
 pub use io::{Format, ImportError, Imported, import};
