@@ -198,6 +198,40 @@ fn describe_unknown(bytes: &[u8]) -> String {
     )
 }
 
+impl Imported {
+    /// A skeleton with motion made in memory (the canonical skeleton with synthesised clips),
+    /// presented like an imported BVH: no meshes, units and axes detected from the poses.
+    #[must_use]
+    pub fn from_motion(skeleton: Skeleton, clips: Vec<Clip>) -> Self {
+        let frame = detect_frame(&skeleton, clips.first());
+        let channels = (0..skeleton.len())
+            .map(|j| {
+                use bvh::Channel::{Position, Rotation};
+                if skeleton.parent(j).is_none() {
+                    vec![Position(0), Position(1), Position(2), Rotation(2), Rotation(0), Rotation(1)]
+                } else {
+                    vec![Rotation(2), Rotation(0), Rotation(1)]
+                }
+            })
+            .collect();
+        Self {
+            format: Format::Bvh,
+            skeleton,
+            clips,
+            frame,
+            rest: RestInfo { source: RestSource::Offsets, node_vs_bind_position: None, node_vs_bind_degrees: None },
+            skins: Vec::new(),
+            meshes: Vec::new(),
+            textures: Vec::new(),
+            humanoid: None,
+            bvh_channels: Some(channels),
+            gltf: None,
+            added_root: None,
+            warnings: Vec::new(),
+        }
+    }
+}
+
 fn import_bvh(bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
     let f = bvh::parse(bytes, name)?;
     let frame = detect_frame(&f.skeleton, f.clip.as_ref());

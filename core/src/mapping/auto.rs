@@ -914,14 +914,21 @@ impl<'a> Mapper<'a> {
             let plausible = len >= 0.02 * self.h && (!is_leaf || self.tip[t].is_some() || !self.names[t].is_helper());
             if !end_marker && plausible {
                 let named = self.name_agrees(t, Part::Toes);
-                let conf = adjust(if is_leaf && self.tip[t].is_none() { 0.55 } else { 0.8 }, named) * side_conf;
-                self.set(
-                    &format!("{prefix}Toes"),
-                    Some(t),
-                    conf,
-                    path.get(fi + 2).copied(),
-                    format!("the joint after the ankle{}", suffix(named)),
-                );
+                let mut conf = adjust(if is_leaf && self.tip[t].is_none() { 0.55 } else { 0.8 }, named) * side_conf;
+                let mut runner_up = path.get(fi + 2).copied();
+                let mut reason = format!("the joint after the ankle{}", suffix(named));
+                // A second toe link pointing the same way (big toe and the others) leaves the
+                // choice open: the artist should confirm it.
+                let d = (self.p[t] - self.p[f]).normalize_or_zero();
+                if let Some(&other) = real_kids.iter().find(|&&c| c != t) {
+                    let od = self.p[other] - self.p[f];
+                    if od.length() >= 0.02 * self.h && od.normalize_or_zero().dot(d) > 0.7 {
+                        conf = conf.min(0.45);
+                        runner_up = Some(other);
+                        reason = format!("{reason}; the foot has a second toe joint pointing the same way");
+                    }
+                }
+                self.set(&format!("{prefix}Toes"), Some(t), conf, runner_up, reason);
             }
         }
     }
