@@ -47,6 +47,56 @@ pub enum Command {
     Transfer(TransferArgs),
     /// Render a file, or a retarget side by side with foot paths, to a PNG (no window needed).
     Render(RenderArgs),
+    /// Retarget a whole behavior set (default: the built-in one) onto a character.
+    Behaviors(BehaviorsArgs),
+}
+
+/// Output format of `behaviors`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutFormat {
+    /// One BVH per clip with the target's joints.
+    Bvh,
+    /// One GLB per clip: the target character with the clip as its animation.
+    Glb,
+}
+
+/// `retarget behaviors`.
+#[derive(Args, Debug)]
+pub struct BehaviorsArgs {
+    /// The behavior set: a folder holding `manifest.json`, or a manifest file (default: the
+    /// built-in set).
+    #[arg(long, value_name = "DIR_OR_MANIFEST")]
+    pub set: Option<PathBuf>,
+    /// The character that receives the set (BVH, glTF, GLB, VRM, FBX).
+    #[arg(long)]
+    pub target: PathBuf,
+    /// Output folder (created if missing); gets one file per clip and `report.json`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "bvh")]
+    pub format: OutFormat,
+    /// Mapping file for the target (default: the automatic map).
+    #[arg(long, value_name = "MAP")]
+    pub target_map: Option<PathBuf>,
+    /// Process every N-th clip starting at I (0-based), e.g. `--shard 0/4`, so large libraries
+    /// can be split across machines.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+    /// Skip foot-plant enforcement.
+    #[arg(long)]
+    pub no_footplant: bool,
+}
+
+/// Parses `I/N` with `I < N`.
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (i, n) = s.split_once('/').ok_or_else(|| format!("{s:?}: expected I/N, e.g. 0/4"))?;
+    let i: usize = i.trim().parse().map_err(|_| format!("{s:?}: I is not a number"))?;
+    let n: usize = n.trim().parse().map_err(|_| format!("{s:?}: N is not a number"))?;
+    if n == 0 || i >= n {
+        return Err(format!("{s:?}: need 0 <= I < N"));
+    }
+    Ok((i, n))
 }
 
 /// `retarget render`.
@@ -185,6 +235,7 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Map(a) => map(a, out, err),
         Command::Transfer(a) => transfer(a, out, err),
         Command::Render(a) => render(a, out, err),
+        Command::Behaviors(a) => behaviors(a, out, err),
     }
 }
 
@@ -353,6 +404,101 @@ fn transfer(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         }
     }
     EXIT_OK
+}
+
+fn behaviors(a: &BehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    use retarget_core::retarget::RetargetOptions;
+    let fail = |err: &mut dyn Write, code: i32, msg: String| {
+        let _ = writeln!(err, "error: {msg}");
+        code
+    };
+    let set = match crate::behaviors::load_set(a.set.as_deref()) {
+        Ok(s) => s,
+        Err(msg) => return fail(err, EXIT_INPUT, msg),
+    };
+    let tgt = match load::load_path(&a.target, &LoadOptions::default()) {
+        Ok(i) => i,
+        Err(e) => return report_load_error(&e, err),
+    };
+    let map = match joint_map(&tgt, &a.target, a.target_map.as_deref()) {
+        Ok(m) => m,
+        Err((code, msg)) => return fail(err, code, msg),
+    };
+    let target = crate::behaviors::Mapped { imported: tgt, map };
+    let (first, step) = a.shard.unwrap_or((0, 1));
+    let which: Vec<usize> = (first..set.clips.len()).step_by(step).collect();
+    if let Err(e) = std::fs::create_dir_all(&a.out) {
+        return fail(err, EXIT_OTHER, format!("{}: cannot create the folder: {e}", a.out.display()));
+    }
+    let options = RetargetOptions { foot_plant: !a.no_footplant, ..RetargetOptions::default() };
+    let results = crate::behaviors::transfer_set(&set, &which, &target, options);
+    let ext = match a.format {
+        OutFormat::Bvh => "bvh",
+        OutFormat::Glb => "glb",
+    };
+    let mut code = EXIT_OK;
+    let mut rows = Vec::new();
+    let _ = writeln!(out, "{:18} {:>7} {:>11} {:>11} {:>9}  file", "clip", "frames", "foot slide", "source", "arm err");
+    for (&i, r) in which.iter().zip(results) {
+        let name = &set.clips[i].name;
+        let t = match r {
+            Ok(t) => t,
+            Err(msg) => {
+                code = fail(err, EXIT_OTHER, format!("cannot retarget clip {name:?}: {msg}"));
+                continue;
+            }
+        };
+        let bytes = match a.format {
+            OutFormat::Bvh => {
+                retarget_core::io::bvh::write(&target.imported.skeleton, Some(&t.clip), None).into_bytes()
+            }
+            OutFormat::Glb => match retarget_core::io::gltf::export_glb(&target.imported, &[&t.clip]) {
+                Ok(b) => b,
+                Err(e) => {
+                    code = fail(err, EXIT_OTHER, format!("clip {name:?}: cannot write the GLB: {e}"));
+                    continue;
+                }
+            },
+        };
+        let path = a.out.join(format!("{}.{ext}", sanitize(name)));
+        if let Err(e) = crate::save::write_atomic(&path, &bytes) {
+            code = fail(err, EXIT_OTHER, format!("{}: cannot write: {e}", path.display()));
+            continue;
+        }
+        let m = t.metrics;
+        let _ = writeln!(
+            out,
+            "{:18} {:>7} {:>11.4} {:>11.4} {:>8.2}°  {}",
+            name,
+            t.clip.frame_count(),
+            m.foot_slide,
+            m.source_foot_slide,
+            m.arm_direction_error_deg,
+            path.display()
+        );
+        rows.push(
+            json!({ "clip": name, "file": path.display().to_string(), "frames": t.clip.frame_count(), "metrics": m }),
+        );
+    }
+    let report = json!({
+        "set": set.path.as_ref().map_or_else(|| "built-in default".to_string(), |p| p.display().to_string()),
+        "target": a.target.display().to_string(),
+        "shard": a.shard.map(|(i, n)| format!("{i}/{n}")),
+        "footPlant": !a.no_footplant,
+        "clips": rows,
+    });
+    let report_name = a.shard.map_or_else(|| "report.json".to_string(), |(i, n)| format!("report-{i}-of-{n}.json"));
+    let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+    if let Err(e) = crate::save::write_atomic(&a.out.join(&report_name), text.as_bytes()) {
+        return fail(err, EXIT_OTHER, format!("{}: cannot write the report: {e}", a.out.display()));
+    }
+    code
+}
+
+/// A clip name as a file name: letters, digits, `-` and `_` kept, anything else `_`.
+fn sanitize(name: &str) -> String {
+    let s: String = name.chars().map(|c| if c.is_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    if s.is_empty() { "clip".into() } else { s }
 }
 
 fn render(a: &RenderArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {

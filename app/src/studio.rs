@@ -98,6 +98,8 @@ pub struct Session {
     pub time: f32,
     /// The retarget, when both slots hold humanoids.
     pub preview: Option<Preview>,
+    /// The source clip that plays (index into the source's clips).
+    pub clip: usize,
 }
 
 /// Something the UI asks for.
@@ -115,6 +117,8 @@ pub enum Command {
     SetPlaying(bool),
     /// Jump to a time, seconds.
     SetTime(f32),
+    /// Play another clip of the source (index into its clips).
+    SelectClip(usize),
 }
 
 impl Session {
@@ -127,10 +131,70 @@ impl Session {
         }
     }
 
+    /// The source clip that plays.
+    #[must_use]
+    pub fn current_clip(&self) -> Option<&retarget_core::Clip> {
+        self.source.as_ref().and_then(|d| d.imported.clips.get(self.clip))
+    }
+
     /// Length of what plays, seconds.
     #[must_use]
     pub fn duration(&self) -> f32 {
-        self.source.as_ref().and_then(|d| d.imported.clips.first()).map_or(0.0, retarget_core::Clip::duration)
+        self.current_clip().map_or(0.0, retarget_core::Clip::duration)
+    }
+
+    /// Opens the built-in content: the canonical character with the default behavior set as
+    /// the source, the demo character as the target (what the studio shows with no file).
+    pub fn open_builtin(&mut self) {
+        match crate::behaviors::load_set(None) {
+            Ok(set) => {
+                let clips: Vec<retarget_core::Clip> = set.clips.iter().map(|c| c.clip().clone()).collect();
+                let n = clips.len();
+                let imported = Imported::from_motion(retarget_core::canonical::skeleton(), clips);
+                self.set_doc(Slot::Source, PathBuf::from("Built-in: default behavior set"), imported);
+                self.status = Some(Status {
+                    text: format!("Built-in default behavior set: {n} clips on the canonical character"),
+                    is_error: false,
+                });
+            }
+            Err(e) => self.status = Some(Status { text: e, is_error: true }),
+        }
+        match retarget_core::demo::character() {
+            Ok(imported) => {
+                self.set_doc(Slot::Target, PathBuf::from("Built-in: demo character"), imported);
+                if let Some(d) = &self.target {
+                    let amb: Vec<&str> = d.report.ambiguous().iter().map(|&b| HUMANOID[b].name).collect();
+                    self.status = Some(Status {
+                        text: format!(
+                            "Built-in default set retargeted onto the demo character — {} ambiguous bones to check: {}",
+                            amb.len(),
+                            amb.join(", ")
+                        ),
+                        is_error: false,
+                    });
+                }
+            }
+            Err(e) => self.status = Some(Status { text: format!("demo character: {e}"), is_error: true }),
+        }
+        self.active = Some(Slot::Target);
+    }
+
+    fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Imported) {
+        let report = mapping::auto_map_imported(&imported);
+        let map = JointMap::from_report(&report);
+        let doc = Document { path, imported, report, map };
+        match slot {
+            Slot::Source => {
+                self.source = Some(doc);
+                self.clip = 0;
+            }
+            Slot::Target => self.target = Some(doc),
+        }
+        self.active = Some(slot);
+        self.selected = None;
+        self.time = 0.0;
+        self.playing = self.source.as_ref().is_some_and(|d| !d.imported.clips.is_empty());
+        self.rebuild_preview();
     }
 
     /// Applies a command. A file that fails to load leaves the session untouched.
@@ -142,31 +206,20 @@ impl Session {
             }
             Command::OpenInto(slot, path) => match load::load_path(&path, &LoadOptions::default()) {
                 Ok(imported) => {
-                    let report = mapping::auto_map_imported(&imported);
-                    let map = JointMap::from_report(&report);
-                    let amb = report.ambiguous().len();
-                    let human =
-                        if report.humanoid { format!("{amb} ambiguous bones") } else { "not a humanoid".to_string() };
+                    let (joints, clips) = (imported.skeleton.len(), imported.clips.len());
+                    let shown = path.display().to_string();
+                    self.set_doc(slot, path, imported);
+                    let human = match self.doc(slot) {
+                        Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
+                        _ => "not a humanoid".to_string(),
+                    };
                     self.status = Some(Status {
                         text: format!(
-                            "Opened {} as {} — {} joints, {} clips, {human}",
-                            path.display(),
-                            slot.label().to_lowercase(),
-                            imported.skeleton.len(),
-                            imported.clips.len()
+                            "Opened {shown} as {} — {joints} joints, {clips} clips, {human}",
+                            slot.label().to_lowercase()
                         ),
                         is_error: false,
                     });
-                    let doc = Document { path, imported, report, map };
-                    match slot {
-                        Slot::Source => self.source = Some(doc),
-                        Slot::Target => self.target = Some(doc),
-                    }
-                    self.active = Some(slot);
-                    self.selected = None;
-                    self.time = 0.0;
-                    self.playing = self.source.as_ref().is_some_and(|d| !d.imported.clips.is_empty());
-                    self.rebuild_preview();
                 }
                 Err(e) => self.status = Some(Status { text: format!("Could not open {e}"), is_error: true }),
             },
@@ -179,13 +232,20 @@ impl Session {
             }
             Command::SetPlaying(p) => self.playing = p,
             Command::SetTime(t) => self.time = t.clamp(0.0, self.duration()),
+            Command::SelectClip(i) => {
+                if self.source.as_ref().is_some_and(|d| i < d.imported.clips.len()) && i != self.clip {
+                    self.clip = i;
+                    self.time = 0.0;
+                    self.rebuild_preview();
+                }
+            }
         }
     }
 
     fn rebuild_preview(&mut self) {
         self.preview = None;
         let (Some(src), Some(tgt)) = (&self.source, &self.target) else { return };
-        let Some(clip) = src.imported.clips.first() else { return };
+        let Some(clip) = src.imported.clips.get(self.clip) else { return };
         if !(src.report.humanoid && tgt.report.humanoid) {
             return;
         }
@@ -249,6 +309,9 @@ impl StudioApp {
     #[must_use]
     pub fn new(files: &[PathBuf], smoke: Option<&Path>) -> Self {
         let mut session = Session::default();
+        if files.is_empty() {
+            session.open_builtin();
+        }
         for f in files.iter().take(2) {
             session.apply(Command::Open(f.clone()));
         }
@@ -359,6 +422,22 @@ impl StudioApp {
     fn timeline(&self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         let duration = self.session.duration();
         ui.horizontal(|ui| {
+            if let Some(src) = &self.session.source
+                && src.imported.clips.len() > 1
+            {
+                let current = src.imported.clips.get(self.session.clip).map_or("", |c| c.name());
+                egui::ComboBox::from_id_salt("clip_choice")
+                    .selected_text(format!("Clip: {current}"))
+                    .height(480.0)
+                    .show_ui(ui, |ui| {
+                        for (i, c) in src.imported.clips.iter().enumerate() {
+                            if ui.selectable_label(i == self.session.clip, c.name()).clicked() {
+                                cmds.push(Command::SelectClip(i));
+                            }
+                        }
+                    });
+                ui.separator();
+            }
             let label = if self.session.playing { "Pause" } else { "Play" };
             if ui.add_enabled(duration > 0.0, egui::Button::new(label)).clicked() {
                 cmds.push(Command::SetPlaying(!self.session.playing));
@@ -404,7 +483,7 @@ impl StudioApp {
                 }
                 _ => {
                     let mut l = im.skeleton.rest_local().to_vec();
-                    if let (Slot::Source, Some(c)) = (slot, im.clips.first()) {
+                    if let (Slot::Source, Some(c)) = (slot, self.session.current_clip()) {
                         c.sample(&im.skeleton, self.session.time.min(c.duration()), &mut l);
                     }
                     l

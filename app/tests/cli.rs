@@ -281,3 +281,74 @@ fn render_writes_pngs() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(image::open(&pair).expect("png").to_rgba8().dimensions(), (960, 540));
 }
+
+#[test]
+fn behaviors_moves_the_default_set_and_shards_it() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let demo = d.path().join("demo.glb");
+    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    let out = d.path().join("out");
+    let (code, stdout, err) =
+        retarget(&["behaviors", "--target", demo.to_str().expect("utf-8"), "--out", out.to_str().expect("utf-8")]);
+    assert_eq!(code, 0, "{err}");
+    let manifest = retarget_core::behaviors::parse(retarget_app::behaviors::DEFAULT_MANIFEST.as_bytes()).expect("ok");
+    for e in &manifest.clips {
+        let f = out.join(format!("{}.bvh", e.name));
+        let bytes = std::fs::read(&f).unwrap_or_else(|_| panic!("{} not written", f.display()));
+        let im = retarget_core::import(&bytes, None, &e.name, &|_| None).expect("re-imports");
+        assert_eq!(im.skeleton.names()[1], "Bip01 Pelvis", "the target's joints");
+        assert!(stdout.contains(&e.name), "{stdout}");
+    }
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).expect("report")).expect("json");
+    assert_eq!(report["clips"].as_array().map(Vec::len), Some(manifest.clips.len()));
+    // A shard takes every N-th clip; GLB output.
+    let shard = d.path().join("shard");
+    let (code, _, err) = retarget(&[
+        "behaviors",
+        "--target",
+        demo.to_str().expect("utf-8"),
+        "--out",
+        shard.to_str().expect("utf-8"),
+        "--format",
+        "glb",
+        "--shard",
+        "1/8",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let mut names: Vec<String> = std::fs::read_dir(&shard)
+        .expect("dir")
+        .filter_map(Result::ok)
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let want: Vec<String> = manifest.clips.iter().skip(1).step_by(8).map(|e| format!("{}.glb", e.name)).collect();
+    let mut want = want;
+    want.push("report-1-of-8.json".into());
+    want.sort();
+    assert_eq!(names, want);
+    // Bad shard, bad manifest, missing target.
+    let (code, _, err) = retarget(&["behaviors", "--target", "x.glb", "--out", "o", "--shard", "3/3"]);
+    assert_eq!(code, 1, "{err}");
+    let bad = d.path().join("set");
+    std::fs::create_dir_all(&bad).expect("dir");
+    std::fs::write(
+        bad.join("manifest.json"),
+        "{\"name\": \"x\",\n \"clips\": [ {\"name\": \"a\", \"category\": \"idle\", \"file\": \"../../etc/passwd\"} ]}",
+    )
+    .expect("write");
+    let (code, _, err) = retarget(&[
+        "behaviors",
+        "--set",
+        bad.to_str().expect("utf-8"),
+        "--target",
+        demo.to_str().expect("utf-8"),
+        "--out",
+        out.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("manifest.json") && err.contains("clip #0") && err.contains(".."), "{err}");
+    let (code, _, err) = retarget(&["behaviors", "--target", "missing.glb", "--out", out.to_str().expect("utf-8")]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("missing.glb"), "{err}");
+}

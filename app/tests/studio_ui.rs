@@ -96,10 +96,30 @@ fn a_bad_file_shows_an_error_and_keeps_the_session() {
 }
 
 #[test]
-fn starts_empty_without_files() {
+fn opens_on_the_built_in_content_without_files() {
     let mut h = harness(&[]);
-    h.run_steps(2);
-    h.get_by_label("No file open.");
+    h.run_steps(3);
+    h.get_by_label("Source: Built-in: default behavior set");
+    h.get_by_label("Target: Built-in: demo character");
+    let s = &h.state().session;
+    let src = s.source.as_ref().expect("built-in source");
+    assert!(src.imported.clips.len() >= 18, "{} clips", src.imported.clips.len());
+    assert_eq!(src.imported.clips[0].name(), "walk_slow");
+    let tgt = s.target.as_ref().expect("demo target");
+    assert!(tgt.report.humanoid);
+    let preview = s.preview.as_ref().expect("the default set plays on the demo character");
+    assert_eq!(preview.poses.len(), src.imported.clips[0].frame_count());
+    assert!(s.playing);
+    // The demo's two toe links are flagged for the artist, and the status line says so.
+    let status = s.status.clone().expect("status");
+    assert!(status.text.contains("leftToes") && status.text.contains("rightToes"), "{}", status.text);
+    h.get_by_value("Clip: walk_slow");
     h.get_by_label("Open source…");
-    h.get_by_label("Open target…");
+    // Choosing another clip re-bakes the preview for it.
+    let wave = src.imported.clips.iter().position(|c| c.name() == "wave").expect("wave clip");
+    let frames = src.imported.clips[wave].frame_count();
+    h.state_mut().session.apply(Command::SelectClip(wave));
+    h.run_steps(2);
+    assert_eq!(h.state().session.preview.as_ref().map(|p| p.poses.len()), Some(frames));
+    h.get_by_value("Clip: wave");
 }

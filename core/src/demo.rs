@@ -230,7 +230,13 @@ fn mesh_parts(s: &Skeleton) -> Vec<(Part, [f32; 4])> {
         Segment { a: j("Bip01 Spine2"), b: j("Bip01 Neck"), r: (0.155, 0.09), squash: (1.0, 0.66), material: 1 },
         Segment { a: j("Bip01 Neck"), b: j("Bip01 Neck1"), r: (0.05, 0.05), squash: (1.0, 1.0), material: 0 },
         Segment { a: j("Bip01 Neck1"), b: j("Bip01 Head"), r: (0.05, 0.05), squash: (1.0, 1.0), material: 0 },
-        Segment { a: j("Bip01 Ponytail1"), b: j("Bip01 Ponytail11"), r: (0.035, 0.03), squash: (1.0, 1.0), material: 2 },
+        Segment {
+            a: j("Bip01 Ponytail1"),
+            b: j("Bip01 Ponytail11"),
+            r: (0.035, 0.03),
+            squash: (1.0, 1.0),
+            material: 2,
+        },
         Segment {
             a: j("Bip01 Ponytail11"),
             b: j("Bip01 Ponytail1Nub"),
@@ -319,13 +325,8 @@ pub fn glb() -> Vec<u8> {
     let n = skeleton.len();
     let mut bin = Bin { data: Vec::new(), views: Vec::new(), accessors: Vec::new() };
     let model = skeleton.rest_model();
-    let ibm = bin.accessor(
-        &f32_bytes(model.iter().flat_map(|m: &Mat4| m.inverse().to_cols_array())),
-        None,
-        5126,
-        n,
-        "MAT4",
-    );
+    let ibm =
+        bin.accessor(&f32_bytes(model.iter().flat_map(|m: &Mat4| m.inverse().to_cols_array())), None, 5126, n, "MAT4");
     let mut primitives = Vec::new();
     let mut materials = Vec::new();
     for (i, (part, colour)) in mesh_parts(&skeleton).into_iter().enumerate() {

@@ -242,8 +242,10 @@ enum JointRule {
     /// Take the world rotation of this source joint's delta (index into `pairs`).
     Mapped(usize),
     /// An unmapped joint between mapped ones: a share of the rotation from the mapped ancestor
-    /// `anchor` to the mapped descendant `pair`; `k` of `n` joints in the chain.
-    Share { pair: usize, k: u16, n: u16 },
+    /// to the mapped descendant `pair`; `k` of `n` joints in the chain. Inside a limb segment
+    /// (twist joints of the upper arm, forearm, thigh, shin) only the twist about the segment's
+    /// rest axis `twist_axis` (aligned rest, world) is shared, so the segment stays straight.
+    Share { pair: usize, k: u16, n: u16, twist_axis: Option<Vec3> },
 }
 
 /// A source/target pair, precomputed once.
@@ -362,7 +364,7 @@ impl Retargeter {
         // The aligned rest is the pose the target stands in when the source stands at rest: its
         // floor and hip height (not those of a zero-rotation rest that may not stand at all).
         let mut tgt = tgt;
-        {
+        let aligned_pos = {
             let mut pos = vec![Vec3::ZERO; n];
             let mut scl = vec![tgt.scale; n];
             for j in 0..n {
@@ -379,8 +381,9 @@ impl Retargeter {
                     }
                 }
             }
-            tgt.set_rest_positions(pos, tm);
-        }
+            tgt.set_rest_positions(pos.clone(), tm);
+            pos
+        };
         let aligned_local: Vec<Quat> = (0..n)
             .map(|j| {
                 let pw = ts.parent(j).map_or(tgt.rot, |p| aligned_world[p]);
@@ -428,8 +431,14 @@ impl Retargeter {
                 }
                 if !chain.is_empty() && pair_of[cur] != usize::MAX {
                     let len = chain.len() as u16 + 1;
+                    let limb = bone_of_tgt[j].is_some_and(|b| {
+                        let name = HUMANOID[b].name;
+                        ["UpperArm", "LowerArm", "UpperLeg", "LowerLeg"].iter().any(|l| name.ends_with(l))
+                    });
+                    let axis = (aligned_pos[cur] - aligned_pos[j]).normalize_or_zero();
+                    let twist_axis = (limb && axis != Vec3::ZERO).then_some(axis);
                     for (k, &x) in chain.iter().enumerate() {
-                        rules[x] = JointRule::Share { pair: pair_of[cur], k: k as u16 + 1, n: len };
+                        rules[x] = JointRule::Share { pair: pair_of[cur], k: k as u16 + 1, n: len, twist_axis };
                     }
                 }
             }
@@ -513,7 +522,7 @@ impl Retargeter {
             let world = match self.rules[j] {
                 JointRule::Mapped(k) => self.desired(k, scratch),
                 JointRule::Rest => parent_world * self.aligned_local[j],
-                JointRule::Share { pair, k, n } => {
+                JointRule::Share { pair, k, n, twist_axis } => {
                     // The mapped descendant's desired rotation relative to this chain's start:
                     // spread evenly, each joint taking its share on top of its aligned rest.
                     let (_, tj) = self.pairs[pair];
@@ -525,6 +534,15 @@ impl Retargeter {
                     let rel = parent_delta.inverse() * delta;
                     // The short way round: q and -q are the same rotation, slerp from identity is not.
                     let rel = if rel.w < 0.0 { -rel } else { rel };
+                    // In a limb segment, only the twist about the segment's axis.
+                    let rel = match twist_axis {
+                        Some(a) => {
+                            let v = a * Vec3::new(rel.x, rel.y, rel.z).dot(a);
+                            let t = Quat::from_xyzw(v.x, v.y, v.z, rel.w);
+                            if t.length_squared() < 1e-12 { Quat::IDENTITY } else { t.normalize() }
+                        }
+                        None => rel,
+                    };
                     // Joint k of the n - 1 in the chain takes an equal part of what is left.
                     let share = Quat::IDENTITY.slerp(rel, 1.0 / f32::from(n - k + 1));
                     (parent_delta * share * self.aligned_world[j]).normalize()
