@@ -1,7 +1,8 @@
 //! Quality of a retargeted clip, in units relative to each character's size so scales cancel.
 //!
-//! - foot slide: mean horizontal speed of each foot (heel or toes, whichever the source has
-//!   planted) on the frames where the source foot is in contact, in leg lengths per second;
+//! - foot slide: mean horizontal speed of each foot's planted point (heel or toes, whichever
+//!   the source has down; the slower of the two where both are) on the frames where the source
+//!   foot is in contact, in leg lengths per second;
 //! - contact F1 between source contacts and contacts detected the same way on the target;
 //! - share of frames with a heel or toe below the floor (by more than 1 % of the leg length);
 //! - jerk ratio: mean |d³p/dt³| of the mapped joints, target over source (each in leg lengths);
@@ -101,6 +102,14 @@ pub fn evaluate(
         let (Some(sa), Some(ta)) = (js("Foot"), jt("Foot")) else { continue };
         let st = js("Toes").unwrap_or(sa);
         let tt = jt("Toes").unwrap_or(ta);
+        // Per foot and frame: the speed of its planted point. Where heel and ball are both
+        // down, the foot slides only if neither holds still (rolling over the ball while the
+        // heel peels off is not sliding), so the slower of the two counts.
+        let h = |pts: &[Vec3], f: usize| {
+            let (a, b) = (pts[f], pts[f - 1]);
+            Vec3::new(a.x - b.x, 0.0, a.z - b.z).length() / dt
+        };
+        let mut foot: Vec<Option<(f32, f32)>> = vec![None; frames];
         for (s_joint, t_joint) in [(sa, ta), (st, tt)] {
             let s_pts: Vec<Vec3> = sp.points.iter().map(|p| p[s_joint]).collect();
             let t_pts: Vec<Vec3> = tp.points.iter().map(|p| p[t_joint]).collect();
@@ -108,10 +117,8 @@ pub fn evaluate(
             let tc = detect_contacts(&t_pts, tgt_len, dt);
             for f in 1..frames {
                 if sc[f] && sc[f - 1] {
-                    let h = |a: Vec3, b: Vec3| Vec3::new(a.x - b.x, 0.0, a.z - b.z).length() / dt;
-                    slide_t += h(t_pts[f], t_pts[f - 1]) / tgt_len;
-                    slide_s += h(s_pts[f], s_pts[f - 1]) / src_len;
-                    n_contact += 1;
+                    let v = (h(&t_pts, f) / tgt_len, h(&s_pts, f) / src_len);
+                    foot[f] = Some(foot[f].map_or(v, |(t, s)| (t.min(v.0), s.min(v.1))));
                 }
             }
             for f in 0..frames {
@@ -125,6 +132,11 @@ pub fn evaluate(
                     below[f] = true;
                 }
             }
+        }
+        for (t, s) in foot.into_iter().flatten() {
+            slide_t += t;
+            slide_s += s;
+            n_contact += 1;
         }
     }
     let foot_slide = if n_contact > 0 { slide_t / n_contact as f32 } else { 0.0 };

@@ -202,6 +202,64 @@ pub fn enforce(
                 }
             }
         }
+        // Where heel and toes are both down, the one that moves less in the source carries the
+        // plant: the heel while the foot rolls onto it, the ball while the heel peels off (a
+        // pinned heel under a pitching foot would drag the toes). Smoothed so it never pops.
+        let speed = |pts: &[Vec3], f: usize| {
+            let (a, b) = (f.saturating_sub(1), (f + 1).min(frames - 1));
+            pts[b].distance(pts[a]) / (b - a).max(1) as f32
+        };
+        let raw_pref: Vec<f32> = (0..frames)
+            .map(|f| {
+                let (vh, vt) = (speed(&src_pts[k][0], f), speed(&src_pts[k][1], f));
+                (((vh - vt) / (vh + vt + 1e-4 * src_size)) * 2.0).clamp(0.0, 1.0)
+            })
+            .collect();
+        let mut toe_pref: Vec<f32> = (0..frames)
+            .map(|f| {
+                let w = &raw_pref[f.saturating_sub(2)..(f + 3).min(frames)];
+                w.iter().sum::<f32>() / w.len() as f32
+            })
+            .collect();
+        // Once the ball has taken over within a toe plant, the heel has left the ground: it
+        // does not take the plant back when it slows down at the top of its peel.
+        let mut run = 0.0f32;
+        for f in 0..frames {
+            run = if toe_pin[f].is_some() { run.max(toe_pref[f]) } else { 0.0 };
+            toe_pref[f] = run;
+        }
+        // A toe plant that overlaps a heel plant continues it: the ball is held where the
+        // heel-pinned foot put it when the ball takes over, so the hand-over never moves the foot.
+        let mut f = 0;
+        while f < frames {
+            if toe_pin[f].is_none() {
+                f += 1;
+                continue;
+            }
+            let start = f;
+            while f < frames && toe_pin[f].is_some() {
+                f += 1;
+            }
+            let overlap: Vec<usize> = (start..f).filter(|&g| heel_pin[g].is_some()).collect();
+            let Some(&last) = overlap.last() else { continue };
+            // The ball is anchored on the last frame before it starts taking over (the foot is
+            // still as the heel plant holds it), so the blend toward it starts without a jump.
+            let first_toe = overlap.iter().copied().find(|&g| toe_pref[g] > 1e-3).unwrap_or(last);
+            let switch = overlap.iter().copied().rev().find(|&g| g < first_toe).unwrap_or(first_toe);
+            if let Some(hp) = heel_pin[switch] {
+                let anchor = hp + (tgt_pts[k][1][switch] - tgt_pts[k][0][switch]);
+                for p in toe_pin.iter_mut().take(f).skip(start) {
+                    *p = Some(anchor);
+                }
+            }
+            // From the hand-over on, the heel is off the ground for the rest of its plant.
+            if let Some(mut g) = (switch..f).find(|&g| toe_pref[g] >= 0.5) {
+                while g < frames && heel_pin[g].is_some() {
+                    heel_pin[g] = None;
+                    g += 1;
+                }
+            }
+        }
         for f in 0..frames {
             let ankle = tgt_pts[k][0][f];
             let toe = tgt_pts[k][1][f];
@@ -209,15 +267,19 @@ pub fn enforce(
             let (wt, pt) = weight(&toe_pin, f);
             // Goal for the ankle: the heel pin, or the toe pin carried back to the ankle along
             // the foot as it is oriented in the transferred pose.
-            let mut goal = ankle;
-            if let Some(p) = ph {
-                goal = goal.lerp(p, wh);
-            }
-            if let Some(p) = pt
-                && wt > wh
-            {
-                goal = goal.lerp(p - (toe - ankle), wt);
-            }
+            let from_heel = ph.map(|p| ankle.lerp(p, wh));
+            let from_toe = pt.map(|p| ankle.lerp(p - (toe - ankle), wt));
+            let goal = match (from_heel, from_toe) {
+                (Some(h), Some(t)) => {
+                    // Weight each by how planted it is, then by which moves less.
+                    let a = wt * toe_pref[f] + (wt - wh).max(0.0) * (1.0 - toe_pref[f]);
+                    h.lerp(t, (a / wt.max(1e-6)).clamp(0.0, 1.0))
+                }
+                (Some(h), None) => h,
+                (None, Some(t)) => t,
+                (None, None) => ankle,
+            };
+            let mut goal = goal;
             // Never below the floor: neither heel nor toes.
             let toe_goal = goal + (toe - ankle);
             let lift = (floor + rest_ankle_h[k] * 0.5 - goal.y).max(floor - toe_goal.y).max(0.0);
