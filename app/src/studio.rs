@@ -19,7 +19,7 @@ use egui::{Color32, Pos2, Stroke, Vec2};
 use glam::Vec3;
 use retarget_core::{
     Imported, Transform,
-    mapping::{self, AMBIGUOUS, HUMANOID, JointMap, MappingReport},
+    mapping::{self, AMBIGUOUS, Group, HUMANOID, JointMap, MappingReport},
     metrics::{self, Metrics},
     retarget::{self, RetargetOptions, Retargeter},
 };
@@ -54,8 +54,32 @@ pub struct Document {
     pub imported: Imported,
     /// The automatic map.
     pub report: MappingReport,
-    /// The map in use.
+    /// The map in use (the automatic guess, then the artist's edits).
     pub map: JointMap,
+    /// Where edits are saved (`<file>.map.json`); `None` for built-in content, or when a sidecar
+    /// made for another skeleton is there (it is left alone).
+    pub sidecar: Option<PathBuf>,
+}
+
+/// One change to a slot's joint map, as kept for undo and redo.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapEdit {
+    /// Which slot.
+    pub slot: Slot,
+    /// What it does, for the status line (`assign leftToes = Bip01 L Toe1`).
+    pub label: String,
+    /// The map before.
+    pub before: JointMap,
+    /// The map after.
+    pub after: JointMap,
+}
+
+/// The sidecar mapping file of a character: `<file>.map.json`.
+#[must_use]
+pub fn sidecar_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".map.json");
+    PathBuf::from(s)
 }
 
 /// The baked retarget of the source's first clip onto the target.
@@ -100,6 +124,14 @@ pub struct Session {
     pub preview: Option<Preview>,
     /// The source clip that plays (index into the source's clips).
     pub clip: usize,
+    /// The canonical bone being edited in the mapping table.
+    pub selected_bone: Option<(Slot, mapping::Bone)>,
+    /// Clicking a joint in the view assigns it to the selected bone.
+    pub pick_mode: bool,
+    /// Map edits that can be undone, oldest first.
+    pub undo: Vec<MapEdit>,
+    /// Undone edits that can be redone, most recent last.
+    pub redo: Vec<MapEdit>,
 }
 
 /// Something the UI asks for.
@@ -119,6 +151,27 @@ pub enum Command {
     SetTime(f32),
     /// Play another clip of the source (index into its clips).
     SelectClip(usize),
+    /// Choose the canonical bone to edit (or none).
+    SelectBone(Option<(Slot, mapping::Bone)>),
+    /// Map a canonical bone to a joint, or clear it (`None`); the bone becomes hand-set.
+    Assign {
+        /// Which slot's map.
+        slot: Slot,
+        /// The canonical bone.
+        bone: mapping::Bone,
+        /// The joint, or `None` to clear.
+        joint: Option<usize>,
+    },
+    /// Run the automatic map again, keeping hand-set bones.
+    Rerun(Slot),
+    /// Set each right-side bone to the mirror image of its left-side bone.
+    MirrorLeftToRight(Slot),
+    /// Turn viewport pick mode on or off.
+    SetPickMode(bool),
+    /// Undo the last map edit.
+    Undo,
+    /// Redo the last undone map edit.
+    Redo,
 }
 
 impl Session {
@@ -181,8 +234,44 @@ impl Session {
 
     fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Imported) {
         let report = mapping::auto_map_imported(&imported);
-        let map = JointMap::from_report(&report);
-        let doc = Document { path, imported, report, map };
+        let mut map = JointMap::from_report(&report);
+        // Restore the artist's edits from the sidecar, if it was made for this skeleton.
+        let mut sidecar = path.is_file().then(|| sidecar_path(&path));
+        let mut note = None;
+        if let Some(sc) = sidecar.clone()
+            && sc.is_file()
+        {
+            let restored = std::fs::read_to_string(&sc)
+                .map_err(|e| e.to_string())
+                .and_then(|t| mapping::MapFile::from_json(&t).map_err(|e| e.to_string()))
+                .and_then(|f| {
+                    if f.matches(&imported.skeleton) {
+                        f.apply(&imported.skeleton).map_err(|e| e.to_string())
+                    } else {
+                        Err("it was made for another skeleton".to_string())
+                    }
+                });
+            match restored {
+                Ok(m) => {
+                    let hand = m.locked.iter().filter(|&&l| l).count();
+                    note =
+                        Some((format!("restored the joint map from {} ({hand} hand-set bones)", sc.display()), false));
+                    map = m;
+                }
+                Err(e) => {
+                    note = Some((format!("left {} alone: {e}; edits are not saved", sc.display()), true));
+                    sidecar = None;
+                }
+            }
+        }
+        self.undo.retain(|e| e.slot != slot);
+        self.redo.retain(|e| e.slot != slot);
+        self.selected_bone = None;
+        self.pick_mode = false;
+        let doc = Document { path, imported, report, map, sidecar };
+        if let Some((text, is_error)) = note {
+            self.status = Some(Status { text, is_error });
+        }
         match slot {
             Slot::Source => {
                 self.source = Some(doc);
@@ -213,13 +302,17 @@ impl Session {
                         Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
                         _ => "not a humanoid".to_string(),
                     };
-                    self.status = Some(Status {
-                        text: format!(
-                            "Opened {shown} as {} — {joints} joints, {clips} clips, {human}",
-                            slot.label().to_lowercase()
-                        ),
-                        is_error: false,
-                    });
+                    let restored = self.status.take();
+                    let mut text = format!(
+                        "Opened {shown} as {} — {joints} joints, {clips} clips, {human}",
+                        slot.label().to_lowercase()
+                    );
+                    let mut is_error = false;
+                    if let Some(r) = restored {
+                        text = format!("{text}; {}", r.text);
+                        is_error = r.is_error;
+                    }
+                    self.status = Some(Status { text, is_error });
                 }
                 Err(e) => self.status = Some(Status { text: format!("Could not open {e}"), is_error: true }),
             },
@@ -232,6 +325,75 @@ impl Session {
             }
             Command::SetPlaying(p) => self.playing = p,
             Command::SetTime(t) => self.time = t.clamp(0.0, self.duration()),
+            Command::SelectBone(b) => {
+                self.selected_bone = b;
+                if let Some((slot, bone)) = b {
+                    self.active = Some(slot);
+                    self.selected = self.doc(slot).and_then(|d| d.map.get(bone)).map(|j| (slot, j));
+                } else {
+                    self.pick_mode = false;
+                }
+            }
+            Command::SetPickMode(on) => self.pick_mode = on && self.selected_bone.is_some(),
+            Command::Assign { slot, bone, joint } => {
+                let Some(doc) = self.doc(slot) else { return };
+                if joint.is_some_and(|j| j >= doc.imported.skeleton.len()) {
+                    return;
+                }
+                let mut m = doc.map.clone();
+                // A joint stands for one bone: taking it from another bone clears that one.
+                if let Some(j) = joint {
+                    for (b, slot_j) in m.joints.iter_mut().enumerate() {
+                        if *slot_j == Some(j) && b != bone {
+                            *slot_j = None;
+                        }
+                    }
+                }
+                m.joints[bone] = joint;
+                m.locked[bone] = true;
+                let name = HUMANOID[bone].name;
+                let label = match joint {
+                    Some(j) => format!("{name} = {}", doc.imported.skeleton.name(j)),
+                    None => format!("cleared {name}"),
+                };
+                self.pick_mode = false;
+                self.selected = joint.map(|j| (slot, j));
+                self.change_map(slot, label, m);
+            }
+            Command::Rerun(slot) => {
+                let Some(doc) = self.doc(slot) else { return };
+                let auto = JointMap::from_report(&mapping::auto_map_imported(&doc.imported));
+                let mut m = doc.map.clone();
+                let kept: Vec<usize> =
+                    (0..m.joints.len()).filter(|&b| m.locked[b]).filter_map(|b| m.joints[b]).collect();
+                for b in 0..m.joints.len() {
+                    if !m.locked[b] {
+                        m.joints[b] = auto.joints[b].filter(|j| !kept.contains(j));
+                    }
+                }
+                self.change_map(slot, "re-ran the automatic map, keeping hand-set bones".into(), m);
+            }
+            Command::MirrorLeftToRight(slot) => {
+                let Some(doc) = self.doc(slot) else { return };
+                let m = mirrored(doc);
+                self.change_map(slot, "mirrored the left side to the right".into(), m);
+            }
+            Command::Undo => {
+                if let Some(e) = self.undo.pop() {
+                    let label = format!("Undid: {}", e.label);
+                    self.set_map(e.slot, e.before.clone());
+                    self.redo.push(e);
+                    self.status = Some(Status { text: label, is_error: false });
+                }
+            }
+            Command::Redo => {
+                if let Some(e) = self.redo.pop() {
+                    let label = format!("Redid: {}", e.label);
+                    self.set_map(e.slot, e.after.clone());
+                    self.undo.push(e);
+                    self.status = Some(Status { text: label, is_error: false });
+                }
+            }
             Command::SelectClip(i) => {
                 if self.source.as_ref().is_some_and(|d| i < d.imported.clips.len()) && i != self.clip {
                     self.clip = i;
@@ -242,11 +404,61 @@ impl Session {
         }
     }
 
+    /// Records an edit (for undo) and applies it.
+    fn change_map(&mut self, slot: Slot, label: String, after: JointMap) {
+        let Some(doc) = self.doc(slot) else { return };
+        if doc.map == after {
+            return;
+        }
+        let before = doc.map.clone();
+        self.undo.push(MapEdit { slot, label: label.clone(), before, after: after.clone() });
+        self.redo.clear();
+        self.set_map(slot, after);
+        if !self.status.as_ref().is_some_and(|s| s.is_error) {
+            self.status = Some(Status { text: format!("Map: {label}"), is_error: false });
+        }
+    }
+
+    /// Puts a map in use: retargets again and saves the sidecar (atomically).
+    fn set_map(&mut self, slot: Slot, map: JointMap) {
+        let doc = match slot {
+            Slot::Source => self.source.as_mut(),
+            Slot::Target => self.target.as_mut(),
+        };
+        let Some(doc) = doc else { return };
+        doc.map = map;
+        if let Some(sc) = &doc.sidecar {
+            let text = mapping::MapFile::new(&doc.imported.skeleton, &doc.map).to_json();
+            if let Err(e) = crate::save::write_atomic(sc, text.as_bytes()) {
+                self.status =
+                    Some(Status { text: format!("{}: cannot save the map: {e}", sc.display()), is_error: true });
+            }
+        }
+        self.rebuild_preview();
+    }
+
     fn rebuild_preview(&mut self) {
         self.preview = None;
         let (Some(src), Some(tgt)) = (&self.source, &self.target) else { return };
         let Some(clip) = src.imported.clips.get(self.clip) else { return };
         if !(src.report.humanoid && tgt.report.humanoid) {
+            return;
+        }
+        let missing: Vec<String> = [(&src.map, "source"), (&tgt.map, "target")]
+            .iter()
+            .flat_map(|(m, which)| {
+                HUMANOID
+                    .iter()
+                    .enumerate()
+                    .filter(|(b, d)| d.required && m.get(*b).is_none())
+                    .map(move |(_, d)| format!("{which} {}", d.name))
+            })
+            .collect();
+        if !missing.is_empty() {
+            self.status = Some(Status {
+                text: format!("Cannot retarget until these bones are mapped: {}", missing.join(", ")),
+                is_error: true,
+            });
             return;
         }
         let rt = match Retargeter::new(
@@ -269,6 +481,36 @@ impl Session {
         let foot_paths = feet.iter().map(|&f| world.iter().map(|p| p[f]).collect()).collect();
         self.preview = Some(Preview { poses, period: clip.frame_period(), metrics: m, foot_paths });
     }
+}
+
+/// The map with every right-side bone set to the mirror image (across the character's mid
+/// plane, in the rest pose) of its left-side bone's joint.
+fn mirrored(doc: &Document) -> JointMap {
+    let s = &doc.imported.skeleton;
+    let p = s.rest_positions();
+    let mut m = doc.map.clone();
+    // The mid plane: through the hips, across the character's left-right axis.
+    let (Some(l), Some(r)) =
+        (mapping::bone("leftUpperLeg").and_then(|b| m.get(b)), mapping::bone("rightUpperLeg").and_then(|b| m.get(b)))
+    else {
+        return m;
+    };
+    let axis = (p[l] - p[r]).normalize_or_zero();
+    let mid = (p[l] + p[r]) * 0.5;
+    for (b, def) in HUMANOID.iter().enumerate() {
+        let Some(rest) = def.name.strip_prefix("left") else { continue };
+        let Some(rb) = mapping::bone(&format!("right{rest}")) else { continue };
+        let Some(j) = m.get(b) else { continue };
+        let q = p[j] - axis * (2.0 * (p[j] - mid).dot(axis));
+        let best = (0..s.len())
+            .filter(|&k| k != j)
+            .min_by(|&a, &c| p[a].distance_squared(q).total_cmp(&p[c].distance_squared(q)));
+        if let Some(k) = best {
+            m.joints[rb] = Some(k);
+            m.locked[rb] = true;
+        }
+    }
+    m
 }
 
 /// Screenshot-and-quit mode for CI (`--smoke out.png`).
@@ -294,6 +536,7 @@ pub struct StudioApp {
     camera: OrbitCamera,
     zoom: f32,
     gpu: Option<GpuView>,
+    map_view: MapView,
 }
 
 const COL_JOINT: [f32; 4] = [0.86, 0.88, 0.92, 1.0];
@@ -327,6 +570,7 @@ impl StudioApp {
             camera: OrbitCamera { yaw: 0.5, pitch: 0.25, ..Default::default() },
             zoom: 1.35,
             gpu: None,
+            map_view: MapView::default(),
         }
     }
 
@@ -357,7 +601,7 @@ impl StudioApp {
         });
     }
 
-    fn side_panel(&self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
+    fn side_panel(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         if self.session.source.is_none() && self.session.target.is_none() {
             ui.add_space(8.0);
             ui.label("No file open.");
@@ -408,7 +652,7 @@ impl StudioApp {
         ui.separator();
         egui::ScrollArea::vertical().id_salt("side_scroll").auto_shrink([false, false]).show(ui, |ui| {
             egui::CollapsingHeader::new("Joint map").id_salt(("map", slot.label())).default_open(true).show(ui, |ui| {
-                map_table_ui(ui, doc, slot, self.session.selected, cmds);
+                map_table_ui(ui, &self.session, doc, slot, &mut self.map_view, cmds);
             });
             egui::CollapsingHeader::new("Joints").id_salt(("joints", slot.label())).default_open(false).show(
                 ui,
@@ -495,8 +739,11 @@ impl StudioApp {
                     if self.session.selected == Some((slot, j)) {
                         return COL_SELECTED;
                     }
-                    match doc.report.bones.iter().find(|g| g.joint == Some(j)) {
-                        Some(g) if g.confidence < AMBIGUOUS => COL_AMBIGUOUS,
+                    match doc.map.joints.iter().position(|&x| x == Some(j)) {
+                        Some(b) if doc.map.locked[b] => COL_MAPPED,
+                        Some(b) if doc.report.bones.iter().any(|g| g.bone == b && g.confidence < AMBIGUOUS) => {
+                            COL_AMBIGUOUS
+                        }
                         Some(_) => COL_MAPPED,
                         None => COL_JOINT,
                     }
@@ -560,7 +807,12 @@ impl StudioApp {
                     .then(|| retarget_renderer::pick(view, p, px, 8.0 * ppp).map(|j| (*slot, j)))
                     .flatten()
             });
-            cmds.push(Command::Select(hit));
+            match (self.session.pick_mode, self.session.selected_bone, hit) {
+                (true, Some((bslot, bone)), Some((slot, j))) if bslot == slot => {
+                    cmds.push(Command::Assign { slot, bone, joint: Some(j) });
+                }
+                _ => cmds.push(Command::Select(hit)),
+            }
         }
         let drawn = self.draw_gpu(frame, &scenes, rect, ppp, &painter);
         if !drawn {
@@ -569,10 +821,16 @@ impl StudioApp {
         // Labels over the views.
         for (slot, _, view, p) in &scenes {
             let x = rect.left() + view.rect[0] as f32 / ppp + 10.0;
+            let mut title = slot.label().to_string();
+            if let (true, Some((bs, bone))) = (self.session.pick_mode, self.session.selected_bone)
+                && bs == *slot
+            {
+                title = format!("{title} — click the joint for {}", HUMANOID[bone].name);
+            }
             painter.text(
                 Pos2::new(x, rect.top() + 8.0),
                 egui::Align2::LEFT_TOP,
-                slot.label(),
+                title,
                 egui::FontId::proportional(14.0),
                 Color32::from_gray(200),
             );
@@ -694,38 +952,169 @@ fn draw_with_painter(painter: &egui::Painter, rect: egui::Rect, ppp: f32, scenes
     }
 }
 
+/// View state of the mapping editor (not part of the session: it changes nothing).
+#[derive(Default)]
+struct MapView {
+    only_doubtful: bool,
+    search: String,
+}
+
+/// The mapping editor: toolbar (undo, redo, re-run, mirror, filter), the selected bone's editor
+/// (searchable joint list, clear, pick in view), and the table of canonical bones by group.
 fn map_table_ui(
     ui: &mut egui::Ui,
+    session: &Session,
     doc: &Document,
     slot: Slot,
-    selected: Option<(Slot, usize)>,
+    view: &mut MapView,
     cmds: &mut Vec<Command>,
 ) {
     let s = &doc.imported.skeleton;
-    egui::Grid::new(("map_table", slot.label())).num_columns(3).striped(true).show(ui, |ui| {
-        for g in &doc.report.bones {
-            let def = &HUMANOID[g.bone];
-            if g.joint.is_none() && !def.required {
-                continue;
-            }
-            let (text, color) = match g.joint {
-                None => ("missing".to_string(), Color32::from_rgb(255, 110, 100)),
-                Some(j) if g.confidence < AMBIGUOUS => (s.name(j).to_string(), Color32::from_rgb(255, 170, 80)),
-                Some(j) => (s.name(j).to_string(), ui.visuals().text_color()),
-            };
-            ui.label(egui::RichText::new(def.name).color(color)).on_hover_text(&g.reason);
-            let is_sel = g.joint.is_some() && selected == g.joint.map(|j| (slot, j));
-            if ui.selectable_label(is_sel, egui::RichText::new(&text).color(color)).on_hover_text(&g.reason).clicked() {
-                cmds.push(Command::Select(g.joint.map(|j| (slot, j))));
-            }
-            let runner = g.runner_up.map_or(String::new(), |r| format!("runner-up: {}", s.name(r)));
-            ui.add(
-                egui::ProgressBar::new(g.confidence).desired_width(60.0).text(format!("{:.0}%", g.confidence * 100.0)),
-            )
-            .on_hover_text(runner);
-            ui.end_row();
+    ui.horizontal_wrapped(|ui| {
+        let undo = session.undo.last().map(|e| e.label.clone());
+        let redo = session.redo.last().map(|e| e.label.clone());
+        if ui
+            .add_enabled(undo.is_some(), egui::Button::new("Undo"))
+            .on_hover_text(undo.map_or("Nothing to undo".into(), |l| format!("Undo {l} (Ctrl+Z)")))
+            .clicked()
+        {
+            cmds.push(Command::Undo);
         }
+        if ui
+            .add_enabled(redo.is_some(), egui::Button::new("Redo"))
+            .on_hover_text(redo.map_or("Nothing to redo".into(), |l| format!("Redo {l} (Ctrl+Shift+Z)")))
+            .clicked()
+        {
+            cmds.push(Command::Redo);
+        }
+        if ui.button("Re-run auto map").on_hover_text("Guess again, keeping the bones you set by hand").clicked() {
+            cmds.push(Command::Rerun(slot));
+        }
+        if ui
+            .button("Mirror left to right")
+            .on_hover_text("Set each right bone to the mirror image of the left one")
+            .clicked()
+        {
+            cmds.push(Command::MirrorLeftToRight(slot));
+        }
+        ui.checkbox(&mut view.only_doubtful, "Only doubtful");
     });
+    // The selected bone's editor.
+    if let Some((sl, bone)) = session.selected_bone
+        && sl == slot
+    {
+        let name = HUMANOID[bone].name;
+        let current = doc.map.get(bone).map_or("(none)".to_string(), |j| s.name(j).to_string());
+        ui.group(|ui| {
+            ui.horizontal(|ui| {
+                ui.strong(name);
+                ui.label("=");
+                egui::ComboBox::from_id_salt(("assign", slot.label())).selected_text(current).height(360.0).show_ui(
+                    ui,
+                    |ui| {
+                        ui.add(egui::TextEdit::singleline(&mut view.search).hint_text("search joints"));
+                        let needle = view.search.to_lowercase();
+                        for j in 0..s.len() {
+                            if !needle.is_empty() && !s.name(j).to_lowercase().contains(&needle) {
+                                continue;
+                            }
+                            if ui.selectable_label(doc.map.get(bone) == Some(j), s.name(j)).clicked() {
+                                cmds.push(Command::Assign { slot, bone, joint: Some(j) });
+                            }
+                        }
+                    },
+                );
+            });
+            ui.horizontal(|ui| {
+                if ui.button("Clear").clicked() {
+                    cmds.push(Command::Assign { slot, bone, joint: None });
+                }
+                let picking = session.pick_mode;
+                if ui
+                    .add(egui::Button::selectable(picking, "Pick in view"))
+                    .on_hover_text("Then click a joint in the viewport")
+                    .clicked()
+                {
+                    cmds.push(Command::SetPickMode(!picking));
+                }
+                if ui.button("Done").clicked() {
+                    cmds.push(Command::SelectBone(None));
+                }
+            });
+        });
+    }
+    let groups = [
+        (Group::Torso, "Torso"),
+        (Group::Head, "Head"),
+        (Group::Arm, "Arms"),
+        (Group::Hand, "Hands"),
+        (Group::Leg, "Legs"),
+    ];
+    for (group, title) in groups {
+        let rows: Vec<usize> = (0..HUMANOID.len())
+            .filter(|&b| HUMANOID[b].group == group)
+            .filter(|&b| {
+                let guess = doc.report.bones.iter().find(|g| g.bone == b);
+                let mapped = doc.map.get(b);
+                let doubtful = !doc.map.locked[b]
+                    && (guess.is_some_and(|g| g.joint.is_some() && g.confidence < AMBIGUOUS)
+                        || (mapped.is_none() && HUMANOID[b].required));
+                if view.only_doubtful {
+                    doubtful
+                } else {
+                    mapped.is_some() || HUMANOID[b].required || doc.map.locked[b]
+                }
+            })
+            .collect();
+        if rows.is_empty() {
+            continue;
+        }
+        ui.add_space(4.0);
+        ui.label(egui::RichText::new(title).small().strong());
+        egui::Grid::new(("map_table", slot.label(), title)).num_columns(3).striped(true).show(ui, |ui| {
+            for b in rows {
+                let def = &HUMANOID[b];
+                let guess = doc.report.bones.iter().find(|g| g.bone == b);
+                let mapped = doc.map.get(b);
+                let hand = doc.map.locked[b];
+                let confidence = if hand { 1.0 } else { guess.map_or(0.0, |g| g.confidence) };
+                let (text, color) = match mapped {
+                    None => ("missing".to_string(), Color32::from_rgb(255, 110, 100)),
+                    Some(j) if !hand && confidence < AMBIGUOUS => {
+                        (s.name(j).to_string(), Color32::from_rgb(255, 170, 80))
+                    }
+                    Some(j) => (s.name(j).to_string(), ui.visuals().text_color()),
+                };
+                let reason = if hand {
+                    "set by hand".to_string()
+                } else {
+                    guess.map_or(String::new(), |g| {
+                        let runner = g.runner_up.map_or(String::new(), |r| format!("\nrunner-up: {}", s.name(r)));
+                        format!("{}{runner}", g.reason)
+                    })
+                };
+                let editing = session.selected_bone == Some((slot, b));
+                let label = if hand { format!("{} (hand)", def.name) } else { def.name.to_string() };
+                if ui
+                    .selectable_label(editing, egui::RichText::new(label).color(color))
+                    .on_hover_text(format!("{reason}\nClick to change"))
+                    .clicked()
+                {
+                    cmds.push(Command::SelectBone(if editing { None } else { Some((slot, b)) }));
+                }
+                let is_sel = mapped.is_some() && session.selected == mapped.map(|j| (slot, j));
+                if ui.selectable_label(is_sel, egui::RichText::new(&text).color(color)).on_hover_text(&reason).clicked()
+                {
+                    cmds.push(Command::Select(mapped.map(|j| (slot, j))));
+                }
+                ui.add(
+                    egui::ProgressBar::new(confidence).desired_width(60.0).text(format!("{:.0}%", confidence * 100.0)),
+                )
+                .on_hover_text(reason);
+                ui.end_row();
+            }
+        });
+    }
 }
 
 fn joint_tree_ui(
@@ -771,7 +1160,18 @@ impl eframe::App for StudioApp {
                 cmds.push(Command::Open(p.to_path_buf()));
             }
         }
-        if ctx.input(|i| i.key_pressed(egui::Key::Space)) && self.session.duration() > 0.0 {
+        let typing = ctx.memory(|m| m.focused().is_some());
+        let (undo, redo) = ctx.input(|i| {
+            let z = i.modifiers.command && i.key_pressed(egui::Key::Z);
+            (z && !i.modifiers.shift, (z && i.modifiers.shift) || (i.modifiers.command && i.key_pressed(egui::Key::Y)))
+        });
+        if !typing && undo {
+            cmds.push(Command::Undo);
+        }
+        if !typing && redo {
+            cmds.push(Command::Redo);
+        }
+        if ctx.input(|i| i.key_pressed(egui::Key::Space)) && !typing && self.session.duration() > 0.0 {
             cmds.push(Command::SetPlaying(!self.session.playing));
         }
         if self.session.playing {

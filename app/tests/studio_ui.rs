@@ -123,3 +123,110 @@ fn opens_on_the_built_in_content_without_files() {
     assert_eq!(h.state().session.preview.as_ref().map(|p| p.poses.len()), Some(frames));
     h.get_by_value("Clip: wave");
 }
+
+/// The demo character written to a temporary folder, and the canonical source with a clip.
+fn demo_files() -> (tempfile::TempDir, PathBuf, PathBuf) {
+    let (d, source, _, _) = files();
+    let demo = d.path().join("demo.glb");
+    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    (d, source, demo)
+}
+
+fn bone(name: &str) -> usize {
+    retarget_core::mapping::bone(name).expect("canonical bone")
+}
+
+fn joint_of(h: &Harness<'static, StudioApp>, slot: Slot, b: &str) -> Option<String> {
+    let d = h.state().session.doc(slot).expect("doc");
+    d.map.get(bone(b)).map(|j| d.imported.skeleton.name(j).to_string())
+}
+
+#[test]
+fn fix_an_ambiguous_joint_undo_redo_and_it_is_saved_next_to_the_file() {
+    let (_d, source, demo) = demo_files();
+    let mut h = harness(&[source.clone(), demo.clone()]);
+    h.run_steps(3);
+    assert_eq!(joint_of(&h, Slot::Target, "leftToes").as_deref(), Some("Bip01 L Toe0"));
+    // Show only the doubtful rows, then click one: the bone editor opens for it.
+    h.get_by_label("Target").click();
+    h.run_steps(2);
+    h.get_by_label("Only doubtful").click();
+    h.run_steps(2);
+    assert!(h.query_by_label("leftUpperArm").is_none(), "confident rows are hidden");
+    h.get_by_label("rightToes");
+    h.get_by_label("leftToes").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session.selected_bone, Some((Slot::Target, bone("leftToes"))));
+    h.get_by_label("Pick in view");
+    // Assign the runner-up (what the joint list and viewport pick both emit).
+    let toe1 = h.state().session.target.as_ref().and_then(|d| d.imported.skeleton.find("Bip01 L Toe1")).expect("j");
+    h.state_mut().session.apply(Command::Assign { slot: Slot::Target, bone: bone("leftToes"), joint: Some(toe1) });
+    h.run_steps(2);
+    assert_eq!(joint_of(&h, Slot::Target, "leftToes").as_deref(), Some("Bip01 L Toe1"));
+    let d = h.state().session.target.as_ref().expect("doc");
+    assert!(d.map.locked[bone("leftToes")], "a hand edit is locked");
+    assert!(h.state().session.preview.is_some(), "the retarget follows the edit");
+    // Now hand-set, it is no longer doubtful: the filter hides it; without the filter it shows
+    // as set by hand.
+    assert!(h.query_by_label("leftToes (hand)").is_none());
+    h.get_by_label("Only doubtful").click();
+    h.run_steps(2);
+    h.get_by_label("leftToes (hand)");
+    // Saved atomically next to the character, and nothing else written there.
+    let sidecar = retarget_app::studio::sidecar_path(&demo);
+    let saved = std::fs::read_to_string(&sidecar).expect("sidecar written");
+    assert!(saved.contains("\"leftToes\": \"Bip01 L Toe1\""), "{saved}");
+    // Undo, redo (buttons and the session agree).
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(joint_of(&h, Slot::Target, "leftToes").as_deref(), Some("Bip01 L Toe0"));
+    let saved = std::fs::read_to_string(&sidecar).expect("sidecar");
+    assert!(saved.contains("\"leftToes\": \"Bip01 L Toe0\""), "undo is saved too: {saved}");
+    h.get_by_label("Redo").click();
+    h.run_steps(2);
+    assert_eq!(joint_of(&h, Slot::Target, "leftToes").as_deref(), Some("Bip01 L Toe1"));
+    // Re-running the automatic map keeps the hand-set bone.
+    h.get_by_label("Re-run auto map").click();
+    h.run_steps(2);
+    assert_eq!(joint_of(&h, Slot::Target, "leftToes").as_deref(), Some("Bip01 L Toe1"));
+    // Opening the character again restores the edit from the sidecar.
+    drop(h);
+    let mut h2 = harness(&[source, demo]);
+    h2.run_steps(3);
+    assert_eq!(joint_of(&h2, Slot::Target, "leftToes").as_deref(), Some("Bip01 L Toe1"));
+    let status = h2.state().session.status.clone().expect("status");
+    assert!(status.text.contains("restored the joint map"), "{}", status.text);
+    // The input file itself is never written.
+    assert_eq!(std::fs::read(_d.path().join("demo.glb")).expect("demo"), retarget_core::demo::glb());
+}
+
+#[test]
+fn clearing_a_required_bone_stops_the_retarget_and_says_why() {
+    let (_d, source, demo) = demo_files();
+    let mut h = harness(&[source, demo]);
+    h.run_steps(3);
+    h.state_mut().session.apply(Command::Assign { slot: Slot::Target, bone: bone("leftUpperArm"), joint: None });
+    h.run_steps(2);
+    assert!(h.state().session.preview.is_none());
+    let status = h.state().session.status.clone().expect("status");
+    assert!(status.is_error && status.text.contains("target leftUpperArm"), "{}", status.text);
+    h.state_mut().session.apply(Command::Undo);
+    h.run_steps(2);
+    assert!(h.state().session.preview.is_some());
+}
+
+#[test]
+fn mirror_copies_the_left_side_to_the_right() {
+    let (_d, source, demo) = demo_files();
+    let mut h = harness(&[source, demo]);
+    h.run_steps(3);
+    let toe1 = h.state().session.target.as_ref().and_then(|d| d.imported.skeleton.find("Bip01 L Toe1")).expect("j");
+    h.state_mut().session.apply(Command::Assign { slot: Slot::Target, bone: bone("leftToes"), joint: Some(toe1) });
+    h.state_mut().session.apply(Command::MirrorLeftToRight(Slot::Target));
+    h.run_steps(2);
+    assert_eq!(joint_of(&h, Slot::Target, "rightToes").as_deref(), Some("Bip01 R Toe1"));
+    assert_eq!(joint_of(&h, Slot::Target, "rightLowerArm").as_deref(), Some("Bip01 R Forearm"));
+    // One undo takes the whole mirror back.
+    h.state_mut().session.apply(Command::Undo);
+    assert_eq!(joint_of(&h, Slot::Target, "rightToes").as_deref(), Some("Bip01 R Toe0"));
+}
