@@ -1050,71 +1050,74 @@ fn map_table_ui(
         (Group::Hand, "Hands"),
         (Group::Leg, "Legs"),
     ];
-    for (group, title) in groups {
-        let rows: Vec<usize> = (0..HUMANOID.len())
-            .filter(|&b| HUMANOID[b].group == group)
-            .filter(|&b| {
-                let guess = doc.report.bones.iter().find(|g| g.bone == b);
-                let mapped = doc.map.get(b);
-                let doubtful = !doc.map.locked[b]
-                    && (guess.is_some_and(|g| g.joint.is_some() && g.confidence < AMBIGUOUS)
-                        || (mapped.is_none() && HUMANOID[b].required));
-                if view.only_doubtful {
-                    doubtful
-                } else {
-                    mapped.is_some() || HUMANOID[b].required || doc.map.locked[b]
-                }
-            })
-            .collect();
-        if rows.is_empty() {
-            continue;
-        }
-        ui.add_space(4.0);
-        ui.label(egui::RichText::new(title).small().strong());
-        egui::Grid::new(("map_table", slot.label(), title)).num_columns(3).striped(true).show(ui, |ui| {
-            for b in rows {
-                let def = &HUMANOID[b];
-                let guess = doc.report.bones.iter().find(|g| g.bone == b);
-                let mapped = doc.map.get(b);
-                let hand = doc.map.locked[b];
-                let confidence = if hand { 1.0 } else { guess.map_or(0.0, |g| g.confidence) };
-                let (text, color) = match mapped {
-                    None => ("missing".to_string(), Color32::from_rgb(255, 110, 100)),
-                    Some(j) if !hand && confidence < AMBIGUOUS => {
-                        (s.name(j).to_string(), Color32::from_rgb(255, 170, 80))
+    // One grid for all groups, so the columns line up; each group starts with a heading row.
+    egui::Grid::new(("map_table", slot.label())).num_columns(3).striped(true).show(ui, |ui| {
+        for (group, title) in groups {
+            let rows: Vec<usize> = (0..HUMANOID.len())
+                .filter(|&b| HUMANOID[b].group == group)
+                .filter(|&b| {
+                    let guess = doc.report.bones.iter().find(|g| g.bone == b);
+                    let mapped = doc.map.get(b);
+                    let doubtful = !doc.map.locked[b]
+                        && (guess.is_some_and(|g| g.joint.is_some() && g.confidence < AMBIGUOUS)
+                            || (mapped.is_none() && HUMANOID[b].required));
+                    if view.only_doubtful {
+                        doubtful
+                    } else {
+                        mapped.is_some() || HUMANOID[b].required || doc.map.locked[b]
                     }
-                    Some(j) => (s.name(j).to_string(), ui.visuals().text_color()),
-                };
-                let reason = if hand {
-                    "set by hand".to_string()
-                } else {
-                    guess.map_or(String::new(), |g| {
-                        let runner = g.runner_up.map_or(String::new(), |r| format!("\nrunner-up: {}", s.name(r)));
-                        format!("{}{runner}", g.reason)
-                    })
-                };
-                let editing = session.selected_bone == Some((slot, b));
-                let label = if hand { format!("{} (hand)", def.name) } else { def.name.to_string() };
-                if ui
-                    .selectable_label(editing, egui::RichText::new(label).color(color))
-                    .on_hover_text(format!("{reason}\nClick to change"))
-                    .clicked()
-                {
-                    cmds.push(Command::SelectBone(if editing { None } else { Some((slot, b)) }));
-                }
-                let is_sel = mapped.is_some() && session.selected == mapped.map(|j| (slot, j));
-                if ui.selectable_label(is_sel, egui::RichText::new(&text).color(color)).on_hover_text(&reason).clicked()
-                {
-                    cmds.push(Command::Select(mapped.map(|j| (slot, j))));
-                }
-                ui.add(
-                    egui::ProgressBar::new(confidence).desired_width(60.0).text(format!("{:.0}%", confidence * 100.0)),
-                )
-                .on_hover_text(reason);
-                ui.end_row();
+                })
+                .collect();
+            if rows.is_empty() {
+                continue;
             }
-        });
+            ui.label(egui::RichText::new(title).small().strong());
+            ui.end_row();
+            for b in rows {
+                map_row(ui, session, doc, slot, b, cmds);
+            }
+        }
+    });
+}
+
+/// One bone of the mapping table: the bone (click to edit), its joint (click to select), the
+/// confidence (100 % when set by hand), with the reason and runner-up on hover.
+fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: usize, cmds: &mut Vec<Command>) {
+    let s = &doc.imported.skeleton;
+    let def = &HUMANOID[b];
+    let guess = doc.report.bones.iter().find(|g| g.bone == b);
+    let mapped = doc.map.get(b);
+    let hand = doc.map.locked[b];
+    let confidence = if hand { 1.0 } else { guess.map_or(0.0, |g| g.confidence) };
+    let (text, color) = match mapped {
+        None => ("missing".to_string(), Color32::from_rgb(255, 110, 100)),
+        Some(j) if !hand && confidence < AMBIGUOUS => (s.name(j).to_string(), Color32::from_rgb(255, 170, 80)),
+        Some(j) => (s.name(j).to_string(), ui.visuals().text_color()),
+    };
+    let reason = if hand {
+        "set by hand".to_string()
+    } else {
+        guess.map_or(String::new(), |g| {
+            let runner = g.runner_up.map_or(String::new(), |r| format!("\nrunner-up: {}", s.name(r)));
+            format!("{}{runner}", g.reason)
+        })
+    };
+    let editing = session.selected_bone == Some((slot, b));
+    let label = if hand { format!("{} (hand)", def.name) } else { def.name.to_string() };
+    if ui
+        .selectable_label(editing, egui::RichText::new(label).color(color))
+        .on_hover_text(format!("{reason}\nClick to change"))
+        .clicked()
+    {
+        cmds.push(Command::SelectBone(if editing { None } else { Some((slot, b)) }));
     }
+    let is_sel = mapped.is_some() && session.selected == mapped.map(|j| (slot, j));
+    if ui.selectable_label(is_sel, egui::RichText::new(&text).color(color)).on_hover_text(&reason).clicked() {
+        cmds.push(Command::Select(mapped.map(|j| (slot, j))));
+    }
+    ui.add(egui::ProgressBar::new(confidence).desired_width(60.0).text(format!("{:.0}%", confidence * 100.0)))
+        .on_hover_text(reason);
+    ui.end_row();
 }
 
 fn joint_tree_ui(

@@ -721,13 +721,23 @@ impl<'a> Mapper<'a> {
                 let mid = n / 2;
                 let even = n % 2 == 0;
                 self.set("spine", Some(chain[0]), 0.85, Some(chain[1]), why("first"));
-                self.set(
-                    "chest",
-                    Some(chain[mid]),
-                    if even { 0.45 } else { 0.7 },
-                    Some(if even { chain[mid - 1] } else { chain[mid + 1] }),
-                    why(if even { "upper middle (the lower middle is as good)" } else { "middle" }),
-                );
+                // Two middles: a name that says chest on one of them (and not the other) breaks
+                // the tie.
+                let chest_named = |j: usize| self.names[j].says(Part::Chest);
+                let (pick, other, conf, role, named) = if !even {
+                    (chain[mid], chain[mid + 1], 0.7, "middle", None)
+                } else {
+                    match (chest_named(chain[mid - 1]), chest_named(chain[mid])) {
+                        (true, false) => {
+                            (chain[mid - 1], chain[mid], adjust(0.45, Some(true)), "lower middle", Some(true))
+                        }
+                        (false, true) => {
+                            (chain[mid], chain[mid - 1], adjust(0.45, Some(true)), "upper middle", Some(true))
+                        }
+                        _ => (chain[mid], chain[mid - 1], 0.45, "upper middle (the lower middle is as good)", None),
+                    }
+                };
+                self.set("chest", Some(pick), conf, Some(other), format!("{}{}", why(role), suffix(named)));
                 self.set("upperChest", Some(chain[n - 1]), 0.8, Some(chain[n - 2]), why("last"));
             }
         }
