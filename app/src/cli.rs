@@ -125,7 +125,7 @@ pub struct RenderArgs {
     /// Camera.
     #[arg(long, value_enum, default_value = "three-quarter")]
     pub view: crate::render::ViewPreset,
-    /// Draw only the skeleton (meshes are not drawn yet, so this is the only mode for now).
+    /// Draw only the skeleton, not the skinned meshes.
     #[arg(long)]
     pub skeleton_only: bool,
 }
@@ -506,7 +506,13 @@ fn render(a: &RenderArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         let _ = writeln!(err, "error: {msg}");
         code
     };
-    let req = crate::render::RenderRequest { out: &a.out, size: a.size, view: a.view, frame: a.frame };
+    let req = crate::render::RenderRequest {
+        out: &a.out,
+        size: a.size,
+        view: a.view,
+        frame: a.frame,
+        skeleton_only: a.skeleton_only,
+    };
     let opts = LoadOptions::default();
     fn pick_clip<'i>(im: &'i Imported, name: Option<&String>) -> Option<&'i retarget_core::Clip> {
         match name {

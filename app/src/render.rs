@@ -44,6 +44,85 @@ const RAW_PATH: [f32; 4] = [0.95, 0.45, 0.35, 1.0];
 const FINAL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
 const CONTACT: [f32; 4] = [1.0, 0.85, 0.3, 1.0];
 
+/// The skinned and rigid meshes of a character as renderer data (one per primitive), each with
+/// the inverse bind matrix of every skeleton joint (identity for joints outside its skin).
+#[must_use]
+pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<glam::Mat4>)> {
+    use retarget_core::io::MeshKind;
+    let n = im.skeleton.len();
+    let mut out = Vec::new();
+    for mesh in &im.meshes {
+        let mut ibm = vec![glam::Mat4::IDENTITY; n];
+        // A rigid mesh is a mesh skinned to one joint with its placement as the bind matrix.
+        let rigid = match mesh.kind {
+            MeshKind::Skinned { skin } => {
+                let Some(skin) = im.skins.get(skin) else { continue };
+                for (slot, &j) in skin.joints.iter().enumerate() {
+                    if let (Some(m), Some(dst)) = (skin.inverse_bind.get(slot), ibm.get_mut(j)) {
+                        *dst = *m;
+                    }
+                }
+                None
+            }
+            MeshKind::Rigid { joint, joint_from_mesh } if joint < n => {
+                ibm[joint] = joint_from_mesh;
+                Some(joint)
+            }
+            _ => continue,
+        };
+        for prim in &mesh.primitives {
+            let count = prim.positions.len();
+            let influences: Vec<([u32; 4], [f32; 4])> = match (rigid, &prim.joints, &prim.weights) {
+                (Some(j), _, _) => vec![([j as u32, 0, 0, 0], [1.0, 0.0, 0.0, 0.0]); count],
+                (None, Some(js), Some(ws)) if js.len() == count && ws.len() == count => js
+                    .iter()
+                    .zip(ws)
+                    .map(|(j, w)| (j.map(|j| u32::from(j).min(n.saturating_sub(1) as u32)), *w))
+                    .collect(),
+                _ => continue,
+            };
+            let vertices = (0..count)
+                .map(|v| retarget_renderer::MeshVertexGpu {
+                    position: prim.positions[v],
+                    normal: prim.normals.as_ref().and_then(|n| n.get(v).copied()).unwrap_or([0.0, 1.0, 0.0]),
+                    joints: influences[v].0,
+                    weights: influences[v].1,
+                })
+                .collect();
+            // Base colour factors are linear; the target stores display values.
+            let c = prim.base_color;
+            let srgb = |x: f32| if x <= 0.003_130_8 { x * 12.92 } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
+            let color = [srgb(c[0]), srgb(c[1]), srgb(c[2]), 1.0];
+            out.push((retarget_renderer::MeshData { vertices, indices: prim.indices.clone(), color }, ibm.clone()));
+        }
+    }
+    out
+}
+
+/// Skinning matrices (world from bind pose) of every joint for a pose.
+#[must_use]
+pub fn skin_matrices(im: &Imported, pose: &[Transform], inverse_bind: &[glam::Mat4]) -> Vec<[f32; 16]> {
+    let n = im.skeleton.len();
+    let mut model = vec![glam::Mat4::IDENTITY; n];
+    retarget_core::pose::local_to_model(&im.skeleton, pose, &mut model);
+    let world = glam::Mat4::from_scale_rotation_translation(
+        Vec3::splat(im.frame.metres_per_unit),
+        world_from_model(&im.frame),
+        Vec3::ZERO,
+    );
+    model.iter().zip(inverse_bind).map(|(m, ibm)| (world * *m * *ibm).to_cols_array()).collect()
+}
+
+/// A mesh on the GPU with the inverse bind matrix of every skeleton joint.
+pub type UploadedMesh = (std::sync::Arc<retarget_renderer::GpuMesh>, Vec<glam::Mat4>);
+
+/// Adds a character's skinned meshes, posed, to a scene.
+pub fn add_meshes(scene: &mut Scene, im: &Imported, pose: &[Transform], uploaded: &[UploadedMesh]) {
+    for (mesh, ibm) in uploaded {
+        scene.add_mesh(mesh, skin_matrices(im, pose, ibm));
+    }
+}
+
 /// World (Y-up metres) positions of every joint of `im` for a pose.
 pub(crate) fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
     let n = im.skeleton.len();
@@ -92,6 +171,12 @@ pub struct RenderRequest<'a> {
     pub view: ViewPreset,
     /// Frame of the clip.
     pub frame: usize,
+    /// Skeletons only, no meshes.
+    pub skeleton_only: bool,
+}
+
+fn upload(ctx: &RenderContext, im: &Imported) -> Vec<UploadedMesh> {
+    skinned_meshes(im).into_iter().map(|(data, ibm)| (ctx.upload_mesh(&data), ibm)).collect()
 }
 
 /// Renders one file at a frame of a clip (or its rest pose).
@@ -101,11 +186,16 @@ pub fn render_file(
     clip: Option<&retarget_core::Clip>,
     req: &RenderRequest<'_>,
 ) -> Result<(), String> {
-    let p = world_positions(im, &pose_at(im, clip, req.frame));
+    let pose = pose_at(im, clip, req.frame);
+    let p = world_positions(im, &pose);
     let floor = floor_of(&p);
     let mut scene = Scene::default();
     let center = centroid(&p);
     scene.add_grid(Vec3::new(center.x, floor, center.z), 1.5, 0.25, floor, GRID);
+    if !req.skeleton_only {
+        let uploaded = upload(ctx, im);
+        add_meshes(&mut scene, im, &pose, &uploaded);
+    }
     scene.add_skeleton(&p, im.skeleton.parents(), &SkeletonStyle::default());
     let view = framed(req.view, &p, [0, 0, req.size.0, req.size.1]);
     let img = ctx.render_to_image(&[(&scene, view)], req.size.0, req.size.1, BACKGROUND).map_err(|e| e.to_string())?;
@@ -174,6 +264,10 @@ pub fn render_pair(
     for &f in &tf {
         right.add_polyline(&raw_world.iter().map(|p| p[f]).collect::<Vec<_>>(), 2.0, RAW_PATH);
         right.add_polyline(&final_world.iter().map(|p| p[f]).collect::<Vec<_>>(), 2.5, FINAL_PATH);
+    }
+    if !req.skeleton_only {
+        add_meshes(&mut right, tgt, &final_poses[frame], &upload(ctx, tgt));
+        add_meshes(&mut left, src, &pose_at(src, Some(clip), frame), &upload(ctx, src));
     }
     right.add_skeleton(tp, tgt.skeleton.parents(), &SkeletonStyle::default());
     let mut left_pts: Vec<Vec3> = sp.clone();

@@ -59,6 +59,8 @@ pub struct Document {
     /// Where edits are saved (`<file>.map.json`); `None` for built-in content, or when a sidecar
     /// made for another skeleton is there (it is left alone).
     pub sidecar: Option<PathBuf>,
+    /// Unique per load (keys the viewport's GPU mesh cache).
+    pub id: u64,
 }
 
 /// One change to a slot's joint map, as kept for undo and redo.
@@ -268,7 +270,8 @@ impl Session {
         self.redo.retain(|e| e.slot != slot);
         self.selected_bone = None;
         self.pick_mode = false;
-        let doc = Document { path, imported, report, map, sidecar };
+        let id = NEXT_DOC_ID.fetch_add(1, Ordering::Relaxed);
+        let doc = Document { path, imported, report, map, sidecar, id };
         if let Some((text, is_error)) = note {
             self.status = Some(Status { text, is_error });
         }
@@ -513,6 +516,12 @@ fn mirrored(doc: &Document) -> JointMap {
     m
 }
 
+/// One view of the viewport: the slot, its scene, camera, world joint positions and local pose.
+type SlotScene = (Slot, Scene, View, Vec<Vec3>, Vec<Transform>);
+
+/// Identity of a loaded document, for caches keyed by it (GPU meshes).
+static NEXT_DOC_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
 /// Screenshot-and-quit mode for CI (`--smoke out.png`).
 struct Smoke {
     path: PathBuf,
@@ -525,6 +534,8 @@ struct Smoke {
 /// The viewport texture and the renderer drawing into it.
 struct GpuView {
     ctx: RenderContext,
+    /// Uploaded skinned meshes per document id.
+    meshes: Vec<(u64, Vec<crate::render::UploadedMesh>)>,
     target: Option<(wgpu::Texture, wgpu::TextureView, egui::TextureId, [u32; 2])>,
 }
 
@@ -537,6 +548,8 @@ pub struct StudioApp {
     zoom: f32,
     gpu: Option<GpuView>,
     map_view: MapView,
+    /// Draw skinned meshes (with the skeleton over them).
+    pub show_mesh: bool,
 }
 
 const COL_JOINT: [f32; 4] = [0.86, 0.88, 0.92, 1.0];
@@ -571,6 +584,7 @@ impl StudioApp {
             zoom: 1.35,
             gpu: None,
             map_view: MapView::default(),
+            show_mesh: true,
         }
     }
 
@@ -663,7 +677,7 @@ impl StudioApp {
         });
     }
 
-    fn timeline(&self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
+    fn timeline(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         let duration = self.session.duration();
         ui.horizontal(|ui| {
             if let Some(src) = &self.session.source
@@ -682,6 +696,7 @@ impl StudioApp {
                     });
                 ui.separator();
             }
+            ui.checkbox(&mut self.show_mesh, "Mesh").on_hover_text("Draw skinned meshes under the skeleton");
             let label = if self.session.playing { "Pause" } else { "Play" };
             if ui.add_enabled(duration > 0.0, egui::Button::new(label)).clicked() {
                 cmds.push(Command::SetPlaying(!self.session.playing));
@@ -706,7 +721,7 @@ impl StudioApp {
     }
 
     /// The scenes (one per filled slot) at the current time, with views fitted into `rect`.
-    fn scenes(&self, rect: egui::Rect, ppp: f32) -> Vec<(Slot, Scene, View, Vec<Vec3>)> {
+    fn scenes(&self, rect: egui::Rect, ppp: f32) -> Vec<SlotScene> {
         let mut slots: Vec<Slot> = Vec::new();
         if self.session.source.is_some() {
             slots.push(Slot::Source);
@@ -766,7 +781,7 @@ impl StudioApp {
             let x0 = (w as f32 * i as f32 / n) as u32;
             let x1 = (w as f32 * (i + 1) as f32 / n) as u32;
             let view = View { camera, rect: [x0, 0, x1 - x0, h.max(1)] };
-            out.push((slot, scene, view, p));
+            out.push((slot, scene, view, p, pose));
         }
         out
     }
@@ -801,7 +816,7 @@ impl StudioApp {
             && let Some(pos) = response.interact_pointer_pos()
         {
             let px = glam::Vec2::new((pos.x - rect.left()) * ppp, (pos.y - rect.top()) * ppp);
-            let hit = scenes.iter().find_map(|(slot, _, view, p)| {
+            let hit = scenes.iter().find_map(|(slot, _, view, p, _)| {
                 let [x, _, w, _] = view.rect;
                 (px.x >= x as f32 && px.x < (x + w) as f32)
                     .then(|| retarget_renderer::pick(view, p, px, 8.0 * ppp).map(|j| (*slot, j)))
@@ -819,7 +834,7 @@ impl StudioApp {
             draw_with_painter(&painter, rect, ppp, &scenes);
         }
         // Labels over the views.
-        for (slot, _, view, p) in &scenes {
+        for (slot, _, view, p, _) in &scenes {
             let x = rect.left() + view.rect[0] as f32 / ppp + 10.0;
             let mut title = slot.label().to_string();
             if let (true, Some((bs, bone))) = (self.session.pick_mode, self.session.selected_bone)
@@ -854,7 +869,7 @@ impl StudioApp {
     fn draw_gpu(
         &mut self,
         frame: &eframe::Frame,
-        scenes: &[(Slot, Scene, View, Vec<Vec3>)],
+        scenes: &[SlotScene],
         rect: egui::Rect,
         ppp: f32,
         painter: &egui::Painter,
@@ -867,6 +882,7 @@ impl StudioApp {
                 format!("{:?}", rs.adapter.get_info().backend),
             ),
             target: None,
+            meshes: Vec::new(),
         });
         let size = [((rect.width() * ppp) as u32).max(1), ((rect.height() * ppp) as u32).max(1)];
         if gpu.target.as_ref().is_none_or(|t| t.3 != size) {
@@ -891,11 +907,35 @@ impl StudioApp {
             };
             gpu.target = Some((texture, view, id, size));
         }
+        // Meshes: uploaded once per document, posed every frame.
+        gpu.meshes.retain(|(id, _)| {
+            [&self.session.source, &self.session.target].iter().any(|d| d.as_ref().is_some_and(|d| d.id == *id))
+        });
+        let mut with_meshes: Vec<Scene> = Vec::with_capacity(scenes.len());
+        for (slot, scene, _, _, pose) in scenes {
+            let mut scene = scene.clone();
+            if self.show_mesh
+                && let Some(doc) = self.session.doc(*slot)
+            {
+                if !gpu.meshes.iter().any(|(id, _)| *id == doc.id) {
+                    let up = crate::render::skinned_meshes(&doc.imported)
+                        .into_iter()
+                        .map(|(data, ibm)| (gpu.ctx.upload_mesh(&data), ibm))
+                        .collect();
+                    gpu.meshes.push((doc.id, up));
+                }
+                if let Some((_, up)) = gpu.meshes.iter().find(|(id, _)| *id == doc.id) {
+                    crate::render::add_meshes(&mut scene, &doc.imported, pose, up);
+                }
+            }
+            with_meshes.push(scene);
+        }
+        let list: Vec<(&Scene, View)> = with_meshes.iter().zip(scenes).map(|(s, (_, _, v, _, _))| (s, *v)).collect();
         let Some((_, view, id, _)) = &gpu.target else { return false };
-        let list: Vec<(&Scene, View)> = scenes.iter().map(|(_, s, v, _)| (s, *v)).collect();
+
         let mut encoder =
             rs.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("studio_viewport") });
-        gpu.ctx.draw(&mut encoder, view, &list, Some(BACKGROUND));
+        gpu.ctx.draw(&mut encoder, view, size, &list, Some(BACKGROUND));
         rs.queue.submit(std::iter::once(encoder.finish()));
         painter.image(*id, rect, egui::Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
         true
@@ -930,16 +970,16 @@ fn color32(c: [f32; 4]) -> Color32 {
 }
 
 /// The same scenes drawn with egui's painter (no wgpu device: UI tests, software fallbacks).
-fn draw_with_painter(painter: &egui::Painter, rect: egui::Rect, ppp: f32, scenes: &[(Slot, Scene, View, Vec<Vec3>)]) {
+fn draw_with_painter(painter: &egui::Painter, rect: egui::Rect, ppp: f32, scenes: &[SlotScene]) {
     let to_screen =
         |v: &View, p: Vec3| v.project(p).map(|q| Pos2::new(rect.left() + q.x / ppp, rect.top() + q.y / ppp));
-    for (_, scene, view, _) in scenes {
+    for (_, scene, view, _, _) in scenes {
         let clip = egui::Rect::from_min_size(
             Pos2::new(rect.left() + view.rect[0] as f32 / ppp, rect.top()),
             Vec2::new(view.rect[2] as f32 / ppp, rect.height()),
         );
         let p = painter.with_clip_rect(clip);
-        for s in &scene.segments {
+        for s in scene.ground.iter().chain(&scene.segments) {
             if let (Some(a), Some(b)) = (to_screen(view, Vec3::from(s.a)), to_screen(view, Vec3::from(s.b))) {
                 p.line_segment([a, b], Stroke::new(s.width_px / ppp, color32(s.color)));
             }

@@ -8,9 +8,13 @@
 use wgpu::util::DeviceExt as _;
 
 use crate::{
+    mesh::{GpuMesh, MeshData, MeshUniformGpu, MeshVertexGpu},
     scene::{DiscGpu, Scene, SegmentGpu, View},
     shaders,
 };
+
+/// Depth format of the pass (meshes test and write it; lines and markers draw over them).
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Colour format of every target this renderer draws into.
 pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -58,7 +62,9 @@ impl RgbaImage {
 struct Pipelines {
     lines: wgpu::RenderPipeline,
     discs: wgpu::RenderPipeline,
+    mesh: wgpu::RenderPipeline,
     globals_layout: wgpu::BindGroupLayout,
+    mesh_layout: wgpu::BindGroupLayout,
 }
 
 /// Device, queue and pipelines.
@@ -78,6 +84,7 @@ fn pipeline(
     label: &str,
     source: &str,
     instance: wgpu::VertexBufferLayout<'_>,
+    depth: wgpu::DepthStencilState,
 ) -> wgpu::RenderPipeline {
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(label),
@@ -97,7 +104,7 @@ fn pipeline(
             cull_mode: None,
             ..Default::default()
         },
-        depth_stencil: None,
+        depth_stencil: Some(depth),
         multisample: wgpu::MultisampleState::default(),
         fragment: Some(wgpu::FragmentState {
             module: &module,
@@ -131,6 +138,49 @@ impl RenderContext {
                 count: None,
             }],
         });
+        let mesh_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("retarget_mesh_layout"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: true },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let mesh_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("retarget_mesh_pipeline_layout"),
+            bind_group_layouts: &[Some(&globals_layout), Some(&mesh_layout)],
+            immediate_size: 0,
+        });
+        // Lines and markers draw over everything (an x-ray skeleton); meshes occlude themselves.
+        let overlay = wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(false),
+            depth_compare: Some(wgpu::CompareFunction::Always),
+            stencil: wgpu::StencilState::default(),
+            bias: wgpu::DepthBiasState::default(),
+        };
+        let solid = wgpu::DepthStencilState {
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            ..overlay.clone()
+        };
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("retarget_pipeline_layout"),
             bind_group_layouts: &[Some(&globals_layout)],
@@ -146,6 +196,7 @@ impl RenderContext {
                 step_mode: wgpu::VertexStepMode::Instance,
                 attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x3, 3 => Float32, 4 => Float32x4],
             },
+            overlay.clone(),
         );
         let discs = pipeline(
             &device,
@@ -157,8 +208,37 @@ impl RenderContext {
                 step_mode: wgpu::VertexStepMode::Instance,
                 attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x4],
             },
+            overlay,
         );
-        Self { device, queue, adapter, pipelines: Pipelines { lines, discs, globals_layout } }
+        let mesh = pipeline(
+            &device,
+            &mesh_pipeline_layout,
+            "retarget_mesh",
+            shaders::MESH,
+            wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<MeshVertexGpu>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32x4, 3 => Float32x4],
+            },
+            solid,
+        );
+        Self { device, queue, adapter, pipelines: Pipelines { lines, discs, mesh, globals_layout, mesh_layout } }
+    }
+
+    /// Uploads a mesh once; draw it through [`crate::MeshInstance`]s in scenes.
+    #[must_use]
+    pub fn upload_mesh(&self, data: &MeshData) -> std::sync::Arc<GpuMesh> {
+        let vertices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("retarget_mesh_vertices"),
+            contents: bytemuck::cast_slice(&data.vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let indices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("retarget_mesh_indices"),
+            contents: bytemuck::cast_slice(&data.indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        std::sync::Arc::new(GpuMesh { vertices, indices, index_count: data.indices.len() as u32, color: data.color })
     }
 
     /// A context of its own, without a window (tests, the CLI). Backends from `WGPU_BACKEND`,
@@ -187,20 +267,35 @@ impl RenderContext {
 
     /// Records the draws of `scene` for `view` into a pass on `target` (whole texture; the view's
     /// rect becomes the viewport). `clear` clears the whole target first.
+    /// `size` is the target's size in pixels (for the depth buffer).
     pub fn draw(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         target: &wgpu::TextureView,
+        size: [u32; 2],
         scenes: &[(&Scene, View)],
         clear: Option<[f32; 4]>,
     ) {
         // One uniform buffer, bind group and instance buffers per view.
         struct Prepared {
             bind: wgpu::BindGroup,
+            ground: Option<(wgpu::Buffer, u32)>,
             segments: Option<(wgpu::Buffer, u32)>,
             discs: Option<(wgpu::Buffer, u32)>,
+            meshes: Vec<(wgpu::BindGroup, std::sync::Arc<GpuMesh>)>,
             rect: [u32; 4],
         }
+        let depth = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("retarget_depth"),
+            size: wgpu::Extent3d { width: size[0].max(1), height: size[1].max(1), depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
         let prepared: Vec<Prepared> = scenes
             .iter()
             .map(|(scene, view)| {
@@ -226,7 +321,39 @@ impl RenderContext {
                 });
                 let discs = (!scene.discs.is_empty())
                     .then(|| (buf("retarget_discs", bytemuck::cast_slice(&scene.discs)), scene.discs.len() as u32));
-                Prepared { bind, segments, discs, rect: view.rect }
+                let ground = (!scene.ground.is_empty())
+                    .then(|| (buf("retarget_ground", bytemuck::cast_slice(&scene.ground)), scene.ground.len() as u32));
+                // Light from above and behind the camera.
+                let eye = view.camera.eye() - view.camera.target;
+                let light = (eye.normalize_or_zero() + glam::Vec3::Y).normalize_or_zero();
+                let meshes = scene
+                    .meshes
+                    .iter()
+                    .filter(|m| !m.skin.is_empty() && m.mesh.index_count > 0)
+                    .map(|m| {
+                        let skin = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some("retarget_skin"),
+                            contents: bytemuck::cast_slice(&m.skin),
+                            usage: wgpu::BufferUsages::STORAGE,
+                        });
+                        let uniform = MeshUniformGpu { color: m.mesh.color, light_dir: light.extend(0.0).to_array() };
+                        let uni = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some("retarget_mesh_uniform"),
+                            contents: bytemuck::bytes_of(&uniform),
+                            usage: wgpu::BufferUsages::UNIFORM,
+                        });
+                        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                            label: Some("retarget_mesh_bind"),
+                            layout: &self.pipelines.mesh_layout,
+                            entries: &[
+                                wgpu::BindGroupEntry { binding: 0, resource: skin.as_entire_binding() },
+                                wgpu::BindGroupEntry { binding: 1, resource: uni.as_entire_binding() },
+                            ],
+                        });
+                        (bind, std::sync::Arc::clone(&m.mesh))
+                    })
+                    .collect();
+                Prepared { bind, ground, segments, discs, meshes, rect: view.rect }
             })
             .collect();
         let load = match clear {
@@ -243,7 +370,11 @@ impl RenderContext {
                 ops: wgpu::Operations { load, store: wgpu::StoreOp::Store },
                 depth_slice: None,
             })],
-            depth_stencil_attachment: None,
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &depth_view,
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
+                stencil_ops: None,
+            }),
             occlusion_query_set: None,
             timestamp_writes: None,
             multiview_mask: None,
@@ -256,6 +387,19 @@ impl RenderContext {
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
             pass.set_bind_group(0, &p.bind, &[]);
+            // Ground (grid, trajectories), then meshes over it, then the x-ray skeleton.
+            if let Some((buf, n)) = &p.ground {
+                pass.set_pipeline(&self.pipelines.lines);
+                pass.set_vertex_buffer(0, buf.slice(..));
+                pass.draw(0..6, 0..*n);
+            }
+            for (bind, mesh) in &p.meshes {
+                pass.set_pipeline(&self.pipelines.mesh);
+                pass.set_bind_group(1, bind, &[]);
+                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            }
             if let Some((buf, n)) = &p.segments {
                 pass.set_pipeline(&self.pipelines.lines);
                 pass.set_vertex_buffer(0, buf.slice(..));
@@ -293,7 +437,7 @@ impl RenderContext {
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
         let mut encoder =
             self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("retarget_offscreen") });
-        self.draw(&mut encoder, &view, scenes, Some(background));
+        self.draw(&mut encoder, &view, [width, height], scenes, Some(background));
         let unpadded = width * 4;
         let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {

@@ -2,7 +2,7 @@
 //!
 //! Draws skeletons (thick bones, round joints with per-joint colours), ground grids and thick
 //! polylines (foot trajectories) into any wgpu target, or offscreen into an image; picks joints.
-//! Skinned meshes are next. The camera maths and the scene building are pure and tested without
+//! Skinned meshes are drawn with GPU linear-blend skinning (matrices in a storage buffer). The camera maths and the scene building are pure and tested without
 //! a GPU; the WGSL sources are validated by naga without a GPU; pixel tests run on lavapipe.
 //!
 //! ```text
@@ -13,11 +13,13 @@
 
 pub mod camera;
 pub mod context;
+pub mod mesh;
 pub mod scene;
 pub mod shaders;
 
 pub use camera::OrbitCamera;
-pub use context::{FORMAT, RenderContext, RenderError, RgbaImage};
+pub use context::{DEPTH_FORMAT, FORMAT, RenderContext, RenderError, RgbaImage};
+pub use mesh::{GpuMesh, MeshData, MeshInstance, MeshVertexGpu};
 pub use scene::{Scene, SkeletonStyle, View, pick};
 
 /// The wgpu this crate is built against, so dependents never pull a second version.

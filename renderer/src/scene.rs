@@ -80,7 +80,11 @@ impl Default for SkeletonStyle {
 /// Everything drawn in one view.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Scene {
-    /// Thick segments (bones, grid, trajectories), drawn first, in order.
+    /// Segments on the ground (grid, trajectories), drawn first; meshes cover them.
+    pub ground: Vec<SegmentGpu>,
+    /// Skinned meshes, depth-tested.
+    pub meshes: Vec<crate::mesh::MeshInstance>,
+    /// Thick segments (bones), drawn over the meshes, in order.
     pub segments: Vec<SegmentGpu>,
     /// Round markers (joints, contacts), drawn over the segments.
     pub discs: Vec<DiscGpu>,
@@ -97,13 +101,13 @@ impl Scene {
         for i in -n..=n {
             let o = i as f32 * step;
             let width = if i == 0 { 1.5 } else { 1.0 };
-            self.add_segment(
+            self.add_ground_segment(
                 Vec3::new(cx + o, y, cz - half_extent),
                 Vec3::new(cx + o, y, cz + half_extent),
                 width,
                 color,
             );
-            self.add_segment(
+            self.add_ground_segment(
                 Vec3::new(cx - half_extent, y, cz + o),
                 Vec3::new(cx + half_extent, y, cz + o),
                 width,
@@ -119,11 +123,23 @@ impl Scene {
         }
     }
 
-    /// A polyline (a foot trajectory).
+    /// One segment on the ground layer (under meshes).
+    pub fn add_ground_segment(&mut self, a: Vec3, b: Vec3, width_px: f32, color: [f32; 4]) {
+        if a.is_finite() && b.is_finite() {
+            self.ground.push(SegmentGpu { a: a.to_array(), width_px, b: b.to_array(), pad: 0.0, color });
+        }
+    }
+
+    /// A polyline on the ground layer (a foot trajectory).
     pub fn add_polyline(&mut self, points: &[Vec3], width_px: f32, color: [f32; 4]) {
         for w in points.windows(2) {
-            self.add_segment(w[0], w[1], width_px, color);
+            self.add_ground_segment(w[0], w[1], width_px, color);
         }
+    }
+
+    /// A skinned mesh with this frame's world-from-bind matrices.
+    pub fn add_mesh(&mut self, mesh: &std::sync::Arc<crate::mesh::GpuMesh>, skin: Vec<[f32; 16]>) {
+        self.meshes.push(crate::mesh::MeshInstance { mesh: std::sync::Arc::clone(mesh), skin });
     }
 
     /// One marker.

@@ -6,5 +6,8 @@ pub const LINES: &str = include_str!("../../shaders/lines.wgsl");
 /// Round joint markers, one instanced quad per disc.
 pub const DISCS: &str = include_str!("../../shaders/discs.wgsl");
 
+/// Linear-blend skinned meshes with simple lighting.
+pub const MESH: &str = include_str!("../../shaders/mesh.wgsl");
+
 /// Every embedded shader with its file name (used by the naga validation test).
-pub const ALL: &[(&str, &str)] = &[("discs.wgsl", DISCS), ("lines.wgsl", LINES)];
+pub const ALL: &[(&str, &str)] = &[("discs.wgsl", DISCS), ("lines.wgsl", LINES), ("mesh.wgsl", MESH)];

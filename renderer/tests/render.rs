@@ -97,3 +97,73 @@ fn picking_matches_the_drawn_joints() {
         assert_eq!(pick(&view, &p, px + Vec2::new(1.0, 1.0), 6.0), Some(j));
     }
 }
+
+/// A square in the XY plane facing +Z, every vertex on joint 1.
+fn square(color: [f32; 4]) -> retarget_renderer::MeshData {
+    let v = |x: f32, y: f32| retarget_renderer::MeshVertexGpu {
+        position: [x, y, 0.0],
+        normal: [0.0, 0.0, 1.0],
+        joints: [1, 0, 0, 0],
+        weights: [1.0, 0.0, 0.0, 0.0],
+    };
+    retarget_renderer::MeshData {
+        vertices: vec![v(-0.2, 0.8), v(0.2, 0.8), v(0.2, 1.2), v(-0.2, 1.2)],
+        indices: vec![0, 1, 2, 0, 2, 3],
+        color,
+    }
+}
+
+#[test]
+fn skinned_mesh_follows_its_joint_and_the_skeleton_draws_over_it() {
+    let Some(ctx) = context() else { return };
+    let color = [0.8, 0.4, 0.2, 1.0];
+    let mesh = ctx.upload_mesh(&square(color));
+    // Joint 1 moves the square half a metre to the right.
+    let skin = vec![glam::Mat4::IDENTITY.to_cols_array(), glam::Mat4::from_translation(Vec3::X * 0.5).to_cols_array()];
+    let mut scene = Scene::default();
+    scene.add_mesh(&mesh, skin);
+    // A bone crossing the square's centre, drawn over it.
+    let bone = [Vec3::new(0.5, 0.9, 0.0), Vec3::new(0.5, 1.1, 0.0)];
+    scene.add_skeleton(&bone, &[None, Some(0)], &SkeletonStyle::default());
+    let camera = OrbitCamera { target: Vec3::new(0.25, 1.0, 0.0), distance: 2.5, ..Default::default() };
+    let view = View { camera, rect: [0, 0, 320, 240] };
+    let img = ctx.render_to_image(&[(&scene, view)], 320, 240, BACKGROUND).expect("render");
+    // Where the skinned square is (right of the bone): the lit base colour.
+    let at = view.project(Vec3::new(0.62, 1.0, 0.0)).expect("visible");
+    let got = img.pixel(at.x as u32, at.y as u32).expect("inside");
+    let eye = (camera.eye() - camera.target).normalize();
+    let shade = 0.38 + 0.62 * (eye + Vec3::Y).normalize().dot(Vec3::Z).abs();
+    for c in 0..3 {
+        let want = color[c] * shade * 255.0;
+        assert!((f32::from(got[c]) - want).abs() <= 3.0, "channel {c}: {got:?}, want {want} on {}", ctx.adapter);
+    }
+    // Where the square was in its bind pose: background (it moved with its joint).
+    let old = view.project(Vec3::new(-0.1, 1.0, 0.0)).expect("visible");
+    assert_eq!(img.pixel(old.x as u32, old.y as u32), Some(to_u8(BACKGROUND)));
+    // The bone is on top of the mesh.
+    let mid = view.project(Vec3::new(0.5, 1.0, 0.0)).expect("visible");
+    assert_eq!(img.pixel(mid.x as u32, mid.y as u32), Some(to_u8(SkeletonStyle::default().bone_color)));
+}
+
+#[test]
+fn nearer_mesh_hides_the_farther_one() {
+    let Some(ctx) = context() else { return };
+    let (red, blue) = ([0.9, 0.1, 0.1, 1.0], [0.1, 0.1, 0.9, 1.0]);
+    let near = ctx.upload_mesh(&square(red));
+    let far = ctx.upload_mesh(&square(blue));
+    let at =
+        |z: f32| vec![glam::Mat4::IDENTITY.to_cols_array(), glam::Mat4::from_translation(Vec3::Z * z).to_cols_array()];
+    let camera = OrbitCamera { target: Vec3::new(0.0, 1.0, 0.0), distance: 2.5, ..Default::default() };
+    let view = View { camera, rect: [0, 0, 200, 200] };
+    let centre = view.project(Vec3::new(0.0, 1.0, 0.3)).expect("visible");
+    // Drawn near first and far second, and the other way round: the near one wins both times.
+    for order in [[(&near, 0.3), (&far, -0.3)], [(&far, -0.3), (&near, 0.3)]] {
+        let mut scene = Scene::default();
+        for (m, z) in order {
+            scene.add_mesh(m, at(z));
+        }
+        let img = ctx.render_to_image(&[(&scene, view)], 200, 200, BACKGROUND).expect("render");
+        let got = img.pixel(centre.x as u32, centre.y as u32).expect("inside");
+        assert!(got[0] > 100 && got[2] < 60, "the red (near) square shows: {got:?}");
+    }
+}

@@ -1,0 +1,70 @@
+// Linear-blend skinned triangle meshes: up to four joints per vertex, the skinning matrices
+// (world from bind pose, per joint) in a storage buffer, a base colour and simple lighting
+// (a light from above the camera plus ambient, both sides lit).
+// Keep in sync with `MeshVertexGpu` and `MeshUniformGpu` in renderer/src/mesh.rs.
+
+struct Globals {
+    clip_from_world: mat4x4<f32>,
+    viewport_px: vec2<f32>,
+    _pad: vec2<f32>,
+};
+
+struct MeshUniform {
+    color: vec4<f32>,
+    // Direction toward the light, world space.
+    light_dir: vec4<f32>,
+};
+
+struct Vertex {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) joints: vec4<u32>,
+    @location(3) weights: vec4<f32>,
+};
+
+struct VertexOut {
+    @builtin(position) position: vec4<f32>,
+    @location(0) normal: vec3<f32>,
+};
+
+@group(0) @binding(0) var<uniform> globals: Globals;
+@group(1) @binding(0) var<storage, read> skin: array<mat4x4<f32>>;
+@group(1) @binding(1) var<uniform> mesh: MeshUniform;
+
+@vertex
+fn vs_main(v: Vertex) -> VertexOut {
+    let n = arrayLength(&skin);
+    var m = mat4x4<f32>(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
+    var total = 0.0;
+    for (var i = 0u; i < 4u; i = i + 1u) {
+        let w = v.weights[i];
+        let j = v.joints[i];
+        if (w > 0.0 && j < n) {
+            m = m + skin[j] * w;
+            total = total + w;
+        }
+    }
+    if (total <= 0.0) {
+        // Unweighted vertices follow the first joint.
+        m = skin[0];
+    } else {
+        m = m * (1.0 / total);
+    }
+    let world = m * vec4<f32>(v.position, 1.0);
+    var out: VertexOut;
+    out.position = globals.clip_from_world * world;
+    out.normal = (m * vec4<f32>(v.normal, 0.0)).xyz;
+    return out;
+}
+
+@fragment
+fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    var n = normalize(in.normal);
+    if (!front) {
+        n = -n;
+    }
+    let l = normalize(mesh.light_dir.xyz);
+    let diffuse = abs(dot(n, l));
+    let shade = 0.38 + 0.62 * diffuse;
+    return vec4<f32>(mesh.color.rgb * shade, mesh.color.a);
+}
