@@ -21,7 +21,7 @@ use retarget_core::{
     Imported, Transform,
     mapping::{self, AMBIGUOUS, Group, HUMANOID, JointMap, MappingReport},
     metrics::{self, Metrics},
-    retarget::{self, RetargetOptions, Retargeter},
+    retarget::{self, RetargetOptions, Retargeter, RootScale},
 };
 use retarget_renderer::{OrbitCamera, RenderContext, Scene, SkeletonStyle, View};
 
@@ -94,6 +94,10 @@ pub struct Preview {
     pub metrics: Metrics,
     /// World paths of the target's feet (final).
     pub foot_paths: Vec<Vec<Vec3>>,
+    /// The same paths without foot-plant enforcement (empty when enforcement is off).
+    pub raw_foot_paths: Vec<Vec<Vec3>>,
+    /// Metrics without foot-plant enforcement (when it is on).
+    pub raw_metrics: Option<Metrics>,
 }
 
 /// One line in the status bar.
@@ -134,6 +138,8 @@ pub struct Session {
     pub undo: Vec<MapEdit>,
     /// Undone edits that can be redone, most recent last.
     pub redo: Vec<MapEdit>,
+    /// Retarget options (root scaling, foot plants), applied live.
+    pub options: RetargetOptions,
 }
 
 /// Something the UI asks for.
@@ -174,6 +180,8 @@ pub enum Command {
     Undo,
     /// Redo the last undone map edit.
     Redo,
+    /// Change the retarget options (retargets again).
+    SetOptions(RetargetOptions),
 }
 
 impl Session {
@@ -397,6 +405,12 @@ impl Session {
                     self.status = Some(Status { text: label, is_error: false });
                 }
             }
+            Command::SetOptions(o) => {
+                if o != self.options {
+                    self.options = o;
+                    self.rebuild_preview();
+                }
+            }
             Command::SelectClip(i) => {
                 if self.source.as_ref().is_some_and(|d| i < d.imported.clips.len()) && i != self.clip {
                     self.clip = i;
@@ -464,11 +478,14 @@ impl Session {
             });
             return;
         }
-        let rt = match Retargeter::new(
-            (&src.imported.skeleton, &src.imported.frame, &src.map),
-            (&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map),
-            RetargetOptions::default(),
-        ) {
+        let build = |options: RetargetOptions| {
+            Retargeter::new(
+                (&src.imported.skeleton, &src.imported.frame, &src.map),
+                (&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map),
+                options,
+            )
+        };
+        let rt = match build(self.options) {
             Ok(r) => r,
             Err(e) => {
                 self.status = Some(Status { text: format!("Cannot retarget: {e}"), is_error: true });
@@ -480,9 +497,25 @@ impl Session {
         let m = metrics::evaluate(&rt, s, clip, &src.map, t, &poses, &tgt.map);
         let feet: Vec<usize> =
             ["leftFoot", "rightFoot"].iter().filter_map(|b| mapping::bone(b).and_then(|b| tgt.map.get(b))).collect();
-        let world: Vec<Vec<Vec3>> = poses.iter().map(|p| world_positions(&tgt.imported, p)).collect();
-        let foot_paths = feet.iter().map(|&f| world.iter().map(|p| p[f]).collect()).collect();
-        self.preview = Some(Preview { poses, period: clip.frame_period(), metrics: m, foot_paths });
+        let paths = |poses: &[Vec<Transform>]| -> Vec<Vec<Vec3>> {
+            let world: Vec<Vec<Vec3>> = poses.iter().map(|p| world_positions(&tgt.imported, p)).collect();
+            feet.iter().map(|&f| world.iter().map(|p| p[f]).collect()).collect()
+        };
+        let foot_paths = paths(&poses);
+        // The same transfer without foot plants, for the overlay and the plot.
+        let (raw_foot_paths, raw_metrics) = match self.options.foot_plant {
+            true => match build(RetargetOptions { foot_plant: false, ..self.options }) {
+                Ok(rt0) => {
+                    let raw = retarget::bake_poses(&rt0, s, clip, t, &src.map, &tgt.map);
+                    let m0 = metrics::evaluate(&rt0, s, clip, &src.map, t, &raw, &tgt.map);
+                    (paths(&raw), Some(m0))
+                }
+                Err(_) => (Vec::new(), None),
+            },
+            false => (Vec::new(), None),
+        };
+        self.preview =
+            Some(Preview { poses, period: clip.frame_period(), metrics: m, foot_paths, raw_foot_paths, raw_metrics });
     }
 }
 
@@ -550,6 +583,10 @@ pub struct StudioApp {
     map_view: MapView,
     /// Draw skinned meshes (with the skeleton over them).
     pub show_mesh: bool,
+    /// Draw the target's foot paths without foot-plant enforcement too.
+    pub show_raw_paths: bool,
+    /// Show the foot plot under the viewport.
+    pub show_plot: bool,
 }
 
 const COL_JOINT: [f32; 4] = [0.86, 0.88, 0.92, 1.0];
@@ -557,6 +594,7 @@ const COL_MAPPED: [f32; 4] = [0.45, 0.75, 1.0, 1.0];
 const COL_AMBIGUOUS: [f32; 4] = [1.0, 0.6, 0.2, 1.0];
 const COL_SELECTED: [f32; 4] = [1.0, 0.85, 0.25, 1.0];
 const COL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
+const COL_RAW_PATH: [f32; 4] = [0.95, 0.45, 0.35, 1.0];
 const COL_GRID: [f32; 4] = [0.27, 0.28, 0.31, 1.0];
 const BACKGROUND: [f32; 4] = [0.149, 0.157, 0.18, 1.0];
 
@@ -585,6 +623,8 @@ impl StudioApp {
             gpu: None,
             map_view: MapView::default(),
             show_mesh: true,
+            show_raw_paths: true,
+            show_plot: true,
         }
     }
 
@@ -720,6 +760,104 @@ impl StudioApp {
         });
     }
 
+    /// Retarget options, overlay toggles, the metrics, and the foot plot (height and horizontal
+    /// speed over the clip, with and without foot plants, the current time marked).
+    fn insight(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
+        ui.horizontal_top(|ui| {
+            ui.vertical(|ui| {
+                ui.set_width(250.0);
+                ui.strong("Retarget");
+                let mut o = self.session.options;
+                egui::ComboBox::from_id_salt("root_scale")
+                    .selected_text(match o.root_scale {
+                        RootScale::HipHeight => "Root scale: hip height",
+                        RootScale::LegLength => "Root scale: leg length",
+                    })
+                    .show_ui(ui, |ui| {
+                        ui.selectable_value(&mut o.root_scale, RootScale::HipHeight, "Hip height")
+                            .on_hover_text("Ratio of rest hip heights above the floor");
+                        ui.selectable_value(&mut o.root_scale, RootScale::LegLength, "Leg length")
+                            .on_hover_text("Ratio of thigh + shin lengths");
+                    });
+                ui.checkbox(&mut o.foot_plant, "Foot plants").on_hover_text("Pin planted feet and solve leg IK");
+                if o != self.session.options {
+                    cmds.push(Command::SetOptions(o));
+                }
+                ui.checkbox(&mut self.show_raw_paths, "Paths without foot plants");
+                ui.checkbox(&mut self.show_plot, "Foot plot");
+                if let Some(p) = &self.session.preview {
+                    ui.add_space(4.0);
+                    let m = &p.metrics;
+                    egui::Grid::new("metrics").num_columns(2).show(ui, |ui| {
+                        let off = p.raw_metrics.map_or(String::new(), |r| format!(" (off {:.3})", r.foot_slide));
+                        let rows = [
+                            ("Foot slide", format!("{:.3}{off}", m.foot_slide)),
+                            ("Source slide", format!("{:.3}", m.source_foot_slide)),
+                            ("Arm error", format!("{:.1}°", m.arm_direction_error_deg)),
+                            ("Below floor", format!("{:.1}%", m.below_floor * 100.0)),
+                            ("Jerk ratio", format!("{:.2}", m.jerk_ratio)),
+                            ("Contact F1", format!("{:.2}", m.contact_f1)),
+                        ];
+                        for (k, v) in rows {
+                            ui.label(k).on_hover_text("Foot slide in leg lengths per second");
+                            ui.label(v);
+                            ui.end_row();
+                        }
+                    });
+                }
+            });
+            ui.separator();
+            let Some(p) = self.session.preview.as_ref().filter(|_| self.show_plot) else {
+                ui.label("Open a source and a target to see the foot plot.");
+                return;
+            };
+            let dt = f64::from(p.period.max(1e-6));
+            let floor =
+                p.foot_paths.iter().chain(&p.raw_foot_paths).flatten().map(|q| q.y).fold(f32::INFINITY, f32::min);
+            let height = |path: &[Vec3]| -> Vec<[f64; 2]> {
+                path.iter().enumerate().map(|(f, q)| [f as f64 * dt, f64::from(q.y - floor)]).collect()
+            };
+            let speed = |path: &[Vec3]| -> Vec<[f64; 2]> {
+                path.windows(2)
+                    .enumerate()
+                    .map(|(f, w)| {
+                        let d = w[1] - w[0];
+                        [(f + 1) as f64 * dt, f64::from(Vec3::new(d.x, 0.0, d.z).length()) / dt]
+                    })
+                    .collect()
+            };
+            let now = f64::from(self.session.time);
+            let w = ((ui.available_width() - 12.0) / 2.0).max(120.0);
+            let h = ui.available_height().max(80.0);
+            let names = ["left", "right"];
+            let colors = [Color32::from_rgb(90, 200, 120), Color32::from_rgb(90, 160, 230)];
+            for (title, f) in
+                [("Foot height (m)", &height as &dyn Fn(&[Vec3]) -> Vec<[f64; 2]>), ("Foot speed (m/s)", &speed)]
+            {
+                egui_plot::Plot::new(title)
+                    .width(w)
+                    .height(h)
+                    .legend(egui_plot::Legend::default())
+                    .y_axis_label(title)
+                    .allow_scroll(false)
+                    .show(ui, |plot| {
+                        for (k, path) in p.foot_paths.iter().enumerate() {
+                            let c = colors[k % 2];
+                            plot.line(egui_plot::Line::new(format!("{} final", names[k % 2]), f(path)).color(c));
+                            if let Some(raw) = p.raw_foot_paths.get(k) {
+                                plot.line(
+                                    egui_plot::Line::new(format!("{} no plants", names[k % 2]), f(raw))
+                                        .color(c.gamma_multiply(0.6))
+                                        .style(egui_plot::LineStyle::dashed_loose()),
+                                );
+                            }
+                        }
+                        plot.vline(egui_plot::VLine::new("now", now).color(Color32::from_rgb(255, 215, 80)));
+                    });
+            }
+        });
+    }
+
     /// The scenes (one per filled slot) at the current time, with views fitted into `rect`.
     fn scenes(&self, rect: egui::Rect, ppp: f32) -> Vec<SlotScene> {
         let mut slots: Vec<Slot> = Vec::new();
@@ -769,6 +907,11 @@ impl StudioApp {
             let mut scene = Scene::default();
             scene.add_grid(Vec3::new(center.x, floor, center.z), 2.0, 0.25, floor, COL_GRID);
             if let (Slot::Target, Some(prev)) = (slot, &self.session.preview) {
+                if self.show_raw_paths {
+                    for path in &prev.raw_foot_paths {
+                        scene.add_polyline(path, 1.5, COL_RAW_PATH);
+                    }
+                }
                 for path in &prev.foot_paths {
                     scene.add_polyline(path, 2.0, COL_PATH);
                 }
@@ -1237,6 +1380,11 @@ impl eframe::App for StudioApp {
             }
         });
         egui::Panel::bottom("timeline").show(ui, |ui| self.timeline(ui, &mut cmds));
+        egui::Panel::bottom("insight")
+            .resizable(true)
+            .default_size(190.0)
+            .min_size(120.0)
+            .show(ui, |ui| self.insight(ui, &mut cmds));
         egui::Panel::left("side_panel")
             .default_size(340.0)
             .resizable(true)

@@ -68,7 +68,15 @@ fn source_and_target_retarget_and_play() {
     let preview = s.preview.as_ref().expect("both map, so the retarget is baked");
     assert_eq!(preview.poses.len(), 21);
     assert!(preview.metrics.arm_direction_error_deg < 0.5, "{}", preview.metrics.arm_direction_error_deg);
-    h.get_by_label_contains("Foot slide");
+    h.get_by_label_contains("Foot slide 0.");
+    // Turning foot plants off retargets again, live, without them.
+    h.get_by_label("Foot plants").click();
+    h.run_steps(2);
+    assert!(!h.state().session.options.foot_plant);
+    assert!(h.state().session.preview.as_ref().is_some_and(|p| p.raw_metrics.is_none()));
+    h.get_by_label("Foot plants").click();
+    h.run_steps(2);
+    assert!(h.state().session.preview.as_ref().is_some_and(|p| p.raw_metrics.is_some()));
     h.get_by_label("Target: biped.bvh");
     // Pause, then the target panel shows the Biped names.
     h.get_by_label("Pause").click();
