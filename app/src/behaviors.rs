@@ -170,6 +170,105 @@ pub fn transfer_set(
         .collect()
 }
 
+/// Output format of an export.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExportFormat {
+    /// One BVH per clip with the target's joints.
+    Bvh,
+    /// One GLB per clip: the target character with the clip as its animation.
+    Glb,
+}
+
+impl ExportFormat {
+    /// File extension.
+    #[must_use]
+    pub fn extension(self) -> &'static str {
+        match self {
+            Self::Bvh => "bvh",
+            Self::Glb => "glb",
+        }
+    }
+}
+
+/// One exported clip.
+#[derive(Clone, Debug)]
+pub struct Exported {
+    /// Clip name.
+    pub name: String,
+    /// Where it was written.
+    pub path: PathBuf,
+    /// Frames written.
+    pub frames: usize,
+    /// Quality of the transfer.
+    pub metrics: Metrics,
+}
+
+/// The bytes of a baked clip on `target` in `format`.
+pub fn encode(target: &Imported, clip: &Clip, format: ExportFormat) -> Result<Vec<u8>, String> {
+    match format {
+        ExportFormat::Bvh => Ok(retarget_core::io::bvh::write(&target.skeleton, Some(clip), None).into_bytes()),
+        ExportFormat::Glb => retarget_core::io::gltf::export_glb(target, &[clip]).map_err(|e| e.to_string()),
+    }
+}
+
+/// A clip name as a file name: letters, digits, `-` and `_` kept, anything else `_`.
+#[must_use]
+pub fn file_stem(name: &str) -> String {
+    let s: String = name.chars().map(|c| if c.is_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    if s.is_empty() { "clip".into() } else { s }
+}
+
+/// Retargets clips `which` of `source` onto `target` and writes each to `out` (a file for one
+/// clip, else a folder of `<clip>.<ext>`), in parallel. `done` counts finished clips; setting
+/// `cancel` stops before the next clip (files already written stay, each complete).
+#[allow(clippy::too_many_arguments)]
+pub fn export_clips(
+    source: &Mapped,
+    which: &[usize],
+    target: &Mapped,
+    options: RetargetOptions,
+    format: ExportFormat,
+    out: &Path,
+    done: &std::sync::atomic::AtomicUsize,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Vec<Result<Exported, String>> {
+    use std::sync::atomic::Ordering;
+    let single = which.len() == 1 && out.extension().is_some();
+    which
+        .par_iter()
+        .filter_map(|&i| {
+            if cancel.load(Ordering::SeqCst) {
+                return None;
+            }
+            let clip = source.imported.clips.get(i)?;
+            let result = (|| {
+                let rt = Retargeter::new(
+                    (&source.imported.skeleton, &source.imported.frame, &source.map),
+                    (&target.imported.skeleton, &target.imported.frame, &target.map),
+                    options,
+                )
+                .map_err(|e| format!("{}: {e}", clip.name()))?;
+                let (s, t) = (&source.imported.skeleton, &target.imported.skeleton);
+                let poses = retarget::bake_poses(&rt, s, clip, t, &source.map, &target.map);
+                let metrics = metrics::evaluate(&rt, s, clip, &source.map, t, &poses, &target.map);
+                let baked = retarget::poses_to_clip(clip.name(), clip.frame_period(), t, &poses)
+                    .map_err(|e| format!("{}: {e}", clip.name()))?;
+                let bytes = encode(&target.imported, &baked, format).map_err(|e| format!("{}: {e}", clip.name()))?;
+                let path = if single {
+                    out.to_path_buf()
+                } else {
+                    out.join(format!("{}.{}", file_stem(clip.name()), format.extension()))
+                };
+                crate::save::write_atomic(&path, &bytes)
+                    .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+                Ok(Exported { name: clip.name().to_string(), path, frames: baked.frame_count(), metrics })
+            })();
+            done.fetch_add(1, Ordering::SeqCst);
+            Some(result)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,6 +278,46 @@ mod tests {
         let set = load_set(None).expect("default set");
         assert_eq!(set.clips.len(), set.manifest.clips.len());
         assert!(set.clips.iter().all(|c| c.clip().frame_count() > 60));
+        // Export two clips to a folder, then one to a file; a cancelled export writes nothing.
+        let d = tempfile::tempdir().expect("tempdir");
+        let canonical = &set.clips[0].source;
+        let demo_im = retarget_core::demo::character().expect("demo");
+        let demo_map = JointMap::from_report(&mapping::auto_map_imported(&demo_im));
+        let demo = Mapped { imported: demo_im, map: demo_map };
+        let (done, cancel) = (std::sync::atomic::AtomicUsize::new(0), std::sync::atomic::AtomicBool::new(false));
+        let out = export_clips(
+            canonical,
+            &[0, 1],
+            &demo,
+            RetargetOptions::default(),
+            ExportFormat::Bvh,
+            d.path(),
+            &done,
+            &cancel,
+        );
+        assert_eq!(out.len(), 2);
+        for r in &out {
+            let e = r.as_ref().expect("exported");
+            assert!(e.path.is_file() && e.path.extension().is_some_and(|x| x == "bvh"), "{}", e.path.display());
+        }
+        assert_eq!(done.load(std::sync::atomic::Ordering::SeqCst), 2);
+        let one = d.path().join("one.glb");
+        let out =
+            export_clips(canonical, &[3], &demo, RetargetOptions::default(), ExportFormat::Glb, &one, &done, &cancel);
+        assert!(out[0].is_ok() && one.is_file());
+        cancel.store(true, std::sync::atomic::Ordering::SeqCst);
+        let none = d.path().join("none");
+        let out = export_clips(
+            canonical,
+            &[0, 1, 2],
+            &demo,
+            RetargetOptions::default(),
+            ExportFormat::Bvh,
+            &none,
+            &done,
+            &cancel,
+        );
+        assert!(out.is_empty() && !none.exists());
         let demo = retarget_core::demo::character().expect("demo");
         let report = mapping::auto_map_imported(&demo);
         let target = Mapped { map: JointMap::from_report(&report), imported: demo };

@@ -460,7 +460,7 @@ fn behaviors(a: &BehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32
                 }
             },
         };
-        let path = a.out.join(format!("{}.{ext}", sanitize(name)));
+        let path = a.out.join(format!("{}.{ext}", crate::behaviors::file_stem(name)));
         if let Err(e) = crate::save::write_atomic(&path, &bytes) {
             code = fail(err, EXIT_OTHER, format!("{}: cannot write: {e}", path.display()));
             continue;
@@ -493,12 +493,6 @@ fn behaviors(a: &BehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32
         return fail(err, EXIT_OTHER, format!("{}: cannot write the report: {e}", a.out.display()));
     }
     code
-}
-
-/// A clip name as a file name: letters, digits, `-` and `_` kept, anything else `_`.
-fn sanitize(name: &str) -> String {
-    let s: String = name.chars().map(|c| if c.is_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
-    if s.is_empty() { "clip".into() } else { s }
 }
 
 fn render(a: &RenderArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {

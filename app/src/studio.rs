@@ -555,6 +555,14 @@ type SlotScene = (Slot, Scene, View, Vec<Vec3>, Vec<Transform>);
 /// Identity of a loaded document, for caches keyed by it (GPU meshes).
 static NEXT_DOC_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
+/// An export running in the background.
+struct ExportJob {
+    total: usize,
+    done: Arc<std::sync::atomic::AtomicUsize>,
+    cancel: Arc<AtomicBool>,
+    handle: Option<std::thread::JoinHandle<Vec<Result<crate::behaviors::Exported, String>>>>,
+}
+
 /// Screenshot-and-quit mode for CI (`--smoke out.png`).
 struct Smoke {
     path: PathBuf,
@@ -587,6 +595,9 @@ pub struct StudioApp {
     pub show_raw_paths: bool,
     /// Show the foot plot under the viewport.
     pub show_plot: bool,
+    export: Option<ExportJob>,
+    /// The last export's results, shown until closed.
+    pub export_summary: Option<Vec<Result<crate::behaviors::Exported, String>>>,
 }
 
 const COL_JOINT: [f32; 4] = [0.86, 0.88, 0.92, 1.0];
@@ -625,10 +636,13 @@ impl StudioApp {
             show_mesh: true,
             show_raw_paths: true,
             show_plot: true,
+            export: None,
+            export_summary: None,
         }
     }
 
-    fn top_bar(&self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
+    fn top_bar(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
+        let mut export_request = None;
         ui.horizontal(|ui| {
             ui.heading("Retarget Studio");
             ui.separator();
@@ -643,6 +657,37 @@ impl StudioApp {
                 }
             }
             ui.separator();
+            let can_export = self.session.preview.is_some() && self.export.is_none();
+            if ui
+                .add_enabled(can_export, egui::Button::new("Export clip…"))
+                .on_hover_text("The current clip on the target, as BVH or GLB")
+                .clicked()
+                && let Some(p) = rfd::FileDialog::new()
+                    .add_filter("BVH", &["bvh"])
+                    .add_filter("GLB", &["glb"])
+                    .set_file_name(format!(
+                        "{}.bvh",
+                        crate::behaviors::file_stem(self.session.current_clip().map_or("clip", |c| c.name()))
+                    ))
+                    .save_file()
+            {
+                let format = if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) {
+                    crate::behaviors::ExportFormat::Glb
+                } else {
+                    crate::behaviors::ExportFormat::Bvh
+                };
+                export_request = Some((vec![self.session.clip], format, p));
+            }
+            let clips = self.session.source.as_ref().map_or(0, |d| d.imported.clips.len());
+            if ui
+                .add_enabled(can_export && clips > 1, egui::Button::new("Export all…"))
+                .on_hover_text("Every clip of the source onto the target, one BVH per clip, into a folder")
+                .clicked()
+                && let Some(dir) = rfd::FileDialog::new().pick_folder()
+            {
+                export_request = Some(((0..clips).collect(), crate::behaviors::ExportFormat::Bvh, dir));
+            }
+            ui.separator();
             for slot in [Slot::Source, Slot::Target] {
                 if let Some(d) = self.session.doc(slot) {
                     let name = d
@@ -653,6 +698,100 @@ impl StudioApp {
                 }
             }
         });
+        if let Some((which, format, out)) = export_request {
+            self.start_export(which, format, out);
+        }
+    }
+
+    /// Starts exporting clips of the source onto the target in the background.
+    pub fn start_export(&mut self, which: Vec<usize>, format: crate::behaviors::ExportFormat, out: PathBuf) {
+        let (Some(src), Some(tgt)) = (&self.session.source, &self.session.target) else { return };
+        let source = crate::behaviors::Mapped { imported: src.imported.clone(), map: src.map.clone() };
+        let target = crate::behaviors::Mapped { imported: tgt.imported.clone(), map: tgt.map.clone() };
+        let options = self.session.options;
+        let done = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (d2, c2, total) = (done.clone(), cancel.clone(), which.len());
+        let handle = std::thread::spawn(move || {
+            crate::behaviors::export_clips(&source, &which, &target, options, format, &out, &d2, &c2)
+        });
+        self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
+        self.export_summary = None;
+    }
+
+    /// True while an export runs.
+    #[must_use]
+    pub fn exporting(&self) -> bool {
+        self.export.is_some()
+    }
+
+    /// The export progress window, and the summary when it is done.
+    fn export_windows(&mut self, ctx: &egui::Context) {
+        if let Some(job) = &mut self.export {
+            let n = job.done.load(Ordering::SeqCst);
+            let finished = job.handle.as_ref().is_none_or(std::thread::JoinHandle::is_finished);
+            if finished {
+                let results = job.handle.take().and_then(|h| h.join().ok()).unwrap_or_default();
+                let ok = results.iter().filter(|r| r.is_ok()).count();
+                let cancelled = job.cancel.load(Ordering::SeqCst);
+                self.session.status = Some(Status {
+                    text: format!(
+                        "Exported {ok} of {} clips{}",
+                        job.total,
+                        if cancelled { " (cancelled)" } else { "" }
+                    ),
+                    is_error: ok < results.len(),
+                });
+                self.export_summary = Some(results);
+                self.export = None;
+            } else {
+                egui::Window::new("Exporting").collapsible(false).resizable(false).show(ctx, |ui| {
+                    ui.label(format!("{n} of {} clips", job.total));
+                    ui.add(egui::ProgressBar::new(n as f32 / job.total.max(1) as f32).desired_width(260.0));
+                    if ui.button("Cancel").clicked() {
+                        job.cancel.store(true, Ordering::SeqCst);
+                    }
+                });
+                ctx.request_repaint();
+            }
+        }
+        let mut close = false;
+        if let Some(results) = &self.export_summary {
+            egui::Window::new("Export summary").collapsible(false).default_width(520.0).show(ctx, |ui| {
+                egui::ScrollArea::vertical().max_height(320.0).show(ui, |ui| {
+                    egui::Grid::new("export_summary").striped(true).num_columns(4).show(ui, |ui| {
+                        for h in ["Clip", "Frames", "Foot slide", "File"] {
+                            ui.strong(h);
+                        }
+                        ui.end_row();
+                        for r in results {
+                            match r {
+                                Ok(e) => {
+                                    ui.label(&e.name);
+                                    ui.label(e.frames.to_string());
+                                    ui.label(format!(
+                                        "{:.3} (source {:.3})",
+                                        e.metrics.foot_slide, e.metrics.source_foot_slide
+                                    ));
+                                    ui.label(e.path.display().to_string());
+                                }
+                                Err(msg) => {
+                                    ui.colored_label(Color32::from_rgb(255, 110, 100), "failed");
+                                    ui.label("");
+                                    ui.label("");
+                                    ui.label(msg);
+                                }
+                            }
+                            ui.end_row();
+                        }
+                    });
+                });
+                close = ui.button("Close").clicked();
+            });
+        }
+        if close {
+            self.export_summary = None;
+        }
     }
 
     fn side_panel(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
@@ -1393,6 +1532,7 @@ impl eframe::App for StudioApp {
         for c in cmds {
             self.session.apply(c);
         }
+        self.export_windows(&ctx);
         self.handle_smoke(&ctx);
     }
 }

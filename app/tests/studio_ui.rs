@@ -238,3 +238,37 @@ fn mirror_copies_the_left_side_to_the_right() {
     h.state_mut().session.apply(Command::Undo);
     assert_eq!(joint_of(&h, Slot::Target, "rightToes").as_deref(), Some("Bip01 R Toe0"));
 }
+
+#[test]
+fn export_all_clips_in_the_background_with_a_summary() {
+    let mut h = harness(&[]);
+    h.run_steps(3);
+    let out = tempfile::tempdir().expect("tempdir");
+    h.get_by_label("Export all…");
+    let n = h.state().session.source.as_ref().map_or(0, |d| d.imported.clips.len());
+    h.state_mut().start_export((0..n).collect(), retarget_app::behaviors::ExportFormat::Bvh, out.path().to_path_buf());
+    for _ in 0..600 {
+        h.run_steps(1);
+        if !h.state().exporting() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(!h.state().exporting(), "the export finished");
+    h.run_steps(2);
+    h.get_by_label("Export summary");
+    let results = h.state().export_summary.clone().expect("summary");
+    assert_eq!(results.len(), n);
+    for r in results {
+        let e = r.expect("clip exported");
+        let bytes = std::fs::read(&e.path).expect("file written");
+        let im = retarget_core::import(&bytes, None, &e.name, &|_| None).expect("re-imports");
+        assert_eq!(im.skeleton.names()[1], "Bip01 Pelvis");
+        assert_eq!(im.clips[0].frame_count(), e.frames);
+    }
+    let status = h.state().session.status.clone().expect("status");
+    assert!(status.text.contains(&format!("Exported {n} of {n}")), "{}", status.text);
+    h.get_by_label("Close").click();
+    h.run_steps(2);
+    assert!(h.state().export_summary.is_none());
+}
