@@ -247,6 +247,9 @@ impl Session {
         let mut map = JointMap::from_report(&report);
         // Restore the artist's edits from the sidecar, if it was made for this skeleton.
         let mut sidecar = path.is_file().then(|| sidecar_path(&path));
+        if let Some(sc) = &sidecar {
+            crate::save::remove_stale_temps(sc);
+        }
         let mut note = None;
         if let Some(sc) = sidecar.clone()
             && sc.is_file()
