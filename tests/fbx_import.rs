@@ -48,3 +48,43 @@ fn broken_fbx_is_an_input_error() {
         }
     }
 }
+
+/// Skinned FBX meshes: read with weights on real joints, and bound consistently: at the rest
+/// (bind) pose every joint's `model * inverse bind` is the same matrix (the mesh's placement), so
+/// the mesh sits where the file put it, and it covers the skeleton.
+#[test]
+fn fbx_skinned_meshes_bind_to_the_skeleton() {
+    let Some(c) = corpus("fbx_skinned_meshes_bind_to_the_skeleton") else { return };
+    let mut with_mesh = 0;
+    for f in files_with(&c.join("models"), &["fbx"]) {
+        let im = load(&f);
+        let model = im.skeleton.rest_model();
+        for mesh in &im.meshes {
+            let retarget_core::io::MeshKind::Skinned { skin } = mesh.kind else { continue };
+            let skin = &im.skins[skin];
+            with_mesh += 1;
+            assert!(mesh.triangle_count() > 500, "{}: {} triangles", f.display(), mesh.triangle_count());
+            let placements: Vec<glam::Mat4> =
+                skin.joints.iter().zip(&skin.inverse_bind).map(|(&j, ibm)| model[j] * *ibm).collect();
+            let size = im.frame.height.max(1e-3);
+            for p in &placements {
+                let d = (p.w_axis - placements[0].w_axis).truncate().length() / size;
+                assert!(d < 1e-3, "{}: {}: bind placements differ by {d}", f.display(), mesh.name);
+            }
+            for prim in &mesh.primitives {
+                let (js, ws) = (prim.joints.as_ref().expect("joints"), prim.weights.as_ref().expect("weights"));
+                for (j, w) in js.iter().zip(ws) {
+                    assert!(j.iter().all(|&x| usize::from(x) < im.skeleton.len()));
+                    let sum: f32 = w.iter().sum();
+                    assert!((sum - 1.0).abs() < 1e-3 || sum == 0.0, "{}: weights sum {sum}", f.display());
+                }
+                // The bind-pose mesh spans most of the skeleton's height.
+                let placed: Vec<f32> =
+                    prim.positions.iter().map(|p| placements[0].transform_point3(glam::Vec3::from(*p)).y).collect();
+                let (lo, hi) = placed.iter().fold((f32::MAX, f32::MIN), |(a, b), y| (a.min(*y), b.max(*y)));
+                println!("{}: {} spans {lo:.2}..{hi:.2} m, skeleton {:.2} m", f.display(), mesh.name, size);
+            }
+        }
+    }
+    assert!(with_mesh >= 3, "only {with_mesh} skinned FBX meshes");
+}

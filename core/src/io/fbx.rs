@@ -9,7 +9,7 @@ use glam::{Mat4, Vec3, Vec4};
 
 use crate::{
     frame::{Axis, Provenance},
-    io::{Format, ImportError, Imported, RestInfo, RestSource, detect_frame},
+    io::{Format, ImportError, Imported, Mesh, MeshKind, Primitive, RestInfo, RestSource, Skin, detect_frame},
     math::{Transform, quat_angle},
     motion::{Clip, Interpolation, JointTrack, Track},
     skeleton::{RawJoint, RawSkeleton, Skeleton},
@@ -37,7 +37,8 @@ pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
         target_axes: ufbx::CoordinateAxes::right_handed_y_up(),
         target_unit_meters: 1.0,
         space_conversion: ufbx::SpaceConversion::AdjustTransforms,
-        ignore_geometry: true,
+        ignore_geometry: false,
+        generate_missing_normals: true,
         load_external_files: false,
         ..Default::default()
     };
@@ -195,6 +196,10 @@ pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
         }
     }
 
+    // Meshes: skinned (skin deformers onto the joints) and rigid (under a joint).
+    let joint_of_node = |n: usize| raw_index.get(&n).map(|&r| joint_of_raw(r));
+    let (skins, meshes) = read_meshes(&scene, &joint_of_node, &node_world, &mut warnings);
+
     let mut frame = detect_frame(&skeleton, None);
     frame.up = Axis::PosY;
     frame.up_source = Provenance::Spec;
@@ -218,8 +223,8 @@ pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
             node_vs_bind_position: (!bind.is_empty()).then_some(max_pos),
             node_vs_bind_degrees: (!bind.is_empty()).then_some(max_deg),
         },
-        skins: Vec::new(),
-        meshes: Vec::new(),
+        skins,
+        meshes,
         textures: Vec::new(),
         humanoid: None,
         bvh_channels: None,
@@ -227,4 +232,149 @@ pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
         added_root: None,
         warnings,
     })
+}
+
+/// Most triangles read from one file (all meshes together); beyond it meshes are left out.
+const MAX_TRIANGLES: usize = 4_000_000;
+
+/// Skinned and rigid meshes, one primitive per mesh (positions, normals, up to four joints per
+/// vertex by weight, the first material's base colour). Corners are not shared between faces.
+fn read_meshes(
+    scene: &ufbx::Scene,
+    joint_of_node: &dyn Fn(usize) -> Option<usize>,
+    node_world: &[Mat4],
+    warnings: &mut Vec<String>,
+) -> (Vec<Skin>, Vec<Mesh>) {
+    let (mut skins, mut meshes) = (Vec::new(), Vec::new());
+    let total: usize = scene.meshes.iter().map(|m| m.num_triangles).sum();
+    if total > MAX_TRIANGLES {
+        warnings.push(format!("{total} triangles in the meshes (more than {MAX_TRIANGLES}); meshes left out"));
+        return (skins, meshes);
+    }
+    for mesh in scene.meshes.iter() {
+        let name =
+            if mesh.element.name.is_empty() { format!("mesh{}", meshes.len()) } else { mesh.element.name.to_string() };
+        let instance = mesh.element.instances.iter().next();
+        // Joint slots of the first skin deformer.
+        let deformer = mesh.skin_deformers.iter().next();
+        let mut slot_of_cluster: Vec<Option<u16>> = Vec::new();
+        let mut skin = Skin { name: name.clone(), joints: Vec::new(), inverse_bind: Vec::new() };
+        if let Some(d) = deformer {
+            for c in d.clusters.iter() {
+                let joint = c.bone_node.as_ref().and_then(|b| joint_of_node(b.element.typed_id as usize));
+                slot_of_cluster.push(joint.and_then(|j| u16::try_from(j).ok()));
+                if let Some(j) = joint {
+                    skin.joints.push(j);
+                    skin.inverse_bind.push(mat(&c.geometry_to_bone));
+                }
+            }
+        }
+        // A rigid mesh: under a joint, no skin.
+        let rigid = if deformer.is_none() {
+            let mut p = instance.and_then(|n| n.parent.as_ref().map(|p| p.element.typed_id as usize));
+            let mut found = None;
+            while let Some(x) = p {
+                if let Some(j) = joint_of_node(x) {
+                    found = Some((j, x));
+                    break;
+                }
+                p = scene.nodes.get(x).and_then(|n| n.parent.as_ref().map(|q| q.element.typed_id as usize));
+            }
+            match (found, instance) {
+                (Some((j, x)), Some(inst)) => {
+                    let joint_world = node_world.get(x).copied().unwrap_or(Mat4::IDENTITY);
+                    Some((j, joint_world.inverse() * mat(&inst.geometry_to_world)))
+                }
+                _ => None,
+            }
+        } else {
+            None
+        };
+        if deformer.is_none() && rigid.is_none() {
+            continue;
+        }
+        let mut positions = Vec::with_capacity(mesh.num_triangles * 3);
+        let mut normals = Vec::with_capacity(mesh.num_triangles * 3);
+        let mut joints = Vec::with_capacity(mesh.num_triangles * 3);
+        let mut weights = Vec::with_capacity(mesh.num_triangles * 3);
+        let mut tri = vec![0u32; mesh.max_face_triangles * 3];
+        for face in mesh.faces.iter() {
+            let n = ufbx::triangulate_face(&mut tri, mesh, *face) as usize;
+            for &ix in &tri[..n * 3] {
+                let ix = ix as usize;
+                let p = mesh.vertex_position[ix];
+                positions.push([p.x as f32, p.y as f32, p.z as f32]);
+                let nrm = if mesh.vertex_normal.exists {
+                    mesh.vertex_normal[ix]
+                } else {
+                    ufbx::Vec3 { x: 0.0, y: 1.0, z: 0.0 }
+                };
+                normals.push([nrm.x as f32, nrm.y as f32, nrm.z as f32]);
+                let (mut js, mut ws) = ([0u16; 4], [0f32; 4]);
+                if let Some(d) = deformer {
+                    let v = mesh.vertex_indices.get(ix).copied().unwrap_or(0) as usize;
+                    if let Some(sv) = d.vertices.get(v) {
+                        let mut list: Vec<(u16, f32)> = (sv.weight_begin..sv.weight_begin + sv.num_weights)
+                            .filter_map(|w| d.weights.get(w as usize))
+                            .filter_map(|w| {
+                                slot_of_cluster
+                                    .get(w.cluster_index as usize)
+                                    .copied()
+                                    .flatten()
+                                    .map(|j| (j, w.weight as f32))
+                            })
+                            .collect();
+                        list.sort_by(|a, b| b.1.total_cmp(&a.1));
+                        let sum: f32 = list.iter().take(4).map(|x| x.1).sum();
+                        for (k, (j, w)) in list.iter().take(4).enumerate() {
+                            js[k] = *j;
+                            ws[k] = if sum > 0.0 { w / sum } else { 0.0 };
+                        }
+                    }
+                } else if let Some((j, _)) = rigid {
+                    js[0] = u16::try_from(j).unwrap_or(0);
+                    ws[0] = 1.0;
+                }
+                joints.push(js);
+                weights.push(ws);
+            }
+        }
+        if positions.is_empty() {
+            continue;
+        }
+        let base_color = mesh
+            .materials
+            .iter()
+            .next()
+            .map(|m| {
+                let c = if m.pbr.base_color.has_value {
+                    m.pbr.base_color.value_vec4
+                } else {
+                    m.fbx.diffuse_color.value_vec4
+                };
+                [c.x as f32, c.y as f32, c.z as f32, 1.0]
+            })
+            .filter(|c| c.iter().all(|x| x.is_finite()) && c[..3].iter().any(|&x| x > 0.02))
+            .unwrap_or([0.8, 0.8, 0.8, 1.0]);
+        let indices = (0..positions.len() as u32).collect();
+        let primitive = Primitive {
+            positions,
+            normals: Some(normals),
+            uvs: None,
+            joints: Some(joints),
+            weights: Some(weights),
+            indices,
+            base_color,
+            base_color_texture: None,
+        };
+        let kind = match rigid {
+            Some((joint, joint_from_mesh)) => MeshKind::Rigid { joint, joint_from_mesh },
+            None => {
+                skins.push(skin);
+                MeshKind::Skinned { skin: skins.len() - 1 }
+            }
+        };
+        meshes.push(Mesh { name, kind, primitives: vec![primitive] });
+    }
+    (skins, meshes)
 }
