@@ -1161,10 +1161,11 @@ impl StudioApp {
     ) -> bool {
         let Some(rs) = frame.wgpu_render_state() else { return false };
         let gpu = self.gpu.get_or_insert_with(|| GpuView {
-            ctx: RenderContext::new(
+            ctx: RenderContext::with_samples(
                 rs.device.clone(),
                 rs.queue.clone(),
                 format!("{:?}", rs.adapter.get_info().backend),
+                if retarget_renderer::context::msaa_supported(&rs.adapter) { 4 } else { 1 },
             ),
             target: None,
             meshes: Vec::new(),

@@ -76,6 +76,14 @@ pub struct RenderContext {
     /// Adapter description, for logs ("Vulkan llvmpipe ...").
     pub adapter: String,
     pipelines: Pipelines,
+    /// Multisample count of every pass (1 or 4).
+    pub samples: u32,
+}
+
+/// Whether 4x multisampling of the colour and depth formats is supported by `adapter`.
+#[must_use]
+pub fn msaa_supported(adapter: &wgpu::Adapter) -> bool {
+    [FORMAT, DEPTH_FORMAT].iter().all(|f| adapter.get_texture_format_features(*f).flags.sample_count_supported(4))
 }
 
 fn pipeline(
@@ -85,6 +93,7 @@ fn pipeline(
     source: &str,
     instance: wgpu::VertexBufferLayout<'_>,
     depth: wgpu::DepthStencilState,
+    samples: u32,
 ) -> wgpu::RenderPipeline {
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(label),
@@ -105,7 +114,7 @@ fn pipeline(
             ..Default::default()
         },
         depth_stencil: Some(depth),
-        multisample: wgpu::MultisampleState::default(),
+        multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
         fragment: Some(wgpu::FragmentState {
             module: &module,
             entry_point: Some("fs_main"),
@@ -125,6 +134,14 @@ impl RenderContext {
     /// Wraps an existing device (the studio's) and builds the pipelines.
     #[must_use]
     pub fn new(device: wgpu::Device, queue: wgpu::Queue, adapter: String) -> Self {
+        Self::with_samples(device, queue, adapter, 1)
+    }
+
+    /// Like [`Self::new`], drawing with `samples`-times multisampling (1 or 4; check the
+    /// adapter with [`msaa_supported`] first).
+    #[must_use]
+    pub fn with_samples(device: wgpu::Device, queue: wgpu::Queue, adapter: String, samples: u32) -> Self {
+        let samples = if samples == 4 { 4 } else { 1 };
         let globals_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("retarget_globals_layout"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -197,6 +214,7 @@ impl RenderContext {
                 attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x3, 3 => Float32, 4 => Float32x4],
             },
             overlay.clone(),
+            samples,
         );
         let discs = pipeline(
             &device,
@@ -209,6 +227,7 @@ impl RenderContext {
                 attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x4],
             },
             overlay,
+            samples,
         );
         let mesh = pipeline(
             &device,
@@ -221,8 +240,15 @@ impl RenderContext {
                 attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32x4, 3 => Float32x4],
             },
             solid,
+            samples,
         );
-        Self { device, queue, adapter, pipelines: Pipelines { lines, discs, mesh, globals_layout, mesh_layout } }
+        Self {
+            device,
+            queue,
+            adapter,
+            pipelines: Pipelines { lines, discs, mesh, globals_layout, mesh_layout },
+            samples,
+        }
     }
 
     /// Uploads a mesh once; draw it through [`crate::MeshInstance`]s in scenes.
@@ -262,12 +288,14 @@ impl RenderContext {
             ..Default::default()
         }))
         .map_err(|e| RenderError::Device(e.to_string()))?;
-        Ok(Self::new(device, queue, name))
+        let samples = if msaa_supported(&adapter) { 4 } else { 1 };
+        Ok(Self::with_samples(device, queue, name, samples))
     }
 
     /// Records the draws of `scene` for `view` into a pass on `target` (whole texture; the view's
     /// rect becomes the viewport). `clear` clears the whole target first.
-    /// `size` is the target's size in pixels (for the depth buffer).
+    /// `size` is the target's size in pixels (for the depth buffer). With multisampling the
+    /// target's old content is not kept: give `clear`.
     pub fn draw(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -285,11 +313,27 @@ impl RenderContext {
             meshes: Vec<(wgpu::BindGroup, std::sync::Arc<GpuMesh>)>,
             rect: [u32; 4],
         }
+        let extent = wgpu::Extent3d { width: size[0].max(1), height: size[1].max(1), depth_or_array_layers: 1 };
+        // Multisampled: draw into a temporary multisampled colour target, resolved into `target`.
+        let msaa = (self.samples > 1).then(|| {
+            self.device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some("retarget_msaa"),
+                    size: extent,
+                    mip_level_count: 1,
+                    sample_count: self.samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    view_formats: &[],
+                })
+                .create_view(&wgpu::TextureViewDescriptor::default())
+        });
         let depth = self.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("retarget_depth"),
-            size: wgpu::Extent3d { width: size[0].max(1), height: size[1].max(1), depth_or_array_layers: 1 },
+            size: extent,
             mip_level_count: 1,
-            sample_count: 1,
+            sample_count: self.samples,
             dimension: wgpu::TextureDimension::D2,
             format: DEPTH_FORMAT,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
@@ -360,13 +404,15 @@ impl RenderContext {
             Some(c) => {
                 wgpu::LoadOp::Clear(wgpu::Color { r: c[0].into(), g: c[1].into(), b: c[2].into(), a: c[3].into() })
             }
+            // A fresh multisampled target has nothing to load: it starts transparent.
+            None if msaa.is_some() => wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
             None => wgpu::LoadOp::Load,
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("retarget_pass"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                resolve_target: None,
+                view: msaa.as_ref().unwrap_or(target),
+                resolve_target: msaa.as_ref().map(|_| target),
                 ops: wgpu::Operations { load, store: wgpu::StoreOp::Store },
                 depth_slice: None,
             })],

@@ -167,3 +167,22 @@ fn nearer_mesh_hides_the_farther_one() {
         assert!(got[0] > 100 && got[2] < 60, "the red (near) square shows: {got:?}");
     }
 }
+
+#[test]
+fn edges_are_antialiased_when_the_adapter_multisamples() {
+    let Some(ctx) = context() else { return };
+    println!("{}: {}x MSAA", ctx.adapter, ctx.samples);
+    if ctx.samples == 1 {
+        // An adapter without 4x MSAA draws single-sampled; nothing to check.
+        return;
+    }
+    let mut scene = Scene::default();
+    scene.add_segment(Vec3::new(-1.0, 0.8, 0.0), Vec3::new(1.0, 1.2, 0.0), 6.0, [1.0, 1.0, 1.0, 1.0]);
+    let camera = OrbitCamera { target: Vec3::new(0.0, 1.0, 0.0), distance: 3.0, ..Default::default() };
+    let view = View { camera, rect: [0, 0, 200, 200] };
+    let img = ctx.render_to_image(&[(&scene, view)], 200, 200, [0.0, 0.0, 0.0, 1.0]).expect("render");
+    // Down a column across the slanted line: some pixels are partly covered (grey, not black or white).
+    let x = 100;
+    let partial = (0..200).filter_map(|y| img.pixel(x, y)).filter(|p| p[0] > 20 && p[0] < 235).count();
+    assert!(partial >= 1, "no blended edge pixels with {}x MSAA on {}", ctx.samples, ctx.adapter);
+}
