@@ -123,6 +123,31 @@ pub fn add_meshes(scene: &mut Scene, im: &Imported, pose: &[Transform], uploaded
     }
 }
 
+/// Soft contact shadows under the feet (ankles and toes of `map`), darker and tighter the
+/// closer each is to the floor, so floating and sinking show at a glance.
+pub fn add_foot_shadows(scene: &mut Scene, positions: &[Vec3], map: &JointMap, floor: f32) {
+    let j = |b: &str| mapping::bone(b).and_then(|b| map.get(b)).filter(|&j| j < positions.len());
+    let leg = match (j("leftUpperLeg"), j("leftLowerLeg"), j("leftFoot")) {
+        (Some(u), Some(k), Some(f)) => positions[u].distance(positions[k]) + positions[k].distance(positions[f]),
+        _ => return,
+    };
+    // A soft lit patch of floor under the character, so the shadows read on a dark background.
+    if let (Some(l), Some(r)) = (j("leftFoot"), j("rightFoot")) {
+        let mid = (positions[l] + positions[r]) * 0.5;
+        scene.add_shadow(Vec3::new(mid.x, floor, mid.z), 2.2 * leg, [0.36, 0.38, 0.43, 0.55]);
+    }
+    for b in ["leftFoot", "rightFoot", "leftToes", "rightToes"] {
+        let Some(f) = j(b) else { continue };
+        let p = positions[f];
+        let h = ((p.y - floor) / (0.35 * leg)).clamp(0.0, 1.0);
+        let alpha = 0.55 * (1.0 - h);
+        if alpha > 0.01 {
+            let radius = leg * (0.14 + 0.1 * h);
+            scene.add_shadow(Vec3::new(p.x, floor + 0.001 * leg, p.z), radius, [0.0, 0.0, 0.0, alpha]);
+        }
+    }
+}
+
 /// World (Y-up metres) positions of every joint of `im` for a pose.
 pub(crate) fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
     let n = im.skeleton.len();
@@ -196,6 +221,8 @@ pub fn render_file(
         let uploaded = upload(ctx, im);
         add_meshes(&mut scene, im, &pose, &uploaded);
     }
+    let map = JointMap::from_report(&mapping::auto_map_imported(im));
+    add_foot_shadows(&mut scene, &p, &map, floor);
     scene.add_skeleton(&p, im.skeleton.parents(), &SkeletonStyle::default());
     let view = framed(req.view, &p, [0, 0, req.size.0, req.size.1]);
     let img = ctx.render_to_image(&[(&scene, view)], req.size.0, req.size.1, BACKGROUND).map_err(|e| e.to_string())?;
@@ -269,6 +296,8 @@ pub fn render_pair(
         add_meshes(&mut right, tgt, &final_poses[frame], &upload(ctx, tgt));
         add_meshes(&mut left, src, &pose_at(src, Some(clip), frame), &upload(ctx, src));
     }
+    add_foot_shadows(&mut right, tp, tm, t_floor);
+    add_foot_shadows(&mut left, sp, sm, s_floor);
     right.add_skeleton(tp, tgt.skeleton.parents(), &SkeletonStyle::default());
     let mut left_pts: Vec<Vec3> = sp.clone();
     left_pts.extend(sf.iter().flat_map(|&f| src_world.iter().map(move |p| p[f])));

@@ -1058,6 +1058,7 @@ impl StudioApp {
                     scene.add_polyline(path, 2.0, COL_PATH);
                 }
             }
+            crate::render::add_foot_shadows(&mut scene, &p, &doc.map, floor);
             let style = SkeletonStyle { joint_colors: Some(colors), ..Default::default() };
             scene.add_skeleton(&p, im.skeleton.parents(), &style);
             let mut camera = self.camera;

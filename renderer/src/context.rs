@@ -63,6 +63,7 @@ struct Pipelines {
     lines: wgpu::RenderPipeline,
     discs: wgpu::RenderPipeline,
     mesh: wgpu::RenderPipeline,
+    shadows: wgpu::RenderPipeline,
     globals_layout: wgpu::BindGroupLayout,
     mesh_layout: wgpu::BindGroupLayout,
 }
@@ -229,6 +230,25 @@ impl RenderContext {
             overlay,
             samples,
         );
+        let shadows = pipeline(
+            &device,
+            &layout,
+            "retarget_shadows",
+            shaders::SHADOW,
+            wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<DiscGpu>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x4],
+            },
+            wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::Always),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState::default(),
+            },
+            samples,
+        );
         let mesh = pipeline(
             &device,
             &mesh_pipeline_layout,
@@ -246,7 +266,7 @@ impl RenderContext {
             device,
             queue,
             adapter,
-            pipelines: Pipelines { lines, discs, mesh, globals_layout, mesh_layout },
+            pipelines: Pipelines { lines, discs, mesh, shadows, globals_layout, mesh_layout },
             samples,
         }
     }
@@ -308,6 +328,7 @@ impl RenderContext {
         struct Prepared {
             bind: wgpu::BindGroup,
             ground: Option<(wgpu::Buffer, u32)>,
+            shadows: Option<(wgpu::Buffer, u32)>,
             segments: Option<(wgpu::Buffer, u32)>,
             discs: Option<(wgpu::Buffer, u32)>,
             meshes: Vec<(wgpu::BindGroup, std::sync::Arc<GpuMesh>)>,
@@ -397,7 +418,10 @@ impl RenderContext {
                         (bind, std::sync::Arc::clone(&m.mesh))
                     })
                     .collect();
-                Prepared { bind, ground, segments, discs, meshes, rect: view.rect }
+                let shadows = (!scene.shadows.is_empty()).then(|| {
+                    (buf("retarget_shadows", bytemuck::cast_slice(&scene.shadows)), scene.shadows.len() as u32)
+                });
+                Prepared { bind, ground, shadows, segments, discs, meshes, rect: view.rect }
             })
             .collect();
         let load = match clear {
@@ -436,6 +460,11 @@ impl RenderContext {
             // Ground (grid, trajectories), then meshes over it, then the x-ray skeleton.
             if let Some((buf, n)) = &p.ground {
                 pass.set_pipeline(&self.pipelines.lines);
+                pass.set_vertex_buffer(0, buf.slice(..));
+                pass.draw(0..6, 0..*n);
+            }
+            if let Some((buf, n)) = &p.shadows {
+                pass.set_pipeline(&self.pipelines.shadows);
                 pass.set_vertex_buffer(0, buf.slice(..));
                 pass.draw(0..6, 0..*n);
             }

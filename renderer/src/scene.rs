@@ -82,6 +82,8 @@ impl Default for SkeletonStyle {
 pub struct Scene {
     /// Segments on the ground (grid, trajectories), drawn first; meshes cover them.
     pub ground: Vec<SegmentGpu>,
+    /// Soft contact shadows on the ground (radius in world units), drawn over the ground.
+    pub shadows: Vec<DiscGpu>,
     /// Skinned meshes, depth-tested.
     pub meshes: Vec<crate::mesh::MeshInstance>,
     /// Thick segments (bones), drawn over the meshes, in order.
@@ -134,6 +136,14 @@ impl Scene {
     pub fn add_polyline(&mut self, points: &[Vec3], width_px: f32, color: [f32; 4]) {
         for w in points.windows(2) {
             self.add_ground_segment(w[0], w[1], width_px, color);
+        }
+    }
+
+    /// A soft round shadow lying on the ground plane at `center` (world radius `radius`), its
+    /// colour's alpha at the centre fading to zero at the rim.
+    pub fn add_shadow(&mut self, center: Vec3, radius: f32, color: [f32; 4]) {
+        if center.is_finite() && radius.is_finite() && radius > 0.0 {
+            self.shadows.push(DiscGpu { center: center.to_array(), radius_px: radius, color });
         }
     }
 

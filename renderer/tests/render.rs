@@ -186,3 +186,22 @@ fn edges_are_antialiased_when_the_adapter_multisamples() {
     let partial = (0..200).filter_map(|y| img.pixel(x, y)).filter(|p| p[0] > 20 && p[0] < 235).count();
     assert!(partial >= 1, "no blended edge pixels with {}x MSAA on {}", ctx.samples, ctx.adapter);
 }
+
+#[test]
+fn contact_shadow_darkens_the_ground_under_a_foot_and_fades_out() {
+    let Some(ctx) = context() else { return };
+    let mut scene = Scene::default();
+    scene.add_shadow(Vec3::ZERO, 0.3, [0.0, 0.0, 0.0, 0.6]);
+    let camera = OrbitCamera { target: Vec3::ZERO, distance: 2.0, pitch: 0.8, ..Default::default() };
+    let view = View { camera, rect: [0, 0, 200, 200] };
+    let bg = [0.8, 0.8, 0.8, 1.0];
+    let img = ctx.render_to_image(&[(&scene, view)], 200, 200, bg).expect("render");
+    let at = |p: Vec3| {
+        let q = view.project(p).expect("visible");
+        img.pixel(q.x as u32, q.y as u32).expect("inside")[0]
+    };
+    let (centre, half, outside) = (at(Vec3::ZERO), at(Vec3::new(0.2, 0.0, 0.0)), at(Vec3::new(0.4, 0.0, 0.0)));
+    assert!(f32::from(centre) < 0.8 * 255.0 * 0.5, "darkest at the centre: {centre}");
+    assert!(half > centre && half < outside, "fading: {centre} < {half} < {outside}");
+    assert_eq!(outside, to_u8(bg)[0], "nothing beyond the radius");
+}
