@@ -149,7 +149,7 @@ pub fn add_foot_shadows(scene: &mut Scene, positions: &[Vec3], map: &JointMap, f
 }
 
 /// World (Y-up metres) positions of every joint of `im` for a pose.
-pub(crate) fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
+pub fn world_positions(im: &Imported, pose: &[Transform]) -> Vec<Vec3> {
     let n = im.skeleton.len();
     let (mut r, mut p, mut s) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
     world_fk(&im.skeleton, pose, world_from_model(&im.frame), im.frame.metres_per_unit, &mut r, &mut p, &mut s);

@@ -1166,7 +1166,15 @@ impl StudioApp {
                 rs.device.clone(),
                 rs.queue.clone(),
                 format!("{:?}", rs.adapter.get_info().backend),
-                if retarget_renderer::context::msaa_supported(&rs.adapter) { 4 } else { 1 },
+                // 4x MSAA on graphics hardware; a software rasteriser (lavapipe) draws single-sampled
+                // to stay interactive (`cargo bench -p retarget-renderer`).
+                if retarget_renderer::context::msaa_supported(&rs.adapter)
+                    && rs.adapter.get_info().device_type != wgpu::DeviceType::Cpu
+                {
+                    4
+                } else {
+                    1
+                },
             ),
             target: None,
             meshes: Vec::new(),
