@@ -92,7 +92,7 @@ fn bench(c: &mut Criterion) {
                 let cam = OrbitCamera { target: Vec3::Y, distance: 3.0, ..Default::default() };
                 let views =
                     [View { camera: cam, rect: [0, 0, w / 2, h] }, View { camera: cam, rect: [w / 2, 0, w / 2, h] }];
-                let list: Vec<(&Scene, View)> = scenes.iter().zip(views).map(|(s, v)| (s, v)).collect();
+                let list: Vec<(&Scene, View)> = scenes.iter().zip(views).collect();
                 let mut encoder =
                     ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("bench") });
                 ctx.draw(&mut encoder, &target, [w, h], &list, Some([0.1, 0.1, 0.1, 1.0]));
