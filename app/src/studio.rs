@@ -140,6 +140,20 @@ pub struct Session {
     pub redo: Vec<MapEdit>,
     /// Retarget options (root scaling, foot plants), applied live.
     pub options: RetargetOptions,
+    /// Playback speed (1 = real time).
+    pub speed: f32,
+    /// Playback stops at the end instead of starting over.
+    pub no_loop: bool,
+}
+
+/// A file read in the background, handed to the session.
+#[derive(Clone, Debug)]
+pub struct Loaded(pub Arc<Imported>);
+
+impl PartialEq for Loaded {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
 }
 
 /// Something the UI asks for.
@@ -182,6 +196,16 @@ pub enum Command {
     Redo,
     /// Change the retarget options (retargets again).
     SetOptions(RetargetOptions),
+    /// Step by whole frames of the source clip (pauses).
+    Step(i32),
+    /// Playback speed (clamped to 0.1..=4).
+    SetSpeed(f32),
+    /// Loop playback or stop at the end.
+    SetLoop(bool),
+    /// Put a file that was read in the background into a slot (replacing it).
+    Adopt(Slot, PathBuf, Loaded),
+    /// A file could not be read (the message names it).
+    LoadFailed(String),
 }
 
 impl Session {
@@ -408,6 +432,41 @@ impl Session {
                     self.status = Some(Status { text: label, is_error: false });
                 }
             }
+            Command::Step(n) => {
+                if let Some(c) = self.current_clip() {
+                    let period = c.frame_period();
+                    let f = (self.time / period).round() as i64 + i64::from(n);
+                    let last = c.frame_count().saturating_sub(1) as i64;
+                    self.time = (f.clamp(0, last) as f32 * period).min(c.duration());
+                    self.playing = false;
+                }
+            }
+            Command::SetSpeed(v) => self.speed = if v.is_finite() { v.clamp(0.1, 4.0) } else { 1.0 },
+            Command::SetLoop(on) => self.no_loop = !on,
+            Command::Adopt(slot, path, imported) => {
+                let shown = path.display().to_string();
+                let (joints, clips) = (imported.0.skeleton.len(), imported.0.clips.len());
+                let imported = Arc::try_unwrap(imported.0).unwrap_or_else(|a| (*a).clone());
+                self.set_doc(slot, path, imported);
+                let restored = self.status.take();
+                let human = match self.doc(slot) {
+                    Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
+                    _ => "not a humanoid".to_string(),
+                };
+                let mut text = format!(
+                    "Opened {shown} as {} — {joints} joints, {clips} clips, {human}",
+                    slot.label().to_lowercase()
+                );
+                let mut is_error = false;
+                if let Some(r) = restored {
+                    text = format!("{text}; {}", r.text);
+                    is_error = r.is_error;
+                }
+                self.status = Some(Status { text, is_error });
+            }
+            Command::LoadFailed(msg) => {
+                self.status = Some(Status { text: format!("Could not open {msg}"), is_error: true })
+            }
             Command::SetOptions(o) => {
                 if o != self.options {
                     self.options = o;
@@ -558,6 +617,10 @@ type SlotScene = (Slot, Scene, View, Vec<Vec3>, Vec<Transform>);
 /// Identity of a loaded document, for caches keyed by it (GPU meshes).
 static NEXT_DOC_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
+/// A file being read in the background: the slot it goes to (`None`: by content), its path,
+/// and the reader.
+type PendingLoad = (Option<Slot>, PathBuf, std::thread::JoinHandle<Result<Imported, String>>);
+
 /// An export running in the background.
 struct ExportJob {
     total: usize,
@@ -599,6 +662,13 @@ pub struct StudioApp {
     /// Show the foot plot under the viewport.
     pub show_plot: bool,
     export: Option<ExportJob>,
+    /// Files being read in the background.
+    loading: Vec<PendingLoad>,
+    /// Recently opened files, newest first (persisted when `config` is set).
+    pub recent: Vec<PathBuf>,
+    /// Where the studio keeps its settings (`None` in tests: nothing is written).
+    config: Option<PathBuf>,
+    show_help: bool,
     /// The last export's results, shown until closed.
     pub export_summary: Option<Vec<Result<crate::behaviors::Exported, String>>>,
 }
@@ -640,12 +710,17 @@ impl StudioApp {
             show_raw_paths: true,
             show_plot: true,
             export: None,
+            loading: Vec::new(),
+            recent: Vec::new(),
+            config: None,
+            show_help: false,
             export_summary: None,
         }
     }
 
     fn top_bar(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         let mut export_request = None;
+        let mut open_request: Option<(Slot, PathBuf)> = None;
         ui.horizontal(|ui| {
             ui.heading("Retarget Studio");
             ui.separator();
@@ -656,8 +731,34 @@ impl StudioApp {
                         .add_filter("Characters and motion", &["bvh", "gltf", "glb", "vrm", "vrma"])
                         .pick_file()
                 {
-                    cmds.push(Command::OpenInto(slot, p));
+                    open_request = Some((slot, p));
                 }
+            }
+            if !self.recent.is_empty() {
+                ui.menu_button("Recent", |ui| {
+                    for p in &self.recent {
+                        let name =
+                            p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned());
+                        ui.horizontal(|ui| {
+                            ui.label(name).on_hover_text(p.display().to_string());
+                            for slot in [Slot::Source, Slot::Target] {
+                                if ui.small_button(format!("as {}", slot.label().to_lowercase())).clicked() {
+                                    open_request = Some((slot, p.clone()));
+                                    ui.close();
+                                }
+                            }
+                        });
+                    }
+                });
+            }
+            if !self.loading.is_empty() {
+                ui.spinner();
+                let names: Vec<String> = self
+                    .loading
+                    .iter()
+                    .map(|(_, p, _)| p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()))
+                    .collect();
+                ui.label(format!("Loading {}…", names.join(", ")));
             }
             ui.separator();
             let can_export = self.session.preview.is_some() && self.export.is_none();
@@ -691,6 +792,9 @@ impl StudioApp {
                 export_request = Some(((0..clips).collect(), crate::behaviors::ExportFormat::Bvh, dir));
             }
             ui.separator();
+            if ui.button("?").on_hover_text("Keyboard and mouse").clicked() {
+                self.show_help = !self.show_help;
+            }
             for slot in [Slot::Source, Slot::Target] {
                 if let Some(d) = self.session.doc(slot) {
                     let name = d
@@ -704,6 +808,80 @@ impl StudioApp {
         if let Some((which, format, out)) = export_request {
             self.start_export(which, format, out);
         }
+        if let Some((slot, p)) = open_request {
+            self.start_load(Some(slot), p);
+        }
+        let _ = cmds;
+    }
+
+    /// Reads a file in the background; it goes into `slot` when read (the studio stays responsive
+    /// while a long mocap file loads).
+    /// `None` picks the slot from the content: motion without a mesh is a source, anything
+    /// else a target.
+    pub fn start_load(&mut self, slot: Option<Slot>, path: PathBuf) {
+        let p = path.clone();
+        let handle =
+            std::thread::spawn(move || load::load_path(&p, &LoadOptions::default()).map_err(|e| e.to_string()));
+        self.loading.push((slot, path, handle));
+    }
+
+    /// True while a file is being read.
+    #[must_use]
+    pub fn loading(&self) -> bool {
+        !self.loading.is_empty()
+    }
+
+    fn poll_loads(&mut self, cmds: &mut Vec<Command>) {
+        let mut i = 0;
+        while i < self.loading.len() {
+            if self.loading[i].2.is_finished() {
+                let (slot, path, handle) = self.loading.remove(i);
+                match handle.join() {
+                    Ok(Ok(imported)) => {
+                        self.remember(&path);
+                        let slot = slot.unwrap_or(if !imported.clips.is_empty() && imported.meshes.is_empty() {
+                            Slot::Source
+                        } else {
+                            Slot::Target
+                        });
+                        cmds.push(Command::Adopt(slot, path, Loaded(Arc::new(imported))));
+                    }
+                    Ok(Err(msg)) => cmds.push(Command::LoadFailed(msg)),
+                    Err(_) => {
+                        cmds.push(Command::LoadFailed(format!("{}: the reader stopped unexpectedly", path.display())))
+                    }
+                }
+            } else {
+                i += 1;
+            }
+        }
+    }
+
+    /// Adds a file to the recent list (and saves the list when the studio has a config folder).
+    fn remember(&mut self, path: &Path) {
+        let p = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+        self.recent.retain(|r| r != &p);
+        self.recent.insert(0, p);
+        self.recent.truncate(10);
+        if let Some(dir) = &self.config {
+            let list: Vec<String> = self.recent.iter().map(|p| p.display().to_string()).collect();
+            let text = serde_json::to_string_pretty(&serde_json::json!({ "recent": list })).unwrap_or_default();
+            let _ = std::fs::create_dir_all(dir);
+            let _ = crate::save::write_atomic(&dir.join("studio.json"), text.as_bytes());
+        }
+    }
+
+    /// Uses `dir` for settings and reads the recent-files list from it.
+    pub fn set_config_dir(&mut self, dir: PathBuf) {
+        if let Ok(text) = std::fs::read_to_string(dir.join("studio.json"))
+            && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
+        {
+            self.recent = v["recent"]
+                .as_array()
+                .map(|a| a.iter().filter_map(|x| x.as_str()).map(PathBuf::from).take(10).collect())
+                .unwrap_or_default();
+        }
+        self.config = Some(dir);
     }
 
     /// Starts exporting clips of the source onto the target in the background.
@@ -726,6 +904,30 @@ impl StudioApp {
     #[must_use]
     pub fn exporting(&self) -> bool {
         self.export.is_some()
+    }
+
+    fn help_window(&mut self, ctx: &egui::Context) {
+        let mut open = self.show_help;
+        egui::Window::new("Keyboard and mouse").open(&mut open).collapsible(false).resizable(false).show(ctx, |ui| {
+            egui::Grid::new("help").num_columns(2).striped(true).show(ui, |ui| {
+                for (k, v) in [
+                    ("Space", "play / pause"),
+                    ("Left / Right", "previous / next frame"),
+                    ("Ctrl+Z", "undo a joint-map edit"),
+                    ("Ctrl+Shift+Z, Ctrl+Y", "redo"),
+                    ("Drag in the view", "orbit"),
+                    ("Scroll in the view", "zoom"),
+                    ("Click a joint", "select it (and its row in the joint map)"),
+                    ("Click a bone name", "edit its joint; Pick in view, then click a joint"),
+                    ("Drop files on the window", "open them (motion as source, characters as target)"),
+                ] {
+                    ui.strong(k);
+                    ui.label(v);
+                    ui.end_row();
+                }
+            });
+        });
+        self.show_help = open;
     }
 
     /// The export progress window, and the summary when it is done.
@@ -883,22 +1085,30 @@ impl StudioApp {
             if ui.add_enabled(duration > 0.0, egui::Button::new(label)).clicked() {
                 cmds.push(Command::SetPlaying(!self.session.playing));
             }
+            if ui.add_enabled(duration > 0.0, egui::Button::new("<")).on_hover_text("Previous frame (Left)").clicked() {
+                cmds.push(Command::Step(-1));
+            }
+            if ui.add_enabled(duration > 0.0, egui::Button::new(">")).on_hover_text("Next frame (Right)").clicked() {
+                cmds.push(Command::Step(1));
+            }
             let mut t = self.session.time;
-            let slider = egui::Slider::new(&mut t, 0.0..=duration.max(1e-3)).text("Time (s)").max_decimals(2);
+            ui.spacing_mut().slider_width = (ui.available_width() - 200.0).max(120.0);
+            let slider = egui::Slider::new(&mut t, 0.0..=duration.max(1e-3)).text("s").max_decimals(2);
             if ui.add_enabled(duration > 0.0, slider).changed() {
                 cmds.push(Command::SetTime(t));
             }
-            if let Some(p) = &self.session.preview {
-                ui.separator();
-                let m = &p.metrics;
-                ui.label(format!(
-                    "Foot slide {:.3} (source {:.3}) · arm error {:.1}° · below floor {:.1}%",
-                    m.foot_slide,
-                    m.source_foot_slide,
-                    m.arm_direction_error_deg,
-                    m.below_floor * 100.0
-                ));
+            let mut looping = !self.session.no_loop;
+            if ui.checkbox(&mut looping, "Loop").changed() {
+                cmds.push(Command::SetLoop(looping));
             }
+            let mut speed = if self.session.speed > 0.0 { self.session.speed } else { 1.0 };
+            egui::ComboBox::from_id_salt("speed").selected_text(format!("{speed}x")).width(60.0).show_ui(ui, |ui| {
+                for v in [0.25f32, 0.5, 1.0, 1.5, 2.0] {
+                    if ui.selectable_value(&mut speed, v, format!("{v}x")).clicked() {
+                        cmds.push(Command::SetSpeed(v));
+                    }
+                }
+            });
         });
     }
 
@@ -1495,7 +1705,7 @@ impl eframe::App for StudioApp {
         for f in ctx.input(|i| i.raw.dropped_files.clone()) {
             let p = f.path();
             if !p.as_os_str().is_empty() {
-                cmds.push(Command::Open(p.to_path_buf()));
+                self.start_load(None, p.to_path_buf());
             }
         }
         let typing = ctx.memory(|m| m.focused().is_some());
@@ -1512,13 +1722,31 @@ impl eframe::App for StudioApp {
         if ctx.input(|i| i.key_pressed(egui::Key::Space)) && !typing && self.session.duration() > 0.0 {
             cmds.push(Command::SetPlaying(!self.session.playing));
         }
+        if !typing {
+            let (left, right) =
+                ctx.input(|i| (i.key_pressed(egui::Key::ArrowLeft), i.key_pressed(egui::Key::ArrowRight)));
+            if left {
+                cmds.push(Command::Step(-1));
+            }
+            if right {
+                cmds.push(Command::Step(1));
+            }
+        }
         if self.session.playing {
             let d = self.session.duration();
+            let speed = if self.session.speed > 0.0 { self.session.speed } else { 1.0 };
             if d > 0.0 {
-                self.session.time = (self.session.time + ctx.input(|i| i.stable_dt).min(0.1)) % d;
+                let t = self.session.time + ctx.input(|i| i.stable_dt).min(0.1) * speed;
+                if self.session.no_loop && t >= d {
+                    self.session.time = d;
+                    self.session.playing = false;
+                } else {
+                    self.session.time = t % d;
+                }
             }
             ctx.request_repaint();
         }
+        self.poll_loads(&mut cmds);
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui, &mut cmds));
         egui::Panel::bottom("status_bar").show(ui, |ui| match &self.session.status {
             Some(s) if s.is_error => {
@@ -1546,8 +1774,18 @@ impl eframe::App for StudioApp {
             self.session.apply(c);
         }
         self.export_windows(&ctx);
+        self.help_window(&ctx);
         self.handle_smoke(&ctx);
     }
+}
+
+/// The studio's settings folder: `$XDG_CONFIG_HOME/retarget-studio`, else
+/// `~/.config/retarget-studio`.
+fn config_dir() -> Option<PathBuf> {
+    let base = std::env::var_os("XDG_CONFIG_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))?;
+    Some(base.join("retarget-studio"))
 }
 
 /// Opens the studio window; returns the process exit code.
@@ -1569,7 +1807,12 @@ pub fn run(files: &[PathBuf], smoke: Option<&Path>) -> i32 {
         "Retarget Studio",
         options,
         Box::new(move |_cc| {
-            let app = StudioApp::new(&files, smoke_path.as_deref());
+            let mut app = StudioApp::new(&files, smoke_path.as_deref());
+            if smoke_path.is_none()
+                && let Some(dir) = config_dir()
+            {
+                app.set_config_dir(dir);
+            }
             if let Some(s) = &app.smoke {
                 let ok = s.ok.clone();
                 let ok2 = ok2.clone();

@@ -68,7 +68,8 @@ fn source_and_target_retarget_and_play() {
     let preview = s.preview.as_ref().expect("both map, so the retarget is baked");
     assert_eq!(preview.poses.len(), 21);
     assert!(preview.metrics.arm_direction_error_deg < 0.5, "{}", preview.metrics.arm_direction_error_deg);
-    h.get_by_label_contains("Foot slide 0.");
+    h.get_by_label("Foot slide");
+    h.get_by_label_contains("(off 0.");
     // Turning foot plants off retargets again, live, without them.
     h.get_by_label("Foot plants").click();
     h.run_steps(2);
@@ -271,4 +272,72 @@ fn export_all_clips_in_the_background_with_a_summary() {
     h.get_by_label("Close").click();
     h.run_steps(2);
     assert!(h.state().export_summary.is_none());
+}
+
+fn wait_loaded(h: &mut Harness<'static, StudioApp>) {
+    for _ in 0..500 {
+        h.run_steps(1);
+        if !h.state().loading() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(!h.state().loading(), "the file finished loading");
+    h.run_steps(2);
+}
+
+#[test]
+fn files_load_in_the_background_into_the_right_slot_and_are_remembered() {
+    let (d, source, _, bad) = files();
+    let (_keep, _, demo) = demo_files();
+    let mut h = harness(&[]);
+    h.run_steps(2);
+    let config = d.path().join("config");
+    h.state_mut().set_config_dir(config.clone());
+    // A motion file without a mesh goes to the source, a character with a mesh to the target.
+    h.state_mut().start_load(None, source.clone());
+    wait_loaded(&mut h);
+    assert_eq!(h.state().session.source.as_ref().map(|d| d.path.clone()), Some(source.clone()));
+    h.state_mut().start_load(None, demo.clone());
+    wait_loaded(&mut h);
+    assert_eq!(h.state().session.target.as_ref().map(|d| d.path.clone()), Some(demo.clone()));
+    assert!(h.state().session.preview.is_some());
+    // Both are in the recent list, saved in the settings folder.
+    assert_eq!(h.state().recent.len(), 2);
+    let saved = std::fs::read_to_string(config.join("studio.json")).expect("settings written");
+    assert!(saved.contains("demo.glb") && saved.contains("canonical_wave.bvh"), "{saved}");
+    h.get_by_label("Recent");
+    // A broken file: an error naming it, and nothing lost.
+    h.state_mut().start_load(Some(Slot::Target), bad);
+    wait_loaded(&mut h);
+    let status = h.state().session.status.clone().expect("status");
+    assert!(status.is_error && status.text.contains("broken.glb"), "{}", status.text);
+    assert_eq!(h.state().session.target.as_ref().map(|d| d.path.clone()), Some(demo));
+}
+
+#[test]
+fn timeline_steps_loops_and_changes_speed() {
+    let mut h = harness(&[]);
+    h.run_steps(2);
+    let period = h.state().session.current_clip().map(|c| c.frame_period()).expect("clip");
+    h.state_mut().session.apply(Command::SetTime(0.0));
+    h.state_mut().session.apply(Command::Step(3));
+    assert!((h.state().session.time - 3.0 * period).abs() < 1e-5);
+    assert!(!h.state().session.playing, "stepping pauses");
+    h.state_mut().session.apply(Command::Step(-10));
+    assert_eq!(h.state().session.time, 0.0);
+    h.state_mut().session.apply(Command::SetSpeed(9.0));
+    assert_eq!(h.state().session.speed, 4.0);
+    // Without looping, playback stops at the end.
+    h.state_mut().session.apply(Command::SetLoop(false));
+    let end = h.state().session.duration();
+    h.state_mut().session.apply(Command::SetTime(end - 0.01));
+    h.state_mut().session.apply(Command::SetPlaying(true));
+    h.run_steps(5);
+    assert!(!h.state().session.playing);
+    assert!((h.state().session.time - end).abs() < 1e-3, "{} vs {end}", h.state().session.time);
+    h.get_by_label("?").click();
+    h.run_steps(2);
+    h.get_by_label("Keyboard and mouse");
+    h.get_by_label("previous / next frame");
 }
