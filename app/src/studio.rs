@@ -238,7 +238,7 @@ impl Session {
                 let clips: Vec<retarget_core::Clip> = set.clips.iter().map(|c| c.clip().clone()).collect();
                 let n = clips.len();
                 let imported = Imported::from_motion(retarget_core::canonical::skeleton(), clips);
-                self.set_doc(Slot::Source, PathBuf::from("Built-in: default behavior set"), imported);
+                let _ = self.set_doc(Slot::Source, PathBuf::from("Built-in: default behavior set"), imported);
                 self.status = Some(Status {
                     text: format!("Built-in default behavior set: {n} clips on the canonical character"),
                     is_error: false,
@@ -248,7 +248,7 @@ impl Session {
         }
         match retarget_core::demo::character() {
             Ok(imported) => {
-                self.set_doc(Slot::Target, PathBuf::from("Built-in: demo character"), imported);
+                let _ = self.set_doc(Slot::Target, PathBuf::from("Built-in: demo character"), imported);
                 if let Some(d) = &self.target {
                     let amb: Vec<&str> = d.report.ambiguous().iter().map(|&b| HUMANOID[b].name).collect();
                     self.status = Some(Status {
@@ -266,7 +266,8 @@ impl Session {
         self.active = Some(Slot::Target);
     }
 
-    fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Imported) {
+    /// Puts a document in a slot; returns a note about its sidecar (restored, or left alone).
+    fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Imported) -> Option<Status> {
         let report = mapping::auto_map_imported(&imported);
         let mut map = JointMap::from_report(&report);
         // Restore the artist's edits from the sidecar, if it was made for this skeleton.
@@ -307,9 +308,7 @@ impl Session {
         self.pick_mode = false;
         let id = NEXT_DOC_ID.fetch_add(1, Ordering::Relaxed);
         let doc = Document { path, imported, report, map, sidecar, id };
-        if let Some((text, is_error)) = note {
-            self.status = Some(Status { text, is_error });
-        }
+        let note = note.map(|(text, is_error)| Status { text, is_error });
         match slot {
             Slot::Source => {
                 self.source = Some(doc);
@@ -322,6 +321,7 @@ impl Session {
         self.time = 0.0;
         self.playing = self.source.as_ref().is_some_and(|d| !d.imported.clips.is_empty());
         self.rebuild_preview();
+        note
     }
 
     /// Applies a command. A file that fails to load leaves the session untouched.
@@ -335,12 +335,27 @@ impl Session {
                 Ok(imported) => {
                     let (joints, clips) = (imported.skeleton.len(), imported.clips.len());
                     let shown = path.display().to_string();
-                    self.set_doc(slot, path, imported);
+                    self.status = None;
+                    self.status = None;
+                    let restored = self.set_doc(slot, path, imported);
+                    // A retarget problem found while opening (set by the preview) is kept too.
+                    let restored = match (restored, self.status.take()) {
+                        (Some(a), Some(b)) => {
+                            Some(Status { text: format!("{}; {}", a.text, b.text), is_error: a.is_error || b.is_error })
+                        }
+                        (a, b) => a.or(b),
+                    };
+                    // A retarget problem found while opening (set by the preview) is kept too.
+                    let restored = match (restored, self.status.take()) {
+                        (Some(a), Some(b)) => {
+                            Some(Status { text: format!("{}; {}", a.text, b.text), is_error: a.is_error || b.is_error })
+                        }
+                        (a, b) => a.or(b),
+                    };
                     let human = match self.doc(slot) {
                         Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
                         _ => "not a humanoid".to_string(),
                     };
-                    let restored = self.status.take();
                     let mut text = format!(
                         "Opened {shown} as {} — {joints} joints, {clips} clips, {human}",
                         slot.label().to_lowercase()
@@ -447,8 +462,15 @@ impl Session {
                 let shown = path.display().to_string();
                 let (joints, clips) = (imported.0.skeleton.len(), imported.0.clips.len());
                 let imported = Arc::try_unwrap(imported.0).unwrap_or_else(|a| (*a).clone());
-                self.set_doc(slot, path, imported);
-                let restored = self.status.take();
+                self.status = None;
+                let restored = self.set_doc(slot, path, imported);
+                // A retarget problem found while opening (set by the preview) is kept too.
+                let restored = match (restored, self.status.take()) {
+                    (Some(a), Some(b)) => {
+                        Some(Status { text: format!("{}; {}", a.text, b.text), is_error: a.is_error || b.is_error })
+                    }
+                    (a, b) => a.or(b),
+                };
                 let human = match self.doc(slot) {
                     Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
                     _ => "not a humanoid".to_string(),
@@ -669,6 +691,9 @@ pub struct StudioApp {
     /// Where the studio keeps its settings (`None` in tests: nothing is written).
     config: Option<PathBuf>,
     show_help: bool,
+    /// The views drawn last frame (slot, camera and rect, joint positions, viewport rect,
+    /// pixels per point), for [`Self::joint_screen_pos`].
+    last_views: Vec<(Slot, View, Vec<Vec3>, egui::Rect, f32)>,
     /// The last export's results, shown until closed.
     pub export_summary: Option<Vec<Result<crate::behaviors::Exported, String>>>,
 }
@@ -714,6 +739,7 @@ impl StudioApp {
             recent: Vec::new(),
             config: None,
             show_help: false,
+            last_views: Vec::new(),
             export_summary: None,
         }
     }
@@ -823,6 +849,14 @@ impl StudioApp {
         let handle =
             std::thread::spawn(move || load::load_path(&p, &LoadOptions::default()).map_err(|e| e.to_string()));
         self.loading.push((slot, path, handle));
+    }
+
+    /// Where a joint was drawn last frame, in egui points (for tests and tools that click it).
+    #[must_use]
+    pub fn joint_screen_pos(&self, slot: Slot, joint: usize) -> Option<egui::Pos2> {
+        let (_, view, p, rect, ppp) = self.last_views.iter().find(|v| v.0 == slot)?;
+        let q = view.project(*p.get(joint)?)?;
+        Some(Pos2::new(rect.left() + q.x / ppp, rect.top() + q.y / ppp))
     }
 
     /// True while a file is being read.
@@ -1307,6 +1341,7 @@ impl StudioApp {
         }
         let ppp = ui.ctx().pixels_per_point();
         let scenes = self.scenes(rect, ppp);
+        self.last_views = scenes.iter().map(|(slot, _, view, p, _)| (*slot, *view, p.clone(), rect, ppp)).collect();
         // Click: pick the joint under the cursor in the view it lands in.
         if response.clicked()
             && let Some(pos) = response.interact_pointer_pos()
@@ -1760,15 +1795,15 @@ impl eframe::App for StudioApp {
             }
         });
         egui::Panel::bottom("timeline").show(ui, |ui| self.timeline(ui, &mut cmds));
+        egui::Panel::left("side_panel")
+            .default_size(340.0)
+            .resizable(true)
+            .show(ui, |ui| self.side_panel(ui, &mut cmds));
         egui::Panel::bottom("insight")
             .resizable(true)
             .default_size(190.0)
             .min_size(120.0)
             .show(ui, |ui| self.insight(ui, &mut cmds));
-        egui::Panel::left("side_panel")
-            .default_size(340.0)
-            .resizable(true)
-            .show(ui, |ui| self.side_panel(ui, &mut cmds));
         egui::CentralPanel::default().show(ui, |ui| self.viewport(ui, frame, &mut cmds));
         for c in cmds {
             self.session.apply(c);

@@ -341,3 +341,70 @@ fn timeline_steps_loops_and_changes_speed() {
     h.get_by_label("Keyboard and mouse");
     h.get_by_label("previous / next frame");
 }
+
+/// The corpus folder, or `None` (and a note) when `RETARGET_CORPUS` is unset.
+fn corpus() -> Option<PathBuf> {
+    let Some(v) = std::env::var_os("RETARGET_CORPUS") else {
+        eprintln!("skipped: RETARGET_CORPUS is not set");
+        return None;
+    };
+    let p = PathBuf::from(v);
+    let p = if p.is_absolute() { p } else { PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(p) };
+    Some(p)
+}
+
+#[test]
+fn artist_fixes_a_mixamo_joint_by_list_and_by_picking_in_the_view() {
+    let Some(c) = corpus() else { return };
+    // Copies, so the sidecar is written next to them and never into the corpus.
+    let d = tempfile::tempdir().expect("tempdir");
+    let (bvh, glb) = (d.path().join("walk.bvh"), d.path().join("Xbot.glb"));
+    std::fs::copy(c.join("bvh/cmu_cgspeed_12_03_walk.bvh"), &bvh).expect("copy");
+    std::fs::copy(c.join("models/mixamo-xbot__Xbot.glb"), &glb).expect("copy");
+    let mut h = harness(&[]);
+    h.run_steps(2);
+    h.state_mut().session.apply(Command::OpenInto(Slot::Source, bvh));
+    h.state_mut().session.apply(Command::OpenInto(Slot::Target, glb.clone()));
+    h.state_mut().session.apply(Command::SetPlaying(false));
+    h.run_steps(3);
+    assert!(h.state().session.preview.is_some(), "the walk plays on Xbot");
+    let skel = h.state().session.target.as_ref().map(|d| d.imported.skeleton.clone()).expect("target");
+    let name_of = |h: &Harness<'static, StudioApp>, b: &str| joint_of(h, Slot::Target, b);
+    assert_eq!(name_of(&h, "head").as_deref(), Some("mixamorig:Head"));
+    // By the list: click the bone, open its joint list, type to search, choose.
+    h.get_by_label("head").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session.selected_bone, Some((Slot::Target, bone("head"))), "the bone editor is open");
+    h.get_by_value("mixamorig:Head").click();
+    h.run_steps(2);
+    h.get_by_role(egui::accesskit::Role::TextInput).type_text("headtop");
+    h.run_steps(2);
+    h.get_by_label("mixamorig:HeadTop_End").click();
+    h.run_steps(2);
+    assert_eq!(name_of(&h, "head").as_deref(), Some("mixamorig:HeadTop_End"));
+    let sidecar = retarget_app::studio::sidecar_path(&glb);
+    let saved = std::fs::read_to_string(&sidecar).expect("saved");
+    assert!(saved.contains("\"head\": \"mixamorig:HeadTop_End\""), "{saved}");
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(name_of(&h, "head").as_deref(), Some("mixamorig:Head"));
+    assert!(std::fs::read_to_string(&sidecar).expect("saved").contains("\"head\": \"mixamorig:Head\""));
+    h.get_by_label("Redo").click();
+    h.run_steps(2);
+    assert_eq!(name_of(&h, "head").as_deref(), Some("mixamorig:HeadTop_End"));
+    // By picking: Pick in view, then click the real head joint where it is drawn.
+    h.get_by_label("Pick in view").click();
+    h.run_steps(2);
+    assert!(h.state().session.pick_mode);
+    let head = skel.find("mixamorig:Head").expect("joint");
+    let pos = h.state().joint_screen_pos(Slot::Target, head).expect("drawn");
+    h.hover_at(pos);
+    h.run_steps(1);
+    h.drag_at(pos);
+    h.run_steps(1);
+    h.drop_at(pos);
+    h.run_steps(3);
+    assert_eq!(name_of(&h, "head").as_deref(), Some("mixamorig:Head"), "picked in the view");
+    assert_eq!(h.state().session.selected, Some((Slot::Target, head)), "the picked joint is the selected row");
+    assert!(std::fs::read_to_string(&sidecar).expect("saved").contains("\"head\": \"mixamorig:Head\""));
+}
