@@ -177,20 +177,20 @@ pub fn accepted(l: &Value, bone: &str, predicted: Option<&str>) -> bool {
     expected.map(str::to_string) == pred || alts.contains(&pred)
 }
 
-/// The humanoid corpus files the mapping acceptance covers (BVH and glTF/VRM, not FBX).
+/// The humanoid corpus files the mapping acceptance covers (BVH, glTF/GLB/VRM/VRMA and FBX).
 #[must_use]
 pub fn humanoid_files(c: &Path) -> Vec<PathBuf> {
     let mut v = files_with(&c.join("bvh"), &["bvh"]);
-    v.extend(files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma"]));
+    v.extend(files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma", "fbx"]));
     v.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool) == Some(true));
     v
 }
 
-/// The non-humanoid corpus files (BVH and glTF).
+/// The non-humanoid corpus files (BVH, glTF and FBX).
 #[must_use]
 pub fn non_humanoid_files(c: &Path) -> Vec<PathBuf> {
     let mut v = files_with(&c.join("bvh"), &["bvh"]);
-    v.extend(files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma"]));
+    v.extend(files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma", "fbx"]));
     v.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool) == Some(false));
     v
 }

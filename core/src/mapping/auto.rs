@@ -316,21 +316,32 @@ impl<'a> Mapper<'a> {
     /// reach, joint counts and bone-length profiles along the main paths).
     fn symmetry(&self, a: usize, b: usize, parent: usize) -> f32 {
         let from = self.p[parent];
-        let (ra, rb) = (self.reach(a, from), self.reach(b, from));
+        let (pa, pb) = (self.main_path(a), self.main_path(b));
+        let diff = pa.len().abs_diff(pb.len());
+        // A chain that stops at a leaf where its mirror carries on (a hand modelled without
+        // fingers on one side) may still be the mirror of the other's first part: then the
+        // reaches compare over that part.
+        let (shorter, longer) = if pa.len() <= pb.len() { (&pa, &pb) } else { (&pb, &pa) };
+        let truncated = diff > 2 && shorter.last().is_some_and(|&e| self.children[e].is_empty()) && shorter.len() >= 3;
+        if diff > 2 && !truncated {
+            return 0.0;
+        }
+        let (ra, rb) = if truncated {
+            let end = |p: &[usize]| p.get(shorter.len() - 1).map_or(0.0, |&e| self.p[e].distance(from));
+            (end(shorter), end(longer))
+        } else {
+            (self.reach(a, from), self.reach(b, from))
+        };
         let r = ra.max(rb);
         if r <= 0.0 || ra.min(rb) / r < 0.75 {
             return 0.0;
         }
-        let (pa, pb) = (self.main_path(a), self.main_path(b));
-        let diff = pa.len().abs_diff(pb.len());
-        if diff > 2 {
-            return 0.0;
-        }
+        let diff_penalty = if diff > 2 { 0.7 * (1.0 - 0.15 * 2.0) } else { 1.0 - 0.15 * diff as f32 };
         let (la, lb) = (self.profile(&pa, from), self.profile(&pb, from));
         let k = la.len().min(lb.len());
         let err: f32 = (0..k).map(|i| (la[i] - lb[i]).abs()).sum::<f32>() / (k.max(1) as f32 * r);
         let sizes = self.size(a).min(self.size(b)) as f32 / self.size(a).max(self.size(b)) as f32;
-        let mut q = (1.0 - err * 4.0).max(0.0) * (0.7 + 0.3 * sizes) * (1.0 - 0.15 * diff as f32);
+        let mut q = (1.0 - err * 4.0).max(0.0) * (0.7 + 0.3 * sizes) * diff_penalty;
         // Names: the same named side on both is a contradiction; opposite sides support.
         match (self.names[a].side, self.names[b].side) {
             (Some(x), Some(y)) if x == y => q *= 0.5,
@@ -404,6 +415,22 @@ impl<'a> Mapper<'a> {
             self.not_humanoid(format!("no spine above the legs at {:?}", self.s.name(hips)));
             return;
         };
+        // 3ds Max Biped hangs the thighs from the first spine joint, under a pelvis joint at
+        // nearly the same place: when the legs' parent is named spine and its only parent is a
+        // joint named pelvis or hips right beside it, that one is the hips.
+        let mut hips_note = "";
+        let mut hips_runner = None;
+        if let Some(q) = self.s.parent(hips)
+            && self.children[q].iter().filter(|&&c| !self.helper(c)).count() == 1
+            && self.names[q].says(Part::Hips)
+            && !self.names[hips].says(Part::Hips)
+            && self.names[hips].says(Part::Spine)
+            && self.p[q].distance(self.p[hips]) < 0.1 * self.h
+        {
+            hips_runner = Some(hips);
+            hips = q;
+            hips_note = "; the pelvis above the spine joint the legs hang from (Biped)";
+        }
         let Some((chest, arm_a, arm_b, arm_q)) = self.find_arms(upper) else {
             self.not_humanoid("no pair of arms branches from the spine");
             return;
@@ -439,8 +466,8 @@ impl<'a> Mapper<'a> {
             "hips",
             Some(hips),
             0.55 + 0.4 * leg_q + if hips_name.is_empty() { 0.0 } else { 0.05 },
-            self.s.parent(hips).or(Some(upper)),
-            format!("parent of the two mirror-symmetric leg chains (symmetry {leg_q:.2}){hips_name}"),
+            hips_runner.or(self.s.parent(hips)).or(Some(upper)),
+            format!("parent of the two mirror-symmetric leg chains (symmetry {leg_q:.2}){hips_name}{hips_note}"),
         );
 
         // Neck, head, spine chain.
@@ -567,7 +594,12 @@ impl<'a> Mapper<'a> {
             .copied()
             .filter(|&c| c != arm_a && c != arm_b)
             .max_by(|&x, &y| self.highest(x).total_cmp(&self.highest(y)))?;
-        if self.highest(top) <= up_of(self.p[chest], self.up) - self.floor {
+        // Above the chest; or, for a hunched character whose head hangs forward at shoulder
+        // height, a chain named neck or head that does not drop below the chest by much.
+        let named = |j: usize| self.names[j].says(Part::Neck) || self.names[j].says(Part::Head);
+        let chest_h = up_of(self.p[chest], self.up) - self.floor;
+        let named_chain = named(top) || self.children[top].iter().any(|&c| named(c));
+        if self.highest(top) <= chest_h && !(named_chain && self.highest(top) > chest_h - 0.15 * self.h) {
             return None;
         }
         // Follow the single child upward; stop where the chain branches (the head, where eyes,
