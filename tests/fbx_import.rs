@@ -88,3 +88,52 @@ fn fbx_skinned_meshes_bind_to_the_skeleton() {
     }
     assert!(with_mesh >= 3, "only {with_mesh} skinned FBX meshes");
 }
+
+/// A Mixamo FBX clip onto glTF characters, and a glTF clip onto FBX characters, with the
+/// quality bars of the retargeting issue: arm directions within 3°, feet below the floor on
+/// under 1 % of frames, jerk at most 1.15x the source's, foot slide at most 1.2x, bones kept.
+#[test]
+fn fbx_clips_retarget_onto_gltf_and_back() {
+    use retarget_core::{
+        mapping::{self, JointMap},
+        metrics,
+        retarget::{self, RetargetOptions, Retargeter},
+    };
+    let Some(c) = corpus("fbx_clips_retarget_onto_gltf_and_back") else { return };
+    let m = |f: &str| c.join("models").join(f);
+    let pairs = [
+        (m("mixamo-fbx-anim__BreathingIdle.fbx"), None, m("mixamo-xbot__Xbot.glb")),
+        (m("mixamo-fbx-anim__BreathingIdle.fbx"), None, m("threejs-soldier__Soldier.glb")),
+        (m("threejs-soldier__Soldier.glb"), Some("Walk"), m("ue4-mannequin__SK_Mannequin.FBX")),
+        (m("threejs-soldier__Soldier.glb"), Some("Walk"), m("rocketbox-biped__UbiqRobotRocketbox.fbx")),
+    ];
+    for (src_file, clip_name, tgt_file) in pairs {
+        let (src, tgt) = (load(&src_file), load(&tgt_file));
+        let clip = match clip_name {
+            Some(n) => src.clips.iter().find(|c| c.name() == n).expect("clip"),
+            None => src.clips.first().expect("clip"),
+        };
+        let sm = JointMap::from_report(&mapping::auto_map_imported(&src));
+        let tm = JointMap::from_report(&mapping::auto_map_imported(&tgt));
+        let rt = Retargeter::new(
+            (&src.skeleton, &src.frame, &sm),
+            (&tgt.skeleton, &tgt.frame, &tm),
+            RetargetOptions::default(),
+        )
+        .expect("both map");
+        let poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
+        let q = metrics::evaluate(&rt, &src.skeleton, clip, &sm, &tgt.skeleton, &poses, &tm);
+        let name = format!("{} -> {}", src_file.display(), tgt_file.display());
+        println!("{name}: {q:?}");
+        assert!(q.arm_direction_error_deg <= 3.0, "{name}: arm error {}", q.arm_direction_error_deg);
+        assert!(q.below_floor < 0.01, "{name}: below floor {}", q.below_floor);
+        assert!(q.jerk_ratio <= 1.15, "{name}: jerk ratio {}", q.jerk_ratio);
+        assert!(
+            q.foot_slide <= 1.2 * q.source_foot_slide + 1e-3,
+            "{name}: slide {} vs {}",
+            q.foot_slide,
+            q.source_foot_slide
+        );
+        assert!(q.bone_length_change < 1e-4, "{name}: bones change {}", q.bone_length_change);
+    }
+}
