@@ -1,6 +1,6 @@
 // Linear-blend skinned triangle meshes: up to four joints per vertex, the skinning matrices
 // (world from bind pose, per joint) in a storage buffer, a base colour and simple lighting
-// (a light from above the camera plus ambient, both sides lit).
+// (a light from above the camera plus ambient, both sides lit), times the base-colour texture.
 // Keep in sync with `MeshVertexGpu` and `MeshUniformGpu` in renderer/src/mesh.rs.
 
 struct Globals {
@@ -20,16 +20,21 @@ struct Vertex {
     @location(1) normal: vec3<f32>,
     @location(2) joints: vec4<u32>,
     @location(3) weights: vec4<f32>,
+    @location(4) uv: vec2<f32>,
 };
 
 struct VertexOut {
     @builtin(position) position: vec4<f32>,
     @location(0) normal: vec3<f32>,
+    @location(1) uv: vec2<f32>,
 };
 
 @group(0) @binding(0) var<uniform> globals: Globals;
 @group(1) @binding(0) var<storage, read> skin: array<mat4x4<f32>>;
 @group(1) @binding(1) var<uniform> mesh: MeshUniform;
+// Base-colour texture (display values; a 1x1 white texture when the material has none).
+@group(1) @binding(2) var base_color: texture_2d<f32>;
+@group(1) @binding(3) var base_sampler: sampler;
 
 @vertex
 fn vs_main(v: Vertex) -> VertexOut {
@@ -54,6 +59,7 @@ fn vs_main(v: Vertex) -> VertexOut {
     var out: VertexOut;
     out.position = globals.clip_from_world * world;
     out.normal = (m * vec4<f32>(v.normal, 0.0)).xyz;
+    out.uv = v.uv;
     return out;
 }
 
@@ -66,5 +72,6 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     let l = normalize(mesh.light_dir.xyz);
     let diffuse = abs(dot(n, l));
     let shade = 0.38 + 0.62 * diffuse;
-    return vec4<f32>(mesh.color.rgb * shade, mesh.color.a);
+    let tex = textureSample(base_color, base_sampler, in.uv);
+    return vec4<f32>(mesh.color.rgb * tex.rgb * shade, mesh.color.a);
 }

@@ -51,6 +51,16 @@ pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<gl
     use retarget_core::io::MeshKind;
     let n = im.skeleton.len();
     let mut out = Vec::new();
+    // Decode each texture once (a character often shares one atlas between meshes).
+    let textures: Vec<Option<(u32, u32, Vec<u8>)>> = im
+        .textures
+        .iter()
+        .map(|t| {
+            let img = image::load_from_memory(&t.bytes).ok()?.to_rgba8();
+            let (w, h) = img.dimensions();
+            (w <= 8192 && h <= 8192).then(|| (w, h, img.into_raw()))
+        })
+        .collect();
     for mesh in &im.meshes {
         let mut ibm = vec![glam::Mat4::IDENTITY; n];
         // A rigid mesh is a mesh skinned to one joint with its placement as the bind matrix.
@@ -87,13 +97,20 @@ pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<gl
                     normal: prim.normals.as_ref().and_then(|n| n.get(v).copied()).unwrap_or([0.0, 1.0, 0.0]),
                     joints: influences[v].0,
                     weights: influences[v].1,
+                    uv: prim.uvs.as_ref().and_then(|u| u.get(v).copied()).unwrap_or([0.0, 0.0]),
                 })
                 .collect();
+            // The base-colour texture, decoded (PNG or JPEG); one that does not decode is left out.
+            let texture =
+                prim.uvs.as_ref().and(prim.base_color_texture).and_then(|t| textures.get(t).cloned().flatten());
             // Base colour factors are linear; the target stores display values.
             let c = prim.base_color;
             let srgb = |x: f32| if x <= 0.003_130_8 { x * 12.92 } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
             let color = [srgb(c[0]), srgb(c[1]), srgb(c[2]), 1.0];
-            out.push((retarget_renderer::MeshData { vertices, indices: prim.indices.clone(), color }, ibm.clone()));
+            out.push((
+                retarget_renderer::MeshData { vertices, indices: prim.indices.clone(), color, texture },
+                ibm.clone(),
+            ));
         }
     }
     out

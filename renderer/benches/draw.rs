@@ -23,6 +23,7 @@ fn tube(tris: usize) -> MeshData {
                 normal: [c, 0.0, s],
                 joints: [0, 1, 0, 0],
                 weights: [1.0 - w, w, 0.0, 0.0],
+                uv: [k as f32 / around as f32, v],
             });
         }
     }
@@ -35,7 +36,7 @@ fn tube(tris: usize) -> MeshData {
             indices.extend_from_slice(&[a, c, b, b, c, d]);
         }
     }
-    MeshData { vertices, indices, color: [0.7, 0.7, 0.75, 1.0] }
+    MeshData { vertices, indices, color: [0.7, 0.7, 0.75, 1.0], texture: None }
 }
 
 fn bench(c: &mut Criterion) {

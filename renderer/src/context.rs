@@ -179,6 +179,22 @@ impl RenderContext {
                     },
                     count: None,
                 },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 3,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
             ],
         });
         let mesh_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -257,7 +273,7 @@ impl RenderContext {
             wgpu::VertexBufferLayout {
                 array_stride: std::mem::size_of::<MeshVertexGpu>() as u64,
                 step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32x4, 3 => Float32x4],
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32x4, 3 => Float32x4, 4 => Float32x2],
             },
             solid,
             samples,
@@ -284,7 +300,45 @@ impl RenderContext {
             contents: bytemuck::cast_slice(&data.indices),
             usage: wgpu::BufferUsages::INDEX,
         });
-        std::sync::Arc::new(GpuMesh { vertices, indices, index_count: data.indices.len() as u32, color: data.color })
+        // The base-colour texture, or 1x1 white; sizes beyond the device's limit are left out.
+        let max = self.device.limits().max_texture_dimension_2d;
+        let (w, h, pixels) = match &data.texture {
+            Some((w, h, px)) if *w > 0 && *h > 0 && *w <= max && *h <= max && px.len() == (*w * *h * 4) as usize => {
+                (*w, *h, px.as_slice())
+            }
+            _ => (1, 1, &[255u8, 255, 255, 255][..]),
+        };
+        let texture = self.device.create_texture_with_data(
+            &self.queue,
+            &wgpu::TextureDescriptor {
+                label: Some("retarget_base_color"),
+                size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba8Unorm,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
+            },
+            wgpu::util::TextureDataOrder::LayerMajor,
+            pixels,
+        );
+        let sampler = self.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("retarget_base_sampler"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        std::sync::Arc::new(GpuMesh {
+            vertices,
+            indices,
+            index_count: data.indices.len() as u32,
+            color: data.color,
+            texture: texture.create_view(&wgpu::TextureViewDescriptor::default()),
+            sampler,
+        })
     }
 
     /// A context of its own, without a window (tests, the CLI). Backends from `WGPU_BACKEND`,
@@ -413,6 +467,14 @@ impl RenderContext {
                             entries: &[
                                 wgpu::BindGroupEntry { binding: 0, resource: skin.as_entire_binding() },
                                 wgpu::BindGroupEntry { binding: 1, resource: uni.as_entire_binding() },
+                                wgpu::BindGroupEntry {
+                                    binding: 2,
+                                    resource: wgpu::BindingResource::TextureView(&m.mesh.texture),
+                                },
+                                wgpu::BindGroupEntry {
+                                    binding: 3,
+                                    resource: wgpu::BindingResource::Sampler(&m.mesh.sampler),
+                                },
                             ],
                         });
                         (bind, std::sync::Arc::clone(&m.mesh))

@@ -19,6 +19,8 @@ pub struct MeshVertexGpu {
     pub joints: [u32; 4],
     /// Their weights (normalised by the shader).
     pub weights: [f32; 4],
+    /// Texture coordinates of the base-colour texture.
+    pub uv: [f32; 2],
 }
 
 /// Per-draw uniforms. Keep in sync with `struct MeshUniform` in `mesh.wgsl`.
@@ -31,7 +33,7 @@ pub struct MeshUniformGpu {
     pub light_dir: [f32; 4],
 }
 
-const _: () = assert!(std::mem::size_of::<MeshVertexGpu>() == 56);
+const _: () = assert!(std::mem::size_of::<MeshVertexGpu>() == 64);
 const _: () = assert!(std::mem::size_of::<MeshUniformGpu>() == 32);
 
 /// A triangle list to upload.
@@ -43,6 +45,8 @@ pub struct MeshData {
     pub indices: Vec<u32>,
     /// Base colour (display values).
     pub color: [f32; 4],
+    /// Base-colour texture: width, height and RGBA8 pixels (display values), rows top first.
+    pub texture: Option<(u32, u32, Vec<u8>)>,
 }
 
 /// A mesh on the GPU.
@@ -52,6 +56,8 @@ pub struct GpuMesh {
     pub(crate) indices: wgpu::Buffer,
     pub(crate) index_count: u32,
     pub(crate) color: [f32; 4],
+    pub(crate) texture: wgpu::TextureView,
+    pub(crate) sampler: wgpu::Sampler,
 }
 
 /// One mesh drawn in a view with this frame's skinning matrices (column-major 4x4).

@@ -105,11 +105,13 @@ fn square(color: [f32; 4]) -> retarget_renderer::MeshData {
         normal: [0.0, 0.0, 1.0],
         joints: [1, 0, 0, 0],
         weights: [1.0, 0.0, 0.0, 0.0],
+        uv: [0.0, 0.0],
     };
     retarget_renderer::MeshData {
         vertices: vec![v(-0.2, 0.8), v(0.2, 0.8), v(0.2, 1.2), v(-0.2, 1.2)],
         indices: vec![0, 1, 2, 0, 2, 3],
         color,
+        texture: None,
     }
 }
 
@@ -204,4 +206,28 @@ fn contact_shadow_darkens_the_ground_under_a_foot_and_fades_out() {
     assert!(f32::from(centre) < 0.8 * 255.0 * 0.5, "darkest at the centre: {centre}");
     assert!(half > centre && half < outside, "fading: {centre} < {half} < {outside}");
     assert_eq!(outside, to_u8(bg)[0], "nothing beyond the radius");
+}
+
+#[test]
+fn base_colour_texture_is_sampled_by_uv() {
+    let Some(ctx) = context() else { return };
+    let mut data = square([1.0, 1.0, 1.0, 1.0]);
+    // Left half of the texture red, right half blue; u runs left to right across the square.
+    for (v, u) in data.vertices.iter_mut().zip([[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]]) {
+        v.uv = u;
+    }
+    data.texture = Some((2, 1, vec![255, 0, 0, 255, 0, 0, 255, 255]));
+    let mesh = ctx.upload_mesh(&data);
+    let mut scene = Scene::default();
+    scene.add_mesh(&mesh, vec![glam::Mat4::IDENTITY.to_cols_array(); 2]);
+    let camera = OrbitCamera { target: Vec3::new(0.0, 1.0, 0.0), distance: 1.5, ..Default::default() };
+    let view = View { camera, rect: [0, 0, 200, 200] };
+    let img = ctx.render_to_image(&[(&scene, view)], 200, 200, BACKGROUND).expect("render");
+    let at = |x: f32| {
+        let q = view.project(Vec3::new(x, 1.0, 0.0)).expect("visible");
+        img.pixel(q.x as u32, q.y as u32).expect("inside")
+    };
+    let (left, right) = (at(-0.15), at(0.15));
+    assert!(left[0] > 150 && left[2] < 60, "left quarter samples red: {left:?}");
+    assert!(right[2] > 150 && right[0] < 60, "right quarter samples blue: {right:?}");
 }
