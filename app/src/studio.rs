@@ -675,6 +675,8 @@ pub struct StudioApp {
     smoke: Option<Smoke>,
     camera: OrbitCamera,
     zoom: f32,
+    /// World offset of both views' cameras from the framed characters (right-drag pans).
+    pan: Vec3,
     gpu: Option<GpuView>,
     map_view: MapView,
     /// Draw skinned meshes (with the skeleton over them).
@@ -729,6 +731,7 @@ impl StudioApp {
             }),
             camera: OrbitCamera { yaw: 0.5, pitch: 0.25, ..Default::default() },
             zoom: 1.35,
+            pan: Vec3::ZERO,
             gpu: None,
             map_view: MapView::default(),
             show_mesh: true,
@@ -950,7 +953,9 @@ impl StudioApp {
                     ("Ctrl+Z", "undo a joint-map edit"),
                     ("Ctrl+Shift+Z, Ctrl+Y", "redo"),
                     ("Drag in the view", "orbit"),
+                    ("Right-drag, Shift+drag", "pan"),
                     ("Scroll in the view", "zoom"),
+                    ("F (over the view)", "frame the characters again"),
                     ("Click a joint", "select it (and its row in the joint map)"),
                     ("Click a bone name", "edit its joint; Pick in view, then click a joint"),
                     ("Drop files on the window", "open them (motion as source, characters as target)"),
@@ -1308,6 +1313,7 @@ impl StudioApp {
             let mut camera = self.camera;
             camera.frame_all(&p);
             camera.distance *= self.zoom;
+            camera.target += self.pan;
             let x0 = (w as f32 * i as f32 / n) as u32;
             let x1 = (w as f32 * (i + 1) as f32 / n) as u32;
             let view = View { camera, rect: [x0, 0, x1 - x0, h.max(1)] };
@@ -1318,6 +1324,7 @@ impl StudioApp {
 
     fn viewport(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame, cmds: &mut Vec<Command>) {
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
+        let ppp_now = ui.ctx().pixels_per_point();
         let painter = ui.painter_at(rect);
         painter.rect_filled(rect, 0.0, color32(BACKGROUND));
         if self.session.source.is_none() && self.session.target.is_none() {
@@ -1330,10 +1337,25 @@ impl StudioApp {
             );
             return;
         }
-        // Camera input: drag orbits, scroll zooms (both views together).
+        // Camera input: drag orbits, right- or shift-drag pans, scroll zooms (both views
+        // together), F frames the characters again.
         if response.dragged() {
             let d = response.drag_delta();
-            self.camera.orbit(glam::Vec2::new(d.x, d.y), 0.01);
+            let shift = ui.input(|i| i.modifiers.shift);
+            if response.dragged_by(egui::PointerButton::Secondary)
+                || response.dragged_by(egui::PointerButton::Middle)
+                || shift
+            {
+                if let Some((_, view, ..)) = self.last_views.first() {
+                    self.pan += view.camera.pan_offset(glam::Vec2::new(d.x, d.y) * ppp_now, view.rect[3] as f32);
+                }
+            } else {
+                self.camera.orbit(glam::Vec2::new(d.x, d.y), 0.01);
+            }
+        }
+        if response.hovered() && ui.input(|i| i.key_pressed(egui::Key::F)) && ui.memory(|m| m.focused().is_none()) {
+            self.pan = Vec3::ZERO;
+            self.zoom = 1.35;
         }
         let scroll = ui.input(|i| i.smooth_scroll_delta.y);
         if response.hovered() && scroll != 0.0 {

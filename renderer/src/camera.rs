@@ -74,6 +74,25 @@ impl OrbitCamera {
         self.pitch = (self.pitch + drag_px.y * sensitivity).clamp(-MAX_PITCH, MAX_PITCH);
     }
 
+    /// The world offset that moves the view by a pointer drag of `drag_px` pixels in a viewport
+    /// `viewport_height_px` tall (the point under the cursor follows it, at the target's depth).
+    #[must_use]
+    pub fn pan_offset(&self, drag_px: Vec2, viewport_height_px: f32) -> Vec3 {
+        let forward = (self.target - self.eye()).normalize_or_zero();
+        let right = forward.cross(Vec3::Y).normalize_or_zero();
+        let up = right.cross(forward);
+        let per_px = 2.0 * self.distance * (self.fov_y * 0.5).tan() / viewport_height_px.max(1.0);
+        (-right * drag_px.x + up * drag_px.y) * per_px
+    }
+
+    /// Pans: moves the target (and the eye with it) by a pointer drag in pixels.
+    pub fn pan(&mut self, drag_px: Vec2, viewport_height_px: f32) {
+        let d = self.pan_offset(drag_px, viewport_height_px);
+        if d.is_finite() {
+            self.target += d;
+        }
+    }
+
     /// Zooms by a factor (> 1 moves away).
     pub fn zoom(&mut self, factor: f32) {
         if factor.is_finite() && factor > 0.0 {
@@ -101,6 +120,22 @@ impl OrbitCamera {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn pan_moves_the_point_under_the_cursor_with_it() {
+        let mut cam = OrbitCamera { yaw: 0.3, pitch: 0.2, ..Default::default() };
+        let vp = Vec2::new(800.0, 600.0);
+        let before = cam.project(cam.target, vp).expect("visible").0;
+        let dist = cam.distance;
+        let target = cam.target;
+        cam.pan(Vec2::new(40.0, -25.0), vp.y);
+        // The old target now appears 40 px right and 25 px up of the centre... of where it was:
+        // dragging moves the scene with the pointer.
+        let after = cam.project(target, vp).expect("visible").0;
+        assert!((after - before - Vec2::new(40.0, -25.0)).length() < 0.5, "{before} -> {after}");
+        assert!((cam.distance - dist).abs() < 1e-6, "panning keeps the distance");
+    }
+
     use super::*;
 
     #[test]
