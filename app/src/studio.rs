@@ -1614,7 +1614,11 @@ fn map_table_ui(
                 egui::ComboBox::from_id_salt(("assign", slot.label())).selected_text(current).height(360.0).show_ui(
                     ui,
                     |ui| {
-                        ui.add(egui::TextEdit::singleline(&mut view.search).hint_text("search joints"));
+                        // Typing goes straight into the search as soon as the list opens.
+                        let search = ui.add(egui::TextEdit::singleline(&mut view.search).hint_text("search joints"));
+                        if !search.has_focus() {
+                            search.request_focus();
+                        }
                         let needle = view.search.to_lowercase();
                         for j in 0..s.len() {
                             if !needle.is_empty() && !s.name(j).to_lowercase().contains(&needle) {
