@@ -681,6 +681,8 @@ pub struct StudioApp {
     map_view: MapView,
     /// Draw skinned meshes (with the skeleton over them).
     pub show_mesh: bool,
+    /// Frames the viewport was drawn by the wgpu renderer (not the painter fallback).
+    pub gpu_frames: u64,
     /// Draw the target's foot paths without foot-plant enforcement too.
     pub show_raw_paths: bool,
     /// Show the foot plot under the viewport.
@@ -735,6 +737,7 @@ impl StudioApp {
             gpu: None,
             map_view: MapView::default(),
             show_mesh: true,
+            gpu_frames: 0,
             show_raw_paths: true,
             show_plot: true,
             export: None,
@@ -1383,6 +1386,7 @@ impl StudioApp {
             }
         }
         let drawn = self.draw_gpu(frame, &scenes, rect, ppp, &painter);
+        self.gpu_frames += u64::from(drawn);
         if !drawn {
             draw_with_painter(&painter, rect, ppp, &scenes);
         }

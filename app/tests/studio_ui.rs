@@ -1,5 +1,6 @@
-//! Studio flows driven through egui_kittest (no GPU needed: they query the accessibility tree
-//! and click widgets by label; the viewport falls back to egui's painter).
+//! Studio flows driven through egui_kittest with the real app on wgpu (lavapipe in CI): they
+//! query the accessibility tree, click widgets by label and joints where they are drawn. Without
+//! an adapter (outside CI) the viewport falls back to egui's painter.
 
 use std::path::PathBuf;
 
@@ -39,7 +40,7 @@ fn files() -> (tempfile::TempDir, PathBuf, PathBuf, PathBuf) {
 
 fn harness(files: &[PathBuf]) -> Harness<'static, StudioApp> {
     let files = files.to_vec();
-    Harness::builder().with_size(egui::vec2(1280.0, 720.0)).build_eframe(move |_cc| StudioApp::new(&files, None))
+    Harness::builder().with_size(egui::vec2(1280.0, 720.0)).wgpu().build_eframe(move |_cc| StudioApp::new(&files, None))
 }
 
 #[test]
@@ -124,6 +125,10 @@ fn opens_on_the_built_in_content_without_files() {
     assert!(status.text.contains("leftToes") && status.text.contains("rightToes"), "{}", status.text);
     h.get_by_value("Clip: walk_slow");
     h.get_by_label("Open source…");
+    // The viewport is drawn by the wgpu renderer (lavapipe in CI), not the painter fallback.
+    if std::env::var_os("CI").is_some() {
+        assert!(h.state().gpu_frames > 0, "the studio drew no frame with wgpu");
+    }
     // Choosing another clip re-bakes the preview for it.
     let wave = src.imported.clips.iter().position(|c| c.name() == "wave").expect("wave clip");
     let frames = src.imported.clips[wave].frame_count();
