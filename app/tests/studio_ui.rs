@@ -368,8 +368,11 @@ fn artist_fixes_a_mixamo_joint_by_list_and_by_picking_in_the_view() {
     std::fs::copy(c.join("models/mixamo-xbot__Xbot.glb"), &glb).expect("copy");
     let mut h = harness(&[]);
     h.run_steps(2);
-    h.state_mut().session.apply(Command::OpenInto(Slot::Source, bvh));
-    h.state_mut().session.apply(Command::OpenInto(Slot::Target, glb.clone()));
+    // Opened the way the Open dialogs open files: read in the background, then adopted.
+    h.state_mut().start_load(Some(Slot::Source), bvh);
+    wait_loaded(&mut h);
+    h.state_mut().start_load(Some(Slot::Target), glb.clone());
+    wait_loaded(&mut h);
     h.state_mut().session.apply(Command::SetPlaying(false));
     h.run_steps(3);
     assert!(h.state().session.preview.is_some(), "the walk plays on Xbot");
