@@ -266,6 +266,27 @@ impl Session {
         self.active = Some(Slot::Target);
     }
 
+    /// Puts a file that was read into a slot and says so in the status line, with what the
+    /// sidecar restore and the retarget had to say.
+    fn adopt(&mut self, slot: Slot, path: PathBuf, imported: Imported) {
+        let shown = path.display().to_string();
+        let (joints, clips) = (imported.skeleton.len(), imported.clips.len());
+        self.status = None;
+        let restored = self.set_doc(slot, path, imported);
+        // A retarget problem found while opening (set by the preview) is kept too.
+        let notes: Vec<Status> = restored.into_iter().chain(self.status.take()).collect();
+        let human = match self.doc(slot) {
+            Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
+            _ => "not a humanoid".to_string(),
+        };
+        let mut text =
+            format!("Opened {shown} as {} — {joints} joints, {clips} clips, {human}", slot.label().to_lowercase());
+        for n in &notes {
+            text = format!("{text}; {}", n.text);
+        }
+        self.status = Some(Status { text, is_error: notes.iter().any(|n| n.is_error) });
+    }
+
     /// Puts a document in a slot; returns a note about its sidecar (restored, or left alone).
     fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Imported) -> Option<Status> {
         let report = mapping::auto_map_imported(&imported);
@@ -332,41 +353,7 @@ impl Session {
                 self.apply(Command::OpenInto(slot, path));
             }
             Command::OpenInto(slot, path) => match load::load_path(&path, &LoadOptions::default()) {
-                Ok(imported) => {
-                    let (joints, clips) = (imported.skeleton.len(), imported.clips.len());
-                    let shown = path.display().to_string();
-                    self.status = None;
-                    self.status = None;
-                    let restored = self.set_doc(slot, path, imported);
-                    // A retarget problem found while opening (set by the preview) is kept too.
-                    let restored = match (restored, self.status.take()) {
-                        (Some(a), Some(b)) => {
-                            Some(Status { text: format!("{}; {}", a.text, b.text), is_error: a.is_error || b.is_error })
-                        }
-                        (a, b) => a.or(b),
-                    };
-                    // A retarget problem found while opening (set by the preview) is kept too.
-                    let restored = match (restored, self.status.take()) {
-                        (Some(a), Some(b)) => {
-                            Some(Status { text: format!("{}; {}", a.text, b.text), is_error: a.is_error || b.is_error })
-                        }
-                        (a, b) => a.or(b),
-                    };
-                    let human = match self.doc(slot) {
-                        Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
-                        _ => "not a humanoid".to_string(),
-                    };
-                    let mut text = format!(
-                        "Opened {shown} as {} — {joints} joints, {clips} clips, {human}",
-                        slot.label().to_lowercase()
-                    );
-                    let mut is_error = false;
-                    if let Some(r) = restored {
-                        text = format!("{text}; {}", r.text);
-                        is_error = r.is_error;
-                    }
-                    self.status = Some(Status { text, is_error });
-                }
+                Ok(imported) => self.adopt(slot, path, imported),
                 Err(e) => self.status = Some(Status { text: format!("Could not open {e}"), is_error: true }),
             },
             Command::Show(slot) => self.active = Some(slot),
@@ -459,32 +446,8 @@ impl Session {
             Command::SetSpeed(v) => self.speed = if v.is_finite() { v.clamp(0.1, 4.0) } else { 1.0 },
             Command::SetLoop(on) => self.no_loop = !on,
             Command::Adopt(slot, path, imported) => {
-                let shown = path.display().to_string();
-                let (joints, clips) = (imported.0.skeleton.len(), imported.0.clips.len());
                 let imported = Arc::try_unwrap(imported.0).unwrap_or_else(|a| (*a).clone());
-                self.status = None;
-                let restored = self.set_doc(slot, path, imported);
-                // A retarget problem found while opening (set by the preview) is kept too.
-                let restored = match (restored, self.status.take()) {
-                    (Some(a), Some(b)) => {
-                        Some(Status { text: format!("{}; {}", a.text, b.text), is_error: a.is_error || b.is_error })
-                    }
-                    (a, b) => a.or(b),
-                };
-                let human = match self.doc(slot) {
-                    Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
-                    _ => "not a humanoid".to_string(),
-                };
-                let mut text = format!(
-                    "Opened {shown} as {} — {joints} joints, {clips} clips, {human}",
-                    slot.label().to_lowercase()
-                );
-                let mut is_error = false;
-                if let Some(r) = restored {
-                    text = format!("{text}; {}", r.text);
-                    is_error = r.is_error;
-                }
-                self.status = Some(Status { text, is_error });
+                self.adopt(slot, path, imported);
             }
             Command::LoadFailed(msg) => {
                 self.status = Some(Status { text: format!("Could not open {msg}"), is_error: true })
