@@ -214,21 +214,32 @@ impl Imported {
                 }
             })
             .collect();
-        Self {
-            format: Format::Bvh,
-            skeleton,
-            clips,
-            frame,
-            rest: RestInfo { source: RestSource::Offsets, node_vs_bind_position: None, node_vs_bind_degrees: None },
-            skins: Vec::new(),
-            meshes: Vec::new(),
-            textures: Vec::new(),
-            humanoid: None,
-            bvh_channels: Some(channels),
-            gltf: None,
-            added_root: None,
-            warnings: Vec::new(),
-        }
+        bvh_like(skeleton, clips, frame, channels, Vec::new())
+    }
+}
+
+/// A skeleton and motion without meshes, as a BVH file gives them (rest from the offsets).
+fn bvh_like(
+    skeleton: Skeleton,
+    clips: Vec<Clip>,
+    frame: CoordinateFrame,
+    channels: Vec<Vec<bvh::Channel>>,
+    warnings: Vec<String>,
+) -> Imported {
+    Imported {
+        format: Format::Bvh,
+        skeleton,
+        clips,
+        frame,
+        rest: RestInfo { source: RestSource::Offsets, node_vs_bind_position: None, node_vs_bind_degrees: None },
+        skins: Vec::new(),
+        meshes: Vec::new(),
+        textures: Vec::new(),
+        humanoid: None,
+        bvh_channels: Some(channels),
+        gltf: None,
+        added_root: None,
+        warnings,
     }
 }
 
@@ -242,21 +253,7 @@ fn import_bvh(bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
             frame.height
         ));
     }
-    Ok(Imported {
-        format: Format::Bvh,
-        skeleton: f.skeleton,
-        clips: f.clip.into_iter().collect(),
-        frame,
-        rest: RestInfo { source: RestSource::Offsets, node_vs_bind_position: None, node_vs_bind_degrees: None },
-        skins: Vec::new(),
-        meshes: Vec::new(),
-        textures: Vec::new(),
-        humanoid: None,
-        bvh_channels: Some(f.channels),
-        gltf: None,
-        added_root: None,
-        warnings,
-    })
+    Ok(bvh_like(f.skeleton, f.clip.into_iter().collect(), frame, f.channels, warnings))
 }
 
 /// Detects units and axes from a few frames of `clip` spread over its length (the zero-rotation
