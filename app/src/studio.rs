@@ -98,6 +98,13 @@ pub struct Preview {
     pub raw_foot_paths: Vec<Vec<Vec3>>,
     /// Metrics without foot-plant enforcement (when it is on).
     pub raw_metrics: Option<Metrics>,
+    /// World paths of the source's feet (left, right where mapped).
+    pub source_paths: Vec<Vec<Vec3>>,
+    /// The source's foot paths as the target should follow them: scaled by the root scale
+    /// about the world origin and set on the target's floor.
+    pub scaled_source_paths: Vec<Vec<Vec3>>,
+    /// Per source foot and frame: the foot is planted (as the foot-plant pass detects it).
+    pub contacts: Vec<Vec<bool>>,
 }
 
 /// One line in the status bar.
@@ -561,8 +568,41 @@ impl Session {
             },
             false => (Vec::new(), None),
         };
-        self.preview =
-            Some(Preview { poses, period: clip.frame_period(), metrics: m, foot_paths, raw_foot_paths, raw_metrics });
+        // The source's feet, as drawn in its view and as the target should follow them.
+        let grounded = rt.with_source_floor_from(s, clip, &src.map);
+        let (src_floor, ..) = grounded.source_world();
+        let (tgt_floor, ..) = grounded.target_world();
+        let k = grounded.root_scale();
+        let src_feet: Vec<usize> =
+            ["leftFoot", "rightFoot"].iter().filter_map(|b| mapping::bone(b).and_then(|b| src.map.get(b))).collect();
+        let mut local = s.rest_local().to_vec();
+        let src_world: Vec<Vec<Vec3>> = (0..clip.frame_count())
+            .map(|f| {
+                clip.sample(s, clip.frame_time(f), &mut local);
+                world_positions(&src.imported, &local)
+            })
+            .collect();
+        let source_paths: Vec<Vec<Vec3>> = src_feet.iter().map(|&f| src_world.iter().map(|p| p[f]).collect()).collect();
+        let scaled_source_paths = source_paths
+            .iter()
+            .map(|path| path.iter().map(|q| Vec3::new(q.x * k, (q.y - src_floor) * k + tgt_floor, q.z * k)).collect())
+            .collect();
+        let (src_leg, _) = grounded.leg_lengths();
+        let contacts = source_paths
+            .iter()
+            .map(|path| retarget::footplant::detect_contacts(path, src_leg, clip.frame_period()))
+            .collect();
+        self.preview = Some(Preview {
+            poses,
+            period: clip.frame_period(),
+            metrics: m,
+            foot_paths,
+            raw_foot_paths,
+            raw_metrics,
+            source_paths,
+            scaled_source_paths,
+            contacts,
+        });
     }
 }
 
@@ -623,6 +663,59 @@ struct Smoke {
     ok: Arc<AtomicBool>,
 }
 
+/// What the studio remembers between runs besides the recent files (`studio.json` in the
+/// settings folder): retarget options, overlays and playback.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, rename_all = "camelCase")]
+pub struct Prefs {
+    /// Root translation scaling.
+    pub root_scale: RootScale,
+    /// Foot-plant enforcement.
+    pub foot_plant: bool,
+    /// Overlays.
+    pub show_mesh: bool,
+    /// Skeleton over meshes.
+    pub show_skeleton: bool,
+    /// The source's foot paths.
+    pub show_source_paths: bool,
+    /// The target's paths without foot plants.
+    pub show_raw_paths: bool,
+    /// Contact markers.
+    pub show_contacts: bool,
+    /// The foot plot.
+    pub show_plot: bool,
+    /// Playback speed.
+    pub speed: f32,
+    /// Playback loops.
+    pub looping: bool,
+}
+
+impl Default for Prefs {
+    fn default() -> Self {
+        let o = RetargetOptions::default();
+        Self {
+            root_scale: o.root_scale,
+            foot_plant: o.foot_plant,
+            show_mesh: true,
+            show_skeleton: true,
+            show_source_paths: true,
+            show_raw_paths: true,
+            show_contacts: true,
+            show_plot: true,
+            speed: 1.0,
+            looping: true,
+        }
+    }
+}
+
+/// The settings file's contents.
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+struct SettingsFile {
+    recent: Vec<PathBuf>,
+    prefs: Prefs,
+}
+
 /// The viewport texture and the renderer drawing into it.
 struct GpuView {
     ctx: RenderContext,
@@ -648,6 +741,12 @@ pub struct StudioApp {
     pub gpu_frames: u64,
     /// Draw the target's foot paths without foot-plant enforcement too.
     pub show_raw_paths: bool,
+    /// Draw the skeleton over a character that has a mesh (without one it is always drawn).
+    pub show_skeleton: bool,
+    /// Draw the source's foot paths (in the target's view: scaled onto its floor).
+    pub show_source_paths: bool,
+    /// Mark the frames where the source's feet are planted.
+    pub show_contacts: bool,
     /// Show the foot plot under the viewport.
     pub show_plot: bool,
     export: Option<ExportJob>,
@@ -657,6 +756,8 @@ pub struct StudioApp {
     pub recent: Vec<PathBuf>,
     /// Where the studio keeps its settings (`None` in tests: nothing is written).
     config: Option<PathBuf>,
+    /// The preferences as last written to the settings folder.
+    saved_prefs: Prefs,
     show_help: bool,
     /// The views drawn last frame (slot, camera and rect, joint positions, viewport rect,
     /// pixels per point), for [`Self::joint_screen_pos`].
@@ -671,6 +772,8 @@ const COL_AMBIGUOUS: [f32; 4] = [1.0, 0.6, 0.2, 1.0];
 const COL_SELECTED: [f32; 4] = [1.0, 0.85, 0.25, 1.0];
 const COL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
 const COL_RAW_PATH: [f32; 4] = [0.95, 0.45, 0.35, 1.0];
+const COL_SOURCE_PATH: [f32; 4] = [0.62, 0.62, 0.68, 1.0];
+const COL_CONTACT: [f32; 4] = [0.85, 0.5, 1.0, 1.0];
 const COL_GRID: [f32; 4] = [0.27, 0.28, 0.31, 1.0];
 const BACKGROUND: [f32; 4] = [0.149, 0.157, 0.18, 1.0];
 
@@ -702,11 +805,15 @@ impl StudioApp {
             show_mesh: true,
             gpu_frames: 0,
             show_raw_paths: true,
+            show_skeleton: true,
+            show_source_paths: true,
+            show_contacts: true,
             show_plot: true,
             export: None,
             loading: Vec::new(),
             recent: Vec::new(),
             config: None,
+            saved_prefs: Prefs::default(),
             show_help: false,
             last_views: Vec::new(),
             export_summary: None,
@@ -866,24 +973,65 @@ impl StudioApp {
         self.recent.retain(|r| r != &p);
         self.recent.insert(0, p);
         self.recent.truncate(10);
-        if let Some(dir) = &self.config {
-            let list: Vec<String> = self.recent.iter().map(|p| p.display().to_string()).collect();
-            let text = serde_json::to_string_pretty(&serde_json::json!({ "recent": list })).unwrap_or_default();
-            let _ = std::fs::create_dir_all(dir);
-            let _ = crate::save::write_atomic(&dir.join("studio.json"), text.as_bytes());
+        self.save_settings();
+    }
+
+    /// The preferences as they are now.
+    #[must_use]
+    pub fn prefs(&self) -> Prefs {
+        let s = &self.session;
+        Prefs {
+            root_scale: s.options.root_scale,
+            foot_plant: s.options.foot_plant,
+            show_mesh: self.show_mesh,
+            show_skeleton: self.show_skeleton,
+            show_source_paths: self.show_source_paths,
+            show_raw_paths: self.show_raw_paths,
+            show_contacts: self.show_contacts,
+            show_plot: self.show_plot,
+            speed: if s.speed > 0.0 { s.speed } else { 1.0 },
+            looping: !s.no_loop,
         }
     }
 
-    /// Uses `dir` for settings and reads the recent-files list from it.
+    /// Applies preferences (the retarget options through the session's commands).
+    pub fn set_prefs(&mut self, p: Prefs) {
+        self.show_mesh = p.show_mesh;
+        self.show_skeleton = p.show_skeleton;
+        self.show_source_paths = p.show_source_paths;
+        self.show_raw_paths = p.show_raw_paths;
+        self.show_contacts = p.show_contacts;
+        self.show_plot = p.show_plot;
+        let options = RetargetOptions { root_scale: p.root_scale, foot_plant: p.foot_plant };
+        if options != self.session.options {
+            self.session.apply(Command::SetOptions(options));
+        }
+        self.session.apply(Command::SetSpeed(p.speed));
+        self.session.apply(Command::SetLoop(p.looping));
+    }
+
+    /// Writes the recent files and preferences to the settings folder (when there is one).
+    fn save_settings(&mut self) {
+        let Some(dir) = &self.config else { return };
+        let prefs = self.prefs();
+        let file = SettingsFile { recent: self.recent.clone(), prefs };
+        let Ok(text) = serde_json::to_string_pretty(&file) else { return };
+        let _ = std::fs::create_dir_all(dir);
+        if crate::save::write_atomic(&dir.join("studio.json"), text.as_bytes()).is_ok() {
+            self.saved_prefs = prefs;
+        }
+    }
+
+    /// Uses `dir` for settings and reads the recent files and preferences from it (a missing
+    /// or unreadable file leaves the defaults).
     pub fn set_config_dir(&mut self, dir: PathBuf) {
         if let Ok(text) = std::fs::read_to_string(dir.join("studio.json"))
-            && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
+            && let Ok(file) = serde_json::from_str::<SettingsFile>(&text)
         {
-            self.recent = v["recent"]
-                .as_array()
-                .map(|a| a.iter().filter_map(|x| x.as_str()).map(PathBuf::from).take(10).collect())
-                .unwrap_or_default();
+            self.recent = file.recent.into_iter().take(10).collect();
+            self.set_prefs(file.prefs);
         }
+        self.saved_prefs = self.prefs();
         self.config = Some(dir);
     }
 
@@ -1029,31 +1177,37 @@ impl StudioApp {
         let Some(doc) = self.session.doc(slot) else { return };
         let im = &doc.imported;
         let f = &im.frame;
-        egui::Grid::new("file_facts").num_columns(2).striped(true).show(ui, |ui| {
-            let rows = [
-                ("Format", format!("{:?}", im.format)),
-                ("Joints", im.skeleton.len().to_string()),
-                ("Units", format!("{} ({:.2} m tall)", f.unit, f.height * f.metres_per_unit)),
-                ("Up / forward", format!("{} / {}", f.up.label(), f.forward.label())),
-                ("Rest pose", crate::cli::rest_pose_of(im).kind.label().to_string()),
-                ("Clips", im.clips.len().to_string()),
-                (
-                    "Humanoid",
-                    if doc.report.humanoid {
-                        format!("yes, {} ambiguous", doc.report.ambiguous().len())
-                    } else {
-                        doc.report.reason.clone().unwrap_or_else(|| "no".into())
-                    },
-                ),
-            ];
-            for (k, v) in rows {
-                ui.label(k);
-                ui.label(v);
-                ui.end_row();
-            }
-        });
-        ui.separator();
         egui::ScrollArea::vertical().id_salt("side_scroll").auto_shrink([false, false]).show(ui, |ui| {
+            egui::CollapsingHeader::new("File").id_salt(("file", slot.label())).default_open(true).show(ui, |ui| {
+                egui::Grid::new("file_facts").num_columns(2).striped(true).show(ui, |ui| {
+                    let rows = [
+                        ("Format", format!("{:?}", im.format)),
+                        ("Joints", im.skeleton.len().to_string()),
+                        ("Units", format!("{} ({:.2} m tall)", f.unit, f.height * f.metres_per_unit)),
+                        ("Up / forward", format!("{} / {}", f.up.label(), f.forward.label())),
+                        ("Rest pose", crate::cli::rest_pose_of(im).kind.label().to_string()),
+                        ("Clips", im.clips.len().to_string()),
+                        (
+                            "Humanoid",
+                            if doc.report.humanoid {
+                                format!("yes, {} ambiguous", doc.report.ambiguous().len())
+                            } else {
+                                doc.report.reason.clone().unwrap_or_else(|| "no".into())
+                            },
+                        ),
+                    ];
+                    for (k, v) in rows {
+                        ui.label(k);
+                        ui.label(v);
+                        ui.end_row();
+                    }
+                });
+            });
+            if doc.report.humanoid {
+                egui::CollapsingHeader::new("Body").id_salt(("body", slot.label())).default_open(true).show(ui, |ui| {
+                    silhouette_ui(ui, &self.session, doc, slot, cmds);
+                });
+            }
             egui::CollapsingHeader::new("Joint map").id_salt(("map", slot.label())).default_open(true).show(ui, |ui| {
                 map_table_ui(ui, &self.session, doc, slot, &mut self.map_view, cmds);
             });
@@ -1085,7 +1239,9 @@ impl StudioApp {
                     });
                 ui.separator();
             }
-            ui.checkbox(&mut self.show_mesh, "Mesh").on_hover_text("Draw skinned meshes under the skeleton");
+            ui.checkbox(&mut self.show_mesh, "Mesh").on_hover_text("Draw skinned meshes");
+            ui.checkbox(&mut self.show_skeleton, "Skeleton")
+                .on_hover_text("Draw the skeleton over the mesh (always drawn for characters without one)");
             let label = if self.session.playing { "Pause" } else { "Play" };
             if ui.add_enabled(duration > 0.0, egui::Button::new(label)).clicked() {
                 cmds.push(Command::SetPlaying(!self.session.playing));
@@ -1122,7 +1278,7 @@ impl StudioApp {
     fn insight(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         ui.horizontal_top(|ui| {
             ui.vertical(|ui| {
-                ui.set_width(250.0);
+                ui.set_width(190.0);
                 ui.strong("Retarget");
                 let mut o = self.session.options;
                 egui::ComboBox::from_id_salt("root_scale")
@@ -1140,23 +1296,52 @@ impl StudioApp {
                 if o != self.session.options {
                     cmds.push(Command::SetOptions(o));
                 }
-                ui.checkbox(&mut self.show_raw_paths, "Paths without foot plants");
+                ui.checkbox(&mut self.show_source_paths, "Source foot paths")
+                    .on_hover_text("Grey: the source's feet; in the target's view scaled onto its floor");
+                ui.checkbox(&mut self.show_raw_paths, "Paths without foot plants")
+                    .on_hover_text("Red: the target's feet before foot-plant enforcement");
+                ui.checkbox(&mut self.show_contacts, "Contacts")
+                    .on_hover_text("Violet marks: frames where the source's feet are planted");
                 ui.checkbox(&mut self.show_plot, "Foot plot");
+            });
+            ui.separator();
+            ui.vertical(|ui| {
+                ui.set_width(170.0);
+                ui.strong("Metrics");
                 if let Some(p) = &self.session.preview {
-                    ui.add_space(4.0);
                     let m = &p.metrics;
                     egui::Grid::new("metrics").num_columns(2).show(ui, |ui| {
                         let off = p.raw_metrics.map_or(String::new(), |r| format!(" (off {:.3})", r.foot_slide));
                         let rows = [
-                            ("Foot slide", format!("{:.3}{off}", m.foot_slide)),
-                            ("Source slide", format!("{:.3}", m.source_foot_slide)),
-                            ("Arm error", format!("{:.1}°", m.arm_direction_error_deg)),
-                            ("Below floor", format!("{:.1}%", m.below_floor * 100.0)),
-                            ("Jerk ratio", format!("{:.2}", m.jerk_ratio)),
-                            ("Contact F1", format!("{:.2}", m.contact_f1)),
+                            (
+                                "Foot slide",
+                                format!("{:.3}{off}", m.foot_slide),
+                                "The target's planted feet, leg lengths per second (off: without foot plants)",
+                            ),
+                            ("Source slide", format!("{:.3}", m.source_foot_slide), "The source's, for comparison"),
+                            (
+                                "Arm error",
+                                format!("{:.1}°", m.arm_direction_error_deg),
+                                "Mean angle between source and target arm bone directions",
+                            ),
+                            (
+                                "Below floor",
+                                format!("{:.1}%", m.below_floor * 100.0),
+                                "Frames with a foot joint under the floor",
+                            ),
+                            (
+                                "Jerk ratio",
+                                format!("{:.2}", m.jerk_ratio),
+                                "Target joint jerk over the source's (1 = as smooth)",
+                            ),
+                            (
+                                "Contact F1",
+                                format!("{:.2}", m.contact_f1),
+                                "Agreement of the target's foot contacts with the source's (1 = all)",
+                            ),
                         ];
-                        for (k, v) in rows {
-                            ui.label(k).on_hover_text("Foot slide in leg lengths per second");
+                        for (k, v, hint) in rows {
+                            ui.label(k).on_hover_text(hint);
                             ui.label(v);
                             ui.end_row();
                         }
@@ -1191,26 +1376,27 @@ impl StudioApp {
             for (title, f) in
                 [("Foot height (m)", &height as &dyn Fn(&[Vec3]) -> Vec<[f64; 2]>), ("Foot speed (m/s)", &speed)]
             {
-                egui_plot::Plot::new(title)
-                    .width(w)
-                    .height(h)
-                    .legend(egui_plot::Legend::default())
-                    .y_axis_label(title)
-                    .allow_scroll(false)
-                    .show(ui, |plot| {
-                        for (k, path) in p.foot_paths.iter().enumerate() {
-                            let c = colors[k % 2];
-                            plot.line(egui_plot::Line::new(format!("{} final", names[k % 2]), f(path)).color(c));
-                            if let Some(raw) = p.raw_foot_paths.get(k) {
-                                plot.line(
-                                    egui_plot::Line::new(format!("{} no plants", names[k % 2]), f(raw))
-                                        .color(c.gamma_multiply(0.6))
-                                        .style(egui_plot::LineStyle::dashed_loose()),
-                                );
-                            }
+                let plot = egui_plot::Plot::new(title).width(w).height(h);
+                // One legend for both plots (they draw the same series).
+                let plot = match title.starts_with("Foot height") {
+                    true => plot
+                        .legend(egui_plot::Legend::default().text_style(egui::TextStyle::Small).background_alpha(0.6)),
+                    false => plot,
+                };
+                plot.y_axis_label(title).allow_scroll(false).show(ui, |plot| {
+                    for (k, path) in p.foot_paths.iter().enumerate() {
+                        let c = colors[k % 2];
+                        plot.line(egui_plot::Line::new(format!("{} final", names[k % 2]), f(path)).color(c));
+                        if let Some(raw) = p.raw_foot_paths.get(k) {
+                            plot.line(
+                                egui_plot::Line::new(format!("{} no plants", names[k % 2]), f(raw))
+                                    .color(c.gamma_multiply(0.6))
+                                    .style(egui_plot::LineStyle::dashed_loose()),
+                            );
                         }
-                        plot.vline(egui_plot::VLine::new("now", now).color(Color32::from_rgb(255, 215, 80)));
-                    });
+                    }
+                    plot.vline(egui_plot::VLine::new("now", now).color(Color32::from_rgb(255, 215, 80)));
+                });
             }
         });
     }
@@ -1263,19 +1449,47 @@ impl StudioApp {
             let center = p.iter().copied().sum::<Vec3>() / p.len().max(1) as f32;
             let mut scene = Scene::default();
             scene.add_grid(Vec3::new(center.x, floor, center.z), 2.0, 0.25, floor, COL_GRID);
-            if let (Slot::Target, Some(prev)) = (slot, &self.session.preview) {
-                if self.show_raw_paths {
-                    for path in &prev.raw_foot_paths {
-                        scene.add_polyline(path, 1.5, COL_RAW_PATH);
+            if let Some(prev) = &self.session.preview {
+                // Contact markers about every 0.1 s of a plant.
+                let every = ((0.1 / prev.period.max(1e-4)).round() as usize).max(1);
+                let (source, marked) = match slot {
+                    Slot::Source => (&prev.source_paths, &prev.source_paths),
+                    Slot::Target => (&prev.scaled_source_paths, &prev.foot_paths),
+                };
+                if self.show_source_paths {
+                    for path in source {
+                        scene.add_polyline(path, 1.5, COL_SOURCE_PATH);
                     }
                 }
-                for path in &prev.foot_paths {
-                    scene.add_polyline(path, 2.0, COL_PATH);
+                if slot == Slot::Target {
+                    if self.show_raw_paths {
+                        for path in &prev.raw_foot_paths {
+                            scene.add_polyline(path, 1.5, COL_RAW_PATH);
+                        }
+                    }
+                    for path in &prev.foot_paths {
+                        scene.add_polyline(path, 2.0, COL_PATH);
+                    }
+                }
+                if self.show_contacts {
+                    for (path, planted) in marked.iter().zip(&prev.contacts) {
+                        for (f, q) in path.iter().enumerate().step_by(every) {
+                            if planted.get(f).copied().unwrap_or(false) {
+                                scene.add_disc(*q, 2.5, COL_CONTACT);
+                            }
+                        }
+                    }
                 }
             }
             crate::render::add_foot_shadows(&mut scene, &p, &doc.map, floor);
-            let style = SkeletonStyle { joint_colors: Some(colors), ..Default::default() };
-            scene.add_skeleton(&p, im.skeleton.parents(), &style);
+            if self.show_skeleton || !self.show_mesh || im.meshes.is_empty() {
+                let style = SkeletonStyle { joint_colors: Some(colors), ..Default::default() };
+                scene.add_skeleton(&p, im.skeleton.parents(), &style);
+            } else if let Some((_, j)) = self.session.selected.filter(|(s, _)| *s == slot)
+                && let Some(q) = p.get(j)
+            {
+                scene.add_disc(*q, 5.0, COL_SELECTED);
+            }
             let mut camera = self.camera;
             camera.frame_all(&p);
             camera.distance *= self.zoom;
@@ -1693,6 +1907,101 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
     ui.end_row();
 }
 
+/// Where each canonical bone sits in the body silhouette, in metres on a front view of the
+/// canonical character (its left on the right of the picture); fingers are drawn from above,
+/// three times larger around their hand, so each has room.
+fn silhouette_layout() -> &'static [(mapping::Bone, egui::Vec2)] {
+    static LAYOUT: std::sync::OnceLock<Vec<(mapping::Bone, egui::Vec2)>> = std::sync::OnceLock::new();
+    LAYOUT.get_or_init(|| {
+        let s = retarget_core::canonical::skeleton();
+        let p = s.rest_positions();
+        let at = |name: &str| s.find(name).map(|j| p[j]);
+        HUMANOID
+            .iter()
+            .enumerate()
+            .filter_map(|(b, def)| {
+                let q = at(def.name)?;
+                let v = if def.group == Group::Hand {
+                    let hand = at(if def.side == mapping::Side::Left { "leftHand" } else { "rightHand" })?;
+                    let d = (q - hand) * 3.0;
+                    egui::Vec2::new(hand.x + d.x, hand.y + d.z)
+                } else {
+                    egui::Vec2::new(q.x, q.y)
+                };
+                Some((b, v))
+            })
+            .collect()
+    })
+}
+
+/// The state of a canonical bone in a slot's map, as the silhouette and the table show it.
+fn bone_state(doc: &Document, b: mapping::Bone) -> (Color32, &'static str) {
+    let guess = doc.report.bones.iter().find(|g| g.bone == b);
+    match doc.map.get(b) {
+        None if HUMANOID[b].required => (Color32::from_rgb(255, 110, 100), "missing (required)"),
+        None => (Color32::from_gray(95), "not mapped"),
+        Some(_) if doc.map.locked[b] => (Color32::from_rgb(235, 235, 245), "set by hand"),
+        Some(_) if guess.is_some_and(|g| g.confidence < AMBIGUOUS) => (Color32::from_rgb(255, 170, 80), "ambiguous"),
+        Some(_) => (color32(COL_MAPPED), "mapped"),
+    }
+}
+
+/// The canonical body with a marker per bone coloured by its state (mapped, ambiguous,
+/// missing, set by hand); clicking a marker edits that bone.
+fn silhouette_ui(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, cmds: &mut Vec<Command>) {
+    let layout = silhouette_layout();
+    let (min, max) = layout
+        .iter()
+        .fold((egui::Vec2::splat(f32::INFINITY), egui::Vec2::splat(f32::NEG_INFINITY)), |(a, b), (_, v)| {
+            (a.min(*v), b.max(*v))
+        });
+    let width = ui.available_width().clamp(160.0, 360.0);
+    let height = width * 0.62;
+    let (rect, _) = ui.allocate_exact_size(egui::Vec2::new(width, height), egui::Sense::hover());
+    let span = (max - min).max(egui::Vec2::splat(1e-3));
+    let k = ((rect.width() - 16.0) / span.x).min((rect.height() - 16.0) / span.y);
+    let centre = (min + max) * 0.5;
+    let to_screen = |v: egui::Vec2| rect.center() + egui::Vec2::new((v.x - centre.x) * k, -(v.y - centre.y) * k);
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 4.0, ui.visuals().extreme_bg_color);
+    let pos_of = |b: mapping::Bone| layout.iter().find(|(x, _)| *x == b).map(|(_, v)| to_screen(*v));
+    for &(b, v) in layout {
+        let mut parent = HUMANOID[b].parent.and_then(mapping::bone);
+        // Skip optional parents the silhouette does not place (none today), up to the hips.
+        while let Some(pb) = parent.filter(|pb| pos_of(*pb).is_none()) {
+            parent = HUMANOID[pb].parent.and_then(mapping::bone);
+        }
+        if let Some(pp) = parent.and_then(pos_of) {
+            painter.line_segment([pp, to_screen(v)], Stroke::new(1.5, Color32::from_gray(80)));
+        }
+    }
+    let s = &doc.imported.skeleton;
+    for &(b, v) in layout {
+        let at = to_screen(v);
+        let def = &HUMANOID[b];
+        let r = if def.group == Group::Hand { 2.6 } else { 4.0 };
+        let (color, state) = bone_state(doc, b);
+        let id = ui.scope_id().with(("silhouette", slot.label(), b));
+        let resp =
+            ui.interact(egui::Rect::from_center_size(at, egui::Vec2::splat(2.0 * r + 3.0)), id, egui::Sense::click());
+        let editing = session.selected_bone == Some((slot, b));
+        if editing {
+            painter.circle_stroke(at, r + 3.0, Stroke::new(2.0, color32(COL_SELECTED)));
+        }
+        if resp.hovered() {
+            painter.circle_stroke(at, r + 2.0, Stroke::new(1.0, Color32::WHITE));
+        }
+        painter.circle_filled(at, r, color);
+        let joint = doc.map.get(b).map_or("(none)".to_string(), |j| s.name(j).to_string());
+        let label = def.name;
+        resp.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Button, true, format!("body {label}")));
+        let resp = resp.on_hover_text(format!("{label} = {joint}\n{state}"));
+        if resp.clicked() {
+            cmds.push(Command::SelectBone(if editing { None } else { Some((slot, b)) }));
+        }
+    }
+}
+
 fn joint_tree_ui(
     ui: &mut egui::Ui,
     skel: &retarget_core::Skeleton,
@@ -1801,9 +2110,17 @@ impl eframe::App for StudioApp {
         for c in cmds {
             self.session.apply(c);
         }
+        if self.config.is_some() && self.prefs() != self.saved_prefs {
+            self.save_settings();
+        }
         self.export_windows(&ctx);
         self.help_window(&ctx);
         self.handle_smoke(&ctx);
+    }
+
+    fn persist_egui_memory(&self) -> bool {
+        // Panel sizes and open sections persist (eframe's storage); not in screenshot runs.
+        self.smoke.is_none()
     }
 }
 
@@ -1825,8 +2142,13 @@ pub fn run(files: &[PathBuf], smoke: Option<&Path>) -> i32 {
             .with_inner_size([1280.0, 720.0])
             .with_min_inner_size([800.0, 500.0])
             .with_drag_and_drop(true),
+        // Window size and position persist, except in screenshot runs, which read no layout
+        // either (an empty folder of their own, removed afterwards).
+        persist_window: smoke.is_none(),
+        persistence_path: smoke.map(|_| std::env::temp_dir().join(format!("retarget-smoke-{}", std::process::id()))),
         ..Default::default()
     };
+    let smoke_dir = options.persistence_path.clone();
     let files = files.to_vec();
     let smoke_path = smoke.map(Path::to_path_buf);
     let ok_flag: Arc<AtomicBool> = Arc::new(AtomicBool::new(smoke.is_none()));
@@ -1858,6 +2180,9 @@ pub fn run(files: &[PathBuf], smoke: Option<&Path>) -> i32 {
             Ok(Box::new(app))
         }),
     );
+    if let Some(d) = smoke_dir {
+        let _ = std::fs::remove_dir_all(d);
+    }
     match result {
         Ok(()) if ok_flag.load(Ordering::SeqCst) => 0,
         Ok(()) => {

@@ -416,3 +416,92 @@ fn artist_fixes_a_mixamo_joint_by_list_and_by_picking_in_the_view() {
     assert_eq!(h.state().session.selected, Some((Slot::Target, head)), "the picked joint is the selected row");
     assert!(std::fs::read_to_string(&sidecar).expect("saved").contains("\"head\": \"mixamorig:Head\""));
 }
+
+#[test]
+fn the_body_view_flags_the_doubtful_bones_and_opens_them_on_click() {
+    let mut h = harness(&[]);
+    h.run_steps(3);
+    h.get_by_label("Target").click();
+    h.run_steps(2);
+    h.get_by_label("Body");
+    // One marker per canonical bone of the built-in profile (fingers included).
+    let markers = h.query_all_by_label_contains("body ").count();
+    assert_eq!(markers, retarget_core::mapping::HUMANOID.len(), "a marker per canonical bone");
+    // The demo's ambiguous toe: clicking its marker opens the bone editor for it.
+    h.get_by_label("body leftToes").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session.selected_bone, Some((Slot::Target, bone("leftToes"))));
+    h.get_by_label("Pick in view");
+    h.get_by_label("body leftToes").click();
+    h.run_steps(2);
+    assert_eq!(h.state().session.selected_bone, None, "a second click closes the editor");
+}
+
+#[test]
+fn the_source_foot_paths_are_scaled_onto_the_target_floor_with_contacts() {
+    let mut h = harness(&[]);
+    h.run_steps(3);
+    let s = &h.state().session;
+    let p = s.preview.as_ref().expect("built-in preview");
+    assert_eq!(p.source_paths.len(), 2);
+    assert_eq!(p.scaled_source_paths.len(), 2);
+    let src = s.source.as_ref().expect("source");
+    let tgt = s.target.as_ref().expect("target");
+    let hip_height = |d: &retarget_app::studio::Document| {
+        let hips = d.map.get(bone("hips")).expect("hips");
+        let rest = d.imported.skeleton.rest_positions();
+        (rest[hips].y - rest.iter().map(|q| q.y).fold(f32::INFINITY, f32::min)) * d.imported.frame.metres_per_unit
+    };
+    // Hip-height root scaling: the scaled path covers ratio × the source's ground distance.
+    let ratio = hip_height(tgt) / hip_height(src);
+    let travel = |path: &[glam::Vec3]| {
+        let (a, b) = (path[0], path[path.len() - 1]);
+        glam::Vec2::new(b.x - a.x, b.z - a.z).length()
+    };
+    let (ts, tt) = (travel(&p.source_paths[0]), travel(&p.scaled_source_paths[0]));
+    assert!(ts > 0.5, "walk_slow travels ({ts} m)");
+    assert!((tt / ts - ratio).abs() < 0.02 * ratio, "scaled travel {tt} / {ts} vs ratio {ratio}");
+    // The scaled path sits on the target's floor like the target's own (final) path.
+    let low = |path: &[glam::Vec3]| path.iter().map(|q| q.y).fold(f32::INFINITY, f32::min);
+    let (ls, lf) = (low(&p.scaled_source_paths[0]), low(&p.foot_paths[0]));
+    assert!((ls - lf).abs() < 0.03, "scaled source low {ls} vs target final low {lf}");
+    // Walking: each foot is planted for part of the clip, not all of it.
+    for c in &p.contacts {
+        assert_eq!(c.len(), p.poses.len());
+        let share = c.iter().filter(|&&x| x).count() as f32 / c.len() as f32;
+        assert!((0.3..0.9).contains(&share), "planted share {share}");
+    }
+    // The overlay toggles are there.
+    for label in ["Source foot paths", "Contacts", "Skeleton", "Mesh", "Paths without foot plants"] {
+        h.get_by_label(label);
+    }
+}
+
+#[test]
+fn options_and_overlays_persist_between_runs() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let config = d.path().join("config");
+    let mut h = harness(&[]);
+    h.run_steps(2);
+    h.state_mut().set_config_dir(config.clone());
+    h.get_by_label("Contacts").click();
+    h.get_by_label("Skeleton").click();
+    h.run_steps(2);
+    h.get_by_label("Foot plants").click();
+    h.run_steps(2);
+    h.state_mut().session.apply(Command::SetSpeed(0.5));
+    h.run_steps(2);
+    let saved = std::fs::read_to_string(config.join("studio.json")).expect("settings written");
+    assert!(saved.contains("\"footPlant\": false") && saved.contains("\"showContacts\": false"), "{saved}");
+    drop(h);
+    // A new studio reading the same folder comes back as it was left.
+    let mut h2 = harness(&[]);
+    h2.run_steps(2);
+    h2.state_mut().set_config_dir(config);
+    h2.run_steps(2);
+    let app = h2.state();
+    assert!(!app.session.options.foot_plant);
+    assert!(!app.show_contacts && !app.show_skeleton && app.show_mesh);
+    assert_eq!(app.session.speed, 0.5);
+    assert!(app.session.preview.as_ref().is_some_and(|p| p.raw_metrics.is_none()), "retargeted without plants");
+}

@@ -34,7 +34,8 @@ use crate::{
 };
 
 /// How the root translation is scaled.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "camelCase")]
 pub enum RootScale {
     /// Ratio of rest hip heights above the floor (default).
     #[default]
