@@ -769,6 +769,9 @@ pub fn inspect_json(path: &std::path::Path, im: &Imported) -> serde_json::Value 
     })
 }
 
+/// Deepest indentation of the printed joint tree.
+const MAX_INDENT: usize = 40;
+
 /// `inspect` text report.
 #[must_use]
 pub fn inspect_text(path: &std::path::Path, im: &Imported) -> String {
@@ -836,7 +839,10 @@ pub fn inspect_text(path: &std::path::Path, im: &Imported) -> String {
     for (j, depth) in depths.iter().enumerate() {
         let ch =
             im.bvh_channels.as_ref().and_then(|c| c.get(j)).map_or(String::new(), |c| format!("  [{} ch]", c.len()));
-        let _ = writeln!(o, "  {}{}{ch}", "  ".repeat(*depth), s.name(j));
+        // Indentation stops at depth 40 (deeper joints say their depth), so a hostile chain of
+        // thousands of joints prints in linear size.
+        let deep = if *depth > MAX_INDENT { format!("[depth {depth}] ") } else { String::new() };
+        let _ = writeln!(o, "  {}{deep}{}{ch}", "  ".repeat((*depth).min(MAX_INDENT)), s.name(j));
     }
     if im.warnings.is_empty() {
         let _ = writeln!(o, "Warnings:  none");

@@ -31,9 +31,48 @@ fn err(place: &str, message: impl Into<String>) -> ImportError {
     ImportError::Gltf { place: place.into(), message: message.into() }
 }
 
+/// Memory the FBX parser may use per byte of input, and its floor and ceiling.
+const FBX_MEMORY_PER_BYTE: usize = 48;
+const FBX_MEMORY_MIN: usize = 256 << 20;
+const FBX_MEMORY_MAX: usize = 1536 << 20;
+
+/// A readable message for a ufbx error: what went wrong in words, then the parser's own
+/// description and where it stopped.
+fn describe_error(e: &ufbx::Error, limit: usize) -> String {
+    use ufbx::ErrorType as T;
+    let what = match e.type_ {
+        T::MemoryLimit | T::AllocationLimit | T::OutOfMemory => format!(
+            "the file declares more data than it can hold (reading it would take over {} MB); it is corrupt or hostile",
+            limit >> 20
+        ),
+        T::TruncatedFile => "the file is truncated".to_string(),
+        T::NodeDepthLimit => "nodes are nested too deeply".to_string(),
+        T::UnsupportedVersion => "this FBX version is not supported (FBX 6.1 / 2006 and newer are)".to_string(),
+        T::UnrecognizedFileFormat => "not an FBX file".to_string(),
+        T::EmptyFile => "the file is empty".to_string(),
+        _ => String::new(),
+    };
+    let frames = (e.stack_size as usize).min(e.stack.len());
+    let detail: Vec<String> =
+        e.stack[..frames].iter().map(|f| f.description.trim().to_string()).filter(|d| !d.is_empty()).collect();
+    let mut parts = vec![what, e.description.trim().to_string(), e.info().trim().to_string()];
+    if let Some(inner) = detail.first() {
+        parts.push(format!("({inner})"));
+    }
+    parts.retain(|p| !p.is_empty());
+    parts.dedup();
+    parts.join(": ")
+}
+
 /// Imports FBX bytes.
 pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
+    // A hostile header can declare arrays far larger than the file could hold (compressed
+    // arrays say how large they inflate): ufbx refuses to allocate past this.
+    let limit = bytes.len().saturating_mul(FBX_MEMORY_PER_BYTE).clamp(FBX_MEMORY_MIN, FBX_MEMORY_MAX);
+    let allocator = || ufbx::AllocatorOpts { memory_limit: limit, ..Default::default() };
     let opts = ufbx::LoadOpts {
+        temp_allocator: allocator(),
+        result_allocator: allocator(),
         target_axes: ufbx::CoordinateAxes::right_handed_y_up(),
         target_unit_meters: 1.0,
         space_conversion: ufbx::SpaceConversion::AdjustTransforms,
@@ -42,8 +81,7 @@ pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
         load_external_files: false,
         ..Default::default()
     };
-    let scene = ufbx::load_memory(bytes, opts)
-        .map_err(|e| err("FBX", format!("{} {}", e.description, e.info()).trim().to_string()))?;
+    let scene = ufbx::load_memory(bytes, opts).map_err(|e| err("FBX", describe_error(&e, limit)))?;
     let nodes: Vec<&ufbx::Node> = scene.nodes.iter().map(|n| &**n).collect();
     let index_of = |n: &ufbx::Node| n.element.typed_id as usize;
     let mut is_joint = vec![false; nodes.len()];

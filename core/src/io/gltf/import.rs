@@ -409,14 +409,12 @@ fn import_inner(
             || if doc.animations().count() == 1 { clip_name.to_string() } else { format!("animation{}", anim.index()) },
             str::to_string,
         );
+        let place = format!("animations[{}]", anim.index());
         match read_animation(&anim, &buffers, &node_to_joint, &joint_pre, &skeleton, &aname, &mut warnings) {
             Ok(Some(c)) => clips.push(c),
-            Ok(None) => {
-                warnings.push(format!("animations[{}] ({aname:?}) animates no joint and is left out", anim.index()))
-            }
-            Err(m) => {
-                warnings.push(format!("animations[{}] ({aname:?}): {m}; the animation is left out", anim.index()))
-            }
+            Ok(None) => warnings.push(format!("{place} ({aname:?}) animates no joint and is left out")),
+            Err(AnimError::LeftOut(m)) => warnings.push(format!("{place} ({aname:?}): {m}; the animation is left out")),
+            Err(AnimError::Fatal(m)) => return Err(ImportError::gltf(&place, m)),
         }
     }
 
@@ -544,7 +542,36 @@ fn load_uri(uri: &str, resolve: &dyn Fn(&str) -> Option<Vec<u8>>) -> Result<Vec<
             .map_err(|e| format!("data: URI is not valid base64 ({e})"));
     }
     let decoded = percent_decode(uri);
+    if let Some(why) = refused_uri(&decoded) {
+        return Err(format!(
+            "external file {decoded:?} is refused: {why} (only relative paths inside the model's own folder and data: URIs are read)"
+        ));
+    }
     resolve(&decoded).ok_or_else(|| format!("external file {decoded:?} could not be read"))
+}
+
+/// Why an external URI may not be read, if it may not: a URI scheme (`http:`, `file:`), an
+/// absolute path or drive, a `..` step out of the folder, or a NUL byte.
+fn refused_uri(uri: &str) -> Option<&'static str> {
+    if uri.contains('\0') {
+        return Some("it contains a NUL byte");
+    }
+    if uri.starts_with('/') || uri.starts_with('\\') {
+        return Some("it is an absolute path");
+    }
+    if let Some(colon) = uri.find(':') {
+        let scheme = &uri[..colon];
+        let is_scheme = !scheme.is_empty()
+            && scheme.starts_with(|c: char| c.is_ascii_alphabetic())
+            && scheme.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.'));
+        if is_scheme {
+            return Some(if scheme.len() == 1 { "it names a drive" } else { "it has a URI scheme" });
+        }
+    }
+    if uri.split(['/', '\\']).any(|part| part == "..") {
+        return Some("it steps out of the model's folder with ..");
+    }
+    None
 }
 
 fn percent_decode(s: &str) -> String {
@@ -707,6 +734,27 @@ fn read_primitive(
 }
 
 #[allow(clippy::too_many_arguments)]
+/// Why an animation was not read: a problem that leaves it out (with a warning), or data no
+/// file may hold (NaN or infinite values), which fails the import.
+enum AnimError {
+    LeftOut(String),
+    Fatal(String),
+}
+
+/// A track error: non-finite values are fatal (with the channel), the rest leave the channel out.
+fn track_problem(
+    e: &crate::motion::TrackError,
+    name: &str,
+    place: &str,
+    warnings: &mut Vec<String>,
+) -> Option<AnimError> {
+    if matches!(e, crate::motion::TrackError::NonFinite(_)) {
+        return Some(AnimError::Fatal(format!("{place}: {e} (not finite)")));
+    }
+    warnings.push(format!("animation {name:?} {place}: {e}; channel ignored"));
+    None
+}
+
 fn read_animation(
     anim: &gltf::Animation,
     buffers: &[Vec<u8>],
@@ -715,7 +763,7 @@ fn read_animation(
     skeleton: &Skeleton,
     name: &str,
     warnings: &mut Vec<String>,
-) -> Result<Option<Clip>, String> {
+) -> Result<Option<Clip>, AnimError> {
     let mut per_joint: HashMap<usize, JointTrack> = HashMap::new();
     let mut spacing = f32::INFINITY;
     for ch in anim.channels() {
@@ -750,7 +798,11 @@ fn read_animation(
                     .collect();
                 match Track::new(times, v, interp) {
                     Ok(t) => entry.translation = Some(t),
-                    Err(e) => warnings.push(format!("animation {name:?} {place}: {e}; channel ignored")),
+                    Err(e) => {
+                        if let Some(fatal) = track_problem(&e, name, &place, warnings) {
+                            return Err(fatal);
+                        }
+                    }
                 }
             }
             Some(ReadOutputs::Rotations(it)) => {
@@ -767,7 +819,11 @@ fn read_animation(
                     .collect();
                 match Track::new(times, v, interp) {
                     Ok(t) => entry.rotation = Some(t),
-                    Err(e) => warnings.push(format!("animation {name:?} {place}: {e}; channel ignored")),
+                    Err(e) => {
+                        if let Some(fatal) = track_problem(&e, name, &place, warnings) {
+                            return Err(fatal);
+                        }
+                    }
                 }
             }
             Some(ReadOutputs::Scales(it)) => {
@@ -775,7 +831,11 @@ fn read_animation(
                     it.map(|s| if pre_is_identity { Vec3::from(s) } else { pre.scale * Vec3::from(s) }).collect();
                 match Track::new(times, v, interp) {
                     Ok(t) => entry.scale = Some(t),
-                    Err(e) => warnings.push(format!("animation {name:?} {place}: {e}; channel ignored")),
+                    Err(e) => {
+                        if let Some(fatal) = track_problem(&e, name, &place, warnings) {
+                            return Err(fatal);
+                        }
+                    }
                 }
             }
             Some(ReadOutputs::MorphTargetWeights(_)) | None => {}
@@ -789,7 +849,7 @@ fn read_animation(
         return Ok(None);
     }
     let rate = snap_rate(if spacing.is_finite() { 1.0 / spacing } else { 30.0 });
-    Clip::new(name, rate, tracks, skeleton.len()).map(Some).map_err(|e| e.to_string())
+    Clip::new(name, rate, tracks, skeleton.len()).map(Some).map_err(|e| AnimError::LeftOut(e.to_string()))
 }
 
 /// Rounds an estimated frame rate to a common one when within 2 %.
