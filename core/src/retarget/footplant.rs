@@ -134,6 +134,21 @@ pub fn enforce(
     tgt_map: &JointMap,
     poses: &mut [Vec<Transform>],
 ) {
+    enforce_from(rt, source, clip, 0, target, src_map, tgt_map, poses);
+}
+
+/// [`enforce`] on a window of the clip: `poses[i]` is the transfer of source frame `first + i`.
+#[allow(clippy::too_many_arguments)]
+pub fn enforce_from(
+    rt: &Retargeter,
+    source: &Skeleton,
+    clip: &Clip,
+    first: usize,
+    target: &Skeleton,
+    src_map: &JointMap,
+    tgt_map: &JointMap,
+    poses: &mut [Vec<Transform>],
+) {
     let frames = poses.len();
     let legs = legs(src_map, tgt_map);
     if frames == 0 || legs.is_empty() {
@@ -152,7 +167,7 @@ pub fn enforce(
     let mut tgt_pts: Vec<[Vec<Vec3>; 2]> =
         legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
     for (f, pose) in poses.iter().enumerate() {
-        clip.sample(source, clip.frame_time(f), &mut local);
+        clip.sample(source, clip.frame_time(first + f), &mut local);
         world_fk(source, &local, s_rot, s_scale, &mut srot, &mut spos, &mut ssc);
         world_fk(target, pose, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
         for (k, leg) in legs.iter().enumerate() {

@@ -676,6 +676,55 @@ pub fn bake_poses(
     poses
 }
 
+/// [`bake_poses`] for clips too long to hold every target pose (an hour of mocap): the clip is
+/// transferred in windows of `window` frames, each with foot plants enforced over the window and
+/// `margin` frames either side (so plants that cross a window edge are handled whole), and
+/// `sink` receives every target pose in frame order. Memory is bounded by the window, not the
+/// clip; with windows longer than the clip the poses equal [`bake_poses`]'s.
+#[allow(clippy::too_many_arguments)]
+pub fn bake_windowed(
+    rt: &Retargeter,
+    source: &Skeleton,
+    clip: &Clip,
+    target: &Skeleton,
+    src_map: &JointMap,
+    tgt_map: &JointMap,
+    window: usize,
+    margin: usize,
+    sink: &mut dyn FnMut(usize, &[Transform]),
+) {
+    let frames = clip.frame_count();
+    let window = window.max(1);
+    let grounded = rt.with_source_floor_from(source, clip, src_map);
+    let rt = &grounded;
+    let mut scratch = rt.scratch();
+    let mut src_local = source.rest_local().to_vec();
+    let span = window + 2 * margin;
+    let mut poses: Vec<Vec<Transform>> = (0..span.min(frames)).map(|_| target.rest_local().to_vec()).collect();
+    let mut start = 0;
+    while start < frames {
+        let end = (start + window).min(frames);
+        let (a, b) = if rt.options.foot_plant {
+            (start.saturating_sub(margin), (end + margin).min(frames))
+        } else {
+            (start, end)
+        };
+        let n = b - a;
+        for (i, out) in poses[..n].iter_mut().enumerate() {
+            clip.sample(source, clip.frame_time(a + i), &mut src_local);
+            out.copy_from_slice(target.rest_local());
+            rt.retarget_pose(source, &src_local, &mut scratch, out);
+        }
+        if rt.options.foot_plant {
+            footplant::enforce_from(rt, source, clip, a, target, src_map, tgt_map, &mut poses[..n]);
+        }
+        for f in start..end {
+            sink(f, &poses[f - a]);
+        }
+        start = end;
+    }
+}
+
 /// [`bake_poses`] as a clip on the target skeleton (every joint's rotation, and translation
 /// where it moves), at the source's frame timing.
 pub fn bake(

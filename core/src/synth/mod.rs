@@ -7,6 +7,7 @@
 
 pub mod gesture;
 pub mod locomotion;
+pub mod long;
 pub mod rig;
 
 use serde::{Deserialize, Serialize};

@@ -4,7 +4,7 @@ mod parse;
 mod write;
 
 pub use parse::{BvhError, BvhFile, Channel, euler_degrees, parse};
-pub use write::write;
+pub use write::{StreamWriter, write};
 
 #[cfg(test)]
 mod tests {

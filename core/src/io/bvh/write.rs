@@ -23,48 +23,92 @@ fn order_name(order: [u8; 3]) -> String {
 pub fn write(skeleton: &Skeleton, clip: Option<&Clip>, frame_rate: Option<f32>) -> String {
     let n = skeleton.len();
     let mut moving = vec![false; n];
-    moving[0] = true;
     if let Some(c) = clip {
         for t in c.tracks() {
-            if t.translation.is_some() {
+            if t.translation.is_some() && t.joint < n {
                 moving[t.joint] = true;
             }
         }
     }
-    let rest = skeleton.rest_local();
     let period = frame_rate.map(|r| 1.0 / r).or(clip.map(Clip::frame_period)).unwrap_or(1.0 / 30.0);
     let frames = clip.map_or(1, |c| ((c.duration() / period).round() as usize) + 1);
     let orders = choose_orders(skeleton, clip, period, frames);
-    // Accumulated uniform scale of each joint's parent chain (world scale applied to its offset).
-    let parent_scale = parent_scales(skeleton, rest);
-    let mut out = String::with_capacity(64 * n);
-    out.push_str("HIERARCHY\n");
-    write_joint(skeleton, 0, 0, &moving, &orders, &parent_scale, &mut out);
-    out.push_str("MOTION\n");
-    let _ = writeln!(out, "Frames: {frames}");
-    let _ = writeln!(out, "Frame Time: {period}");
-    let mut pose = rest.to_vec();
-    let mut scales = parent_scale.clone();
+    let (mut w, mut out) = StreamWriter::with_orders(skeleton, &moving, orders, frames, period);
+    let mut pose = skeleton.rest_local().to_vec();
     for f in 0..frames {
         if let Some(c) = clip {
             c.sample(skeleton, (f as f32 * period).min(c.duration()), &mut pose);
-            scales = parent_scales(skeleton, &pose);
+        }
+        w.frame(skeleton, &pose, &mut out);
+    }
+    out
+}
+
+/// Writes BVH motion a frame at a time, for motion too long to hold as a clip and one string
+/// (an hour of mocap): the header comes from [`StreamWriter::new`], then each [`StreamWriter::frame`]
+/// appends one line. Rotations use the common ZXY channel order; no allocation per frame
+/// beyond the caller's string.
+pub struct StreamWriter {
+    moving: Vec<bool>,
+    orders: Vec<[u8; 3]>,
+    world_scale: Vec<f32>,
+    parent_scale: Vec<f32>,
+}
+
+impl StreamWriter {
+    /// A writer and the header (hierarchy, `Frames:`, `Frame Time:`) for `frames` frames
+    /// `period` seconds apart. The root, and joints marked in `translating`, get position channels.
+    #[must_use]
+    pub fn new(skeleton: &Skeleton, translating: &[bool], frames: usize, period: f32) -> (Self, String) {
+        Self::with_orders(skeleton, translating, vec![ORDERS[0]; skeleton.len()], frames, period)
+    }
+
+    fn with_orders(
+        skeleton: &Skeleton,
+        translating: &[bool],
+        orders: Vec<[u8; 3]>,
+        frames: usize,
+        period: f32,
+    ) -> (Self, String) {
+        let n = skeleton.len();
+        let mut moving: Vec<bool> = (0..n).map(|j| translating.get(j).copied().unwrap_or(false)).collect();
+        if let Some(m) = moving.first_mut() {
+            *m = true;
+        }
+        // Accumulated uniform scale of each joint's parent chain (world scale applied to its offset).
+        let parent_scale = parent_scales(skeleton, skeleton.rest_local());
+        let mut out = String::with_capacity(64 * n);
+        out.push_str("HIERARCHY\n");
+        if n > 0 {
+            write_joint(skeleton, 0, 0, &moving, &orders, &parent_scale, &mut out);
+        }
+        out.push_str("MOTION\n");
+        let _ = writeln!(out, "Frames: {frames}");
+        let _ = writeln!(out, "Frame Time: {period}");
+        (Self { moving, orders, world_scale: vec![1.0; n], parent_scale }, out)
+    }
+
+    /// Appends one frame line for `pose` (local transforms, one per joint).
+    pub fn frame(&mut self, skeleton: &Skeleton, pose: &[Transform], out: &mut String) {
+        let n = skeleton.len().min(pose.len()).min(self.moving.len());
+        for (j, t) in pose.iter().enumerate().take(n) {
+            let p = skeleton.parent(j).map_or(1.0, |p| self.world_scale[p]);
+            self.parent_scale[j] = p;
+            self.world_scale[j] = p * mean_scale(t.scale);
         }
         let mut first = true;
-        for j in 0..n {
-            let t = &pose[j];
-            if moving[j] {
-                for v in (t.translation * scales[j]).to_array() {
-                    push_num(&mut out, v, &mut first);
+        for (j, t) in pose.iter().enumerate().take(n) {
+            if self.moving[j] {
+                for v in (t.translation * self.parent_scale[j]).to_array() {
+                    push_num(out, v, &mut first);
                 }
             }
-            for v in euler_degrees(t.rotation, orders[j]) {
-                push_num(&mut out, v, &mut first);
+            for v in euler_degrees(t.rotation, self.orders[j]) {
+                push_num(out, v, &mut first);
             }
         }
         out.push('\n');
     }
-    out
 }
 
 /// Uniform scale that applies to each joint's local translation (product of ancestors' scales).
