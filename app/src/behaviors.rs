@@ -199,8 +199,66 @@ pub struct Exported {
     pub path: PathBuf,
     /// Frames written.
     pub frames: usize,
-    /// Quality of the transfer.
-    pub metrics: Metrics,
+    /// Quality of the transfer (not computed for clips over [`LONG_CLIP_FRAMES`]).
+    pub metrics: Option<Metrics>,
+}
+
+/// Clips longer than this (5 minutes at 120 Hz) are transferred to BVH in windows, streaming
+/// to the file, so memory stays bounded however long the take.
+pub const LONG_CLIP_FRAMES: usize = 36_000;
+
+/// Writes the transfer of `clip` onto `target` as BVH at `path` (atomically), baked in
+/// one-minute windows with two-second margins for foot plants and streamed to the file: memory
+/// stays bounded for takes of any length.
+///
+/// # Errors
+/// Writing the file.
+pub fn write_bvh_windowed(
+    rt: &Retargeter,
+    source: &retarget_core::Skeleton,
+    src_map: &JointMap,
+    clip: &Clip,
+    target: &retarget_core::Skeleton,
+    tgt_map: &JointMap,
+    path: &Path,
+) -> std::io::Result<()> {
+    let frames = clip.frame_count();
+    let per_second = (1.0 / clip.frame_period()).round().max(1.0) as usize;
+    let mut translating = vec![false; target.len()];
+    if let Some(h) = mapping::bone("hips").and_then(|b| tgt_map.get(b))
+        && let Some(t) = translating.get_mut(h)
+    {
+        *t = true;
+    }
+    let (mut writer, header) =
+        retarget_core::io::bvh::StreamWriter::new(target, &translating, frames, clip.frame_period());
+    crate::save::write_atomic_with(path, |w| {
+        use std::io::Write as _;
+        w.write_all(header.as_bytes())?;
+        let mut line = String::new();
+        let mut failed = None;
+        retarget::bake_windowed(
+            rt,
+            source,
+            clip,
+            target,
+            src_map,
+            tgt_map,
+            60 * per_second,
+            2 * per_second,
+            &mut |_, pose| {
+                line.clear();
+                writer.frame(target, pose, &mut line);
+                if failed.is_none()
+                    && let Err(e) = w.write_all(line.as_bytes())
+                {
+                    failed = Some(e);
+                }
+                true
+            },
+        );
+        failed.map_or(Ok(()), Err)
+    })
 }
 
 /// The bytes of a baked clip on `target` in `format`.
@@ -249,19 +307,34 @@ pub fn export_clips(
                 )
                 .map_err(|e| format!("{}: {e}", clip.name()))?;
                 let (s, t) = (&source.imported.skeleton, &target.imported.skeleton);
-                let poses = retarget::bake_poses(&rt, s, clip, t, &source.map, &target.map);
-                let metrics = metrics::evaluate(&rt, s, clip, &source.map, t, &poses, &target.map);
-                let baked = retarget::poses_to_clip(clip.name(), clip.frame_period(), t, &poses)
-                    .map_err(|e| format!("{}: {e}", clip.name()))?;
-                let bytes = encode(&target.imported, &baked, format).map_err(|e| format!("{}: {e}", clip.name()))?;
                 let path = if single {
                     out.to_path_buf()
                 } else {
                     out.join(format!("{}.{}", file_stem(clip.name()), format.extension()))
                 };
+                if format == ExportFormat::Bvh && clip.frame_count() > LONG_CLIP_FRAMES {
+                    write_bvh_windowed(&rt, s, &source.map, clip, t, &target.map, &path)
+                        .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+                    return Ok(Exported {
+                        name: clip.name().to_string(),
+                        path,
+                        frames: clip.frame_count(),
+                        metrics: None,
+                    });
+                }
+                let poses = retarget::bake_poses(&rt, s, clip, t, &source.map, &target.map);
+                let metrics = metrics::evaluate(&rt, s, clip, &source.map, t, &poses, &target.map);
+                let baked = retarget::poses_to_clip(clip.name(), clip.frame_period(), t, &poses)
+                    .map_err(|e| format!("{}: {e}", clip.name()))?;
+                let bytes = encode(&target.imported, &baked, format).map_err(|e| format!("{}: {e}", clip.name()))?;
                 crate::save::write_atomic(&path, &bytes)
                     .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
-                Ok(Exported { name: clip.name().to_string(), path, frames: baked.frame_count(), metrics })
+                Ok(Exported {
+                    name: clip.name().to_string(),
+                    path,
+                    frames: baked.frame_count(),
+                    metrics: Some(metrics),
+                })
             })();
             done.fetch_add(1, Ordering::SeqCst);
             Some(result)

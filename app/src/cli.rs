@@ -351,7 +351,7 @@ fn transfer(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             );
         }
     };
-    if ext.as_deref() == Some("bvh") && clip.frame_count() > LONG_CLIP_FRAMES {
+    if ext.as_deref() == Some("bvh") && clip.frame_count() > crate::behaviors::LONG_CLIP_FRAMES {
         return transfer_long(a, &rt, &src, &sm, clip, &tgt, &tm, out, err);
     }
     let poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
@@ -409,10 +409,6 @@ fn transfer(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     EXIT_OK
 }
 
-/// Clips longer than this (5 minutes at 120 Hz) are transferred to BVH in windows, streaming
-/// to the file, so memory stays bounded however long the take.
-pub const LONG_CLIP_FRAMES: usize = 36_000;
-
 /// `transfer` of a long clip to BVH: windowed bake (one-minute windows, two-second margins for
 /// foot plants) streamed into the output file; the whole-clip metrics are not computed.
 #[allow(clippy::too_many_arguments)]
@@ -428,50 +424,17 @@ fn transfer_long(
     err: &mut dyn Write,
 ) -> i32 {
     let frames = clip.frame_count();
-    let per_second = (1.0 / clip.frame_period()).round().max(1.0) as usize;
-    let mut translating = vec![false; tgt.skeleton.len()];
-    if let Some(h) = retarget_core::mapping::bone("hips").and_then(|b| tm.get(b))
-        && let Some(t) = translating.get_mut(h)
-    {
-        *t = true;
-    }
-    let (mut writer, header) =
-        retarget_core::io::bvh::StreamWriter::new(&tgt.skeleton, &translating, frames, clip.frame_period());
-    let written = crate::save::write_atomic_with(&a.out, |w| {
-        use std::io::Write as _;
-        w.write_all(header.as_bytes())?;
-        let mut line = String::new();
-        let mut failed = None;
-        retarget_core::retarget::bake_windowed(
-            rt,
-            &src.skeleton,
-            clip,
-            &tgt.skeleton,
-            sm,
-            tm,
-            60 * per_second,
-            2 * per_second,
-            &mut |_, pose| {
-                line.clear();
-                writer.frame(&tgt.skeleton, pose, &mut line);
-                if failed.is_none()
-                    && let Err(e) = w.write_all(line.as_bytes())
-                {
-                    failed = Some(e);
-                }
-            },
-        );
-        failed.map_or(Ok(()), Err)
-    });
+    let written = crate::behaviors::write_bvh_windowed(rt, &src.skeleton, sm, clip, &tgt.skeleton, tm, &a.out);
     if let Err(e) = written {
         let _ = writeln!(err, "error: {}: cannot write: {e}", a.out.display());
         return EXIT_OTHER;
     }
     let _ = writeln!(
         out,
-        "wrote {} ({frames} frames at {:.2} fps, transferred in one-minute windows; metrics are not computed for clips over {LONG_CLIP_FRAMES} frames)",
+        "wrote {} ({frames} frames at {:.2} fps, transferred in one-minute windows; metrics are not computed for clips over {} frames)",
         a.out.display(),
-        clip.frame_rate()
+        clip.frame_rate(),
+        crate::behaviors::LONG_CLIP_FRAMES
     );
     EXIT_OK
 }

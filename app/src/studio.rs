@@ -105,7 +105,13 @@ pub struct Preview {
     pub scaled_source_paths: Vec<Vec<Vec3>>,
     /// Per source foot and frame: the foot is planted (as the foot-plant pass detects it).
     pub contacts: Vec<Vec<bool>>,
+    /// Only the first [`PREVIEW_FRAMES`] of a longer take were baked (export moves all of it).
+    pub truncated: bool,
 }
+
+/// Most frames the studio bakes for the preview (a minute at 120 Hz): a longer take
+/// previews its start, baked in windows so memory stays bounded, and exports whole.
+pub const PREVIEW_FRAMES: usize = 7_200;
 
 /// One line in the status bar.
 #[derive(Clone, Debug, PartialEq)]
@@ -234,7 +240,12 @@ impl Session {
     /// Length of what plays, seconds.
     #[must_use]
     pub fn duration(&self) -> f32 {
-        self.current_clip().map_or(0.0, retarget_core::Clip::duration)
+        let full = self.current_clip().map_or(0.0, retarget_core::Clip::duration);
+        match &self.preview {
+            // A long take plays (source and target together) only as far as it was baked.
+            Some(p) if p.truncated => full.min(p.poses.len().saturating_sub(1) as f32 * p.period),
+            _ => full,
+        }
     }
 
     /// Opens the built-in content: the canonical character with the default behavior set as
@@ -547,7 +558,21 @@ impl Session {
             }
         };
         let (s, t) = (&src.imported.skeleton, &tgt.imported.skeleton);
-        let poses = retarget::bake_poses(&rt, s, clip, t, &src.map, &tgt.map);
+        let frames = clip.frame_count().min(PREVIEW_FRAMES);
+        let truncated = clip.frame_count() > frames;
+        let bake = |rt: &Retargeter| -> Vec<Vec<Transform>> {
+            if !truncated {
+                return retarget::bake_poses(rt, s, clip, t, &src.map, &tgt.map);
+            }
+            let per_second = (1.0 / clip.frame_period()).round().max(1.0) as usize;
+            let mut poses = Vec::with_capacity(frames);
+            retarget::bake_windowed(rt, s, clip, t, &src.map, &tgt.map, frames, 2 * per_second, &mut |_, p| {
+                poses.push(p.to_vec());
+                poses.len() < frames
+            });
+            poses
+        };
+        let poses = bake(&rt);
         let m = metrics::evaluate(&rt, s, clip, &src.map, t, &poses, &tgt.map);
         let feet: Vec<usize> =
             ["leftFoot", "rightFoot"].iter().filter_map(|b| mapping::bone(b).and_then(|b| tgt.map.get(b))).collect();
@@ -560,7 +585,7 @@ impl Session {
         let (raw_foot_paths, raw_metrics) = match self.options.foot_plant {
             true => match build(RetargetOptions { foot_plant: false, ..self.options }) {
                 Ok(rt0) => {
-                    let raw = retarget::bake_poses(&rt0, s, clip, t, &src.map, &tgt.map);
+                    let raw = bake(&rt0);
                     let m0 = metrics::evaluate(&rt0, s, clip, &src.map, t, &raw, &tgt.map);
                     (paths(&raw), Some(m0))
                 }
@@ -576,7 +601,7 @@ impl Session {
         let src_feet: Vec<usize> =
             ["leftFoot", "rightFoot"].iter().filter_map(|b| mapping::bone(b).and_then(|b| src.map.get(b))).collect();
         let mut local = s.rest_local().to_vec();
-        let src_world: Vec<Vec<Vec3>> = (0..clip.frame_count())
+        let src_world: Vec<Vec<Vec3>> = (0..frames)
             .map(|f| {
                 clip.sample(s, clip.frame_time(f), &mut local);
                 world_positions(&src.imported, &local)
@@ -602,7 +627,23 @@ impl Session {
             source_paths,
             scaled_source_paths,
             contacts,
+            truncated,
         });
+        if truncated {
+            let minutes = |f: usize| {
+                let s = (f as f32 * clip.frame_period()).round() as usize;
+                format!("{}:{:02}", s / 60, s % 60)
+            };
+            self.status = Some(Status {
+                text: format!(
+                    "{} is {} long: the preview shows its first {}; export transfers the whole take",
+                    clip.name(),
+                    minutes(clip.frame_count()),
+                    minutes(frames)
+                ),
+                is_error: false,
+            });
+        }
     }
 }
 
@@ -643,8 +684,14 @@ type SlotScene = (Slot, Scene, View, Vec<Vec3>, Vec<Transform>);
 static NEXT_DOC_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 /// A file being read in the background: the slot it goes to (`None`: by content), its path,
-/// and the reader.
-type PendingLoad = (Option<Slot>, PathBuf, std::thread::JoinHandle<Result<Imported, String>>);
+/// the reader, when it started and the file's size (shown while it loads).
+struct PendingLoad {
+    slot: Option<Slot>,
+    path: PathBuf,
+    handle: std::thread::JoinHandle<Result<Imported, String>>,
+    started: std::time::Instant,
+    bytes: u64,
+}
 
 /// An export running in the background.
 struct ExportJob {
@@ -858,9 +905,15 @@ impl StudioApp {
                 let names: Vec<String> = self
                     .loading
                     .iter()
-                    .map(|(_, p, _)| p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()))
+                    .map(|l| {
+                        let name = l.path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+                        let mb = l.bytes as f64 / 1_048_576.0;
+                        let secs = l.started.elapsed().as_secs();
+                        if mb >= 10.0 { format!("{name} ({mb:.0} MB, {secs} s)") } else { name }
+                    })
                     .collect();
                 ui.label(format!("Loading {}…", names.join(", ")));
+                ui.ctx().request_repaint_after(std::time::Duration::from_millis(250));
             }
             ui.separator();
             let can_export = self.session.preview.is_some() && self.export.is_none();
@@ -922,9 +975,10 @@ impl StudioApp {
     /// else a target.
     pub fn start_load(&mut self, slot: Option<Slot>, path: PathBuf) {
         let p = path.clone();
+        let bytes = std::fs::metadata(&path).map_or(0, |m| m.len());
         let handle =
             std::thread::spawn(move || load::load_path(&p, &LoadOptions::default()).map_err(|e| e.to_string()));
-        self.loading.push((slot, path, handle));
+        self.loading.push(PendingLoad { slot, path, handle, started: std::time::Instant::now(), bytes });
     }
 
     /// Where a joint was drawn last frame, in egui points (for tests and tools that click it).
@@ -944,8 +998,8 @@ impl StudioApp {
     fn poll_loads(&mut self, cmds: &mut Vec<Command>) {
         let mut i = 0;
         while i < self.loading.len() {
-            if self.loading[i].2.is_finished() {
-                let (slot, path, handle) = self.loading.remove(i);
+            if self.loading[i].handle.is_finished() {
+                let PendingLoad { slot, path, handle, .. } = self.loading.remove(i);
                 match handle.join() {
                     Ok(Ok(imported)) => {
                         self.remember(&path);
@@ -1127,9 +1181,9 @@ impl StudioApp {
                                 Ok(e) => {
                                     ui.label(&e.name);
                                     ui.label(e.frames.to_string());
-                                    ui.label(format!(
-                                        "{:.3} (source {:.3})",
-                                        e.metrics.foot_slide, e.metrics.source_foot_slide
+                                    ui.label(e.metrics.map_or_else(
+                                        || "not measured (long take)".to_string(),
+                                        |m| format!("{:.3} (source {:.3})", m.foot_slide, m.source_foot_slide),
                                     ));
                                     ui.label(e.path.display().to_string());
                                 }

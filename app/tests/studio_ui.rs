@@ -505,3 +505,44 @@ fn options_and_overlays_persist_between_runs() {
     assert_eq!(app.session.speed, 0.5);
     assert!(app.session.preview.as_ref().is_some_and(|p| p.raw_metrics.is_none()), "retargeted without plants");
 }
+
+#[test]
+fn a_long_take_previews_its_first_minute_and_exports_whole() {
+    // Six minutes at 120 Hz: longer than the preview and than the whole-clip export path.
+    let d = tempfile::tempdir().expect("tempdir");
+    let take = d.path().join("six_minutes.bvh");
+    let mut f = std::io::BufWriter::new(std::fs::File::create(&take).expect("create"));
+    let frames = retarget_core::synth::long::write_walk_bvh(360.0, 120.0, &mut f).expect("generate");
+    drop(f);
+    let (_keep, _, demo) = demo_files();
+    let mut h = harness(&[]);
+    h.run_steps(2);
+    h.state_mut().start_load(Some(Slot::Source), take.clone());
+    h.state_mut().start_load(Some(Slot::Target), demo);
+    wait_loaded(&mut h);
+    let s = &h.state().session;
+    let p = s.preview.as_ref().expect("preview");
+    assert!(p.truncated);
+    assert_eq!(p.poses.len(), retarget_app::studio::PREVIEW_FRAMES);
+    assert!((s.duration() - (p.poses.len() - 1) as f32 / 120.0).abs() < 1e-3, "plays what was baked");
+    let status = s.status.clone().expect("status");
+    assert!(status.text.contains("6:00 long") && status.text.contains("first 1:00"), "{}", status.text);
+    // Export moves the whole take, streamed in windows, without whole-clip metrics.
+    let out = d.path().join("on_demo.bvh");
+    h.state_mut().start_export(vec![0], retarget_app::behaviors::ExportFormat::Bvh, out.clone());
+    for _ in 0..3000 {
+        h.run_steps(1);
+        if !h.state().exporting() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(!h.state().exporting(), "the export finished");
+    let results = h.state().export_summary.clone().expect("summary");
+    let e = results[0].as_ref().expect("exported");
+    assert_eq!(e.frames, frames);
+    assert!(e.metrics.is_none());
+    let im = retarget_core::import(&std::fs::read(&out).expect("written"), None, "x", &|_| None).expect("re-imports");
+    assert_eq!(im.clips[0].frame_count(), frames);
+    assert_eq!(im.skeleton.names()[1], "Bip01 Pelvis");
+}

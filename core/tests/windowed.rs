@@ -41,6 +41,7 @@ fn windowed_bake_matches_the_whole_clip_bake() {
         retarget::bake_windowed(&rt, &src, &clip, tgt, &sm, &tm, window, margin, &mut |f, pose| {
             assert_eq!(f, out.len(), "frames arrive in order");
             out.push(pose.to_vec());
+            true
         });
         out
     };

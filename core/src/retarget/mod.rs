@@ -679,8 +679,9 @@ pub fn bake_poses(
 /// [`bake_poses`] for clips too long to hold every target pose (an hour of mocap): the clip is
 /// transferred in windows of `window` frames, each with foot plants enforced over the window and
 /// `margin` frames either side (so plants that cross a window edge are handled whole), and
-/// `sink` receives every target pose in frame order. Memory is bounded by the window, not the
-/// clip; with windows longer than the clip the poses equal [`bake_poses`]'s.
+/// `sink` receives every target pose in frame order, returning false to stop early. Memory is
+/// bounded by the window, not the clip; with windows longer than the clip the poses equal
+/// [`bake_poses`]'s.
 #[allow(clippy::too_many_arguments)]
 pub fn bake_windowed(
     rt: &Retargeter,
@@ -691,7 +692,7 @@ pub fn bake_windowed(
     tgt_map: &JointMap,
     window: usize,
     margin: usize,
-    sink: &mut dyn FnMut(usize, &[Transform]),
+    sink: &mut dyn FnMut(usize, &[Transform]) -> bool,
 ) {
     let frames = clip.frame_count();
     let window = window.max(1);
@@ -719,7 +720,9 @@ pub fn bake_windowed(
             footplant::enforce_from(rt, source, clip, a, target, src_map, tgt_map, &mut poses[..n]);
         }
         for f in start..end {
-            sink(f, &poses[f - a]);
+            if !sink(f, &poses[f - a]) {
+                return;
+            }
         }
         start = end;
     }
