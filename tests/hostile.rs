@@ -304,3 +304,24 @@ impl Node {
         out
     }
 }
+
+/// Inputs the fuzzers found (`fuzz/run.sh`), reduced to what made them fail. The FBX array
+/// header asking for 30 GB is in `counts_the_file_cannot_hold_are_refused_before_allocating`.
+#[test]
+fn fuzzer_findings_stay_fixed() {
+    let d = tempfile::tempdir().expect("tempdir");
+    // gltf: an animation channel whose target path is misspelt panicked inside the gltf crate.
+    let anim = |target: &str| {
+        gltf(&format!(
+            r#""nodes":[{{"name":"root","children":[1]}},{{"name":"a"}}],"buffers":[{{"byteLength":8,"uri":"data:application/octet-stream;base64,AAAAAAAAgD8="}}],"bufferViews":[{{"buffer":0,"byteLength":8}}],"accessors":[{{"bufferView":0,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[1]}}],"animations":[{{"channels":[{{"sampler":0,"target":{target}}}],"samplers":[{{"input":0,"output":0}}]}}]"#
+        ))
+    };
+    let bad_path = anim(r#"{"node":1,"path":"traeslation"}"#);
+    rejects(&write(d.path(), "path.gltf", bad_path.as_bytes()), &["animations[0].channels[0].target.path"]);
+    let bad_node = anim(r#"{"node":9,"path":"translation"}"#);
+    rejects(
+        &write(d.path(), "node.gltf", bad_node.as_bytes()),
+        &["animations[0].channels[0].target.node", "index that does not exist"],
+    );
+    assert_bounded_memory();
+}

@@ -468,6 +468,26 @@ fn validate(doc: &gltf::Document) -> Result<(), ImportError> {
     let root = doc.as_json();
     let mut errors = Vec::new();
     root.validate(root, gltf::json::Path::new, &mut |path, err| errors.push((path(), err)));
+    // The gltf crate leaves animation channel targets unchecked (and panics on them later).
+    for (a, anim) in root.animations.iter().enumerate() {
+        for (c, ch) in anim.channels.iter().enumerate() {
+            let at = |field: &str| {
+                gltf::json::Path::new()
+                    .field("animations")
+                    .index(a)
+                    .field("channels")
+                    .index(c)
+                    .field("target")
+                    .field(field)
+            };
+            if ch.target.node.value() >= root.nodes.len() {
+                errors.push((at("node"), gltf::json::validation::Error::IndexOutOfBounds));
+            }
+            if matches!(ch.target.path, gltf::json::validation::Checked::Invalid) {
+                errors.push((at("path"), gltf::json::validation::Error::Invalid));
+            }
+        }
+    }
     if let Some((path, err)) = errors.first() {
         let more = if errors.len() > 1 { format!(" (and {} more problems)", errors.len() - 1) } else { String::new() };
         let msg = match err {
