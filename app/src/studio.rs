@@ -1750,8 +1750,12 @@ impl StudioApp {
             let (path, done, ok, ctx2) = (s.path.clone(), s.done.clone(), s.ok.clone(), ctx.clone());
             ctx.request_screenshot(move |img| {
                 let [w, h] = img.size;
-                let saved = image::RgbaImage::from_raw(w as u32, h as u32, img.as_raw().to_vec())
-                    .is_some_and(|buf| buf.save(&path).is_ok());
+                // Encoded in memory, then written atomically like every file the studio writes.
+                let saved = image::RgbaImage::from_raw(w as u32, h as u32, img.as_raw().to_vec()).is_some_and(|buf| {
+                    let mut png = std::io::Cursor::new(Vec::new());
+                    buf.write_to(&mut png, image::ImageFormat::Png).is_ok()
+                        && crate::save::write_atomic(&path, png.get_ref()).is_ok()
+                });
                 ok.store(saved, Ordering::SeqCst);
                 done.store(true, Ordering::SeqCst);
                 ctx2.request_repaint();
