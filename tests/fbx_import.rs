@@ -137,3 +137,134 @@ fn fbx_clips_retarget_onto_gltf_and_back() {
         assert!(q.bone_length_change < 1e-4, "{name}: bones change {}", q.bone_length_change);
     }
 }
+
+/// A hand-written ASCII FBX 7.4: two limb nodes, a one-triangle mesh on the spine with UVs, and a
+/// material whose diffuse texture names `..\\textures\\skin.png` (as exporters write it).
+const TEXTURED_FBX: &str = r#"; FBX 7.4.0 project file
+FBXHeaderExtension:  {
+	FBXHeaderVersion: 1003
+	FBXVersion: 7400
+}
+GlobalSettings:  {
+	Version: 1000
+	Properties70:  {
+		P: "UpAxis", "int", "Integer", "",1
+		P: "UpAxisSign", "int", "Integer", "",1
+		P: "FrontAxis", "int", "Integer", "",2
+		P: "FrontAxisSign", "int", "Integer", "",1
+		P: "CoordAxis", "int", "Integer", "",0
+		P: "CoordAxisSign", "int", "Integer", "",1
+		P: "UnitScaleFactor", "double", "Number", "",100
+	}
+}
+Objects:  {
+	NodeAttribute: 10, "NodeAttribute::", "LimbNode" {
+		TypeFlags: "Skeleton"
+	}
+	NodeAttribute: 11, "NodeAttribute::", "LimbNode" {
+		TypeFlags: "Skeleton"
+	}
+	Model: 20, "Model::Hips", "LimbNode" {
+		Version: 232
+		Properties70:  {
+			P: "Lcl Translation", "Lcl Translation", "", "A",0,1,0
+		}
+	}
+	Model: 21, "Model::Spine", "LimbNode" {
+		Version: 232
+		Properties70:  {
+			P: "Lcl Translation", "Lcl Translation", "", "A",0,0.5,0
+		}
+	}
+	Model: 30, "Model::Body", "Mesh" {
+		Version: 232
+	}
+	Geometry: 40, "Geometry::Body", "Mesh" {
+		Vertices: *9 {
+			a: 0,0,0,0.2,0,0,0,0.2,0
+		}
+		PolygonVertexIndex: *3 {
+			a: 0,1,-3
+		}
+		LayerElementUV: 0 {
+			Version: 101
+			Name: "UVMap"
+			MappingInformationType: "ByPolygonVertex"
+			ReferenceInformationType: "IndexToDirect"
+			UV: *6 {
+				a: 0,0,1,0,0,1
+			}
+			UVIndex: *3 {
+				a: 0,1,2
+			}
+		}
+		Layer: 0 {
+			Version: 100
+			LayerElement:  {
+				Type: "LayerElementUV"
+				TypedIndex: 0
+			}
+		}
+	}
+	Material: 50, "Material::Skin", "" {
+		Version: 102
+		ShadingModel: "phong"
+		Properties70:  {
+			P: "DiffuseColor", "Color", "", "A",1,1,1
+		}
+	}
+	Texture: 60, "Texture::SkinMap", "" {
+		Type: "TextureVideoClip"
+		Version: 202
+		TextureName: "Texture::SkinMap"
+		FileName: "C:/work/textures/skin.png"
+		RelativeFilename: "..\textures\skin.png"
+	}
+}
+Connections:  {
+	C: "OO",20,0
+	C: "OO",10,20
+	C: "OO",21,20
+	C: "OO",11,21
+	C: "OO",30,21
+	C: "OO",40,30
+	C: "OO",50,30
+	C: "OP",60,50, "DiffuseColor"
+}
+"#;
+
+/// A 2x2 red PNG.
+fn red_png() -> Vec<u8> {
+    let img = image::RgbaImage::from_pixel(2, 2, image::Rgba([255, 0, 0, 255]));
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png).expect("png");
+    out.into_inner()
+}
+
+#[test]
+fn fbx_textures_next_to_the_file_are_read_with_their_uvs() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let fbx = d.path().join("textured.fbx");
+    std::fs::write(&fbx, TEXTURED_FBX).expect("write");
+    // Without the image: the mesh loads untextured, and a warning says why.
+    let im = load(&fbx);
+    assert!(im.textures.is_empty());
+    assert!(
+        im.warnings.iter().any(|w| w.contains("SkinMap") && w.contains("not next to the file")),
+        "{:?}",
+        im.warnings
+    );
+    // With the image next to the file (the exporter's ..\\textures\\ folder is not followed).
+    std::fs::write(d.path().join("skin.png"), red_png()).expect("write");
+    let im = load(&fbx);
+    assert_eq!(im.textures.len(), 1, "{:?}", im.warnings);
+    assert_eq!(im.textures[0].mime, "image/png");
+    let p = &im.meshes[0].primitives[0];
+    assert_eq!(p.base_color_texture, Some(0));
+    // FBX UVs (origin bottom left) arrive flipped to glTF's (origin top left).
+    let uvs = p.uvs.as_ref().expect("uvs");
+    assert_eq!(uvs.len(), 3);
+    let mut sorted: Vec<[f32; 2]> = uvs.clone();
+    sorted.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+    assert_eq!(sorted, vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]]);
+}

@@ -9,7 +9,7 @@ use glam::{Mat4, Vec3, Vec4};
 
 use crate::{
     frame::{Axis, Provenance},
-    io::{Format, ImportError, Imported, Mesh, MeshKind, Primitive, RestInfo, RestSource, Skin, detect_frame},
+    io::{Format, ImportError, Imported, Mesh, MeshKind, Primitive, RestInfo, RestSource, Skin, Texture, detect_frame},
     math::{Transform, quat_angle},
     motion::{Clip, Interpolation, JointTrack, Track},
     skeleton::{RawJoint, RawSkeleton, Skeleton},
@@ -65,7 +65,11 @@ fn describe_error(e: &ufbx::Error, limit: usize) -> String {
 }
 
 /// Imports FBX bytes.
-pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
+pub fn import(
+    bytes: &[u8],
+    clip_name: &str,
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+) -> Result<Imported, ImportError> {
     // A hostile header can declare arrays far larger than the file could hold (compressed
     // arrays say how large they inflate): ufbx refuses to allocate past this.
     let limit = bytes.len().saturating_mul(FBX_MEMORY_PER_BYTE).clamp(FBX_MEMORY_MIN, FBX_MEMORY_MAX);
@@ -236,7 +240,8 @@ pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
 
     // Meshes: skinned (skin deformers onto the joints) and rigid (under a joint).
     let joint_of_node = |n: usize| raw_index.get(&n).map(|&r| joint_of_raw(r));
-    let (skins, meshes) = read_meshes(&scene, &joint_of_node, &node_world, &mut warnings);
+    let mut textures = Vec::new();
+    let (skins, meshes) = read_meshes(&scene, &joint_of_node, &node_world, resolve, &mut textures, &mut warnings);
 
     let mut frame = detect_frame(&skeleton, None);
     frame.up = Axis::PosY;
@@ -263,13 +268,59 @@ pub fn import(bytes: &[u8], clip_name: &str) -> Result<Imported, ImportError> {
         },
         skins,
         meshes,
-        textures: Vec::new(),
+        textures,
         humanoid: None,
         bvh_channels: None,
         gltf: None,
         added_root: None,
         warnings,
     })
+}
+
+/// A material's base-colour image: embedded in the file, or a file next to it (relative paths
+/// only, as for glTF). PNG and JPEG are read; other formats are left out with a warning.
+fn read_texture(
+    t: &ufbx::Texture,
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+    warnings: &mut Vec<String>,
+) -> Option<Texture> {
+    let name =
+        if t.element.name.is_empty() { format!("texture{}", t.element.typed_id) } else { t.element.name.to_string() };
+    let bytes = if t.content.is_empty() {
+        let rel = t.relative_filename.replace('\\', "/");
+        let base = rel.rsplit('/').next().unwrap_or_default().to_string();
+        if rel.is_empty() {
+            warnings.push(format!("texture {name:?} has no image; left out"));
+            return None;
+        }
+        if let Some(why) = crate::io::refused_uri(&rel) {
+            // Exporters often write ../textures/x.png: only the file name is tried, next to the model.
+            if base.is_empty() || crate::io::refused_uri(&base).is_some() {
+                warnings.push(format!("texture {name:?} file {rel:?} is refused ({why}); left out"));
+                return None;
+            }
+        }
+        let found =
+            (crate::io::refused_uri(&rel).is_none()).then(|| resolve(&rel)).flatten().or_else(|| resolve(&base));
+        match found {
+            Some(b) => b,
+            None => {
+                warnings.push(format!("texture {name:?}: {rel:?} is not next to the file; left out"));
+                return None;
+            }
+        }
+    } else {
+        t.content.to_vec()
+    };
+    let mime = if bytes.starts_with(b"\x89PNG") {
+        "image/png"
+    } else if bytes.starts_with(b"\xFF\xD8\xFF") {
+        "image/jpeg"
+    } else {
+        warnings.push(format!("texture {name:?} is not PNG or JPEG; left out"));
+        return None;
+    };
+    Some(Texture { name, mime: mime.to_string(), bytes })
 }
 
 /// Most triangles read from one file (all meshes together); beyond it meshes are left out.
@@ -281,9 +332,13 @@ fn read_meshes(
     scene: &ufbx::Scene,
     joint_of_node: &dyn Fn(usize) -> Option<usize>,
     node_world: &[Mat4],
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+    textures: &mut Vec<Texture>,
     warnings: &mut Vec<String>,
 ) -> (Vec<Skin>, Vec<Mesh>) {
     let (mut skins, mut meshes) = (Vec::new(), Vec::new());
+    // FBX texture element id -> index in `textures` (None: could not be read).
+    let mut texture_of: HashMap<u32, Option<usize>> = HashMap::new();
     let total: usize = scene.meshes.iter().map(|m| m.num_triangles).sum();
     if total > MAX_TRIANGLES {
         warnings.push(format!("{total} triangles in the meshes (more than {MAX_TRIANGLES}); meshes left out"));
@@ -335,6 +390,7 @@ fn read_meshes(
         let mut normals = Vec::with_capacity(mesh.num_triangles * 3);
         let mut joints = Vec::with_capacity(mesh.num_triangles * 3);
         let mut weights = Vec::with_capacity(mesh.num_triangles * 3);
+        let mut uvs = Vec::with_capacity(if mesh.vertex_uv.exists { mesh.num_triangles * 3 } else { 0 });
         let mut tri = vec![0u32; mesh.max_face_triangles * 3];
         for face in mesh.faces.iter() {
             let n = ufbx::triangulate_face(&mut tri, mesh, *face) as usize;
@@ -348,6 +404,11 @@ fn read_meshes(
                     ufbx::Vec3 { x: 0.0, y: 1.0, z: 0.0 }
                 };
                 normals.push([nrm.x as f32, nrm.y as f32, nrm.z as f32]);
+                if mesh.vertex_uv.exists {
+                    // FBX puts the UV origin at the bottom left, glTF (and the renderer) at the top.
+                    let uv = mesh.vertex_uv[ix];
+                    uvs.push([uv.x as f32, 1.0 - uv.y as f32]);
+                }
                 let (mut js, mut ws) = ([0u16; 4], [0f32; 4]);
                 if let Some(d) = deformer {
                     let v = mesh.vertex_indices.get(ix).copied().unwrap_or(0) as usize;
@@ -394,16 +455,26 @@ fn read_meshes(
             })
             .filter(|c| c.iter().all(|x| x.is_finite()) && c[..3].iter().any(|&x| x > 0.02))
             .unwrap_or([0.8, 0.8, 0.8, 1.0]);
+        let base_color_texture = mesh.materials.iter().next().and_then(|m| {
+            let t = m.pbr.base_color.texture.as_ref().or(m.fbx.diffuse_color.texture.as_ref())?;
+            *texture_of.entry(t.element.typed_id).or_insert_with(|| {
+                read_texture(t, resolve, warnings).map(|tex| {
+                    textures.push(tex);
+                    textures.len() - 1
+                })
+            })
+        });
+        let has_uvs = uvs.len() == positions.len();
         let indices = (0..positions.len() as u32).collect();
         let primitive = Primitive {
             positions,
             normals: Some(normals),
-            uvs: None,
+            uvs: has_uvs.then_some(uvs),
             joints: Some(joints),
             weights: Some(weights),
             indices,
             base_color,
-            base_color_texture: None,
+            base_color_texture: base_color_texture.filter(|_| has_uvs),
         };
         let kind = match rigid {
             Some((joint, joint_from_mesh)) => MeshKind::Rigid { joint, joint_from_mesh },

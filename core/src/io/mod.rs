@@ -158,7 +158,7 @@ pub fn import(
     };
     match format {
         Format::Bvh => import_bvh(bytes, name),
-        Format::Fbx => fbx::import(bytes, name),
+        Format::Fbx => fbx::import(bytes, name, resolve),
         _ => gltf::import(bytes, format, name, resolve),
     }
 }
@@ -368,4 +368,28 @@ impl Imported {
         self.frame.metres_per_unit = metres_per_unit;
         self.frame.unit_source = Provenance::User;
     }
+}
+
+/// Why an external URI may not be read, if it may not: a URI scheme (`http:`, `file:`), an
+/// absolute path or drive, a `..` step out of the folder, or a NUL byte.
+pub(crate) fn refused_uri(uri: &str) -> Option<&'static str> {
+    if uri.contains('\0') {
+        return Some("it contains a NUL byte");
+    }
+    if uri.starts_with('/') || uri.starts_with('\\') {
+        return Some("it is an absolute path");
+    }
+    if let Some(colon) = uri.find(':') {
+        let scheme = &uri[..colon];
+        let is_scheme = !scheme.is_empty()
+            && scheme.starts_with(|c: char| c.is_ascii_alphabetic())
+            && scheme.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.'));
+        if is_scheme {
+            return Some(if scheme.len() == 1 { "it names a drive" } else { "it has a URI scheme" });
+        }
+    }
+    if uri.split(['/', '\\']).any(|part| part == "..") {
+        return Some("it steps out of the model's folder with ..");
+    }
+    None
 }

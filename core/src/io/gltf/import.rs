@@ -562,36 +562,12 @@ fn load_uri(uri: &str, resolve: &dyn Fn(&str) -> Option<Vec<u8>>) -> Result<Vec<
             .map_err(|e| format!("data: URI is not valid base64 ({e})"));
     }
     let decoded = percent_decode(uri);
-    if let Some(why) = refused_uri(&decoded) {
+    if let Some(why) = crate::io::refused_uri(&decoded) {
         return Err(format!(
             "external file {decoded:?} is refused: {why} (only relative paths inside the model's own folder and data: URIs are read)"
         ));
     }
     resolve(&decoded).ok_or_else(|| format!("external file {decoded:?} could not be read"))
-}
-
-/// Why an external URI may not be read, if it may not: a URI scheme (`http:`, `file:`), an
-/// absolute path or drive, a `..` step out of the folder, or a NUL byte.
-fn refused_uri(uri: &str) -> Option<&'static str> {
-    if uri.contains('\0') {
-        return Some("it contains a NUL byte");
-    }
-    if uri.starts_with('/') || uri.starts_with('\\') {
-        return Some("it is an absolute path");
-    }
-    if let Some(colon) = uri.find(':') {
-        let scheme = &uri[..colon];
-        let is_scheme = !scheme.is_empty()
-            && scheme.starts_with(|c: char| c.is_ascii_alphabetic())
-            && scheme.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '+' | '-' | '.'));
-        if is_scheme {
-            return Some(if scheme.len() == 1 { "it names a drive" } else { "it has a URI scheme" });
-        }
-    }
-    if uri.split(['/', '\\']).any(|part| part == "..") {
-        return Some("it steps out of the model's folder with ..");
-    }
-    None
 }
 
 fn percent_decode(s: &str) -> String {
