@@ -455,6 +455,14 @@ impl<'a> Mapper<'a> {
             self.not_humanoid("the arms have no upper arm, elbow and wrist");
             return;
         };
+        let (mut pla, mut plb, mut paa, mut pab) = (pla, plb, paa, pab);
+        // Mirror-symmetric limbs take the same joints along their chains.
+        if leg_q > 0.9 {
+            symmetric_choice(&mut pla, &mut plb);
+        }
+        if arm_q > 0.9 {
+            symmetric_choice(&mut paa, &mut pab);
+        }
         let (legs_swapped, arms_swapped, side_conf) =
             self.sides([&pla, &plb], [&paa, &pab], [leg_a, leg_b], [arm_a, arm_b]);
         let (left_leg, right_leg) = if legs_swapped { (plb, pla) } else { (pla, plb) };
@@ -904,6 +912,11 @@ impl<'a> Mapper<'a> {
                     let lowest = self.lowest(root);
                     let f_h = up_of(self.p[f], self.up) - self.floor - lowest;
                     c += 2.0 * (f_h / self.h - 0.05).max(0.0);
+                    // A chain of four or more from the hip down is thigh, shin, foot and toe: an
+                    // ankle at the very end would leave the foot without toes.
+                    if ifo + 1 == path.len() && path.len() >= iu + 4 {
+                        c += 0.3;
+                    }
                     c += self.name_cost(u, Part::UpperLeg, &[Part::LowerLeg, Part::Foot, Part::Hips]);
                     c += self.name_cost(k, Part::LowerLeg, &[Part::UpperLeg, Part::Foot]);
                     c += self.name_cost(f, Part::Foot, &[Part::LowerLeg, Part::Toes]);
@@ -1304,6 +1317,35 @@ impl<'a> Mapper<'a> {
 fn ratio_cost(ratio: f32, ideal: f32) -> f32 {
     let x = (ratio / ideal).ln().abs();
     if x <= 0.4 { 2.0 * x } else { 0.8 + 0.5 * (x - 0.4) }
+}
+
+/// For two mirror-image limb chains of the same length, makes both choose the same positions
+/// along their chains (thigh, knee, ankle at the same steps): the pattern with the lowest summed
+/// cost of the two sides. A rig whose left and right differ slightly in geometry then does not
+/// map its ankle one joint lower on one side.
+fn symmetric_choice(a: &mut Pick, b: &mut Pick) {
+    if a.path.len() != b.path.len() {
+        return;
+    }
+    let pattern = |p: &Pick, h: &Hyp| -> Option<Vec<usize>> {
+        h.joints.iter().map(|j| p.path.iter().position(|x| x == j)).collect()
+    };
+    let mut best: Option<(f32, usize, usize)> = None;
+    for (i, ha) in a.hyps.iter().enumerate() {
+        let Some(pa) = pattern(a, ha) else { continue };
+        for (k, hb) in b.hyps.iter().enumerate() {
+            if pattern(b, hb).as_ref() == Some(&pa) {
+                let c = ha.cost + hb.cost;
+                if best.is_none_or(|(bc, ..)| c < bc) {
+                    best = Some((c, i, k));
+                }
+            }
+        }
+    }
+    if let Some((_, i, k)) = best {
+        a.best = i;
+        b.best = k;
+    }
 }
 
 fn best_of(h: &[Hyp]) -> Option<usize> {
