@@ -49,6 +49,22 @@ pub enum Command {
     Render(RenderArgs),
     /// Retarget a whole behavior set (default: the built-in one) onto a character.
     Behaviors(BehaviorsArgs),
+    /// Run the behavior battery (gaze, nod, shake, reaches) on a character and print each measure.
+    TestBehaviors(TestBehaviorsArgs),
+}
+
+/// `retarget test-behaviors`.
+#[derive(Args, Debug)]
+pub struct TestBehaviorsArgs {
+    /// The character (BVH, glTF, GLB, VRM, FBX).
+    #[arg(long)]
+    pub target: PathBuf,
+    /// Mapping file for the target (default: the automatic map).
+    #[arg(long, value_name = "MAP")]
+    pub target_map: Option<PathBuf>,
+    /// Also write the measures as JSON.
+    #[arg(long, value_name = "R.json")]
+    pub report: Option<PathBuf>,
 }
 
 /// Output format of `behaviors`.
@@ -236,7 +252,52 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Transfer(a) => transfer(a, out, err),
         Command::Render(a) => render(a, out, err),
         Command::Behaviors(a) => behaviors(a, out, err),
+        Command::TestBehaviors(a) => test_behaviors(a, out, err),
     }
+}
+
+/// `test-behaviors`: the battery of `core::controllers` on the character standing in its rest
+/// pose. Exit 0 when every test meets its bar, 1 when one does not.
+fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    let fail = |err: &mut dyn Write, code: i32, msg: String| {
+        let _ = writeln!(err, "error: {msg}");
+        code
+    };
+    let tgt = match load::load_path(&a.target, &LoadOptions::default()) {
+        Ok(i) => i,
+        Err(e) => return report_load_error(&e, err),
+    };
+    let map = match joint_map(&tgt, &a.target, a.target_map.as_deref()) {
+        Ok(m) => m,
+        Err((code, msg)) => return fail(err, code, msg),
+    };
+    let body = match retarget_core::controllers::Body::new(&tgt.skeleton, &tgt.frame, &map) {
+        Ok(b) => b,
+        Err(e) => return fail(err, EXIT_OTHER, format!("{}: cannot run the behaviors: {e}", a.target.display())),
+    };
+    let results = retarget_core::controllers::battery(&body, &tgt.skeleton, tgt.skeleton.rest_local());
+    let _ = writeln!(out, "{:40} {:>9}  {:22} result", "test", "measure", "bar");
+    for r in &results {
+        let _ = writeln!(
+            out,
+            "{:40} {:>6.2} {:3} {:22} {}",
+            r.name,
+            r.value,
+            r.unit,
+            r.bar,
+            if r.pass { "pass" } else { "FAIL" }
+        );
+    }
+    let passed = results.iter().filter(|r| r.pass).count();
+    let _ = writeln!(out, "{passed} of {} tests pass", results.len());
+    if let Some(path) = &a.report {
+        let report = json!({ "target": a.target.display().to_string(), "passed": passed, "tests": results });
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default();
+        if let Err(e) = crate::save::write_atomic(path, text.as_bytes()) {
+            return fail(err, EXIT_OTHER, format!("{}: cannot write the report: {e}", path.display()));
+        }
+    }
+    if passed == results.len() { EXIT_OK } else { EXIT_OTHER }
 }
 
 fn report_load_error(e: &LoadError, err: &mut dyn Write) -> i32 {

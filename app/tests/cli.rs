@@ -352,3 +352,39 @@ fn behaviors_moves_the_default_set_and_shards_it() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("missing.glb"), "{err}");
 }
+
+#[test]
+fn test_behaviors_runs_the_battery_and_reports_it() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let demo = d.path().join("demo.glb");
+    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    let report = d.path().join("battery.json");
+    let (code, out, err) = retarget(&[
+        "test-behaviors",
+        "--target",
+        demo.to_str().expect("path"),
+        "--report",
+        report.to_str().expect("p"),
+    ]);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(
+        out.contains("gaze yaw 60 pitch 0") && out.contains("reach right high") && out.contains("14 of 14 tests pass"),
+        "{out}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("json");
+    assert_eq!(v["passed"], 14);
+    let gaze =
+        v["tests"].as_array().expect("tests").iter().find(|t| t["name"] == "gaze yaw 30 pitch 10").expect("gaze");
+    assert!(gaze["value"].as_f64().expect("value") < 2.0 && gaze["unit"] == "deg");
+    // A broken file: exit 2, named; a non-humanoid: a clear error.
+    let bad = d.path().join("bad.glb");
+    std::fs::write(&bad, b"glTF\x02\0\0\0").expect("write");
+    let (code, _, err) = retarget(&["test-behaviors", "--target", bad.to_str().expect("path")]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("bad.glb"), "{err}");
+    let bvh = d.path().join("two_joints.bvh");
+    std::fs::write(&bvh, BVH).expect("write");
+    let (code, _, err) = retarget(&["test-behaviors", "--target", bvh.to_str().expect("path")]);
+    assert_ne!(code, 0);
+    assert!(err.contains("two_joints.bvh") && err.contains("not a humanoid"), "{err}");
+}

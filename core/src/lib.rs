@@ -10,6 +10,7 @@
 
 pub mod behaviors;
 pub mod canonical;
+pub mod controllers;
 pub mod demo;
 pub mod frame;
 pub mod io;
