@@ -65,6 +65,9 @@ pub struct TestBehaviorsArgs {
     /// Also write the measures as JSON.
     #[arg(long, value_name = "R.json")]
     pub report: Option<PathBuf>,
+    /// Also render each test's measured pose, with its target, to a PNG in this folder.
+    #[arg(long, value_name = "DIR")]
+    pub frames: Option<PathBuf>,
 }
 
 /// Output format of `behaviors`.
@@ -275,7 +278,35 @@ fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Writ
         Ok(b) => b,
         Err(e) => return fail(err, EXIT_OTHER, format!("{}: cannot run the behaviors: {e}", a.target.display())),
     };
-    let results = retarget_core::controllers::battery(&body, &tgt.skeleton, tgt.skeleton.rest_local());
+    let trials = retarget_core::controllers::battery_trials(&body, &tgt.skeleton, tgt.skeleton.rest_local());
+    if let Some(dir) = &a.frames {
+        if let Err(e) = std::fs::create_dir_all(dir) {
+            return fail(err, EXIT_OTHER, format!("{}: cannot create the folder: {e}", dir.display()));
+        }
+        let ctx = match retarget_renderer::RenderContext::headless() {
+            Ok(c) => c,
+            Err(e) => return fail(err, EXIT_OTHER, e.to_string()),
+        };
+        for t in &trials {
+            let path = dir.join(format!("{}.png", crate::behaviors::file_stem(&t.result.name.replace(' ', "_"))));
+            // Gazes from the front, with the line of sight to the target drawn 60 cm long;
+            // nods from the side; reaches from the front left.
+            let (view, markers, rays) = match (t.gaze_origin, t.target) {
+                (Some(o), Some(target)) => {
+                    let end = o + (target - o).normalize_or_zero() * 0.6;
+                    (crate::render::ViewPreset::Front, vec![end], vec![(o, end)])
+                }
+                (None, Some(target)) => (crate::render::ViewPreset::ThreeQuarter, vec![target], Vec::new()),
+                _ => (crate::render::ViewPreset::Side, Vec::new(), Vec::new()),
+            };
+            let req =
+                crate::render::RenderRequest { out: &path, size: (640, 480), view, frame: 0, skeleton_only: false };
+            if let Err(e) = crate::render::render_pose(&ctx, &tgt, &t.pose, &markers, &rays, &req) {
+                return fail(err, EXIT_OTHER, e);
+            }
+        }
+    }
+    let results: Vec<retarget_core::controllers::TestResult> = trials.into_iter().map(|t| t.result).collect();
     let _ = writeln!(out, "{:40} {:>9}  {:22} result", "test", "measure", "bar");
     for r in &results {
         let _ = writeln!(

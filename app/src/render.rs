@@ -43,6 +43,7 @@ const SOURCE_PATH: [f32; 4] = [0.55, 0.55, 0.6, 1.0];
 const RAW_PATH: [f32; 4] = [0.95, 0.45, 0.35, 1.0];
 const FINAL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
 const CONTACT: [f32; 4] = [1.0, 0.85, 0.3, 1.0];
+const MARKER: [f32; 4] = [1.0, 0.3, 0.55, 1.0];
 
 /// The skinned and rigid meshes of a character as renderer data (one per primitive), each with
 /// the inverse bind matrix of every skeleton joint (identity for joints outside its skin).
@@ -229,19 +230,40 @@ pub fn render_file(
     req: &RenderRequest<'_>,
 ) -> Result<(), String> {
     let pose = pose_at(im, clip, req.frame);
-    let p = world_positions(im, &pose);
+    render_pose(ctx, im, &pose, &[], &[], req)
+}
+
+/// Renders a character in a given local pose, with marker spheres (targets of a gaze or a
+/// reach) drawn as discs and kept in the frame.
+pub fn render_pose(
+    ctx: &RenderContext,
+    im: &Imported,
+    pose: &[Transform],
+    markers: &[Vec3],
+    rays: &[(Vec3, Vec3)],
+    req: &RenderRequest<'_>,
+) -> Result<(), String> {
+    let p = world_positions(im, pose);
     let floor = floor_of(&p);
     let mut scene = Scene::default();
     let center = centroid(&p);
     scene.add_grid(Vec3::new(center.x, floor, center.z), 1.5, 0.25, floor, GRID);
     if !req.skeleton_only {
         let uploaded = upload(ctx, im);
-        add_meshes(&mut scene, im, &pose, &uploaded);
+        add_meshes(&mut scene, im, pose, &uploaded);
     }
     let map = JointMap::from_report(&mapping::auto_map_imported(im));
     add_foot_shadows(&mut scene, &p, &map, floor);
     scene.add_skeleton(&p, im.skeleton.parents(), &SkeletonStyle::default());
-    let view = framed(req.view, &p, [0, 0, req.size.0, req.size.1]);
+    for m in markers {
+        scene.add_disc(*m, 7.0, MARKER);
+    }
+    for (a, b) in rays {
+        scene.add_polyline(&[*a, *b], 2.0, MARKER);
+    }
+    let mut framed_points = p.clone();
+    framed_points.extend_from_slice(markers);
+    let view = framed(req.view, &framed_points, [0, 0, req.size.0, req.size.1]);
     let img = ctx.render_to_image(&[(&scene, view)], req.size.0, req.size.1, BACKGROUND).map_err(|e| e.to_string())?;
     write_png(req.out, &img)
 }

@@ -597,12 +597,31 @@ pub struct TestResult {
     pub pass: bool,
 }
 
+/// One test of the battery with the pose it was measured in and its target (world), for
+/// pictures of it.
+#[derive(Clone, Debug)]
+pub struct Trial {
+    /// The measure.
+    pub result: TestResult,
+    /// The local pose at the measured moment.
+    pub pose: Vec<Transform>,
+    /// The gaze or reach target.
+    pub target: Option<Vec3>,
+    /// Where a gaze looks from (between the eyes, or the head) in `pose`.
+    pub gaze_origin: Option<Vec3>,
+}
+
 /// The behavior battery on a character standing in `base` (local pose): gaze at a target that
 /// sweeps across the view and then holds (the error after it settles), nods and shakes (the
 /// amplitude reached), reaches at three heights with each hand (the hand's distance from the
 /// target), and a reach out of range (it must be reported). 60 frames per second.
 pub fn battery(body: &Body, skeleton: &Skeleton, base: &[Transform]) -> Vec<TestResult> {
-    let mut out = Vec::new();
+    battery_trials(body, skeleton, base).into_iter().map(|t| t.result).collect()
+}
+
+/// [`battery`] with each test's pose and target.
+pub fn battery_trials(body: &Body, skeleton: &Skeleton, base: &[Transform]) -> Vec<Trial> {
+    let mut out: Vec<Trial> = Vec::new();
     let mut s = body.scratch();
     let mut pose = base.to_vec();
     let dt = 1.0 / 60.0;
@@ -625,33 +644,40 @@ pub fn battery(body: &Body, skeleton: &Skeleton, base: &[Transform]) -> Vec<Test
         let target = origin + dir(yaw, pitch) * 2.0;
         let (o, d) = body.gaze_ray(skeleton, &pose, &mut s);
         let err = d.angle_between(target - o).to_degrees();
-        out.push(TestResult {
+        let result = TestResult {
             name: format!("gaze yaw {yaw:.0} pitch {pitch:.0}"),
             value: err,
             unit: "deg",
             bar: "< 2 deg".into(),
             pass: err < 2.0,
-        });
+        };
+        out.push(Trial { result, pose: pose.clone(), target: Some(target), gaze_origin: Some(o) });
     }
     // Nod and shake: the peak reached against the 15° asked for.
     for kind in [HeadKind::Nod, HeadKind::Shake] {
         let m = HeadMotion { kind, amount: 15.0, repeats: 2.0, duration: 2.0 };
         let (_, d0) = body.head_ray(skeleton, base, &mut s);
         let mut peak: f32 = 0.0;
+        let mut at_peak = pose.clone();
         for f in 0..=120 {
             pose.copy_from_slice(base);
             m.apply(body, skeleton, f as f32 * dt, &mut pose, &mut s);
             let (_, d) = body.head_ray(skeleton, &pose, &mut s);
-            peak = peak.max(d.angle_between(d0).to_degrees());
+            let a = d.angle_between(d0).to_degrees();
+            if a > peak {
+                peak = a;
+                at_peak.copy_from_slice(&pose);
+            }
         }
         let name = if kind == HeadKind::Nod { "head nod 15 deg" } else { "head shake 15 deg" };
-        out.push(TestResult {
+        let result = TestResult {
             name: name.into(),
             value: peak,
             unit: "deg",
             bar: "15 ± 1.5 deg".into(),
             pass: (peak - 15.0).abs() < 1.5,
-        });
+        };
+        out.push(Trial { result, pose: at_peak, target: None, gaze_origin: None });
     }
     // Reaches: in front of each shoulder at 80 % of the arm's length, low, level and high.
     for arm in 0..2 {
@@ -669,13 +695,14 @@ pub fn battery(body: &Body, skeleton: &Skeleton, base: &[Transform]) -> Vec<Test
             };
             pose.copy_from_slice(base);
             let f = r.apply(body, skeleton, 1.0, &mut pose, &mut s);
-            out.push(TestResult {
+            let result = TestResult {
                 name: format!("reach {} {label}", if arm == 0 { "left" } else { "right" }),
                 value: f.error * 100.0,
                 unit: "cm",
                 bar: "< 1 cm".into(),
                 pass: f.reachable && f.error < 0.01,
-            });
+            };
+            out.push(Trial { result, pose: pose.clone(), target: Some(r.target), gaze_origin: None });
         }
         let far = Reach {
             arm,
@@ -687,13 +714,14 @@ pub fn battery(body: &Body, skeleton: &Skeleton, base: &[Transform]) -> Vec<Test
         };
         pose.copy_from_slice(base);
         let f = far.apply(body, skeleton, 1.0, &mut pose, &mut s);
-        out.push(TestResult {
+        let result = TestResult {
             name: format!("reach {} out of range is reported", if arm == 0 { "left" } else { "right" }),
             value: f.error * 100.0,
             unit: "cm",
             bar: "reported unreachable".into(),
             pass: !f.reachable,
-        });
+        };
+        out.push(Trial { result, pose: pose.clone(), target: Some(far.target), gaze_origin: None });
     }
     out
 }
