@@ -9,6 +9,7 @@
 //! ```
 
 pub mod behaviors;
+pub mod bml;
 pub mod canonical;
 pub mod controllers;
 pub mod demo;
