@@ -24,7 +24,11 @@
 
 use glam::Vec3;
 
-use crate::controllers::{GazeRange, HeadKind};
+use crate::{
+    controllers::{Body, Gaze, GazeRange, HeadKind, HeadMotion, Reach, arm_reach},
+    math::Transform,
+    skeleton::Skeleton,
+};
 
 /// The sync points of a behavior, in order.
 pub const SYNC_POINTS: [&str; 5] = ["start", "ready", "stroke", "relax", "end"];
@@ -327,6 +331,10 @@ pub struct Timed {
     pub kind: Kind,
     /// start, ready, stroke, relax, end (seconds).
     pub times: [f32; 5],
+    /// Where it is in the script.
+    pub line: u32,
+    /// Where it is in the script.
+    pub column: u32,
 }
 
 /// Where the sync points fall within a behavior of `d` seconds (fractions of d, or fixed
@@ -429,10 +437,166 @@ pub fn schedule(script: &Script, length: &dyn Fn(&Kind) -> Option<f32>) -> Resul
         .behaviors
         .iter()
         .zip(times)
-        .map(|(b, t)| Timed { id: b.id.clone(), kind: b.kind.clone(), times: t.unwrap_or([0.0; 5]) })
+        .map(|(b, t)| Timed {
+            id: b.id.clone(),
+            kind: b.kind.clone(),
+            times: t.unwrap_or([0.0; 5]),
+            line: b.line,
+            column: b.column,
+        })
         .collect())
 }
 
 fn shift(t: [f32; 5], by: f32) -> [f32; 5] {
     t.map(|x| x + by)
+}
+
+/// What a performance plays on: the character and where its poses come from.
+pub struct Stage<'a> {
+    /// The character, prepared for the controllers.
+    pub body: &'a Body,
+    /// Its skeleton.
+    pub skeleton: &'a Skeleton,
+    /// The pose before any behavior at `t` seconds (an idle clip, or the rest pose).
+    pub base: &'a dyn Fn(f32, &mut [Transform]),
+    /// The pose of a named clip at `t` seconds into it; false if there is no such clip.
+    pub animation: &'a dyn Fn(&str, f32, &mut [Transform]) -> bool,
+    /// Scene objects by name (world metres).
+    pub objects: &'a dyn Fn(&str) -> Option<Vec3>,
+}
+
+/// Plays a scheduled script at `fps` frames per second: the base pose, animations cross-faded
+/// in and out over 0.2 s, gazes (eased on, held to `end`, then let go), reaches and pointing
+/// (blending in to `ready`, holding to `relax`, out by `end`; solved after the gaze has turned
+/// the torso), and head nods, shakes and tilts over their span. Returns one local pose per frame, to half a second after the last
+/// behavior ends.
+///
+/// # Errors
+/// A target names no scene object, or the script walks (`locomotion` parses and schedules but
+/// is not performed yet) — checked before anything runs.
+pub fn perform(stage: &Stage, timed: &[Timed], fps: f32) -> Result<Vec<Vec<Transform>>, BmlError> {
+    let err = |b: &Timed, message: String| BmlError { line: b.line, column: b.column, message };
+    let point = |b: &Timed, t: &Target| -> Result<Vec3, BmlError> {
+        match t {
+            Target::Point(p) => Ok(*p),
+            Target::Object(name) => {
+                (stage.objects)(name).ok_or_else(|| err(b, format!("{:?}: there is no scene object {name:?}", b.id)))
+            }
+        }
+    };
+    // Resolve everything first: nothing half-runs.
+    let mut targets: Vec<Option<Vec3>> = Vec::with_capacity(timed.len());
+    for b in timed {
+        targets.push(match &b.kind {
+            Kind::Gaze { target, .. } | Kind::Reach { target, .. } => Some(point(b, target)?),
+            Kind::Locomotion { .. } => {
+                return Err(err(
+                    b,
+                    format!("{:?}: walking to a target is not performed yet (it parses and schedules)", b.id),
+                ));
+            }
+            Kind::Animation { name } => {
+                let mut probe = stage.skeleton.rest_local().to_vec();
+                if !(stage.animation)(name, 0.0, &mut probe) {
+                    return Err(err(b, format!("{:?}: the behavior set has no clip {name:?}", b.id)));
+                }
+                None
+            }
+            Kind::Head { .. } => None,
+        });
+    }
+    let fps = if fps.is_finite() && fps > 0.0 { fps } else { 30.0 };
+    let end = timed.iter().map(|b| b.times[4]).fold(0.0f32, f32::max) + 0.5;
+    let frames = (end * fps).ceil() as usize + 1;
+    let (body, skel) = (stage.body, stage.skeleton);
+    let mut scratch = body.scratch();
+    let mut gazes: Vec<(usize, Gaze)> = timed
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| match &b.kind {
+            Kind::Gaze { range, speed, .. } => {
+                let mut g = Gaze::new(body, *range);
+                g.speed = *speed;
+                g.saccade_deg = 0.3;
+                Some((i, g))
+            }
+            _ => None,
+        })
+        .collect();
+    let mut pose = skel.rest_local().to_vec();
+    let mut layer = pose.clone();
+    let mut out = Vec::with_capacity(frames);
+    let dt = 1.0 / fps;
+    for f in 0..frames {
+        let t = f as f32 * dt;
+        (stage.base)(t, &mut pose);
+        // Animations, cross-faded.
+        for b in timed {
+            let Kind::Animation { name } = &b.kind else { continue };
+            let [s, .., e] = b.times;
+            if t < s || t > e {
+                continue;
+            }
+            let w = ((t - s) / 0.2).min((e - t) / 0.2).clamp(0.0, 1.0);
+            if (stage.animation)(name, t - s, &mut layer) {
+                for (p, l) in pose.iter_mut().zip(&layer) {
+                    p.rotation = p.rotation.slerp(l.rotation, w).normalize();
+                    p.translation = p.translation.lerp(l.translation, w);
+                }
+            }
+        }
+        // Gazes: the latest started one that is on holds; the others let go.
+        let active = timed
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| matches!(b.kind, Kind::Gaze { .. }) && t >= b.times[0] && t <= b.times[4])
+            .max_by(|a, b| a.1.times[0].total_cmp(&b.1.times[0]))
+            .map(|(i, _)| i);
+        for (i, g) in &mut gazes {
+            match (Some(*i) == active, targets[*i]) {
+                (true, Some(target)) => g.apply(body, skel, target, dt, &mut pose, &mut scratch),
+                _ if t > timed[*i].times[0] && !g.settled_back() => g.release(body, skel, dt, &mut pose, &mut scratch),
+                _ => {}
+            }
+        }
+        // Reaches and pointing.
+        for (b, target) in timed.iter().zip(&targets) {
+            let (Kind::Reach { hand, pointing, .. }, Some(target)) = (&b.kind, target) else { continue };
+            let [s, ready, _, relax, e] = b.times;
+            if t < s || t > e {
+                continue;
+            }
+            let arm = hand.unwrap_or_else(|| {
+                let (l, _) = arm_reach(body, 0);
+                let (r, _) = arm_reach(body, 1);
+                usize::from(r.distance(*target) < l.distance(*target))
+            });
+            let goal = if *pointing {
+                let (shoulder, len) = arm_reach(body, arm);
+                shoulder + (*target - shoulder).normalize_or(body.forward) * 0.95 * len
+            } else {
+                *target
+            };
+            let r = Reach {
+                arm,
+                target: goal,
+                blend_in: ready - s,
+                hold: relax - ready,
+                blend_out: e - relax,
+                grasp_deg: if *pointing { 0.0 } else { 45.0 },
+            };
+            r.apply(body, skel, t - s, &mut pose, &mut scratch);
+        }
+        // Head movements over their span.
+        for b in timed {
+            let Kind::Head { kind, repeats, amount_deg } = &b.kind else { continue };
+            let [s, .., e] = b.times;
+            if t >= s && t <= e {
+                let m = HeadMotion { kind: *kind, amount: *amount_deg, repeats: *repeats, duration: e - s };
+                m.apply(body, skel, t - s, &mut pose, &mut scratch);
+            }
+        }
+        out.push(pose.clone());
+    }
+    Ok(out)
 }

@@ -319,6 +319,29 @@ impl Gaze {
         pose: &mut [Transform],
         s: &mut Scratch,
     ) {
+        self.step(body, skeleton, Some(target), dt, pose, s);
+    }
+
+    /// Advances `dt` seconds letting go: every joint eases back to the clip's pose.
+    pub fn release(&mut self, body: &Body, skeleton: &Skeleton, dt: f32, pose: &mut [Transform], s: &mut Scratch) {
+        self.step(body, skeleton, None, dt, pose, s);
+    }
+
+    /// True once a released gaze is back on the clip's pose.
+    #[must_use]
+    pub fn settled_back(&self) -> bool {
+        self.current.iter().chain(&self.eyes).all(|q| q.angle_between(Quat::IDENTITY) < 1e-3)
+    }
+
+    fn step(
+        &mut self,
+        body: &Body,
+        skeleton: &Skeleton,
+        target: Option<Vec3>,
+        dt: f32,
+        pose: &mut [Transform],
+        s: &mut Scratch,
+    ) {
         self.clock += dt;
         // The turn each joint would take from the clip's pose, lowest first, each taking its
         // share of what is left (worked out on the pose, then undone).
@@ -329,6 +352,10 @@ impl Gaze {
         }
         body.fk(skeleton, pose, s);
         for k in 0..n {
+            let Some(target) = target else {
+                self.ideal[k] = Quat::IDENTITY;
+                continue;
+            };
             let (o, d) = body.head_ray_fk(s);
             let want = (target - o).normalize_or(d);
             let total = Quat::from_rotation_arc(d, want);
@@ -361,8 +388,13 @@ impl Gaze {
         }
         for (k, &e) in body.eyes.iter().enumerate() {
             let d = (s.rot[e] * body.eye_forward[k]).normalize_or(body.forward);
-            let want = (target - s.pos[e]).normalize_or(d);
-            let ideal = clamp_angle(self.saccade * Quat::from_rotation_arc(d, want), 35.0);
+            let ideal = match target {
+                Some(target) => {
+                    let want = (target - s.pos[e]).normalize_or(d);
+                    clamp_angle(self.saccade * Quat::from_rotation_arc(d, want), 35.0)
+                }
+                None => Quat::IDENTITY,
+            };
             let max = (600.0 * self.speed * dt).to_radians();
             self.eyes[k] = rotate_towards(self.eyes[k], ideal, max);
             body.turn(skeleton, pose, s, e, self.eyes[k]);

@@ -122,3 +122,97 @@ fn invalid_scripts_are_refused_with_their_place_and_reason() {
         .expect_err("three constraints");
     assert!(e.message.contains("start and end, or one sync point"), "{e}");
 }
+
+/// The demo character standing in its rest pose, with a cup on a table in front of it.
+fn stage_parts() -> (retarget_core::Imported, retarget_core::controllers::Body) {
+    let im = retarget_core::demo::character().expect("demo");
+    let map = retarget_core::mapping::JointMap::from_report(&retarget_core::mapping::auto_map(&im.skeleton));
+    let body = retarget_core::controllers::Body::new(&im.skeleton, &im.frame, &map).expect("body");
+    (im, body)
+}
+
+#[test]
+fn a_script_performs_on_the_character_at_its_sync_points() {
+    let (im, body) = stage_parts();
+    let s = &im.skeleton;
+    let rest = s.rest_local().to_vec();
+    let (shoulder, len) = retarget_core::controllers::arm_reach(&body, 1);
+    let cup = shoulder + (body.forward - body.left * 0.3).normalize() * 0.8 * len;
+    let base = |_t: f32, p: &mut [retarget_core::Transform]| p.copy_from_slice(&rest);
+    let animation = |name: &str, t: f32, p: &mut [retarget_core::Transform]| {
+        p.copy_from_slice(&rest);
+        // A stand-in clip: the head bows 20° about the character's left over the clip.
+        let head = s.find("Bip01 Head").expect("head");
+        p[head].rotation *= glam::Quat::from_rotation_x(0.35 * (t / 3.0).min(1.0));
+        name == "wave"
+    };
+    let objects = |name: &str| (name == "cup").then_some(cup);
+    let stage = bml::Stage { body: &body, skeleton: s, base: &base, animation: &animation, objects: &objects };
+    let script = bml::parse(
+        r#"<bml>
+  <gaze id="g" target="cup" influence="SPINE" start="0" end="2.7"/>
+  <reach id="r" target="cup" start="g:ready"/>
+  <head id="n" lexeme="NOD" repeats="2" amount="0.5" start="g:end+1.5"/>
+</bml>"#,
+    )
+    .expect("parses");
+    let timed = bml::schedule(&script, &length).expect("schedules");
+    let poses = bml::perform(&stage, &timed, 30.0).expect("performs");
+    let times = |id: &str| timed.iter().find(|b| b.id == id).expect("id").times;
+    let last = times("n")[4];
+    assert_eq!(poses.len(), ((last + 0.5) * 30.0).ceil() as usize + 1);
+    let mut scratch = body.scratch();
+    // The gaze is on the cup from a little after `ready` until it ends.
+    let at = |t: f32| &poses[(t * 30.0).round() as usize];
+    let (o, d) = body.gaze_ray(s, at(times("g")[3]), &mut scratch);
+    assert!(d.angle_between(cup - o).to_degrees() < 2.0, "gaze at relax");
+    // The right hand (nearer the cup) is on it between the reach's ready and relax.
+    for t in [times("r")[1] + 0.05, times("r")[2] + 0.5, times("r")[3] - 0.05] {
+        let w = world_of(&body, s, at(t), &mut scratch);
+        let hand = s.find("Bip01 R Hand").expect("hand");
+        assert!(w[hand].distance(cup) < 0.01, "hand {:.3} m from the cup at {t:.2} s", w[hand].distance(cup));
+    }
+    // And back at its side after the reach ends.
+    let w = world_of(&body, s, at(times("r")[4] + 0.1), &mut scratch);
+    let hand = s.find("Bip01 R Hand").expect("hand");
+    assert!(w[hand].distance(cup) > 0.2);
+    // The nod (after the gaze has let go) swings the head by the amount asked for (0.5 × 30°).
+    let (_, d0) = body.head_ray(s, at(times("n")[0]), &mut scratch);
+    let peak = (0..20)
+        .map(|k| times("n")[0] + k as f32 * (times("n")[4] - times("n")[0]) / 20.0)
+        .map(|t| body.head_ray(s, at(t), &mut scratch).1.angle_between(d0).to_degrees())
+        .fold(0.0f32, f32::max);
+    assert!((peak - 15.0).abs() < 2.0, "nod peak {peak}°");
+}
+
+/// World positions of a pose of the demo character (metres).
+fn world_of(
+    _body: &retarget_core::controllers::Body,
+    s: &retarget_core::Skeleton,
+    pose: &[retarget_core::Transform],
+    _scratch: &mut retarget_core::controllers::Scratch,
+) -> Vec<glam::Vec3> {
+    let n = s.len();
+    let (mut r, mut p, mut sc) = (vec![glam::Quat::IDENTITY; n], vec![glam::Vec3::ZERO; n], vec![1.0; n]);
+    retarget_core::retarget::world_fk(s, pose, glam::Quat::IDENTITY, 1.0, &mut r, &mut p, &mut sc);
+    p
+}
+
+#[test]
+fn nothing_runs_when_a_target_or_clip_is_missing_or_the_script_walks() {
+    let (im, body) = stage_parts();
+    let s = &im.skeleton;
+    let base = |_t: f32, p: &mut [retarget_core::Transform]| p.copy_from_slice(s.rest_local());
+    let animation = |name: &str, _t: f32, _p: &mut [retarget_core::Transform]| name == "wave";
+    let objects = |_: &str| None;
+    let stage = bml::Stage { body: &body, skeleton: s, base: &base, animation: &animation, objects: &objects };
+    for (text, line, needle) in [
+        ("<bml>\n<gaze id=\"g\" target=\"lamp\"/></bml>", 2, "no scene object \"lamp\""),
+        ("<bml>\n\n<locomotion id=\"w\" target=\"1 0 2\"/></bml>", 3, "walking to a target is not performed yet"),
+    ] {
+        let timed = bml::schedule(&bml::parse(text).expect("parses"), &length).expect("schedules");
+        let e = bml::perform(&stage, &timed, 30.0).expect_err(needle);
+        assert_eq!(e.line, line, "{e}");
+        assert!(e.message.contains(needle), "{e}");
+    }
+}
