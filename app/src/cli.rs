@@ -51,6 +51,50 @@ pub enum Command {
     Behaviors(BehaviorsArgs),
     /// Run the behavior battery (gaze, nod, shake, reaches) on a character and print each measure.
     TestBehaviors(TestBehaviorsArgs),
+    /// Perform a BML script on a character and write it as BVH or GLB.
+    Bml(BmlArgs),
+}
+
+/// `retarget bml`.
+#[derive(Args, Debug)]
+pub struct BmlArgs {
+    /// The character (BVH, glTF, GLB, VRM, FBX).
+    #[arg(long)]
+    pub target: PathBuf,
+    /// The script (BML 1.0 subset: gaze, head, animation, reach, pointing).
+    #[arg(long)]
+    pub script: PathBuf,
+    /// Output file: `.bvh` or `.glb`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A named scene object for targets, `NAME=X,Y,Z` in metres (repeatable).
+    #[arg(long = "object", value_name = "NAME=X,Y,Z", value_parser = parse_object)]
+    pub objects: Vec<(String, glam::Vec3)>,
+    /// Mapping file for the target (default: the automatic map).
+    #[arg(long, value_name = "MAP")]
+    pub target_map: Option<PathBuf>,
+    /// The behavior set whose clips `animation` plays (default: the built-in one).
+    #[arg(long, value_name = "DIR_OR_MANIFEST")]
+    pub set: Option<PathBuf>,
+    /// Frames per second of the output.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f32,
+}
+
+/// Parses `NAME=X,Y,Z`.
+fn parse_object(s: &str) -> Result<(String, glam::Vec3), String> {
+    let (name, xyz) = s.split_once('=').ok_or_else(|| format!("{s:?} is not NAME=X,Y,Z"))?;
+    let v: Vec<f32> = xyz
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{xyz:?} is not three numbers"))?;
+    match v.as_slice() {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) && !name.trim().is_empty() => {
+            Ok((name.trim().to_string(), glam::Vec3::new(*x, *y, *z)))
+        }
+        _ => Err(format!("{s:?} is not NAME=X,Y,Z")),
+    }
 }
 
 /// `retarget test-behaviors`.
@@ -256,7 +300,117 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Render(a) => render(a, out, err),
         Command::Behaviors(a) => behaviors(a, out, err),
         Command::TestBehaviors(a) => test_behaviors(a, out, err),
+        Command::Bml(a) => bml(a, out, err),
     }
+}
+
+/// `bml`: parse and schedule the script, move the behavior set's clips it names (and its
+/// idle, as the base) onto the character, perform, write.
+fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    use retarget_core::bml;
+    let fail = |err: &mut dyn Write, code: i32, msg: String| {
+        let _ = writeln!(err, "error: {msg}");
+        code
+    };
+    let ext = a.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("bvh" | "glb")) {
+        return fail(err, EXIT_OTHER, format!("{}: the output must be .bvh or .glb", a.out.display()));
+    }
+    let text = match std::fs::read(&a.script) {
+        Ok(b) => String::from_utf8_lossy(&b).into_owned(),
+        Err(e) => return fail(err, EXIT_INPUT, format!("{}: cannot read the script: {e}", a.script.display())),
+    };
+    let script = match bml::parse(&text) {
+        Ok(s) => s,
+        Err(e) => return fail(err, EXIT_INPUT, format!("{}: {e}", a.script.display())),
+    };
+    let set = match crate::behaviors::load_set(a.set.as_deref()) {
+        Ok(s) => s,
+        Err(msg) => return fail(err, EXIT_INPUT, msg),
+    };
+    let tgt = match load::load_path(&a.target, &LoadOptions::default()) {
+        Ok(i) => i,
+        Err(e) => return report_load_error(&e, err),
+    };
+    let map = match joint_map(&tgt, &a.target, a.target_map.as_deref()) {
+        Ok(m) => m,
+        Err((code, msg)) => return fail(err, code, msg),
+    };
+    let body = match retarget_core::controllers::Body::new(&tgt.skeleton, &tgt.frame, &map) {
+        Ok(b) => b,
+        Err(e) => return fail(err, EXIT_OTHER, format!("{}: cannot perform behaviors: {e}", a.target.display())),
+    };
+    // The clips the script names, and the idle, moved onto the character.
+    let wanted: Vec<usize> = (0..set.clips.len())
+        .filter(|&i| {
+            let n = &set.clips[i].name;
+            n == "idle"
+                || script.behaviors.iter().any(|b| matches!(&b.kind, bml::Kind::Animation { name } if name == n))
+        })
+        .collect();
+    let target = crate::behaviors::Mapped { imported: tgt, map };
+    let moved: Vec<crate::behaviors::Transferred> =
+        crate::behaviors::transfer_set(&set, &wanted, &target, retarget_core::retarget::RetargetOptions::default())
+            .into_iter()
+            .filter_map(Result::ok)
+            .collect();
+    let clip = |name: &str| moved.iter().find(|t| t.name == name).map(|t| &t.clip);
+    let timed = match bml::schedule(&script, &|k| match k {
+        bml::Kind::Animation { name } => clip(name).map(retarget_core::Clip::duration),
+        bml::Kind::Locomotion { target: bml::Target::Point(p), speed } => {
+            Some(glam::Vec2::new(p.x, p.z).length() / speed.max(0.1))
+        }
+        bml::Kind::Locomotion { .. } => Some(4.0),
+        _ => None,
+    }) {
+        Ok(t) => t,
+        Err(e) => return fail(err, EXIT_INPUT, format!("{}: {e}", a.script.display())),
+    };
+    let skel = &target.imported.skeleton;
+    let base = |t: f32, p: &mut [retarget_core::Transform]| match clip("idle") {
+        Some(c) if c.duration() > 0.0 => c.sample(skel, t % c.duration(), p),
+        _ => p.copy_from_slice(skel.rest_local()),
+    };
+    let animation = |name: &str, t: f32, p: &mut [retarget_core::Transform]| match clip(name) {
+        Some(c) => {
+            c.sample(skel, t.min(c.duration()), p);
+            true
+        }
+        None => false,
+    };
+    let objects = |name: &str| a.objects.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
+    let stage = bml::Stage { body: &body, skeleton: skel, base: &base, animation: &animation, objects: &objects };
+    let poses = match bml::perform(&stage, &timed, a.fps) {
+        Ok(p) => p,
+        Err(e) => return fail(err, EXIT_INPUT, format!("{}: {e}", a.script.display())),
+    };
+    let name = a.script.file_stem().and_then(|s| s.to_str()).unwrap_or("bml");
+    let baked = match retarget_core::retarget::poses_to_clip(name, 1.0 / a.fps.max(1.0), skel, &poses) {
+        Ok(c) => c,
+        Err(e) => return fail(err, EXIT_OTHER, format!("cannot build the clip: {e}")),
+    };
+    let bytes = match crate::behaviors::encode(
+        &target.imported,
+        &baked,
+        if ext.as_deref() == Some("glb") {
+            crate::behaviors::ExportFormat::Glb
+        } else {
+            crate::behaviors::ExportFormat::Bvh
+        },
+    ) {
+        Ok(b) => b,
+        Err(e) => return fail(err, EXIT_OTHER, format!("cannot write the output: {e}")),
+    };
+    if let Err(e) = crate::save::write_atomic(&a.out, &bytes) {
+        return fail(err, EXIT_OTHER, format!("{}: cannot write: {e}", a.out.display()));
+    }
+    let _ = writeln!(out, "wrote {} ({} frames at {} fps)", a.out.display(), poses.len(), a.fps);
+    for t in &timed {
+        let [s0, r, st, re, e] = t.times;
+        let _ =
+            writeln!(out, "  {:12} start {s0:6.2}  ready {r:6.2}  stroke {st:6.2}  relax {re:6.2}  end {e:6.2}", t.id);
+    }
+    EXIT_OK
 }
 
 /// `test-behaviors`: the battery of `core::controllers` on the character standing in its rest

@@ -388,3 +388,56 @@ fn test_behaviors_runs_the_battery_and_reports_it() {
     assert_ne!(code, 0);
     assert!(err.contains("two_joints.bvh") && err.contains("not a humanoid"), "{err}");
 }
+
+#[test]
+fn bml_performs_a_script_and_refuses_a_broken_one() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let demo = d.path().join("demo.glb");
+    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    let script = d.path().join("greet.bml");
+    std::fs::write(
+        &script,
+        r#"<bml id="greet">
+  <gaze id="look" target="visitor" start="0" end="4"/>
+  <head id="yes" lexeme="NOD" repeats="2" start="look:ready"/>
+  <animation id="hi" name="wave" start="yes:end"/>
+  <reach id="take" target="0.2 1.0 0.4" start="hi:end"/>
+</bml>"#,
+    )
+    .expect("write");
+    let out = d.path().join("greet.bvh");
+    let args = [
+        "bml",
+        "--target",
+        demo.to_str().expect("p"),
+        "--script",
+        script.to_str().expect("p"),
+        "--out",
+        out.to_str().expect("p"),
+        "--object",
+        "visitor=0.5,1.6,2",
+    ];
+    let (code, stdout, err) = retarget(&args);
+    assert_eq!(code, 0, "{stdout}{err}");
+    assert!(stdout.contains("look") && stdout.contains("take"), "{stdout}");
+    let im = retarget_core::import(&std::fs::read(&out).expect("written"), None, "greet", &|_| None).expect("bvh");
+    let wave = retarget_app::behaviors::load_set(None)
+        .expect("set")
+        .clips
+        .iter()
+        .find(|c| c.name == "wave")
+        .map(|c| c.clip().duration())
+        .expect("wave");
+    // gaze ready 0.5 + nod 1.2 + wave + reach 2.2, then half a second: frames at 30 fps.
+    let expected = ((0.5 + 1.2 + wave + 2.2 + 0.5) * 30.0f32).ceil() as usize + 1;
+    assert!(
+        im.clips[0].frame_count().abs_diff(expected) <= 1,
+        "{} frames, expected {expected}",
+        im.clips[0].frame_count()
+    );
+    // Errors name the script and the place.
+    std::fs::write(&script, "<bml>\n  <gaze id=\"g\" target=\"lamp\"/>\n</bml>").expect("write");
+    let (code, _, err) = retarget(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("greet.bml: line 2, column 3") && err.contains("no scene object \"lamp\""), "{err}");
+}
