@@ -10,7 +10,7 @@ cd "$(dirname "$0")"
 secs="${1:-60}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(bvh gltf fbx map_json manifest)
+[ ${#targets[@]} -eq 0 ] && targets=(bvh gltf fbx map_json manifest bml)
 corpus="${RETARGET_CORPUS:-../shared/corpus}"
 case "$corpus" in /*) ;; *) corpus="$(cd .. && cd "$corpus" 2>/dev/null && pwd || echo "$corpus")" ;; esac
 seeds() {
@@ -19,6 +19,7 @@ seeds() {
     gltf | fbx) echo "$corpus/models" ;;
     map_json) echo "seeds/map_json" ;;
     manifest) echo "../assets/behaviors/default" ;;
+    bml) echo "seeds/bml" ;;
   esac
 }
 cargo +nightly fuzz build -O "${targets[@]/#/}" >/dev/null 2>&1 || cargo +nightly fuzz build -O
