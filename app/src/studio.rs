@@ -157,7 +157,33 @@ pub struct Session {
     pub speed: f32,
     /// Playback stops at the end instead of starting over.
     pub no_loop: bool,
+    /// The behavior battery's results on the target, each with its pose, once run.
+    pub behavior_tests: Option<Vec<retarget_core::controllers::Trial>>,
+    /// The test whose pose the target view shows instead of the clip.
+    pub shown_trial: Option<usize>,
+    /// A performed BML script, playing on the target instead of the clip.
+    pub performance: Option<Performance>,
 }
+
+/// A BML script performed on the target.
+pub struct Performance {
+    /// One target pose per frame.
+    pub poses: Vec<Vec<Transform>>,
+    /// Seconds per frame.
+    pub period: f32,
+    /// The behaviors with their sync points.
+    pub schedule: Vec<retarget_core::bml::Timed>,
+    /// The scene objects it may look at or reach for (name, world point).
+    pub objects: Vec<(String, Vec3)>,
+}
+
+/// The script the BML box starts with.
+pub const DEFAULT_BML: &str = r#"<bml id="hello">
+  <gaze id="look" target="visitor" start="0" end="5"/>
+  <head id="yes" lexeme="NOD" repeats="2" start="look:ready+0.3"/>
+  <animation id="hi" name="wave" start="yes:end"/>
+  <reach id="take" target="cup" start="hi:end"/>
+</bml>"#;
 
 /// A file read in the background, handed to the session.
 #[derive(Clone, Debug)]
@@ -219,6 +245,14 @@ pub enum Command {
     Adopt(Slot, PathBuf, Loaded),
     /// A file could not be read (the message names it).
     LoadFailed(String),
+    /// Run the behavior battery on the target.
+    RunBehaviorTests,
+    /// Show a behavior test's pose on the target (or the clip again).
+    ShowTrial(Option<usize>),
+    /// Perform a BML script on the target.
+    Perform(String),
+    /// Stop the performance and play the clip again.
+    StopPerformance,
 }
 
 impl Session {
@@ -240,6 +274,9 @@ impl Session {
     /// Length of what plays, seconds.
     #[must_use]
     pub fn duration(&self) -> f32 {
+        if let Some(p) = &self.performance {
+            return p.poses.len().saturating_sub(1) as f32 * p.period;
+        }
         let full = self.current_clip().map_or(0.0, retarget_core::Clip::duration);
         match &self.preview {
             // A long take plays (source and target together) only as far as it was baked.
@@ -483,6 +520,130 @@ impl Session {
                     self.rebuild_preview();
                 }
             }
+            Command::RunBehaviorTests => self.run_behavior_tests(),
+            Command::ShowTrial(i) => {
+                self.shown_trial = i.filter(|&i| self.behavior_tests.as_ref().is_some_and(|t| i < t.len()));
+                if self.shown_trial.is_some() {
+                    self.playing = false;
+                }
+            }
+            Command::Perform(text) => self.perform(&text),
+            Command::StopPerformance => {
+                self.performance = None;
+                self.time = 0.0;
+            }
+        }
+    }
+
+    /// The target's body for the controllers, or why there is none.
+    fn target_body(&self) -> Result<(&Document, retarget_core::controllers::Body), String> {
+        let tgt = self.target.as_ref().ok_or("Open a target character first")?;
+        if !tgt.report.humanoid {
+            return Err(format!("{} is not a humanoid", tgt.path.display()));
+        }
+        let body = retarget_core::controllers::Body::new(&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map)
+            .map_err(|e| format!("Cannot run behaviors on the target: {e}"))?;
+        Ok((tgt, body))
+    }
+
+    fn run_behavior_tests(&mut self) {
+        match self.target_body() {
+            Ok((tgt, body)) => {
+                let s = &tgt.imported.skeleton;
+                let trials = retarget_core::controllers::battery_trials(&body, s, s.rest_local());
+                let passed = trials.iter().filter(|t| t.result.pass).count();
+                self.status = Some(Status {
+                    text: format!("Behavior tests: {passed} of {} pass on the target", trials.len()),
+                    is_error: passed < trials.len(),
+                });
+                self.behavior_tests = Some(trials);
+                self.shown_trial = None;
+            }
+            Err(e) => self.status = Some(Status { text: e, is_error: true }),
+        }
+    }
+
+    /// Parses, schedules and performs a BML script on the target, with the source's clips
+    /// (retargeted) for `animation` and its `idle` clip, if any, as the base.
+    fn perform(&mut self, text: &str) {
+        use retarget_core::bml;
+        let result = (|| -> Result<Performance, String> {
+            let script = bml::parse(text).map_err(|e| format!("BML: {e}"))?;
+            let (tgt, body) = self.target_body()?;
+            let t = &tgt.imported.skeleton;
+            // The source clips the script names, and its idle, moved onto the target.
+            let mut names: Vec<String> = script
+                .behaviors
+                .iter()
+                .filter_map(|b| match &b.kind {
+                    bml::Kind::Animation { name } => Some(name.clone()),
+                    _ => None,
+                })
+                .collect();
+            names.push("idle".into());
+            let mut clips: Vec<(String, Vec<Vec<Transform>>, f32)> = Vec::new();
+            if let Some(src) = &self.source
+                && src.report.humanoid
+            {
+                for c in src.imported.clips.iter().filter(|c| names.iter().any(|n| n == c.name())) {
+                    let rt = Retargeter::new(
+                        (&src.imported.skeleton, &src.imported.frame, &src.map),
+                        (t, &tgt.imported.frame, &tgt.map),
+                        self.options,
+                    )
+                    .map_err(|e| format!("Cannot retarget {}: {e}", c.name()))?;
+                    let poses = retarget::bake_poses(&rt, &src.imported.skeleton, c, t, &src.map, &tgt.map);
+                    clips.push((c.name().to_string(), poses, c.frame_period()));
+                }
+            }
+            let clip = |name: &str| clips.iter().find(|c| c.0 == name);
+            let timed = bml::schedule(&script, &|k| match k {
+                bml::Kind::Animation { name } => clip(name).map(|c| c.1.len().saturating_sub(1) as f32 * c.2),
+                bml::Kind::Locomotion { .. } => Some(4.0),
+                _ => None,
+            })
+            .map_err(|e| format!("BML: {e}"))?;
+            let sample = |c: &(String, Vec<Vec<Transform>>, f32), t: f32, looped: bool, out: &mut [Transform]| {
+                let n = c.1.len().max(1);
+                let f = (t / c.2.max(1e-6)).round() as usize;
+                let f = if looped { f % n } else { f.min(n - 1) };
+                if let Some(p) = c.1.get(f) {
+                    out.copy_from_slice(p);
+                }
+            };
+            let base = |time: f32, out: &mut [Transform]| match clip("idle") {
+                Some(c) => sample(c, time, true, out),
+                None => out.copy_from_slice(t.rest_local()),
+            };
+            let animation = |name: &str, time: f32, out: &mut [Transform]| match clip(name) {
+                Some(c) => {
+                    sample(c, time, false, out);
+                    true
+                }
+                None => false,
+            };
+            let objects = scene_objects(&body);
+            let find = |name: &str| objects.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
+            let stage = bml::Stage { body: &body, skeleton: t, base: &base, animation: &animation, objects: &find };
+            let poses = bml::perform(&stage, &timed, 30.0).map_err(|e| format!("BML: {e}"))?;
+            Ok(Performance { poses, period: 1.0 / 30.0, schedule: timed, objects })
+        })();
+        match result {
+            Ok(p) => {
+                self.status = Some(Status {
+                    text: format!(
+                        "Performing {} behaviors over {:.1} s on the target",
+                        p.schedule.len(),
+                        p.poses.len() as f32 * p.period
+                    ),
+                    is_error: false,
+                });
+                self.performance = Some(p);
+                self.shown_trial = None;
+                self.time = 0.0;
+                self.playing = true;
+            }
+            Err(e) => self.status = Some(Status { text: e, is_error: true }),
         }
     }
 
@@ -521,6 +682,10 @@ impl Session {
 
     fn rebuild_preview(&mut self) {
         self.preview = None;
+        // Tests and performances were made for the old target or map.
+        self.behavior_tests = None;
+        self.shown_trial = None;
+        self.performance = None;
         let (Some(src), Some(tgt)) = (&self.source, &self.target) else { return };
         let Some(clip) = src.imported.clips.get(self.clip) else { return };
         if !(src.report.humanoid && tgt.report.humanoid) {
@@ -806,6 +971,10 @@ pub struct StudioApp {
     /// The preferences as last written to the settings folder.
     saved_prefs: Prefs,
     show_help: bool,
+    /// The behavior tests and BML window is open.
+    pub show_behaviors: bool,
+    /// The BML box's text.
+    pub bml_text: String,
     /// The views drawn last frame (slot, camera and rect, joint positions, viewport rect,
     /// pixels per point), for [`Self::joint_screen_pos`].
     last_views: Vec<(Slot, View, Vec<Vec3>, egui::Rect, f32)>,
@@ -821,6 +990,7 @@ const COL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
 const COL_RAW_PATH: [f32; 4] = [0.95, 0.45, 0.35, 1.0];
 const COL_SOURCE_PATH: [f32; 4] = [0.62, 0.62, 0.68, 1.0];
 const COL_CONTACT: [f32; 4] = [0.85, 0.5, 1.0, 1.0];
+const COL_TARGET: [f32; 4] = [1.0, 0.3, 0.55, 1.0];
 const COL_GRID: [f32; 4] = [0.27, 0.28, 0.31, 1.0];
 const BACKGROUND: [f32; 4] = [0.149, 0.157, 0.18, 1.0];
 
@@ -862,6 +1032,8 @@ impl StudioApp {
             config: None,
             saved_prefs: Prefs::default(),
             show_help: false,
+            show_behaviors: false,
+            bml_text: DEFAULT_BML.to_string(),
             last_views: Vec::new(),
             export_summary: None,
         }
@@ -947,6 +1119,13 @@ impl StudioApp {
                 export_request = Some(((0..clips).collect(), crate::behaviors::ExportFormat::Bvh, dir));
             }
             ui.separator();
+            if ui
+                .add(egui::Button::selectable(self.show_behaviors, "Behaviors…"))
+                .on_hover_text("Behavior tests (gaze, nod, reach) and BML scripts on the target")
+                .clicked()
+            {
+                self.show_behaviors = !self.show_behaviors;
+            }
             if ui.button("?").on_hover_text("Keyboard and mouse").clicked() {
                 self.show_help = !self.show_help;
             }
@@ -1135,6 +1314,90 @@ impl StudioApp {
             });
         });
         self.show_help = open;
+    }
+
+    /// Behavior tests on the target (each measure against its bar; a row shows its pose) and
+    /// the BML box (perform a typed script live).
+    fn behaviors_window(&mut self, ctx: &egui::Context, cmds: &mut Vec<Command>) {
+        let mut open = self.show_behaviors;
+        // Over the source's half of the view: the target, which the behaviors act on, stays in sight.
+        let left = self.last_views.first().map_or(400.0, |v| v.3.left() + 10.0);
+        egui::Window::new("Behaviors")
+            .open(&mut open)
+            .default_width(420.0)
+            .default_pos([left, 40.0])
+            .constrain(true)
+            .show(ctx, |ui| {
+            ui.horizontal(|ui| {
+                if ui.button("Run behavior tests").on_hover_text("Gaze, nod, shake and reaches on the target").clicked()
+                {
+                    cmds.push(Command::RunBehaviorTests);
+                }
+                if self.session.shown_trial.is_some() && ui.button("Back to the clip").clicked() {
+                    cmds.push(Command::ShowTrial(None));
+                }
+            });
+            if let Some(trials) = &self.session.behavior_tests {
+                egui::ScrollArea::vertical().id_salt("tests_scroll").max_height(220.0).show(ui, |ui| {
+                egui::Grid::new("behavior_tests").num_columns(4).striped(true).show(ui, |ui| {
+                    for h in ["Test", "Measure", "Bar", "Result"] {
+                        ui.strong(h);
+                    }
+                    ui.end_row();
+                    for (i, t) in trials.iter().enumerate() {
+                        let r = &t.result;
+                        let shown = self.session.shown_trial == Some(i);
+                        if ui.selectable_label(shown, &r.name).on_hover_text("Show this test's pose").clicked() {
+                            cmds.push(Command::ShowTrial(if shown { None } else { Some(i) }));
+                        }
+                        ui.label(format!("{:.2} {}", r.value, r.unit));
+                        ui.label(&r.bar);
+                        if r.pass {
+                            ui.colored_label(Color32::from_rgb(110, 210, 130), "pass");
+                        } else {
+                            ui.colored_label(Color32::from_rgb(255, 110, 100), "FAIL");
+                        }
+                        ui.end_row();
+                    }
+                });
+                });
+            }
+            ui.separator();
+            ui.strong("BML script");
+            ui.label(
+                egui::RichText::new(
+                    "gaze, head (NOD/SHAKE/TILT), animation (a source clip), reach, pointing; targets \"x y z\" or visitor, cup, ball, door",
+                )
+                .small(),
+            );
+            ui.add(
+                egui::TextEdit::multiline(&mut self.bml_text)
+                    .code_editor()
+                    .desired_rows(6)
+                    .desired_width(f32::INFINITY),
+            );
+            ui.horizontal(|ui| {
+                if ui.button("Perform").clicked() {
+                    cmds.push(Command::Perform(self.bml_text.clone()));
+                }
+                if self.session.performance.is_some() && ui.button("Stop").clicked() {
+                    cmds.push(Command::StopPerformance);
+                }
+            });
+            if let Some(p) = &self.session.performance {
+                egui::ScrollArea::vertical().id_salt("schedule_scroll").max_height(90.0).show(ui, |ui| {
+                egui::Grid::new("bml_schedule").num_columns(3).show(ui, |ui| {
+                    for t in &p.schedule {
+                        ui.label(&t.id);
+                        ui.label(format!("{:.2} s", t.times[0]));
+                        ui.label(format!("to {:.2} s", t.times[4]));
+                        ui.end_row();
+                    }
+                });
+                });
+            }
+        });
+        self.show_behaviors = open;
     }
 
     /// The export progress window, and the summary when it is done.
@@ -1470,7 +1733,16 @@ impl StudioApp {
         for (i, slot) in slots.into_iter().enumerate() {
             let Some(doc) = self.session.doc(slot) else { continue };
             let im = &doc.imported;
+            let trial = self.session.shown_trial.and_then(|i| self.session.behavior_tests.as_ref()?.get(i));
+            let performing = self.session.performance.as_ref().filter(|p| !p.poses.is_empty());
             let pose: Vec<Transform> = match (slot, &self.session.preview) {
+                (Slot::Target, _) if trial.is_some() => trial.map(|t| t.pose.clone()).unwrap_or_default(),
+                (Slot::Target, _) if performing.is_some() => performing
+                    .map(|p| {
+                        let f = ((self.session.time / p.period).round() as usize).min(p.poses.len() - 1);
+                        p.poses[f].clone()
+                    })
+                    .unwrap_or_default(),
                 (Slot::Target, Some(p)) if !p.poses.is_empty() => {
                     let f = ((self.session.time / p.period).round() as usize).min(p.poses.len() - 1);
                     p.poses[f].clone()
@@ -1503,7 +1775,7 @@ impl StudioApp {
             let center = p.iter().copied().sum::<Vec3>() / p.len().max(1) as f32;
             let mut scene = Scene::default();
             scene.add_grid(Vec3::new(center.x, floor, center.z), 2.0, 0.25, floor, COL_GRID);
-            if let Some(prev) = &self.session.preview {
+            if let Some(prev) = self.session.preview.as_ref().filter(|_| trial.is_none() && performing.is_none()) {
                 // Contact markers about every 0.1 s of a plant.
                 let every = ((0.1 / prev.period.max(1e-4)).round() as usize).max(1);
                 let (source, marked) = match slot {
@@ -1533,6 +1805,15 @@ impl StudioApp {
                             }
                         }
                     }
+                }
+            }
+            if slot == Slot::Target {
+                // Behavior targets: the shown test's, or the performance's scene objects.
+                if let Some(t) = trial.and_then(|t| t.target) {
+                    scene.add_disc(t, 7.0, COL_TARGET);
+                }
+                for (_, q) in performing.iter().flat_map(|p| &p.objects) {
+                    scene.add_disc(*q, 6.0, COL_TARGET);
                 }
             }
             crate::render::add_foot_shadows(&mut scene, &p, &doc.map, floor);
@@ -1965,6 +2246,22 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
     ui.end_row();
 }
 
+/// The scene objects a BML script in the studio may name: `visitor` (a face 2 m in front, a
+/// little to the target's left), `cup` (within reach of the right hand), `ball` (up to the
+/// right), `door` (far to the left).
+#[must_use]
+pub fn scene_objects(body: &retarget_core::controllers::Body) -> Vec<(String, Vec3)> {
+    let (right_shoulder, len) = retarget_core::controllers::arm_reach(body, 1);
+    let eye = body.rest_world.iter().map(|p| p.y).fold(0.0f32, f32::max) * 0.93;
+    let at = |fwd: f32, left: f32, up: f32| body.forward * fwd + body.left * left + Vec3::Y * up;
+    vec![
+        ("visitor".into(), at(2.0, 0.4, eye)),
+        ("cup".into(), right_shoulder + (body.forward - body.left * 0.2 - Vec3::Y * 0.5).normalize() * 0.8 * len),
+        ("ball".into(), at(1.5, -1.0, eye + 0.6)),
+        ("door".into(), at(1.0, 3.0, eye)),
+    ]
+}
+
 /// Where each canonical bone sits in the body silhouette, in metres on a front view of the
 /// canonical character (its left on the right of the picture); fingers are drawn from above,
 /// three times larger around their hand, so each has room.
@@ -2165,6 +2462,7 @@ impl eframe::App for StudioApp {
             .min_size(120.0)
             .show(ui, |ui| self.insight(ui, &mut cmds));
         egui::CentralPanel::default().show(ui, |ui| self.viewport(ui, frame, &mut cmds));
+        self.behaviors_window(&ctx, &mut cmds);
         for c in cmds {
             self.session.apply(c);
         }

@@ -546,3 +546,50 @@ fn a_long_take_previews_its_first_minute_and_exports_whole() {
     assert_eq!(im.clips[0].frame_count(), frames);
     assert_eq!(im.skeleton.names()[1], "Bip01 Pelvis");
 }
+
+#[test]
+fn behavior_tests_and_a_bml_script_run_on_the_target() {
+    let mut h = harness(&[]);
+    h.run_steps(3);
+    h.get_by_label("Behaviors…").click();
+    h.run_steps(2);
+    h.get_by_label("Run behavior tests").click();
+    h.run_steps(2);
+    let trials = h.state().session.behavior_tests.as_ref().expect("tests ran");
+    assert_eq!(trials.len(), 14);
+    assert!(trials.iter().all(|t| t.result.pass), "every test passes on the demo character");
+    h.get_by_label("gaze yaw 60 pitch 0");
+    assert_eq!(h.query_all_by_label("pass").count(), 14);
+    // A row shows that test's pose on the target.
+    h.get_by_label("head nod 15 deg").click();
+    h.run_steps(2);
+    let shown = h.state().session.shown_trial.expect("shown");
+    assert_eq!(
+        h.state().session.behavior_tests.as_ref().map(|t| t[shown].result.name.clone()).as_deref(),
+        Some("head nod 15 deg")
+    );
+    h.get_by_label("Back to the clip").click();
+    h.run_steps(2);
+    assert!(h.state().session.shown_trial.is_none());
+    // The default script performs with the source's wave and idle.
+    h.get_by_label("Perform").click();
+    h.run_steps(2);
+    let p = h.state().session.performance.as_ref().expect("performing");
+    assert_eq!(p.schedule.iter().map(|t| t.id.as_str()).collect::<Vec<_>>(), ["look", "yes", "hi", "take"]);
+    assert!(h.state().session.duration() > 5.0);
+    assert!(h.state().session.playing);
+    // A broken script says where, and the performance stops nothing else.
+    h.state_mut().bml_text = "<bml>\n  <head id=\"h\" lexeme=\"WINK\"/>\n</bml>".into();
+    h.get_by_label("Perform").click();
+    h.run_steps(2);
+    let status = h.state().session.status.clone().expect("status");
+    assert!(
+        status.is_error && status.text.contains("line 2, column 3") && status.text.contains("WINK"),
+        "{}",
+        status.text
+    );
+    assert!(h.state().session.performance.is_some(), "the last good performance keeps playing");
+    h.get_by_label("Stop").click();
+    h.run_steps(2);
+    assert!(h.state().session.performance.is_none());
+}
