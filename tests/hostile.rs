@@ -99,6 +99,21 @@ fn nesting_beyond_any_rig_is_refused_without_recursion() {
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("[depth 1999] j1999"), "deep joints say their depth instead of indenting");
     assert!(out.len() < 400_000, "the tree prints in linear size ({} bytes)", out.len());
+    // Writing a 20 000-joint chain back out (export) does not recurse either: the test thread's
+    // 2 MB stack would overflow long before.
+    let mut raw = retarget_core::RawSkeleton::default();
+    for i in 0..20_000usize {
+        raw.joints.push(retarget_core::skeleton::RawJoint::new(
+            format!("j{i}"),
+            i.checked_sub(1),
+            retarget_core::Transform::from_translation(glam::Vec3::Y * 0.01),
+        ));
+    }
+    let chain = retarget_core::Skeleton::from_raw(&raw).expect("valid").0;
+    let text = retarget_core::io::bvh::write(&chain, None, None);
+    assert!(text.len() < 20_000 * 400, "linear size: {} bytes", text.len());
+    let back = retarget_core::io::bvh::parse(text.as_bytes(), "chain").expect("reads back");
+    assert_eq!(back.skeleton.len(), 20_000);
     // glTF: JSON nested 100 000 arrays deep.
     let nest = format!(r#"{{"asset":{{"version":"2.0"}},"extras":{}{}}}"#, "[".repeat(100_000), "]".repeat(100_000));
     rejects(&write(d.path(), "nest.gltf", nest.as_bytes()), &["recursion limit"]);

@@ -1531,7 +1531,7 @@ impl StudioApp {
             egui::CollapsingHeader::new("Joints").id_salt(("joints", slot.label())).default_open(false).show(
                 ui,
                 |ui| {
-                    joint_tree_ui(ui, &im.skeleton, 0, slot, self.session.selected, cmds);
+                    joint_tree_ui(ui, &im.skeleton, 0, 0, slot, self.session.selected, cmds);
                 },
             );
         });
@@ -2357,14 +2357,32 @@ fn silhouette_ui(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slo
     }
 }
 
+/// Deepest nesting of the joint tree; below it a subtree is listed flat with its depths, so a
+/// hostile chain of thousands of joints neither recurses without bound nor nests without end.
+const MAX_TREE_DEPTH: usize = 24;
+
+#[allow(clippy::too_many_arguments)]
 fn joint_tree_ui(
     ui: &mut egui::Ui,
     skel: &retarget_core::Skeleton,
     j: usize,
+    depth: usize,
     slot: Slot,
     selected: Option<(Slot, usize)>,
     cmds: &mut Vec<Command>,
 ) {
+    if depth >= MAX_TREE_DEPTH {
+        let mut stack = vec![(j, depth)];
+        while let Some((k, d)) = stack.pop() {
+            let is_sel = selected == Some((slot, k));
+            if ui.selectable_label(is_sel, format!("[depth {d}] {}", skel.name(k))).clicked() {
+                cmds.push(Command::Select(Some((slot, k))));
+            }
+            let kids: Vec<usize> = skel.children(k).collect();
+            stack.extend(kids.into_iter().rev().map(|c| (c, d + 1)));
+        }
+        return;
+    }
     let children: Vec<usize> = skel.children(j).collect();
     let is_sel = selected == Some((slot, j));
     if children.is_empty() {
@@ -2382,7 +2400,7 @@ fn joint_tree_ui(
         .show_header(ui, |ui| clicked = ui.selectable_label(is_sel, skel.name(j)).clicked())
         .body(|ui| {
             for c in children {
-                joint_tree_ui(ui, skel, c, slot, selected, cmds);
+                joint_tree_ui(ui, skel, c, depth + 1, slot, selected, cmds);
             }
         });
     if clicked {

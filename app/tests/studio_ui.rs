@@ -593,3 +593,34 @@ fn behavior_tests_and_a_bml_script_run_on_the_target() {
     h.run_steps(2);
     assert!(h.state().session.performance.is_none());
 }
+
+#[test]
+fn a_joint_chain_thousands_deep_lists_without_nesting_forever() {
+    // 3 000 joints in one chain (a hostile file): the joint tree nests 24 levels, then lists.
+    let d = tempfile::tempdir().expect("tempdir");
+    let mut bvh = String::from("HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n");
+    for i in 1..3000 {
+        bvh.push_str(&format!("JOINT j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n"));
+    }
+    bvh.push_str(&"}\n".repeat(3000));
+    bvh.push_str("MOTION\nFrames: 1\nFrame Time: 0.033\n");
+    bvh.push_str(&vec!["0"; 9000].join(" "));
+    bvh.push('\n');
+    let path = d.path().join("chain.bvh");
+    std::fs::write(&path, bvh).expect("write");
+    // A tall window, so the rows below the nesting limit are on screen.
+    let files = vec![path];
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 3000.0))
+        .wgpu()
+        .build_eframe(move |_cc| StudioApp::new(&files, None));
+    h.run_steps(3);
+    // The side panel's "Joints" section (the file facts also say "Joints").
+    for n in h.query_all_by_label("Joints") {
+        n.click();
+    }
+    h.run_steps(3);
+    h.get_by_label("j23");
+    h.get_by_label("[depth 24] j24");
+    h.get_by_label("[depth 60] j60");
+}

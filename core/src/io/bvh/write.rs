@@ -177,40 +177,54 @@ fn choose_orders(skeleton: &Skeleton, clip: Option<&Clip>, period: f32, frames: 
         .collect()
 }
 
+/// Deepest indentation written (deeper joints keep it; BVH readers ignore whitespace), so a
+/// hostile chain of thousands of joints writes in linear size.
+const MAX_INDENT: usize = 40;
+
+/// Writes the hierarchy below `root`, iteratively (no recursion however deep the chain).
 fn write_joint(
     skeleton: &Skeleton,
-    j: usize,
+    root: usize,
     depth: usize,
     moving: &[bool],
     orders: &[[u8; 3]],
     parent_scale: &[f32],
     out: &mut String,
 ) {
-    let ind = "\t".repeat(depth);
-    let kw = if j == 0 { "ROOT" } else { "JOINT" };
-    let _ = writeln!(out, "{ind}{kw} {}", skeleton.name(j));
-    let _ = writeln!(out, "{ind}{{");
-    let off = skeleton.rest_local()[j].translation * parent_scale[j];
-    let _ = writeln!(out, "{ind}\tOFFSET {} {} {}", clean(off.x), clean(off.y), clean(off.z));
-    if moving[j] {
-        let _ = writeln!(out, "{ind}\tCHANNELS 6 Xposition Yposition Zposition {}", order_name(orders[j]));
-    } else {
-        let _ = writeln!(out, "{ind}\tCHANNELS 3 {}", order_name(orders[j]));
+    // (joint, depth, closing brace only)
+    let mut stack: Vec<(usize, usize, bool)> = vec![(root, depth, false)];
+    while let Some((j, depth, closing)) = stack.pop() {
+        let ind = "\t".repeat(depth.min(MAX_INDENT));
+        if closing {
+            let _ = writeln!(out, "{ind}}}");
+            continue;
+        }
+        let kw = if j == 0 { "ROOT" } else { "JOINT" };
+        let _ = writeln!(out, "{ind}{kw} {}", skeleton.name(j));
+        let _ = writeln!(out, "{ind}{{");
+        let off = skeleton.rest_local()[j].translation * parent_scale[j];
+        let _ = writeln!(out, "{ind}\tOFFSET {} {} {}", clean(off.x), clean(off.y), clean(off.z));
+        if moving[j] {
+            let _ = writeln!(out, "{ind}\tCHANNELS 6 Xposition Yposition Zposition {}", order_name(orders[j]));
+        } else {
+            let _ = writeln!(out, "{ind}\tCHANNELS 3 {}", order_name(orders[j]));
+        }
+        let children: Vec<usize> = skeleton.children(j).collect();
+        if children.is_empty() {
+            let own = mean_scale(skeleton.rest_local()[j].scale) * parent_scale[j];
+            let tip = skeleton.end_sites()[j].map_or(Vec3::ZERO, |e| e * own);
+            let _ = writeln!(out, "{ind}\tEnd Site");
+            let _ = writeln!(out, "{ind}\t{{");
+            let _ = writeln!(out, "{ind}\t\tOFFSET {} {} {}", clean(tip.x), clean(tip.y), clean(tip.z));
+            let _ = writeln!(out, "{ind}\t}}");
+            let _ = writeln!(out, "{ind}}}");
+        } else {
+            stack.push((j, depth, true));
+            for c in children.into_iter().rev() {
+                stack.push((c, depth + 1, false));
+            }
+        }
     }
-    let mut has_child = false;
-    for c in skeleton.children(j) {
-        has_child = true;
-        write_joint(skeleton, c, depth + 1, moving, orders, parent_scale, out);
-    }
-    if !has_child {
-        let own = mean_scale(skeleton.rest_local()[j].scale) * parent_scale[j];
-        let tip = skeleton.end_sites()[j].map_or(Vec3::ZERO, |e| e * own);
-        let _ = writeln!(out, "{ind}\tEnd Site");
-        let _ = writeln!(out, "{ind}\t{{");
-        let _ = writeln!(out, "{ind}\t\tOFFSET {} {} {}", clean(tip.x), clean(tip.y), clean(tip.z));
-        let _ = writeln!(out, "{ind}\t}}");
-    }
-    let _ = writeln!(out, "{ind}}}");
 }
 
 fn clean(v: f32) -> f32 {
