@@ -70,7 +70,7 @@ fn counts_the_file_cannot_hold_are_refused_before_allocating() {
     );
     rejects(&write(d.path(), "accessor.gltf", doc.as_bytes()), &["accessors[0]"]);
     // FBX: a zlib-compressed array that says it inflates to 2 GB.
-    let fbx = fbx_binary(0x0E50_0001);
+    let fbx = fbx_binary(0x0E50_0001, 7400);
     rejects(&write(d.path(), "array.fbx", &fbx), &["declares more data than it can hold"]);
     assert_bounded_memory();
 }
@@ -259,9 +259,9 @@ fn broken_mapping_files_and_manifests_are_named_errors() {
     assert_bounded_memory();
 }
 
-/// A minimal binary FBX 7.4 whose one geometry holds a zlib-compressed `Vertices` array that
+/// A minimal binary FBX (header `version`) whose one geometry holds a zlib-compressed `Vertices` array that
 /// declares `count` doubles.
-fn fbx_binary(count: u32) -> Vec<u8> {
+fn fbx_binary(count: u32, version: u32) -> Vec<u8> {
     use std::io::Write as _;
     let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
     z.write_all(&[0u8; 64]).expect("zlib");
@@ -283,7 +283,7 @@ fn fbx_binary(count: u32) -> Vec<u8> {
     );
     let top = [header, Node("Objects", vec![], vec![geometry])];
     let mut out = b"Kaydara FBX Binary  \x00\x1a\x00".to_vec();
-    out.extend_from_slice(&7400u32.to_le_bytes());
+    out.extend_from_slice(&version.to_le_bytes());
     for n in &top {
         let b = n.bytes(out.len());
         out.extend_from_slice(&b);
@@ -338,5 +338,23 @@ fn fuzzer_findings_stay_fixed() {
         &write(d.path(), "node.gltf", bad_node.as_bytes()),
         &["animations[0].channels[0].target.node", "index that does not exist"],
     );
+    assert_bounded_memory();
+}
+
+#[test]
+fn old_and_unreadable_fbx_files_say_so() {
+    let d = tempfile::tempdir().expect("tempdir");
+    // Binary FBX whose node records cannot be read: an FBX 5 header says the file is too old,
+    // a current one that it is corrupt or encrypted.
+    let scrambled = |version: u32| {
+        let mut b = b"Kaydara FBX Binary  \x00\x1a\x00".to_vec();
+        b.extend_from_slice(&version.to_le_bytes());
+        b.extend((0..4000u32).map(|i| (i.wrapping_mul(37).wrapping_add(11) % 256) as u8));
+        b
+    };
+    rejects(&write(d.path(), "v5.fbx", &scrambled(5000)), &["FBX version 5.0 (5000) is older than the FBX 6.1"]);
+    rejects(&write(d.path(), "scrambled.fbx", &scrambled(7400)), &["FBX 7.4 data is corrupt or encrypted"]);
+    // An FBX 5 file that does parse but holds no skeleton is refused for that.
+    rejects(&write(d.path(), "v5_no_skeleton.fbx", &fbx_binary(8, 5000)), &["no skeleton"]);
     assert_bounded_memory();
 }

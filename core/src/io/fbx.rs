@@ -36,6 +36,20 @@ const FBX_MEMORY_PER_BYTE: usize = 48;
 const FBX_MEMORY_MIN: usize = 256 << 20;
 const FBX_MEMORY_MAX: usize = 1536 << 20;
 
+/// The version a binary FBX header (`Kaydara FBX Binary`, then a u32 at byte 23) or an ASCII
+/// one (`; FBX 7.4.0 project file`) declares, as 7400.
+fn header_version(bytes: &[u8]) -> Option<u32> {
+    if bytes.starts_with(b"Kaydara FBX Binary") {
+        let v = bytes.get(23..27)?;
+        return Some(u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
+    }
+    let head = std::str::from_utf8(&bytes[..bytes.len().min(200)]).ok()?;
+    let rest = head.trim_start_matches('\u{feff}').trim_start().strip_prefix("; FBX ")?;
+    let mut parts = rest.split(['.', ' ']).map(|p| p.parse::<u32>().ok());
+    let (major, minor) = (parts.next()??, parts.next()??);
+    Some(major * 1000 + minor * 100)
+}
+
 /// A readable message for a ufbx error: what went wrong in words, then the parser's own
 /// description and where it stopped.
 fn describe_error(e: &ufbx::Error, limit: usize) -> String {
@@ -85,7 +99,21 @@ pub fn import(
         load_external_files: false,
         ..Default::default()
     };
-    let scene = ufbx::load_memory(bytes, opts).map_err(|e| err("FBX", describe_error(&e, limit)))?;
+    let scene = ufbx::load_memory(bytes, opts).map_err(|e| {
+        let mut msg = describe_error(&e, limit);
+        if matches!(e.type_, ufbx::ErrorType::Unknown | ufbx::ErrorType::None) {
+            msg = match header_version(bytes) {
+                Some(v) if v < 6100 => format!(
+                    "FBX version {}.{} ({v}) is older than the FBX 6.1 (2006) files this reads: {msg}",
+                    v / 1000,
+                    v % 1000 / 100
+                ),
+                Some(v) => format!("the FBX {}.{} data is corrupt or encrypted: {msg}", v / 1000, v % 1000 / 100),
+                None => format!("the FBX data is corrupt or encrypted: {msg}"),
+            };
+        }
+        err("FBX", msg)
+    })?;
     let nodes: Vec<&ufbx::Node> = scene.nodes.iter().map(|n| &**n).collect();
     let index_of = |n: &ufbx::Node| n.element.typed_id as usize;
     let mut is_joint = vec![false; nodes.len()];
