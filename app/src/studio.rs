@@ -163,6 +163,11 @@ pub struct Session {
     pub shown_trial: Option<usize>,
     /// A performed BML script, playing on the target instead of the clip.
     pub performance: Option<Performance>,
+    /// Scene objects BML scripts may name (set for the target when first needed; dragged in
+    /// the view).
+    pub objects: Vec<(String, Vec3)>,
+    /// The last script performed, to perform again when an object moves.
+    pub last_script: Option<String>,
 }
 
 /// A BML script performed on the target.
@@ -253,6 +258,10 @@ pub enum Command {
     Perform(String),
     /// Stop the performance and play the clip again.
     StopPerformance,
+    /// Move a scene object (index into the objects) to a world point.
+    MoveObject(usize, Vec3),
+    /// Perform the last script again (after an object moved), keeping the playback time.
+    Reperform,
 }
 
 impl Session {
@@ -532,6 +541,26 @@ impl Session {
                 self.performance = None;
                 self.time = 0.0;
             }
+            Command::MoveObject(i, p) => {
+                if let Some(o) = self.objects.get_mut(i)
+                    && p.is_finite()
+                {
+                    o.1 = p;
+                    if let Some(perf) = &mut self.performance {
+                        perf.objects.clone_from(&self.objects);
+                    }
+                }
+            }
+            Command::Reperform => {
+                if let Some(text) = self.last_script.clone()
+                    && self.performance.is_some()
+                {
+                    let (time, playing) = (self.time, self.playing);
+                    self.perform(&text);
+                    self.time = time;
+                    self.playing = playing;
+                }
+            }
         }
     }
 
@@ -622,7 +651,7 @@ impl Session {
                 }
                 None => false,
             };
-            let objects = scene_objects(&body);
+            let objects = if self.objects.is_empty() { scene_objects(&body) } else { self.objects.clone() };
             let find = |name: &str| objects.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
             let stage = bml::Stage { body: &body, skeleton: t, base: &base, animation: &animation, objects: &find };
             let poses = bml::perform(&stage, &timed, 30.0).map_err(|e| format!("BML: {e}"))?;
@@ -630,6 +659,8 @@ impl Session {
         })();
         match result {
             Ok(p) => {
+                self.objects.clone_from(&p.objects);
+                self.last_script = Some(text.to_string());
                 self.status = Some(Status {
                     text: format!(
                         "Performing {} behaviors over {:.1} s on the target",
@@ -686,6 +717,7 @@ impl Session {
         self.behavior_tests = None;
         self.shown_trial = None;
         self.performance = None;
+        self.objects.clear();
         let (Some(src), Some(tgt)) = (&self.source, &self.target) else { return };
         let Some(clip) = src.imported.clips.get(self.clip) else { return };
         if !(src.report.humanoid && tgt.report.humanoid) {
@@ -975,6 +1007,8 @@ pub struct StudioApp {
     pub show_behaviors: bool,
     /// The BML box's text.
     pub bml_text: String,
+    /// The scene object being dragged in the view (index into the session's objects).
+    dragging_object: Option<usize>,
     /// The views drawn last frame (slot, camera and rect, joint positions, viewport rect,
     /// pixels per point), for [`Self::joint_screen_pos`].
     last_views: Vec<(Slot, View, Vec<Vec3>, egui::Rect, f32)>,
@@ -1034,6 +1068,7 @@ impl StudioApp {
             show_help: false,
             show_behaviors: false,
             bml_text: DEFAULT_BML.to_string(),
+            dragging_object: None,
             last_views: Vec::new(),
             export_summary: None,
         }
@@ -1158,6 +1193,31 @@ impl StudioApp {
         let handle =
             std::thread::spawn(move || load::load_path(&p, &LoadOptions::default()).map_err(|e| e.to_string()));
         self.loading.push(PendingLoad { slot, path, handle, started: std::time::Instant::now(), bytes });
+    }
+
+    /// The scene object drawn within 12 points of `pos` in the target's view, if any.
+    fn object_under(&self, pos: Pos2) -> Option<usize> {
+        let (_, view, _, rect, ppp) = self.last_views.iter().find(|v| v.0 == Slot::Target)?;
+        self.session
+            .objects
+            .iter()
+            .enumerate()
+            .filter_map(|(i, (_, p))| {
+                let q = view.project(*p)?;
+                let at = Pos2::new(rect.left() + q.x / ppp, rect.top() + q.y / ppp);
+                Some((i, at.distance(pos)))
+            })
+            .filter(|(_, d)| *d < 12.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
+
+    /// Where a scene object was drawn last frame, in egui points.
+    #[must_use]
+    pub fn object_screen_pos(&self, i: usize) -> Option<Pos2> {
+        let (_, view, _, rect, ppp) = self.last_views.iter().find(|v| v.0 == Slot::Target)?;
+        let q = view.project(self.session.objects.get(i)?.1)?;
+        Some(Pos2::new(rect.left() + q.x / ppp, rect.top() + q.y / ppp))
     }
 
     /// Where a joint was drawn last frame, in egui points (for tests and tools that click it).
@@ -1812,8 +1872,10 @@ impl StudioApp {
                 if let Some(t) = trial.and_then(|t| t.target) {
                     scene.add_disc(t, 7.0, COL_TARGET);
                 }
-                for (_, q) in performing.iter().flat_map(|p| &p.objects) {
-                    scene.add_disc(*q, 6.0, COL_TARGET);
+                if performing.is_some() {
+                    for (_, q) in &self.session.objects {
+                        scene.add_disc(*q, 6.0, COL_TARGET);
+                    }
                 }
             }
             crate::render::add_foot_shadows(&mut scene, &p, &doc.map, floor);
@@ -1854,7 +1916,32 @@ impl StudioApp {
         }
         // Camera input: drag orbits, right- or shift-drag pans, scroll zooms (both views
         // together), F frames the characters again.
-        if response.dragged() {
+        // Dragging a scene object (while a script performs) moves it in the view's plane; the
+        // script performs again when it is let go.
+        if response.drag_started_by(egui::PointerButton::Primary)
+            && self.session.performance.is_some()
+            && let Some(pos) = response.interact_pointer_pos()
+        {
+            self.dragging_object = self.object_under(pos);
+        }
+        if let Some(i) = self.dragging_object {
+            if response.dragged() {
+                let d = response.drag_delta();
+                if let (Some((_, view, _, _, ppp)), Some((_, p))) =
+                    (self.last_views.iter().find(|v| v.0 == Slot::Target), self.session.objects.get(i))
+                {
+                    let cam = view.camera;
+                    let along = (*p - cam.eye()).dot((cam.target - cam.eye()).normalize_or_zero());
+                    let scale = along / cam.distance.max(1e-6);
+                    let offset = -cam.pan_offset(glam::Vec2::new(d.x, d.y) * *ppp, view.rect[3] as f32) * scale;
+                    cmds.push(Command::MoveObject(i, *p + offset));
+                }
+            }
+            if response.drag_stopped() {
+                self.dragging_object = None;
+                cmds.push(Command::Reperform);
+            }
+        } else if response.dragged() {
             let d = response.drag_delta();
             let shift = ui.input(|i| i.modifiers.shift);
             if response.dragged_by(egui::PointerButton::Secondary)
@@ -1901,6 +1988,20 @@ impl StudioApp {
         self.gpu_frames += u64::from(drawn);
         if !drawn {
             draw_with_painter(&painter, rect, ppp, &scenes);
+        }
+        // Scene objects' names while a script performs.
+        if self.session.performance.is_some() {
+            for i in 0..self.session.objects.len() {
+                if let Some(at) = self.object_screen_pos(i) {
+                    painter.text(
+                        at + Vec2::new(8.0, -8.0),
+                        egui::Align2::LEFT_BOTTOM,
+                        &self.session.objects[i].0,
+                        egui::FontId::proportional(12.0),
+                        color32(COL_TARGET),
+                    );
+                }
+            }
         }
         // Labels over the views.
         for (slot, _, view, p, _) in &scenes {

@@ -624,3 +624,35 @@ fn a_joint_chain_thousands_deep_lists_without_nesting_forever() {
     h.get_by_label("[depth 24] j24");
     h.get_by_label("[depth 60] j60");
 }
+
+#[test]
+fn dragging_a_scene_object_moves_it_and_the_script_follows() {
+    let mut h = harness(&[]);
+    h.run_steps(3);
+    h.get_by_label("Behaviors…").click();
+    h.run_steps(2);
+    h.get_by_label("Perform").click();
+    h.run_steps(3);
+    assert!(h.state().session.performance.is_some());
+    let visitor = h.state().session.objects.iter().position(|o| o.0 == "visitor").expect("visitor");
+    let before = h.state().session.objects[visitor].1;
+    let from = h.state().object_screen_pos(visitor).expect("drawn");
+    // Drag it 80 points to the right in the view.
+    h.drag_at(from);
+    h.run_steps(1);
+    for k in 1..=8 {
+        h.hover_at(from + egui::vec2(10.0 * k as f32, 0.0));
+        h.run_steps(1);
+    }
+    h.drop_at(from + egui::vec2(80.0, 0.0));
+    h.run_steps(3);
+    let after = h.state().session.objects[visitor].1;
+    assert!(after.distance(before) > 0.1, "moved from {before} to {after}");
+    assert!((after.y - before.y).abs() < 0.05, "a horizontal drag keeps its height");
+    let now = h.state().object_screen_pos(visitor).expect("drawn");
+    assert!((now.x - (from.x + 80.0)).abs() < 6.0, "it follows the pointer: {now:?} vs {from:?}");
+    // The script performed again with the new position: the gaze ends on it.
+    let s = &h.state().session;
+    let p = s.performance.as_ref().expect("still performing");
+    assert_eq!(p.objects[visitor].1, after);
+}
