@@ -308,10 +308,6 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
 /// idle, as the base) onto the character, perform, write.
 fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     use retarget_core::bml;
-    let fail = |err: &mut dyn Write, code: i32, msg: String| {
-        let _ = writeln!(err, "error: {msg}");
-        code
-    };
     let ext = a.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if !matches!(ext.as_deref(), Some("bvh" | "glb")) {
         return fail(err, EXIT_OTHER, format!("{}: the output must be .bvh or .glb", a.out.display()));
@@ -328,13 +324,9 @@ fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Ok(s) => s,
         Err(msg) => return fail(err, EXIT_INPUT, msg),
     };
-    let tgt = match load::load_path(&a.target, &LoadOptions::default()) {
-        Ok(i) => i,
-        Err(e) => return report_load_error(&e, err),
-    };
-    let map = match joint_map(&tgt, &a.target, a.target_map.as_deref()) {
-        Ok(m) => m,
-        Err((code, msg)) => return fail(err, code, msg),
+    let (tgt, map) = match load_mapped(&a.target, a.target_map.as_deref(), err) {
+        Ok(x) => x,
+        Err(code) => return code,
     };
     let body = match retarget_core::controllers::Body::new(&tgt.skeleton, &tgt.frame, &map) {
         Ok(b) => b,
@@ -416,17 +408,9 @@ fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
 /// `test-behaviors`: the battery of `core::controllers` on the character standing in its rest
 /// pose. Exit 0 when every test meets its bar, 1 when one does not.
 fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
-    let fail = |err: &mut dyn Write, code: i32, msg: String| {
-        let _ = writeln!(err, "error: {msg}");
-        code
-    };
-    let tgt = match load::load_path(&a.target, &LoadOptions::default()) {
-        Ok(i) => i,
-        Err(e) => return report_load_error(&e, err),
-    };
-    let map = match joint_map(&tgt, &a.target, a.target_map.as_deref()) {
-        Ok(m) => m,
-        Err((code, msg)) => return fail(err, code, msg),
+    let (tgt, map) = match load_mapped(&a.target, a.target_map.as_deref(), err) {
+        Ok(x) => x,
+        Err(code) => return code,
     };
     let body = match retarget_core::controllers::Body::new(&tgt.skeleton, &tgt.frame, &map) {
         Ok(b) => b,
@@ -485,6 +469,24 @@ fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Writ
     if passed == results.len() { EXIT_OK } else { EXIT_OTHER }
 }
 
+/// Writes `error: msg` and returns `code`.
+fn fail(err: &mut dyn Write, code: i32, msg: String) -> i32 {
+    let _ = writeln!(err, "error: {msg}");
+    code
+}
+
+/// Loads a character and maps it (from `map_file`, else automatically); on failure the error
+/// is written and its exit code returned.
+fn load_mapped(
+    path: &Path,
+    map_file: Option<&Path>,
+    err: &mut dyn Write,
+) -> Result<(Imported, retarget_core::mapping::JointMap), i32> {
+    let im = load::load_path(path, &LoadOptions::default()).map_err(|e| report_load_error(&e, err))?;
+    let map = joint_map(&im, path, map_file).map_err(|(code, msg)| fail(err, code, msg))?;
+    Ok((im, map))
+}
+
 fn report_load_error(e: &LoadError, err: &mut dyn Write) -> i32 {
     let _ = writeln!(err, "error: {e}");
     EXIT_INPUT
@@ -539,10 +541,6 @@ fn joint_map(
 
 fn transfer(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     use retarget_core::retarget::{self, RetargetOptions, RootScale};
-    let fail = |err: &mut dyn Write, code: i32, msg: String| {
-        let _ = writeln!(err, "error: {msg}");
-        code
-    };
     let ext = a.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if !matches!(ext.as_deref(), Some("bvh" | "glb")) {
         return fail(err, EXIT_OTHER, format!("{}: the output must end in .bvh or .glb", a.out.display()));
@@ -687,21 +685,13 @@ fn transfer_long(
 
 fn behaviors(a: &BehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     use retarget_core::retarget::RetargetOptions;
-    let fail = |err: &mut dyn Write, code: i32, msg: String| {
-        let _ = writeln!(err, "error: {msg}");
-        code
-    };
     let set = match crate::behaviors::load_set(a.set.as_deref()) {
         Ok(s) => s,
         Err(msg) => return fail(err, EXIT_INPUT, msg),
     };
-    let tgt = match load::load_path(&a.target, &LoadOptions::default()) {
-        Ok(i) => i,
-        Err(e) => return report_load_error(&e, err),
-    };
-    let map = match joint_map(&tgt, &a.target, a.target_map.as_deref()) {
-        Ok(m) => m,
-        Err((code, msg)) => return fail(err, code, msg),
+    let (tgt, map) = match load_mapped(&a.target, a.target_map.as_deref(), err) {
+        Ok(x) => x,
+        Err(code) => return code,
     };
     let target = crate::behaviors::Mapped { imported: tgt, map };
     let (first, step) = a.shard.unwrap_or((0, 1));
@@ -775,10 +765,6 @@ fn behaviors(a: &BehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32
 }
 
 fn render(a: &RenderArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
-    let fail = |err: &mut dyn Write, code: i32, msg: String| {
-        let _ = writeln!(err, "error: {msg}");
-        code
-    };
     let req = crate::render::RenderRequest {
         out: &a.out,
         size: a.size,
