@@ -6,37 +6,8 @@
 //! beyond any real rig (joint chains, JSON depth), non-finite and absurd values, external glTF
 //! resources outside the model's folder, broken mapping files and behavior manifests.
 
-use std::path::{Path, PathBuf};
-
 use retarget_app::cli;
-
-/// Runs the CLI in-process; returns (exit code, stdout, stderr).
-fn run(args: &[&std::ffi::OsStr]) -> (i32, String, String) {
-    let mut argv: Vec<std::ffi::OsString> = vec!["retarget".into()];
-    argv.extend(args.iter().map(|a| a.to_os_string()));
-    let (mut out, mut err) = (Vec::new(), Vec::new());
-    let code = match cli::parse(argv, &mut out, &mut err) {
-        Ok(c) => cli::run(c.command.as_ref().expect("subcommand"), &mut out, &mut err),
-        Err(code) => code,
-    };
-    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
-}
-
-fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).expect("write test file");
-    p
-}
-
-/// `retarget inspect FILE` exits 2, names the file, and says every `needle`.
-fn rejects(path: &Path, needles: &[&str]) {
-    let (code, out, err) = run(&["inspect".as_ref(), path.as_os_str()]);
-    assert_eq!(code, cli::EXIT_INPUT, "exit code for {}: stdout {out} stderr {err}", path.display());
-    assert!(err.contains(&path.display().to_string()), "message names the file: {err}");
-    for n in needles {
-        assert!(err.contains(n), "message for {} should contain {n:?}: {err}", path.display());
-    }
-}
+use retarget_tests::{rejects, run_cli as run, write_file as write};
 
 /// The process's peak resident memory stayed under 1 GB (Linux; elsewhere not measured). The
 /// tests of this file share the process, so this bounds all of them together.

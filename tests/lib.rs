@@ -323,3 +323,36 @@ pub fn sides_swapped(im: &Imported) -> Imported {
     let ids: Vec<usize> = (0..raw.joints.len()).collect();
     rebuilt(im, &raw, &ids)
 }
+
+/// Runs the `retarget` CLI in-process (the real code path); returns (exit code, stdout, stderr).
+pub fn run_cli(args: &[&std::ffi::OsStr]) -> (i32, String, String) {
+    let mut argv: Vec<std::ffi::OsString> = vec!["retarget".into()];
+    argv.extend(args.iter().map(|a| a.to_os_string()));
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    let code = match retarget_app::cli::parse(argv, &mut out, &mut err) {
+        #[allow(clippy::expect_used)]
+        Ok(c) => retarget_app::cli::run(c.command.as_ref().expect("subcommand"), &mut out, &mut err),
+        Err(code) => code,
+    };
+    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
+}
+
+/// Writes a test file and returns its path.
+#[allow(clippy::expect_used)]
+pub fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).expect("write test file");
+    p
+}
+
+/// `retarget inspect FILE` exits 2 with nothing on stdout and a message that names the file
+/// and contains every `needle`.
+pub fn rejects(path: &Path, needles: &[&str]) {
+    let (code, out, err) = run_cli(&["inspect".as_ref(), path.as_os_str()]);
+    assert_eq!(code, retarget_app::cli::EXIT_INPUT, "exit code for {}: stdout {out} stderr {err}", path.display());
+    assert!(out.is_empty(), "nothing on stdout on failure: {out}");
+    assert!(err.contains(&path.display().to_string()), "message names the file: {err}");
+    for n in needles {
+        assert!(err.contains(n), "message for {} should contain {n:?}: {err}", path.display());
+    }
+}

@@ -1,37 +1,10 @@
 //! Acceptance (issue 1): malformed inputs give exit code 2 and a message that names the file
 //! and the problem, through the real CLI code path, and never panic.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use retarget_app::cli;
-
-/// Runs `retarget inspect FILE` in-process; returns (exit code, stdout, stderr).
-fn inspect(path: &Path) -> (i32, String, String) {
-    let args = vec!["retarget".into(), "inspect".into(), path.as_os_str().to_owned()];
-    let (mut out, mut err) = (Vec::new(), Vec::new());
-    let code = match cli::parse(args, &mut out, &mut err) {
-        Ok(c) => cli::run(c.command.as_ref().expect("subcommand"), &mut out, &mut err),
-        Err(code) => code,
-    };
-    (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
-}
-
-fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, bytes).expect("write test file");
-    p
-}
-
-/// Asserts exit code 2 and a stderr naming the file and containing every `needle`.
-fn rejects(path: &Path, needles: &[&str]) {
-    let (code, out, err) = inspect(path);
-    assert_eq!(code, cli::EXIT_INPUT, "exit code for {}: stdout {out} stderr {err}", path.display());
-    assert!(out.is_empty(), "nothing on stdout on failure: {out}");
-    assert!(err.contains(&path.display().to_string()), "message names the file: {err}");
-    for n in needles {
-        assert!(err.contains(n), "message for {} should contain {n:?}: {err}", path.display());
-    }
-}
+use retarget_tests::{rejects, run_cli as run, write_file as write};
 
 const BVH: &str = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  JOINT Spine\n  {\n    OFFSET 0 10 0\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 10 0\n    }\n  }\n}\nMOTION\nFrames: 3\nFrame Time: 0.0333333\n0 90 0 0 0 0 1 2 3\n0 90 1 0 0 0 1 2 3\n0 90 2 0 0 0 1 2 3\n";
 
@@ -39,7 +12,7 @@ const BVH: &str = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xpositi
 fn good_bvh_is_accepted() {
     let d = tempfile::tempdir().expect("tempdir");
     let p = write(d.path(), "good.bvh", BVH.as_bytes());
-    let (code, out, err) = inspect(&p);
+    let (code, out, err) = run(&["inspect".as_ref(), p.as_os_str()]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("Joints:    2"), "{out}");
 }
@@ -154,7 +127,7 @@ fn corpus_files_cut_short_are_rejected_without_panic() {
         let name = Path::new(f).file_name().and_then(|n| n.to_str()).expect("name");
         for frac in [0.9, 0.5, 0.1] {
             let cut = &bytes[..(bytes.len() as f64 * frac) as usize];
-            let (code, _, err) = inspect(&write(d.path(), name, cut));
+            let (code, _, err) = run(&["inspect".as_ref(), write(d.path(), name, cut).as_os_str()]);
             assert_eq!(code, cli::EXIT_INPUT, "{f} cut to {frac}: {err}");
             assert!(err.contains(name), "{err}");
         }
@@ -163,7 +136,7 @@ fn corpus_files_cut_short_are_rejected_without_panic() {
 
 #[test]
 fn missing_file_is_an_input_error() {
-    let (code, _, err) = inspect(Path::new("/nonexistent/dir/nothing.bvh"));
+    let (code, _, err) = run(&["inspect".as_ref(), Path::new("/nonexistent/dir/nothing.bvh").as_os_str()]);
     assert_eq!(code, cli::EXIT_INPUT);
     assert!(err.contains("/nonexistent/dir/nothing.bvh") && err.contains("cannot read"), "{err}");
 }
