@@ -304,6 +304,13 @@ fn fuzzer_findings_stay_fixed() {
     };
     let bad_path = anim(r#"{"node":1,"path":"traeslation"}"#);
     rejects(&write(d.path(), "path.gltf", bad_path.as_bytes()), &["animations[0].channels[0].target.path"]);
+    // gltf: a mesh primitive whose POSITION names a missing accessor panicked in the gltf
+    // crate's own validation.
+    let mesh = gltf(r#""nodes":[{"name":"a","mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":5}}]}]"#);
+    rejects(
+        &write(d.path(), "mesh.gltf", mesh.as_bytes()),
+        &["meshes[0].primitives[0].attributes.POSITION", "index that does not exist"],
+    );
     let bad_node = anim(r#"{"node":9,"path":"translation"}"#);
     rejects(
         &write(d.path(), "node.gltf", bad_node.as_bytes()),

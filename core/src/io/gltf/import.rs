@@ -467,6 +467,22 @@ fn validate(doc: &gltf::Document) -> Result<(), ImportError> {
     use gltf::json::validation::Validate as _;
     let root = doc.as_json();
     let mut errors = Vec::new();
+    // The gltf crate's own check of a primitive's POSITION accessor indexes the accessor list
+    // before checking the index (and panics on a bad one; found by the gltf fuzz target).
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, accessor) in &prim.attributes {
+                if accessor.value() >= root.accessors.len() {
+                    let name = match semantic {
+                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        gltf::json::validation::Checked::Invalid => "?".to_string(),
+                    };
+                    let place = format!("meshes[{m}].primitives[{p}].attributes.{name}");
+                    return Err(ImportError::gltf(place, "refers to an index that does not exist"));
+                }
+            }
+        }
+    }
     root.validate(root, gltf::json::Path::new, &mut |path, err| errors.push((path(), err)));
     // The gltf crate leaves animation channel targets unchecked (and panics on them later).
     for (a, anim) in root.animations.iter().enumerate() {
