@@ -379,6 +379,10 @@ fn artist_fixes_a_mixamo_joint_by_list_and_by_picking_in_the_view() {
     let skel = h.state().session.target.as_ref().map(|d| d.imported.skeleton.clone()).expect("target");
     let name_of = |h: &Harness<'static, StudioApp>, b: &str| joint_of(h, Slot::Target, b);
     assert_eq!(name_of(&h, "head").as_deref(), Some("mixamorig:Head"));
+    // Fold the file facts and the body view, as an artist does to give the table the room.
+    h.get_by_label("File").click();
+    h.get_by_label("Body").click();
+    h.run_steps(2);
     // By the list: click the bone, open its joint list, type to search, choose.
     h.get_by_label("head").click();
     h.run_steps(2);
