@@ -250,6 +250,12 @@ impl Body {
     }
 }
 
+/// 0 below 0, 1 above 1, eased in and out between (the envelope of head movements and reaches).
+fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
 /// Longest gaze chain (spine, chest, upper chest, neck, head).
 const MAX_CHAIN: usize = 8;
 
@@ -435,11 +441,7 @@ impl HeadMotion {
             return 0.0;
         }
         let u = t / self.duration;
-        let ramp = |x: f32| {
-            let x = x.clamp(0.0, 1.0);
-            x * x * (3.0 - 2.0 * x)
-        };
-        let env = ramp(u / 0.2).min(ramp((1.0 - u) / 0.2));
+        let env = smoothstep(u / 0.2).min(smoothstep((1.0 - u) / 0.2));
         self.amount * env * (std::f32::consts::TAU * self.repeats * u).sin()
     }
 
@@ -504,18 +506,14 @@ impl Reach {
     /// Blend weight at `t`.
     #[must_use]
     pub fn weight(&self, t: f32) -> f32 {
-        let ease = |x: f32| {
-            let x = x.clamp(0.0, 1.0);
-            x * x * (3.0 - 2.0 * x)
-        };
         if t < 0.0 || t > self.duration() {
             0.0
         } else if t < self.blend_in {
-            ease(t / self.blend_in.max(1e-6))
+            smoothstep(t / self.blend_in.max(1e-6))
         } else if t <= self.blend_in + self.hold {
             1.0
         } else {
-            ease((self.duration() - t) / self.blend_out.max(1e-6))
+            smoothstep((self.duration() - t) / self.blend_out.max(1e-6))
         }
     }
 
