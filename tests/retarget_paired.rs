@@ -2,10 +2,11 @@
 //! Ortiz and Sporty_Granny are compared with Mixamo's own retargeting of the same clips.
 //!
 //! Asserted: arm directions within 3° of the source, no feet below the floor, jerk at most
-//! 1.15x the source's, limb lengths exact, and foot slide at most 1.1x the source's on the
-//! clips whose feet are planted (Angry). Reported, not yet met: the mean squared position error
-//! against Mixamo's result (about 1e-3 h² where 0.5e-3 is the goal) and the foot slide of the
-//! shuffling Gangnam Style dance (about 1.4x).
+//! 1.15x the source's, limb lengths exact, and foot slide at most 1.1x the source's. Reported,
+//! not yet met everywhere: the mean squared position error against Mixamo's result (0.5e-3 h² is
+//! the goal). What is left there is mostly the hips: Mixamo's own hip trajectories for the same
+//! pair scale the source's by different factors in different clips (Ortiz 2.3-2.4 in Angry,
+//! 2.0-2.1 in Gangnam Style), which no per-character rule reproduces.
 
 use retarget_core::{
     Imported,
@@ -82,10 +83,7 @@ fn mousey_onto_ortiz_and_sporty_granny_matches_mixamo() {
                     }
                     let checks = [
                         (m.arm_direction_error_deg <= 3.0, "arm direction error > 3°"),
-                        (
-                            clip_name != "Angry" || m.foot_slide <= 1.1 * m.source_foot_slide + 1e-3,
-                            "foot slide > 1.1x the source's",
-                        ),
+                        (m.foot_slide <= 1.1 * m.source_foot_slide + 1e-3, "foot slide > 1.1x the source's"),
                         (m.below_floor < 0.01, "feet below the floor on >= 1% of frames"),
                         (m.jerk_ratio <= 1.15, "jerk > 1.15x the source's"),
                         (m.bone_length_change < 1e-3, "bone lengths changed"),

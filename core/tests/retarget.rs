@@ -129,6 +129,59 @@ fn rest_alignment_between_t_pose_and_a_pose() {
     }
 }
 
+/// World direction from joint `a` to joint `b` in a target pose.
+fn dir(s: &Skeleton, pose: &[Transform], a: &str, b: &str) -> Vec3 {
+    let p = positions(s, pose);
+    (p[s.find(b).unwrap()] - p[s.find(a).unwrap()]).normalize()
+}
+
+#[test]
+fn posture_bones_keep_the_targets_build_and_limbs_align() {
+    // The target leans its neck 25° forward and its feet point 20° further down than the
+    // source's (build), and its arms hang 40° (pose).
+    let mut raw = canonical::raw();
+    for j in &mut raw.joints {
+        match j.name.as_str() {
+            "neck" => j.rest.rotation = Quat::from_rotation_x(25f32.to_radians()),
+            "leftFoot" | "rightFoot" => j.rest.rotation = Quat::from_rotation_x(20f32.to_radians()),
+            "leftUpperArm" => j.rest.rotation = Quat::from_rotation_z(-40f32.to_radians()),
+            _ => {}
+        }
+    }
+    let tgt = Skeleton::from_raw(&raw).unwrap().0;
+    let (src, _, _, rt) = setup(&tgt);
+    let mut scratch = rt.scratch();
+    let mut out = tgt.rest_local().to_vec();
+    rt.retarget_pose(&src, src.rest_local(), &mut scratch, &mut out);
+    // The source standing at rest leaves the target's neck and feet as built ...
+    let rest = tgt.rest_local();
+    for (a, b) in [("neck", "head"), ("leftFoot", "leftToes"), ("rightFoot", "rightToes")] {
+        let built = dir(&tgt, rest, a, b);
+        let got = dir(&tgt, &out, a, b);
+        assert!(built.dot(got) > 0.9999, "{a}: {got} vs built {built}");
+        let source = dir(&src, src.rest_local(), a, b);
+        assert!(source.dot(got) < 25f32.to_radians().cos() + 0.05, "{a} was aligned to the source");
+    }
+    // ... and puts the hanging arm in the source's T-pose.
+    let (sd, td) =
+        (dir(&src, src.rest_local(), "leftUpperArm", "leftLowerArm"), dir(&tgt, &out, "leftUpperArm", "leftLowerArm"));
+    assert!(sd.dot(td) > 0.9999, "arm {td} vs source {sd}");
+
+    // A neck lying along the forward axis (90° off: a rest that does not stand) is aligned.
+    let mut raw = canonical::raw();
+    for j in &mut raw.joints {
+        if j.name == "neck" {
+            j.rest.rotation = Quat::from_rotation_x(90f32.to_radians());
+        }
+    }
+    let tgt = Skeleton::from_raw(&raw).unwrap().0;
+    let (src, _, _, rt) = setup(&tgt);
+    let mut out = tgt.rest_local().to_vec();
+    rt.retarget_pose(&src, src.rest_local(), &mut rt.scratch(), &mut out);
+    let (sd, td) = (dir(&src, src.rest_local(), "neck", "head"), dir(&tgt, &out, "neck", "head"));
+    assert!(sd.dot(td) > 0.9999, "neck {td} vs source {sd}");
+}
+
 #[test]
 fn limb_lengths_never_change_and_root_scales() {
     // A target 20 % larger.

@@ -11,7 +11,10 @@
 //!                          local    = G_T,t(parent)⁻¹ · G_T,t(b)
 //! ```
 //! This is the paper's `q' = q_init R_G⁻¹ q R_G` written with world frames: copying the world
-//! delta of each bone is copying `q` in the canonical frame. Unmapped joints between two mapped
+//! delta of each bone is copying `q` in the canonical frame. The limbs are aligned (rests differ
+//! there by pose: T, A, arms down); the torso, neck, clavicles and feet keep the target's own
+//! rest unless the two rests differ there by more than build can (`POSTURE_TOLERANCE_DEG`), so a
+//! hunched character stays hunched and a flat foot stays flat. Unmapped joints between two mapped
 //! bones (extra spine joints, twist joints) take an even share of the relative rotation, so a
 //! chain bends smoothly and twist joints carry part of the twist. Only rotations are transferred,
 //! plus the hips position, so the target's limb lengths never change.
@@ -235,6 +238,34 @@ fn direction_children(name: &str) -> &'static [&'static str] {
     }
 }
 
+/// Bones whose rest direction is anatomy rather than pose: the torso, neck, clavicles and feet. Two
+/// humanoids standing at rest differ there by build (a mouse's neck leans back, a person's
+/// forward; one foot is flat, another steep), not by pose, so the target keeps its own rest and
+/// receives the source's rotation from rest as it is (Mixamo's result on the paired clips does
+/// the same). The limbs are where rests differ by pose (T, A, arms down) and are aligned.
+fn is_posture_bone(name: &str) -> bool {
+    matches!(
+        name,
+        "hips"
+            | "spine"
+            | "chest"
+            | "upperChest"
+            | "neck"
+            | "head"
+            | "leftShoulder"
+            | "rightShoulder"
+            | "leftFoot"
+            | "rightFoot"
+            | "leftToes"
+            | "rightToes"
+    )
+}
+
+/// Beyond this angle between the source's and the target's rest direction of a posture bone the
+/// rests differ by more than build (a zero-rotation rest lying along an axis) and the bone is
+/// aligned like a limb.
+const POSTURE_TOLERANCE_DEG: f32 = 60.0;
+
 /// What the per-frame pass does with one target joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum JointRule {
@@ -355,8 +386,13 @@ impl Retargeter {
                     let v_local = tgt_rest_model[j].inverse().transform_point3(tgt_rest_model[ct].w_axis.truncate());
                     let dir_t = w * v_local;
                     if dir_s.length() > 1e-6 && dir_t.length() > 1e-6 {
-                        let c = Quat::from_rotation_arc(dir_t.normalize(), dir_s.normalize());
-                        w = (c * w).normalize();
+                        let (dir_s, dir_t) = (dir_s.normalize(), dir_t.normalize());
+                        // Posture bones keep the target's own rest unless the two rests differ
+                        // by more than anatomy does (a rest that does not stand).
+                        let keep = is_posture_bone(name) && dir_s.dot(dir_t) > POSTURE_TOLERANCE_DEG.to_radians().cos();
+                        if !keep {
+                            w = (Quat::from_rotation_arc(dir_t, dir_s) * w).normalize();
+                        }
                     }
                 }
             }
