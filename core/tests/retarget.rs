@@ -90,6 +90,20 @@ fn identity_transfer_reproduces_the_motion() {
 }
 
 #[test]
+fn transferred_rotations_stay_unit_without_per_joint_normalisation() {
+    // The per-frame path multiplies unit quaternions without normalising; rounding must not
+    // build up along the chains (the fingers are the deepest: 9 joints from the root).
+    let tgt = canonical::skeleton();
+    let (src, sm, tm, rt) = setup(&tgt);
+    let clip = wave(&src);
+    for pose in retarget::bake_poses(&rt, &src, &clip, &tgt, &sm, &tm) {
+        for (j, t) in pose.iter().enumerate() {
+            assert!((t.rotation.length() - 1.0).abs() < 1e-5, "{}: |q| = {}", tgt.name(j), t.rotation.length());
+        }
+    }
+}
+
+#[test]
 fn rest_alignment_between_t_pose_and_a_pose() {
     // The target is the canonical skeleton with its arms 40° down in the rest pose.
     let mut raw = canonical::raw();

@@ -2,7 +2,7 @@
 
 use glam::{Quat, Vec3};
 
-use super::track::Track;
+use super::track::{self, Track};
 use crate::{
     math::Transform,
     skeleton::{JointIndex, Skeleton},
@@ -39,6 +39,10 @@ pub enum ClipError {
     #[error("two tracks animate joint #{0}")]
     DuplicateJoint(usize),
 }
+
+/// Largest channel group (bytes) whose keys [`Clip::new`] re-stores frame by frame; longer takes
+/// (an hour of mocap) keep one array per track rather than briefly holding both layouts.
+const INTERLEAVE_MAX_BYTES: usize = 128 << 20;
 
 /// Motion for one skeleton.
 ///
@@ -88,6 +92,11 @@ impl Clip {
                 duration = duration.max(times[times.len() - 1]);
             }
         }
+        // Keys of tracks on one grid stored frame by frame: playback reads memory in order.
+        let budget = INTERLEAVE_MAX_BYTES / std::mem::size_of::<Quat>();
+        track::interleave(&mut tracks.iter_mut().filter_map(|t| t.rotation.as_mut()).collect::<Vec<_>>(), budget);
+        let budget = INTERLEAVE_MAX_BYTES / std::mem::size_of::<Vec3>();
+        track::interleave(&mut tracks.iter_mut().filter_map(|t| t.translation.as_mut()).collect::<Vec<_>>(), budget);
         Ok(Self { name: name.into(), frame_period: 1.0 / frame_rate, duration, tracks })
     }
 

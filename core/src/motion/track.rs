@@ -1,5 +1,7 @@
 //! One keyframed channel (translation, rotation or scale) with glTF interpolation.
 
+use std::sync::Arc;
+
 use glam::{Quat, Vec3};
 
 /// How values between keys are computed (glTF `sampler.interpolation`).
@@ -46,6 +48,9 @@ pub trait Animatable: Copy {
     fn hermite(p0: Self, m0: Self, p1: Self, m1: Self, h: [f32; 4]) -> Self;
     /// True when finite.
     fn finite(&self) -> bool;
+    /// The value as a track stores it: rotations unit length (so products of them stay unit and
+    /// the per-frame path need not normalise), vectors as given.
+    fn stored(self) -> Self;
 }
 
 impl Animatable for Vec3 {
@@ -57,6 +62,9 @@ impl Animatable for Vec3 {
     }
     fn finite(&self) -> bool {
         self.is_finite()
+    }
+    fn stored(self) -> Self {
+        self
     }
 }
 
@@ -74,18 +82,54 @@ impl Animatable for Quat {
     fn finite(&self) -> bool {
         self.is_finite()
     }
+    fn stored(self) -> Self {
+        self.normalize()
+    }
+}
+
+/// Where a track's values live: its own array, or every `stride`-th element (from `offset`) of a
+/// buffer shared by the tracks of a clip, interleaved frame by frame (see [`interleave`]) so a
+/// forward playback reads memory in order instead of one stream per joint.
+#[derive(Clone)]
+enum Keys<T> {
+    Own(Vec<T>),
+    Shared { data: Arc<Vec<T>>, offset: usize, stride: usize, len: usize },
+}
+
+impl<T: Copy> Keys<T> {
+    #[inline]
+    fn get(&self, i: usize) -> T {
+        match self {
+            Self::Own(v) => v[i],
+            Self::Shared { data, offset, stride, .. } => data[offset + i * stride],
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Self::Own(v) => v.len(),
+            Self::Shared { len, .. } => *len,
+        }
+    }
 }
 
 /// Keys of one channel. Invariant: at least one key, times strictly increasing and finite,
 /// `values.len() == times.len()` (times 3 for cubic splines), all values finite.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub struct Track<T> {
     times: Vec<f32>,
-    values: Vec<T>,
+    values: Keys<T>,
     interpolation: Interpolation,
     /// Key spacing when keys are evenly spaced (BVH, baked clips): the key is found directly.
     step: Option<f32>,
+    /// Every key lies on `times[0] + k * step` within [`GRID_TOLERANCE`] of a step: the key and
+    /// the blend are computed without reading the key times.
+    grid: bool,
 }
+
+/// How far (in steps) a key may sit from its grid time for a track to count as on a grid, and
+/// how close to a key a sample is taken as that key.
+const GRID_TOLERANCE: f32 = 1e-4;
 
 impl<T: Animatable> Track<T> {
     /// Validates and builds a track.
@@ -102,11 +146,22 @@ impl<T: Animatable> Track<T> {
                 return Err(TrackError::BadTime(i));
             }
         }
+        let cubic = interpolation == Interpolation::CubicSpline;
+        let mut values = values;
+        for (i, v) in values.iter_mut().enumerate() {
+            // Cubic splines store in-tangent, value, out-tangent: only values are normalised.
+            if !cubic || i % 3 == 1 {
+                *v = v.stored();
+            }
+        }
         if let Some(i) = values.iter().position(|v| !v.finite()) {
             return Err(TrackError::NonFinite(i));
         }
         let step = uniform_step(&times);
-        Ok(Self { times, values, interpolation, step })
+        let grid = step.is_some_and(|step| {
+            times.iter().enumerate().all(|(k, &t)| (t - (times[0] + k as f32 * step)).abs() <= GRID_TOLERANCE * step)
+        });
+        Ok(Self { times, values: Keys::Own(values), interpolation, step, grid })
     }
 
     /// Key times in seconds.
@@ -115,10 +170,16 @@ impl<T: Animatable> Track<T> {
         &self.times
     }
 
-    /// Key values (for cubic splines: in-tangent, value, out-tangent per key).
+    /// Number of stored values (for cubic splines three per key: in-tangent, value, out-tangent).
     #[must_use]
-    pub fn values(&self) -> &[T] {
-        &self.values
+    pub fn value_count(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Stored value `i` (for cubic splines: in-tangent, value, out-tangent per key).
+    #[must_use]
+    pub fn value(&self, i: usize) -> T {
+        self.values.get(i)
     }
 
     /// Interpolation mode.
@@ -131,13 +192,14 @@ impl<T: Animatable> Track<T> {
     #[must_use]
     pub fn key_value(&self, k: usize) -> T {
         match self.interpolation {
-            Interpolation::CubicSpline => self.values[k * 3 + 1],
-            _ => self.values[k],
+            Interpolation::CubicSpline => self.values.get(k * 3 + 1),
+            _ => self.values.get(k),
         }
     }
 
     /// Samples at time `t`, clamped to the first and last key. Never allocates.
     #[must_use]
+    #[inline]
     pub fn sample(&self, t: f32) -> T {
         let n = self.times.len();
         let first = self.times[0];
@@ -147,6 +209,22 @@ impl<T: Animatable> Track<T> {
         }
         if t >= last {
             return self.key_value(n - 1);
+        }
+        if let (true, Some(step), Interpolation::Linear | Interpolation::Step) =
+            (self.grid, self.step, self.interpolation)
+        {
+            let x = (t - first) / step;
+            let k0 = (x as usize).min(n - 2);
+            let u = x - k0 as f32;
+            return if u <= GRID_TOLERANCE {
+                self.values.get(k0)
+            } else if u >= 1.0 - GRID_TOLERANCE {
+                self.values.get(k0 + 1)
+            } else if self.interpolation == Interpolation::Step {
+                self.values.get(k0)
+            } else {
+                T::lerp(self.values.get(k0), self.values.get(k0 + 1), u)
+            };
         }
         // Index of the first key after t; 1..n because first < t < last. Evenly spaced keys:
         // guess from the step and correct by a key or two; otherwise binary search.
@@ -172,17 +250,70 @@ impl<T: Animatable> Track<T> {
         let dt = t1 - t0;
         let u = ((t - t0) / dt).clamp(0.0, 1.0);
         match self.interpolation {
-            Interpolation::Step => self.values[k0],
-            Interpolation::Linear => T::lerp(self.values[k0], self.values[k1], u),
+            Interpolation::Step => self.values.get(k0),
+            Interpolation::Linear => T::lerp(self.values.get(k0), self.values.get(k1), u),
             Interpolation::CubicSpline => {
                 let (u2, u3) = (u * u, u * u * u);
                 let h = [2.0 * u3 - 3.0 * u2 + 1.0, dt * (u3 - 2.0 * u2 + u), -2.0 * u3 + 3.0 * u2, dt * (u3 - u2)];
-                let p0 = self.values[k0 * 3 + 1];
-                let m0 = self.values[k0 * 3 + 2];
-                let p1 = self.values[k1 * 3 + 1];
-                let m1 = self.values[k1 * 3];
+                let p0 = self.values.get(k0 * 3 + 1);
+                let m0 = self.values.get(k0 * 3 + 2);
+                let p1 = self.values.get(k1 * 3 + 1);
+                let m1 = self.values.get(k1 * 3);
                 T::hermite(p0, m0, p1, m1, h)
             }
+        }
+    }
+}
+
+impl<T: Animatable + PartialEq> PartialEq for Track<T> {
+    fn eq(&self, other: &Self) -> bool {
+        self.times == other.times
+            && self.interpolation == other.interpolation
+            && self.values.len() == other.values.len()
+            && (0..self.values.len()).all(|i| self.values.get(i) == other.values.get(i))
+    }
+}
+
+impl<T> std::fmt::Debug for Track<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Track")
+            .field("keys", &self.times.len())
+            .field("first", &self.times.first())
+            .field("last", &self.times.last())
+            .field("interpolation", &self.interpolation)
+            .field("shared", &matches!(self.values, Keys::Shared { .. }))
+            .finish_non_exhaustive()
+    }
+}
+
+/// Re-stores the values of tracks that share one key grid (the same key times, linear or step,
+/// as every BVH and baked clip has) in one buffer, frame by frame: key `k` of all of them lies
+/// together, as ozz-animation lays out its keys for forward playback. Sampling results do not
+/// change. Tracks on other grids, cubic splines and groups over `max_values` values are left as
+/// they are (the copy briefly holds both layouts).
+pub fn interleave<T: Animatable>(tracks: &mut [&mut Track<T>], max_values: usize) {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (i, t) in tracks.iter().enumerate() {
+        if !t.grid || t.interpolation == Interpolation::CubicSpline || t.times.len() < 2 {
+            continue;
+        }
+        match groups.iter_mut().find(|g| tracks[g[0]].times == t.times) {
+            Some(g) => g.push(i),
+            None => groups.push(vec![i]),
+        }
+    }
+    for g in groups {
+        let (n, m) = (tracks[g[0]].times.len(), g.len());
+        if m < 2 || n.saturating_mul(m) > max_values || g.iter().any(|&i| tracks[i].values.len() != n) {
+            continue;
+        }
+        let mut data = Vec::with_capacity(n * m);
+        for k in 0..n {
+            data.extend(g.iter().map(|&i| tracks[i].values.get(k)));
+        }
+        let data = Arc::new(data);
+        for (offset, &i) in g.iter().enumerate() {
+            tracks[i].values = Keys::Shared { data: Arc::clone(&data), offset, stride: m, len: n };
         }
     }
 }
@@ -236,9 +367,49 @@ mod tests {
             // Reference: linear search.
             let i = times.iter().rposition(|&x| x <= t).unwrap_or(0).min(98);
             let u = ((t - times[i]) / 0.1).clamp(0.0, 1.0);
-            let b = even.values()[i].lerp(even.values()[i + 1], u);
+            let b = even.value(i).lerp(even.value(i + 1), u);
             assert!(a.abs_diff_eq(b, 1e-2 * b.length().max(1.0)), "t={t}: {a} vs {b}");
         }
+    }
+
+    #[test]
+    fn rotations_are_stored_unit_and_zero_ones_refused() {
+        let q = Track::new(
+            vec![0.0, 1.0],
+            vec![Quat::from_xyzw(0.0, 0.0, 0.0, 2.0), Quat::from_rotation_y(1.0) * 0.5],
+            Interpolation::Linear,
+        )
+        .unwrap();
+        assert!((q.value(0).length() - 1.0).abs() < 1e-6 && (q.value(1).length() - 1.0).abs() < 1e-6);
+        assert!(crate::math::quat_angle(q.value(1), Quat::from_rotation_y(1.0)) < 1e-5);
+        assert_eq!(
+            Track::new(vec![0.0], vec![Quat::from_xyzw(0.0, 0.0, 0.0, 0.0)], Interpolation::Linear).unwrap_err(),
+            TrackError::NonFinite(0)
+        );
+    }
+
+    #[test]
+    fn interleaved_tracks_sample_as_before() {
+        let times: Vec<f32> = (0..50).map(|i| i as f32 / 30.0).collect();
+        let mk = |a: f32| {
+            let v: Vec<Quat> = (0..50).map(|i| Quat::from_rotation_x(a * i as f32)).collect();
+            Track::new(times.clone(), v, Interpolation::Linear).unwrap()
+        };
+        let (a0, b0) = (mk(0.05), mk(-0.03));
+        let (mut a, mut b) = (a0.clone(), b0.clone());
+        interleave(&mut [&mut a, &mut b], usize::MAX);
+        assert!(matches!(a.values, Keys::Shared { stride: 2, offset: 0, .. }));
+        assert!(matches!(b.values, Keys::Shared { stride: 2, offset: 1, .. }));
+        assert_eq!(a, a0);
+        for k in 0..200 {
+            let t = k as f32 * 0.0087;
+            assert_eq!(a.sample(t), a0.sample(t));
+            assert_eq!(b.sample(t), b0.sample(t));
+        }
+        // Over budget or on another grid: left alone.
+        let (mut c, mut d) = (a0.clone(), b0.clone());
+        interleave(&mut [&mut c, &mut d], 99);
+        assert!(matches!(c.values, Keys::Own(_)));
     }
 
     #[test]

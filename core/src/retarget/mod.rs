@@ -299,13 +299,15 @@ pub struct Retargeter {
     /// Target joint that receives the root translation (the hips) and the inverse of its parent's
     /// rest model transform.
     tgt_hips: JointIndex,
-    src_hips: JointIndex,
     hips_parent_inv: Mat4,
     /// Root translation scale, target metres per source metre.
     root_scale: f32,
     options: RetargetOptions,
     target_rest: Vec<Transform>,
     tgt_parents: Vec<Option<usize>>,
+    src_parents: Vec<Option<usize>>,
+    /// The source hips and its ancestors, root first.
+    src_hips_chain: Vec<JointIndex>,
 }
 
 /// Per-frame scratch buffers, sized once for a retargeter (no allocation per frame).
@@ -502,12 +504,17 @@ impl Retargeter {
             aligned_world,
             aligned_local,
             tgt_hips,
-            src_hips,
             hips_parent_inv,
             root_scale,
             options,
             target_rest: ts.rest_local().to_vec(),
             tgt_parents: ts.parents().to_vec(),
+            src_parents: ss.parents().to_vec(),
+            src_hips_chain: {
+                let mut chain: Vec<JointIndex> = std::iter::successors(Some(src_hips), |&j| ss.parent(j)).collect();
+                chain.reverse();
+                chain
+            },
         })
     }
 
@@ -543,15 +550,25 @@ impl Retargeter {
         scratch: &mut Scratch,
         out: &mut [Transform],
     ) {
-        world_fk(
-            source,
-            src_local,
-            self.src.rot,
-            self.src.scale,
-            &mut scratch.src_rot,
-            &mut scratch.src_pos,
-            &mut scratch.src_scale,
-        );
+        // Source world rotations; of the positions only the hips' is needed, walked down its
+        // ancestors alone.
+        let ns = self.src_len.min(source.len()).min(src_local.len()).min(scratch.src_rot.len());
+        for (j, t) in src_local.iter().enumerate().take(ns) {
+            let q = t.rotation;
+            scratch.src_rot[j] = match self.src_parents[j] {
+                Some(p) => scratch.src_rot[p] * q,
+                None => self.src.rot * q,
+            };
+        }
+        let (mut hips_pos, mut scale) = (Vec3::ZERO, self.src.scale);
+        for &j in &self.src_hips_chain {
+            let t = src_local.get(j).copied().unwrap_or_default();
+            hips_pos = match self.src_parents[j] {
+                Some(p) => hips_pos + scratch.src_rot[p] * (t.translation * scale),
+                None => self.src.rot * (t.translation * scale),
+            };
+            scale *= (t.scale.x + t.scale.y + t.scale.z) / 3.0;
+        }
         let n = self.tgt_len.min(out.len());
         for (j, slot) in out.iter_mut().enumerate().take(n) {
             let parent_world = self.tgt_parents[j].map_or(self.tgt.rot, |p| scratch.tgt_world[p]);
@@ -586,11 +603,13 @@ impl Retargeter {
                 }
             };
             scratch.tgt_world[j] = world;
-            t.rotation = (parent_world.inverse() * world).normalize();
+            // Unit within rounding: every factor is (tracks store unit rotations, the offsets
+            // are normalised once), so no per-joint normalisation on this path.
+            t.rotation = parent_world.inverse() * world;
             *slot = t;
         }
         // Root translation: the hips follow the source hips, scaled, over the floor.
-        let sp = scratch.src_pos[self.src_hips];
+        let sp = hips_pos;
         let rel = Vec3::new(sp.x, sp.y - self.src.floor, sp.z) * self.root_scale;
         let world = Vec3::new(rel.x, rel.y + self.tgt.floor, rel.z);
         let model = (self.tgt.rot.inverse() * world) / self.tgt.scale;
@@ -602,7 +621,8 @@ impl Retargeter {
     fn desired(&self, k: usize, scratch: &Scratch) -> Quat {
         // (G_S,t · G_S,rest⁻¹) · W'_T = G_S,t · (G_S,rest⁻¹ · W'_T), the bracket precomputed.
         let (sj, _) = self.pairs[k];
-        (scratch.src_rot[sj] * self.pair_offset[k]).normalize()
+        // Products of unit quaternions stay unit within rounding.
+        scratch.src_rot[sj] * self.pair_offset[k]
     }
 
     /// A copy whose source floor is where the feet of `clip` actually rest (the 5th percentile
