@@ -166,6 +166,7 @@ pub fn enforce_from(
         legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
     let mut tgt_pts: Vec<[Vec<Vec3>; 2]> =
         legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
+    let mut tgt_hip: Vec<Vec<Vec3>> = legs.iter().map(|_| Vec::with_capacity(frames)).collect();
     for (f, pose) in poses.iter().enumerate() {
         clip.sample(source, clip.frame_time(first + f), &mut local);
         world_fk(source, &local, s_rot, s_scale, &mut srot, &mut spos, &mut ssc);
@@ -175,6 +176,7 @@ pub fn enforce_from(
             src_pts[k][1].push(leg.src_toe.map_or(spos[leg.src_ankle], |t| spos[t]));
             tgt_pts[k][0].push(tpos[leg.ankle]);
             tgt_pts[k][1].push(leg.toe.map_or(tpos[leg.ankle], |t| tpos[t]));
+            tgt_hip[k].push(tpos[leg.hip]);
         }
     }
     let src_size = rt.src.leg_length;
@@ -316,10 +318,9 @@ pub fn enforce_from(
         .collect();
     let mut drop = vec![0.0f32; frames];
     for (f, d) in drop.iter_mut().enumerate() {
-        world_fk(target, &poses[f], t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
-        for (k, leg) in legs.iter().enumerate() {
+        for k in 0..legs.len() {
             let Some(g) = goals[k][f] else { continue };
-            let h = tpos[leg.hip];
+            let h = tgt_hip[k][f];
             let flat = Vec3::new(h.x - g.x, 0.0, h.z - g.z).length();
             let v = h.y - g.y;
             if flat < reach[k] && (flat * flat + v * v).sqrt() > reach[k] {
@@ -345,27 +346,21 @@ pub fn enforce_from(
             let down_local = rt.hips_parent_inv.transform_vector3(down_model);
             pose[hips].translation += down_local;
         }
+        if goals.iter().all(|g| g[f].is_none()) {
+            continue;
+        }
+        // One forward pass serves both legs: each leg's IK changes only its own subtree.
+        world_fk(target, pose, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
         for (k, leg) in legs.iter().enumerate() {
             if let Some(goal) = goals[k][f] {
-                apply_ik(target, pose, leg, goal, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
+                apply_ik(target, pose, leg, goal, t_rot, &trot, &tpos);
             }
         }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn apply_ik(
-    target: &Skeleton,
-    pose: &mut [Transform],
-    leg: &Leg,
-    goal: Vec3,
-    t_rot: Quat,
-    t_scale: f32,
-    rot: &mut [Quat],
-    pos: &mut [Vec3],
-    sc: &mut [f32],
-) {
-    world_fk(target, pose, t_rot, t_scale, rot, pos, sc);
+/// Solves one leg toward `goal`; `rot` and `pos` are the pose's world rotations and positions.
+fn apply_ik(target: &Skeleton, pose: &mut [Transform], leg: &Leg, goal: Vec3, t_rot: Quat, rot: &[Quat], pos: &[Vec3]) {
     let (hip, knee, ankle) = (leg.hip, leg.knee, leg.ankle);
     let (parent_rot, parent_pos) = match target.parent(hip) {
         Some(p) => (rot[p], pos[p]),
