@@ -641,6 +641,7 @@ fn transfer(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             "frames": baked.frame_count(),
             "frameRate": baked.frame_rate(),
             "rootScale": rt.root_scale(),
+            "strideScale": rt.stride_scale(),
             "footPlant": !a.no_footplant,
             "metrics": with,
             "withoutFootPlant": without,

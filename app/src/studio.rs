@@ -794,7 +794,7 @@ impl Session {
         let grounded = rt.with_source_floor_from(s, clip, &src.map);
         let (src_floor, ..) = grounded.source_world();
         let (tgt_floor, ..) = grounded.target_world();
-        let k = grounded.root_scale();
+
         let src_feet: Vec<usize> =
             ["leftFoot", "rightFoot"].iter().filter_map(|b| mapping::bone(b).and_then(|b| src.map.get(b))).collect();
         let mut local = s.rest_local().to_vec();
@@ -807,7 +807,11 @@ impl Session {
         let source_paths: Vec<Vec<Vec3>> = src_feet.iter().map(|&f| src_world.iter().map(|p| p[f]).collect()).collect();
         let scaled_source_paths = source_paths
             .iter()
-            .map(|path| path.iter().map(|q| Vec3::new(q.x * k, (q.y - src_floor) * k + tgt_floor, q.z * k)).collect())
+            .map(|path| {
+                path.iter()
+                    .map(|q| grounded.scale_travel(Vec3::new(q.x, q.y - src_floor, q.z)) + Vec3::Y * tgt_floor)
+                    .collect()
+            })
             .collect();
         let (src_leg, _) = grounded.leg_lengths();
         let contacts = source_paths

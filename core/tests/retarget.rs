@@ -223,3 +223,28 @@ fn limb_lengths_never_change_and_root_scales() {
     let h = tgt.find("hips").unwrap();
     assert!((p[h].z - rest[h].z - 0.6).abs() < 1e-3, "{}", p[h].z - rest[h].z);
 }
+
+#[test]
+fn short_legs_take_shorter_strides() {
+    // A target whose shins and feet sit half as far down (thigh + shin half as long): its hips
+    // stand lower, but by less than its legs shrank (hip-height ratio above the leg ratio 0.5).
+    let mut raw = canonical::raw();
+    for j in &mut raw.joints {
+        if matches!(j.name.as_str(), "leftLowerLeg" | "leftFoot" | "rightLowerLeg" | "rightFoot") {
+            j.rest.translation *= 0.5;
+        }
+    }
+    let tgt = Skeleton::from_raw(&raw).unwrap().0;
+    let (src, sm, tm, rt) = setup(&tgt);
+    let (ls, lt) = rt.leg_lengths();
+    assert!((lt / ls - 0.5).abs() < 1e-3, "leg ratio {}", lt / ls);
+    // Its hips stand lower (hip-height ratio below 1) but its stride follows its legs.
+    assert!(rt.stride_scale() < rt.root_scale(), "stride {} root {}", rt.stride_scale(), rt.root_scale());
+    assert!((rt.stride_scale() - 0.5).abs() < 1e-3, "stride {}", rt.stride_scale());
+    let clip = wave(&src);
+    let poses = retarget::bake_poses(&rt, &src, &clip, &tgt, &sm, &tm);
+    let (rest, p) = (positions(&tgt, tgt.rest_local()), positions(&tgt, poses.last().unwrap()));
+    // Hips travelled 0.5 m in the source: 0.25 m in the target.
+    let h = tgt.find("hips").unwrap();
+    assert!((p[h].z - rest[h].z - 0.25).abs() < 1e-3, "{}", p[h].z - rest[h].z);
+}

@@ -4,10 +4,14 @@
 //!    low (relative to that point's lowest height in the clip) and slow (relative to the leg
 //!    length), cleaned of one-frame flickers.
 //! 2. The target foot trajectory is warped from the source's,
-//!    `p'(t + dt) = p'(t) + s_r (p_s(t + dt) − p_s(t))`, starting from the transferred pose at
+//!    `p'(t + dt) = p'(t) + s_r (p_s(t + dt) − p_s(t))` (`s_r` horizontally the retargeter's
+//!    stride scale, vertically its root scale), starting from the transferred pose at
 //!    each touch-down; a planted point is pinned at its touch-down position exactly.
-//! 3. Into and out of each plant the goal blends with the transferred trajectory (smoothstep over
-//!    a few frames), so there are no pops.
+//! 3. Where heel and ball are both down the heel carries the plant until the ball takes over,
+//!    then the ball alone (the foot pivots about it). Between plants the foot follows the
+//!    transferred swing plus an offset that moves smoothly (smoothstep) from where the last plant
+//!    left the foot to where the next one takes it, so it never races to catch up; before the
+//!    first and after the last plant the offset eases out over a few frames. No pops.
 //! 4. Per frame, a Jacobian pseudo-inverse IK ([`super::ik`]) with a null-space pull toward the
 //!    transferred pose moves hip and knee; the foot keeps its world orientation, and neither
 //!    heel nor toes go below the floor.
@@ -156,7 +160,6 @@ pub fn enforce_from(
     }
     let (_, s_rot, s_scale) = rt.source_world();
     let (floor, t_rot, t_scale) = rt.target_world();
-    let s_r = rt.root_scale();
     let (sn, tn) = (source.len(), target.len());
     let (mut srot, mut spos, mut ssc) = (vec![Quat::IDENTITY; sn], vec![Vec3::ZERO; sn], vec![1.0; sn]);
     let (mut trot, mut tpos, mut tsc) = (vec![Quat::IDENTITY; tn], vec![Vec3::ZERO; tn], vec![1.0; tn]);
@@ -186,6 +189,7 @@ pub fn enforce_from(
 
     // Per leg and frame: the ankle goal, where it differs from the transferred pose.
     let mut goals: Vec<Vec<Option<Vec3>>> = vec![vec![None; frames]; legs.len()];
+    let mut planted: Vec<Vec<bool>> = vec![vec![false; frames]; legs.len()];
     for (k, _) in legs.iter().enumerate() {
         let heel = detect_contacts(&src_pts[k][0], src_size, clip.frame_period());
         let toes = detect_contacts(&src_pts[k][1], src_size, clip.frame_period());
@@ -210,7 +214,7 @@ pub fn enforce_from(
                 // and the pin is its mean over the plant, held constant.
                 let mut mean = Vec3::ZERO;
                 for g in start..f {
-                    mean += tgt[start] + (src[g] - src[start]) * s_r;
+                    mean += tgt[start] + rt.scale_travel(src[g] - src[start]);
                 }
                 let mut pin = mean / (f - start) as f32;
                 pin.y = pin.y.max(floor + min_h);
@@ -247,6 +251,9 @@ pub fn enforce_from(
         }
         // A toe plant that overlaps a heel plant continues it: the ball is held where the
         // heel-pinned foot put it when the ball takes over, so the hand-over never moves the foot.
+        // From the hand-over on the ball alone carries the plant (the foot pivots about it); a
+        // blend of the two pins would hold neither.
+        let mut toe_carries = vec![false; frames];
         let mut f = 0;
         while f < frames {
             if toe_pin[f].is_none() {
@@ -270,14 +277,23 @@ pub fn enforce_from(
                 }
             }
             // From the hand-over on, the heel is off the ground for the rest of its plant.
-            if let Some(mut g) = (switch..f).find(|&g| toe_pref[g] >= 0.5) {
+            if (switch..f).any(|g| toe_pref[g] >= 0.5) {
+                let mut g = switch + 1;
                 while g < frames && heel_pin[g].is_some() {
                     heel_pin[g] = None;
                     g += 1;
                 }
+                for c in toe_carries.iter_mut().take((f + BLEND_FRAMES).min(frames)).skip(switch + 1) {
+                    *c = true;
+                }
             }
         }
-        for f in 0..frames {
+        // Planted frames: the goal from the pins.
+        let mut offset: Vec<Option<Vec3>> = vec![None; frames];
+        for (f, off) in offset.iter_mut().enumerate() {
+            if heel_pin[f].is_none() && toe_pin[f].is_none() {
+                continue;
+            }
             let ankle = tgt_pts[k][0][f];
             let toe = tgt_pts[k][1][f];
             let (wh, ph) = weight(&heel_pin, f);
@@ -287,6 +303,7 @@ pub fn enforce_from(
             let from_heel = ph.map(|p| ankle.lerp(p, wh));
             let from_toe = pt.map(|p| ankle.lerp(p - (toe - ankle), wt));
             let goal = match (from_heel, from_toe) {
+                (_, Some(t)) if toe_carries[f] => t,
                 (Some(h), Some(t)) => {
                     // Weight each by how planted it is, then by which moves less.
                     let a = wt * toe_pref[f] + (wt - wh).max(0.0) * (1.0 - toe_pref[f]);
@@ -296,7 +313,49 @@ pub fn enforce_from(
                 (None, Some(t)) => t,
                 (None, None) => ankle,
             };
-            let mut goal = goal;
+            *off = Some(goal - ankle);
+            planted[k][f] = true;
+        }
+        // Swing: the foot follows the transferred trajectory, warped by an offset that moves
+        // smoothly from where the last plant left the foot to where the next one takes it, so
+        // the foot never races to catch up at lift-off or touch-down. Before the first and after
+        // the last plant the offset eases out over a few frames.
+        let ease = |u: f32| {
+            let u = u.clamp(0.0, 1.0);
+            u * u * (3.0 - 2.0 * u)
+        };
+        let mut prev: Option<usize> = None;
+        let mut f = 0;
+        while f < frames {
+            if offset[f].is_some() {
+                prev = Some(f);
+                f += 1;
+                continue;
+            }
+            let next = (f..frames).find(|&g| offset[g].is_some());
+            let end = next.unwrap_or(frames);
+            for g in f..end {
+                let o = match (prev, next) {
+                    (Some(a), Some(b)) => {
+                        let (oa, ob) = (offset[a].unwrap_or_default(), offset[b].unwrap_or_default());
+                        oa.lerp(ob, ease((g - a) as f32 / (b - a) as f32))
+                    }
+                    (Some(a), None) => {
+                        offset[a].unwrap_or_default() * (1.0 - ease((g - a) as f32 / (BLEND_FRAMES + 1) as f32))
+                    }
+                    (None, Some(b)) => {
+                        offset[b].unwrap_or_default() * (1.0 - ease((b - g) as f32 / (BLEND_FRAMES + 1) as f32))
+                    }
+                    (None, None) => Vec3::ZERO,
+                };
+                offset[g] = Some(o);
+            }
+            f = end;
+        }
+        for (f, off) in offset.iter().enumerate() {
+            let ankle = tgt_pts[k][0][f];
+            let toe = tgt_pts[k][1][f];
+            let mut goal = ankle + off.unwrap_or_default();
             // Never below the floor: neither heel nor toes.
             let toe_goal = goal + (toe - ankle);
             let lift = (floor + rest_ankle_h[k] * 0.5 - goal.y).max(floor - toe_goal.y).max(0.0);
@@ -319,7 +378,7 @@ pub fn enforce_from(
     let mut drop = vec![0.0f32; frames];
     for (f, d) in drop.iter_mut().enumerate() {
         for k in 0..legs.len() {
-            let Some(g) = goals[k][f] else { continue };
+            let Some(g) = goals[k][f].filter(|_| planted[k][f]) else { continue };
             let h = tgt_hip[k][f];
             let flat = Vec3::new(h.x - g.x, 0.0, h.z - g.z).length();
             let v = h.y - g.y;

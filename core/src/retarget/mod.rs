@@ -300,8 +300,12 @@ pub struct Retargeter {
     /// rest model transform.
     tgt_hips: JointIndex,
     hips_parent_inv: Mat4,
-    /// Root translation scale, target metres per source metre.
+    /// Root translation scale, target metres per source metre: vertical (hip height).
     root_scale: f32,
+    /// Horizontal root and foot travel scale: the root scale, or the leg-length ratio where the
+    /// target's legs are shorter for its hip height than the source's (they could not cover a
+    /// stride scaled by hip height, and its feet would be dragged).
+    stride_scale: f32,
     options: RetargetOptions,
     target_rest: Vec<Transform>,
     tgt_parents: Vec<Option<usize>>,
@@ -487,10 +491,12 @@ impl Retargeter {
         let j_t = |b: &str| bone(b).and_then(|b| tm.get(b)).unwrap_or(0);
         let (src_hips, tgt_hips) = (j_s("hips"), j_t("hips"));
         let hips_parent_inv = ts.parent(tgt_hips).map_or(Mat4::IDENTITY, |p| tgt_rest_model[p].inverse());
+        let leg_ratio = tgt.leg_length / src.leg_length.max(1e-6);
         let root_scale = match options.root_scale {
             RootScale::HipHeight => tgt.hip_height / src.hip_height,
-            RootScale::LegLength => tgt.leg_length / src.leg_length.max(1e-6),
+            RootScale::LegLength => leg_ratio,
         };
+        let stride_scale = root_scale.min(leg_ratio);
         let pair_offset =
             pairs.iter().map(|&(sj, tj)| (src.rest_world[sj].inverse() * aligned_world[tj]).normalize()).collect();
         Ok(Self {
@@ -506,6 +512,7 @@ impl Retargeter {
             tgt_hips,
             hips_parent_inv,
             root_scale,
+            stride_scale,
             options,
             target_rest: ts.rest_local().to_vec(),
             tgt_parents: ts.parents().to_vec(),
@@ -529,10 +536,24 @@ impl Retargeter {
         }
     }
 
-    /// Target metres per source metre for the root translation.
+    /// Target metres per source metre for the root translation's height.
     #[must_use]
     pub fn root_scale(&self) -> f32 {
         self.root_scale
+    }
+
+    /// Target metres per source metre for horizontal travel (root and feet): the root scale,
+    /// unless the target's legs are short for its hip height, then the leg-length ratio.
+    #[must_use]
+    pub fn stride_scale(&self) -> f32 {
+        self.stride_scale
+    }
+
+    /// A source displacement (world, metres) as the target travels it: horizontal components by
+    /// [`Self::stride_scale`], the vertical by [`Self::root_scale`].
+    #[must_use]
+    pub fn scale_travel(&self, d: Vec3) -> Vec3 {
+        Vec3::new(d.x * self.stride_scale, d.y * self.root_scale, d.z * self.stride_scale)
     }
 
     /// The options.
@@ -610,7 +631,7 @@ impl Retargeter {
         }
         // Root translation: the hips follow the source hips, scaled, over the floor.
         let sp = hips_pos;
-        let rel = Vec3::new(sp.x, sp.y - self.src.floor, sp.z) * self.root_scale;
+        let rel = self.scale_travel(Vec3::new(sp.x, sp.y - self.src.floor, sp.z));
         let world = Vec3::new(rel.x, rel.y + self.tgt.floor, rel.z);
         let model = (self.tgt.rot.inverse() * world) / self.tgt.scale;
         if let Some(h) = out.get_mut(self.tgt_hips) {
