@@ -15,6 +15,7 @@ pub mod controllers;
 pub mod demo;
 pub mod frame;
 pub mod io;
+pub mod locomotion;
 pub mod mapping;
 pub mod math;
 pub mod metrics;

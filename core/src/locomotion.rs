@@ -1,0 +1,500 @@
+//! Locomotion controller (issue [8]): walk a character to a point by blending its walking clips
+//! by speed, steering toward the point and stopping there, with the feet planted.
+//!
+//! 1. Each walking clip (already on the character's skeleton, e.g. retargeted from the behavior
+//!    set) is cut to one step cycle between two touch-downs of the left foot, found from its own
+//!    foot contacts; its stride (hips travel over the cycle), period and speed are measured,
+//!    and its hips are stored relative to the straight path of the cycle and its heading. Clips
+//!    whose cycle does not repeat (starts, stops) or that do not travel forward are refused.
+//! 2. Per output frame the walker picks a speed (up to the requested one, slowing on a
+//!    `sqrt(2 a d)` profile before the last point and while turning), turns its heading toward
+//!    the next point at a bounded rate, and advances along it. Cycles are aligned by their
+//!    touch-downs: the phase advances by distance over the blended stride (the time warp), and
+//!    the two clips bracketing the speed are sampled at that phase and blended joint by joint.
+//!    Below the slowest clip's speed the cycle is played slower and blended into the standing
+//!    pose, so the walker comes to rest standing.
+//! 3. The whole walk then goes through foot-plant enforcement on itself ([`footplant`]):
+//!    contacts found on the walk, planted feet pinned by the same IK as the retargeter.
+//!
+//! [`walk`] reports where the walker stopped and its foot slide next to that of the clips it
+//! blended, measured the same way ([`metrics`]).
+
+use glam::{Mat4, Quat, Vec3};
+
+use crate::{
+    frame::CoordinateFrame,
+    mapping::{JointMap, bone},
+    math::Transform,
+    metrics,
+    motion::Clip,
+    retarget::{self, RetargetOptions, Retargeter, footplant, world_fk, world_from_model},
+    skeleton::Skeleton,
+};
+
+/// Why a clip or a character cannot walk.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LocomotionError {
+    /// The character lacks a bone the walker needs.
+    #[error("the character has no mapped {0}")]
+    Missing(&'static str),
+    /// The character cannot be retargeted onto itself (required bones missing).
+    #[error("{0}")]
+    Rig(String),
+    /// A clip without two touch-downs of the left foot.
+    #[error("{0}: no full step cycle (two touch-downs of the left foot)")]
+    NoCycle(String),
+    /// A clip whose cycle does not travel where the character faces.
+    #[error("{0}: does not walk forward")]
+    NotForward(String),
+    /// A clip whose cycle does not repeat.
+    #[error("{0}: its step cycle does not repeat (a start or a stop?)")]
+    NotPeriodic(String),
+    /// No walking clip at all.
+    #[error("no walking clip to blend (forward, repeating step cycles)")]
+    NoGaits,
+}
+
+/// A character as the walker moves it.
+#[derive(Clone, Debug)]
+pub struct Rig {
+    rot: Quat,
+    scale: f32,
+    hips: usize,
+    /// World rotation of the hips' parent at rest, and the inverse of its rest model transform.
+    hips_parent_world: Quat,
+    hips_parent_model_inv: Mat4,
+    left_ankle: usize,
+    /// The rest facing in the hips' own frame.
+    hips_forward: Vec3,
+    /// Facing at rest (yaw, radians; 0 is +Z).
+    rest_heading: f32,
+    leg_length: f32,
+    identity: Retargeter,
+}
+
+fn yaw(theta: f32) -> Quat {
+    Quat::from_rotation_y(theta)
+}
+
+fn heading_of(v: Vec3) -> f32 {
+    v.x.atan2(v.z)
+}
+
+fn wrap(a: f32) -> f32 {
+    let t = std::f32::consts::TAU;
+    (a + std::f32::consts::PI).rem_euclid(t) - std::f32::consts::PI
+}
+
+impl Rig {
+    /// Prepares a mapped character.
+    ///
+    /// # Errors
+    /// Hips, legs or feet are not mapped.
+    pub fn new(skeleton: &Skeleton, frame: &CoordinateFrame, map: &JointMap) -> Result<Self, LocomotionError> {
+        let get = |name: &'static str| bone(name).and_then(|b| map.get(b)).ok_or(LocomotionError::Missing(name));
+        let hips = get("hips")?;
+        let left_ankle = get("leftFoot")?;
+        let (lu, ru) = (get("leftUpperLeg")?, get("rightUpperLeg")?);
+        let identity = Retargeter::new((skeleton, frame, map), (skeleton, frame, map), RetargetOptions::default())
+            .map_err(|e| LocomotionError::Rig(e.to_string()))?;
+        let rot = world_from_model(frame);
+        let scale = frame.metres_per_unit;
+        let n = skeleton.len();
+        let (mut r, mut p, mut s) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
+        world_fk(skeleton, skeleton.rest_local(), rot, scale, &mut r, &mut p, &mut s);
+        let model = skeleton.rest_model();
+        let (hips_parent_world, hips_parent_model_inv) =
+            skeleton.parent(hips).map_or((rot, Mat4::IDENTITY), |q| (r[q], model[q].inverse()));
+        let left = Vec3::new(p[lu].x - p[ru].x, 0.0, p[lu].z - p[ru].z).normalize_or(Vec3::X);
+        let forward = left.cross(Vec3::Y);
+        let (_, leg_length) = identity.leg_lengths();
+        Ok(Self {
+            rot,
+            scale,
+            hips,
+            hips_forward: r[hips].inverse() * forward,
+            hips_parent_world,
+            hips_parent_model_inv,
+            left_ankle,
+            rest_heading: heading_of(forward),
+            leg_length,
+            identity,
+        })
+    }
+
+    /// Facing at rest, radians about +Y from +Z.
+    #[must_use]
+    pub fn rest_heading(&self) -> f32 {
+        self.rest_heading
+    }
+
+    /// World hips position and rotation of a pose.
+    fn hips_world(&self, skeleton: &Skeleton, pose: &[Transform], s: &mut Fk) -> (Vec3, Quat) {
+        world_fk(skeleton, pose, self.rot, self.scale, &mut s.rot, &mut s.pos, &mut s.scl);
+        (s.pos[self.hips], s.rot[self.hips])
+    }
+
+    /// Writes a world hips position and rotation into a pose.
+    fn set_hips(&self, pose: &mut [Transform], pos: Vec3, rot: Quat) {
+        if let Some(h) = pose.get_mut(self.hips) {
+            h.rotation = (self.hips_parent_world.inverse() * rot).normalize();
+            h.translation = self.hips_parent_model_inv.transform_point3(self.rot.inverse() * pos / self.scale);
+        }
+    }
+}
+
+struct Fk {
+    rot: Vec<Quat>,
+    pos: Vec<Vec3>,
+    scl: Vec<f32>,
+}
+
+impl Fk {
+    fn new(n: usize) -> Self {
+        Self { rot: vec![Quat::IDENTITY; n], pos: vec![Vec3::ZERO; n], scl: vec![1.0; n] }
+    }
+}
+
+/// One walking clip cut to a step cycle.
+#[derive(Clone, Debug)]
+pub struct Gait {
+    /// Clip name.
+    pub name: String,
+    /// Hips travel over one cycle, metres.
+    pub stride: f32,
+    /// Cycle duration, seconds.
+    pub period: f32,
+    /// Stride over period, m/s.
+    pub speed: f32,
+    /// The clip's own foot slide (leg lengths per second), as [`metrics`] measures it.
+    pub foot_slide: f32,
+    /// Local poses over the cycle, first touch-down to the next (both included).
+    poses: Vec<Vec<Transform>>,
+    /// Hips position relative to the cycle's straight path, in its heading frame (y: world
+    /// height), and hips rotation relative to the heading.
+    offsets: Vec<Vec3>,
+    hips_rot: Vec<Quat>,
+}
+
+impl Gait {
+    /// Cuts a walking clip on the rig's skeleton to one step cycle.
+    ///
+    /// # Errors
+    /// The clip has no full cycle, does not walk forward, or its cycle does not repeat.
+    pub fn new(
+        rig: &Rig,
+        skeleton: &Skeleton,
+        map: &JointMap,
+        name: &str,
+        clip: &Clip,
+    ) -> Result<Self, LocomotionError> {
+        let frames = clip.frame_count();
+        let dt = clip.frame_period();
+        let mut fk = Fk::new(skeleton.len());
+        let mut all = Vec::with_capacity(frames);
+        let (mut hips, mut ankle) = (Vec::with_capacity(frames), Vec::with_capacity(frames));
+        for f in 0..frames {
+            let mut pose = skeleton.rest_local().to_vec();
+            clip.sample(skeleton, clip.frame_time(f), &mut pose);
+            let hw = rig.hips_world(skeleton, &pose, &mut fk);
+            hips.push(hw);
+            ankle.push(fk.pos[rig.left_ankle]);
+            all.push(pose);
+        }
+        let contact = footplant::detect_contacts(&ankle, rig.leg_length, dt);
+        // Touch-downs; a clip that starts in contact and ends out of it starts with one.
+        let downs: Vec<usize> =
+            (0..frames).filter(|&f| contact[f] && !contact[if f == 0 { frames - 1 } else { f - 1 }]).collect();
+        // The cycle's length: the lag at which the left ankle, seen from the hips, repeats best
+        // (the shortest one nearly as good as the best, not a multiple of it); contact flags
+        // alone flicker where the heel peels off.
+        let rel: Vec<Vec3> = (0..frames).map(|f| ankle[f] - hips[f].0).collect();
+        let min_lag = ((0.3 / dt) as usize).max(4);
+        let errs: Vec<(usize, f32)> = (min_lag..frames.saturating_sub(min_lag / 2))
+            .map(|lag| {
+                let n = frames - lag;
+                (lag, (0..n).map(|f| rel[f + lag].distance_squared(rel[f])).sum::<f32>() / n as f32)
+            })
+            .collect();
+        let best = errs.iter().map(|e| e.1).fold(f32::INFINITY, f32::min);
+        let scale = rig.leg_length * rig.leg_length;
+        let lag = errs
+            .iter()
+            .enumerate()
+            .find(|&(i, &(_, e))| {
+                let local_min =
+                    errs.get(i.wrapping_sub(1)).is_none_or(|p| p.1 >= e) && errs.get(i + 1).is_none_or(|n| n.1 >= e);
+                local_min && e <= best * 1.5 + 1e-4 * scale
+            })
+            .map(|(_, &(lag, _))| lag);
+        let (a, b) = match (lag, downs.iter().find(|&&d| lag.is_some_and(|l| d + l < frames))) {
+            (Some(l), Some(&a)) => (a, a + l),
+            _ => return Err(LocomotionError::NoCycle(name.to_string())),
+        };
+        let travel = Vec3::new(hips[b].0.x - hips[a].0.x, 0.0, hips[b].0.z - hips[a].0.z);
+        let stride = travel.length();
+        let heading = heading_of(travel);
+        // Facing over the cycle: the hips' forward, on average.
+        let facing = (a..b).map(|f| hips[f].1 * rig.hips_forward).sum::<Vec3>();
+        if stride < 0.05 * rig.leg_length || wrap(heading_of(facing) - heading).abs() > 35f32.to_radians() {
+            return Err(LocomotionError::NotForward(name.to_string()));
+        }
+        // Repeats: the pose at the second touch-down is the first's, moved by the stride.
+        let same_height = (hips[b].0.y - hips[a].0.y).abs() < 0.05 * rig.leg_length;
+        let turned = crate::math::quat_angle(hips[a].1, hips[b].1).to_degrees();
+        let legs_alike = ["leftUpperLeg", "rightUpperLeg", "leftLowerLeg", "rightLowerLeg"].iter().all(|n| {
+            bone(n)
+                .and_then(|x| map.get(x))
+                .is_none_or(|j| crate::math::quat_angle(all[a][j].rotation, all[b][j].rotation).to_degrees() < 25.0)
+        });
+        if !(same_height && turned < 12.0 && legs_alike) {
+            return Err(LocomotionError::NotPeriodic(name.to_string()));
+        }
+        let period = (b - a) as f32 * dt;
+        let unyaw = yaw(-heading);
+        let mut offsets = Vec::with_capacity(b - a + 1);
+        let mut hips_rot = Vec::with_capacity(b - a + 1);
+        for (i, f) in (a..=b).enumerate() {
+            let phi = i as f32 / (b - a) as f32;
+            let on_path = hips[a].0 + travel * phi;
+            let d = unyaw * Vec3::new(hips[f].0.x - on_path.x, 0.0, hips[f].0.z - on_path.z);
+            offsets.push(Vec3::new(d.x, hips[f].0.y, d.z));
+            hips_rot.push((unyaw * hips[f].1).normalize());
+        }
+        let m = metrics::evaluate(&rig.identity, skeleton, clip, map, skeleton, &all, map);
+        Ok(Self {
+            name: name.to_string(),
+            stride,
+            period,
+            speed: stride / period,
+            foot_slide: m.foot_slide,
+            poses: all[a..=b].to_vec(),
+            offsets,
+            hips_rot,
+        })
+    }
+
+    /// Pose, hips offset and hips rotation at phase `phi` (0..1).
+    fn sample(&self, phi: f32, out: &mut [Transform]) -> (Vec3, Quat) {
+        let n = self.poses.len() - 1;
+        let x = phi.rem_euclid(1.0) * n as f32;
+        let i = (x as usize).min(n - 1);
+        let u = x - i as f32;
+        for ((o, p), q) in out.iter_mut().zip(&self.poses[i]).zip(&self.poses[i + 1]) {
+            o.rotation = p.rotation.slerp(q.rotation, u);
+            o.translation = p.translation.lerp(q.translation, u);
+            o.scale = p.scale.lerp(q.scale, u);
+        }
+        (self.offsets[i].lerp(self.offsets[i + 1], u), self.hips_rot[i].slerp(self.hips_rot[i + 1], u))
+    }
+}
+
+/// Where and how to walk.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Walk {
+    /// World points (metres, the floor's height ignored) to pass, the last one to stop on.
+    pub waypoints: Vec<Vec3>,
+    /// Requested speed, m/s (clamped to the fastest clip).
+    pub speed: f32,
+    /// Frames per second of the result.
+    pub fps: f32,
+}
+
+/// A walk performed.
+#[derive(Clone, Debug)]
+pub struct WalkResult {
+    /// Local poses, one per frame, feet planted.
+    pub poses: Vec<Vec<Transform>>,
+    /// Where the hips came to rest (world, on the floor plane).
+    pub end: Vec3,
+    /// Final facing (yaw, radians from +Z).
+    pub end_heading: f32,
+    /// Horizontal distance from `end` to the last waypoint, metres.
+    pub stop_error: f32,
+    /// Foot slide of the walk, leg lengths per second.
+    pub foot_slide: f32,
+    /// Mean foot slide of the clips it blended, measured the same way.
+    pub clips_foot_slide: f32,
+    /// Names of the clips it blended.
+    pub blended: Vec<String>,
+    /// Frames at which each waypoint was reached (passed within 35 cm, or stopped on).
+    pub reached: Vec<usize>,
+}
+
+/// Turn rate of the walker, radians per second.
+const TURN_RATE: f32 = 2.0;
+/// Sharpest turn, radians per metre walked.
+const CURVATURE: f32 = 1.2;
+/// Acceleration and braking, m/s².
+const ACCELERATION: f32 = 1.2;
+const BRAKING: f32 = 0.9;
+/// Longest walk, seconds.
+const MAX_SECONDS: f32 = 120.0;
+
+/// The speed profile and path of a walk, without poses: hips ground positions, headings and
+/// speeds per frame. Ends standing on the last waypoint (or at `MAX_SECONDS`).
+fn plan(start: Vec3, heading: f32, walk: &Walk, top: f32) -> (Vec<(Vec3, f32, f32)>, Vec<usize>) {
+    let dt = 1.0 / walk.fps;
+    let (mut p, mut theta, mut u) = (Vec3::new(start.x, 0.0, start.z), heading, 0.0f32);
+    let mut k = 0;
+    let mut out = vec![(p, theta, 0.0)];
+    let mut reached = Vec::new();
+    let mut still = 0;
+    let max_frames = (MAX_SECONDS * walk.fps) as usize;
+    while out.len() < max_frames && k < walk.waypoints.len() {
+        let target = Vec3::new(walk.waypoints[k].x, 0.0, walk.waypoints[k].z);
+        let last = k + 1 == walk.waypoints.len();
+        let to = target - p;
+        let d = to.length();
+        if !last && d < 0.35 {
+            reached.push(out.len() - 1);
+            k += 1;
+            continue;
+        }
+        let err = if d > 1e-4 { wrap(heading_of(to) - theta) } else { 0.0 };
+        // Turns follow the steps: a bounded rate, and a bounded curvature (so a planted foot
+        // never has to twist far under a slow step); on the spot only when stuck close by.
+        let by_distance = CURVATURE * u * dt;
+        let max_turn = if u < 0.05 && d > 0.05 { TURN_RATE * dt * 0.5 } else { by_distance.min(TURN_RATE * dt) };
+        if d > 0.05 || !last {
+            theta = wrap(theta + err.clamp(-max_turn, max_turn));
+        }
+        // Slower while turning, but walking on (an arc, not a turn on the spot) unless the
+        // point is close.
+        let along = err.cos().max(0.0);
+        let mut want = top * if last && d < 0.5 { along } else { along.max(0.35) };
+        if last {
+            want = want.min((2.0 * BRAKING * d).sqrt());
+        }
+        u = if want > u { (u + ACCELERATION * dt).min(want) } else { want.max(u - 3.0 * BRAKING * dt) };
+        let step = if last { (u * dt).min(d) } else { u * dt };
+        p += yaw(theta) * Vec3::Z * step;
+        out.push((p, theta, u));
+        if last && d < 0.005 {
+            still += 1;
+            if still as f32 > 0.6 * walk.fps {
+                reached.push(out.len() - 1);
+                break;
+            }
+        }
+    }
+    (out, reached)
+}
+
+/// Walks the character from where it stands in `standing` along `walk`'s waypoints, blending
+/// `gaits` by speed, and stops on the last waypoint, standing.
+///
+/// # Errors
+/// `gaits` is empty.
+pub fn walk(
+    rig: &Rig,
+    skeleton: &Skeleton,
+    map: &JointMap,
+    gaits: &[Gait],
+    standing: &[Transform],
+    walk: &Walk,
+) -> Result<WalkResult, LocomotionError> {
+    let mut order: Vec<&Gait> = gaits.iter().collect();
+    if order.is_empty() {
+        return Err(LocomotionError::NoGaits);
+    }
+    order.sort_by(|a, b| a.speed.total_cmp(&b.speed));
+    let top = walk.speed.clamp(0.1, order[order.len() - 1].speed);
+    let mut fk = Fk::new(skeleton.len());
+    let (stand_pos, stand_rot) = rig.hips_world(skeleton, standing, &mut fk);
+    let stand_offset = Vec3::new(0.0, stand_pos.y, 0.0);
+    let stand_rel = (yaw(-rig.rest_heading) * stand_rot).normalize();
+    let (path, reached) = plan(stand_pos, rig.rest_heading, walk, top);
+    let slowest = order[0].speed;
+    let mut blended = vec![false; order.len()];
+    let (mut a, mut b) = (skeleton.rest_local().to_vec(), skeleton.rest_local().to_vec());
+    let mut phi = 0.0f32;
+    let mut poses = Vec::with_capacity(path.len());
+    for (f, &(p, theta, u)) in path.iter().enumerate() {
+        let step = if f == 0 { 0.0 } else { p.distance(path[f - 1].0) };
+        // The two clips around the speed and their weight; below the slowest, the slowest.
+        let (i, j, w) = match order.iter().position(|g| g.speed >= u) {
+            Some(0) => (0, 0, 0.0),
+            None => (order.len() - 1, order.len() - 1, 0.0),
+            Some(j) => {
+                let (lo, hi) = (order[j - 1], order[j]);
+                // The weight whose blended stride over blended period is the speed.
+                let (mut w0, mut w1) = (0.0f32, 1.0f32);
+                for _ in 0..20 {
+                    let w = 0.5 * (w0 + w1);
+                    let s = (lo.stride + (hi.stride - lo.stride) * w) / (lo.period + (hi.period - lo.period) * w);
+                    if s < u {
+                        w0 = w;
+                    } else {
+                        w1 = w;
+                    }
+                }
+                (j - 1, j, 0.5 * (w0 + w1))
+            }
+        };
+        let stride = order[i].stride + (order[j].stride - order[i].stride) * w;
+        // The time warp: the phase advances by distance, so stance feet stay put.
+        phi = (phi + step / stride.max(1e-4)).rem_euclid(1.0);
+        let (oa, ra) = order[i].sample(phi, &mut a);
+        let (ob, rb) = order[j].sample(phi, &mut b);
+        let mut pose = a.clone();
+        for (x, y) in pose.iter_mut().zip(&b) {
+            x.rotation = x.rotation.slerp(y.rotation, w);
+        }
+        let (mut off, mut rel) = (oa.lerp(ob, w), ra.slerp(rb, w));
+        // Slower than the slowest clip: toward the standing pose.
+        let s = 1.0 - smoothstep(u / (0.6 * slowest));
+        if s > 0.0 {
+            for (x, y) in pose.iter_mut().zip(standing) {
+                x.rotation = x.rotation.slerp(y.rotation, s);
+            }
+            off = off.lerp(stand_offset, s);
+            rel = rel.slerp(stand_rel, s);
+        }
+        if s < 1.0 {
+            blended[i] = true;
+            blended[j] |= w > 0.0;
+        }
+        let ground = yaw(theta) * Vec3::new(off.x, 0.0, off.z);
+        rig.set_hips(&mut pose, Vec3::new(p.x + ground.x, off.y, p.z + ground.z), yaw(theta) * rel);
+        poses.push(pose);
+    }
+    // Feet planted: contacts found on the walk itself, pinned by the retargeter's IK.
+    let period = 1.0 / walk.fps;
+    if let Ok(clip) = retarget::poses_to_clip("walk", period, skeleton, &poses) {
+        footplant::enforce(&rig.identity, skeleton, &clip, skeleton, map, map, &mut poses);
+    }
+    let foot_slide = retarget::poses_to_clip("walk", period, skeleton, &poses)
+        .map_or(0.0, |clip| metrics::evaluate(&rig.identity, skeleton, &clip, map, skeleton, &poses, map).foot_slide);
+    let used: Vec<&Gait> = order.iter().zip(&blended).filter(|(_, b)| **b).map(|(g, _)| *g).collect();
+    let clips_foot_slide = used.iter().map(|g| g.foot_slide).sum::<f32>() / used.len().max(1) as f32;
+    let end_heading = path.last().map_or(rig.rest_heading, |&(_, t, _)| t);
+    let (hp, _) = poses.last().map_or((stand_pos, Quat::IDENTITY), |q| rig.hips_world(skeleton, q, &mut fk));
+    let goal = walk.waypoints.last().copied().unwrap_or(hp);
+    Ok(WalkResult {
+        poses,
+        end: Vec3::new(hp.x, 0.0, hp.z),
+        end_heading,
+        stop_error: Vec3::new(hp.x - goal.x, 0.0, hp.z - goal.z).length(),
+        foot_slide,
+        clips_foot_slide,
+        blended: used.iter().map(|g| g.name.clone()).collect(),
+        reached,
+    })
+}
+
+/// The duration (seconds) a walk from `start` (world hips position) facing `heading` would take.
+#[must_use]
+pub fn duration(gaits: &[Gait], start: Vec3, heading: f32, walk: &Walk) -> f32 {
+    let top = gaits.iter().map(|g| g.speed).fold(0.0f32, f32::max);
+    if top <= 0.0 {
+        return 0.0;
+    }
+    let (path, _) = plan(start, heading, walk, walk.speed.clamp(0.1, top));
+    path.len().saturating_sub(1) as f32 / walk.fps
+}
+
+fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
