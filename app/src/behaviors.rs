@@ -170,6 +170,67 @@ pub fn transfer_set(
         .collect()
 }
 
+/// The character's walker: the set's locomotion clips moved onto it and cut to step cycles
+/// (those that are not forward, repeating walks are left out). `None` when the character cannot
+/// walk (legs or feet unmapped) or no clip makes a step cycle.
+#[must_use]
+pub fn walker(set: &BehaviorSet, target: &Mapped) -> Option<retarget_core::locomotion::Walker> {
+    use retarget_core::locomotion::{Gait, Rig, Walker};
+    let (s, m) = (&target.imported.skeleton, &target.map);
+    let rig = Rig::new(s, &target.imported.frame, m).ok()?;
+    let which: Vec<usize> = (0..set.clips.len()).filter(|&i| set.clips[i].category == Category::Locomotion).collect();
+    let gaits: Vec<Gait> = transfer_set(set, &which, target, RetargetOptions::default())
+        .into_iter()
+        .filter_map(Result::ok)
+        .filter_map(|t| Gait::new(&rig, s, m, &t.name, &t.clip).ok())
+        .collect();
+    (!gaits.is_empty()).then(|| Walker { rig, map: m.clone(), gaits })
+}
+
+/// The walking tests of the battery: 2 m ahead and 1 m aside, then back to the start. Measures
+/// how far from the last point the walker stopped (bar 5 cm) and its foot slide against that of
+/// the clips it blended (bar 1.2x, or 0.01 leg lengths/s where the clips hardly slide at all).
+#[must_use]
+pub fn walk_tests(
+    walker: &retarget_core::locomotion::Walker,
+    skeleton: &retarget_core::Skeleton,
+    standing: &[retarget_core::Transform],
+) -> Vec<retarget_core::controllers::TestResult> {
+    use retarget_core::{controllers::TestResult, locomotion};
+    let (at, heading) = walker.rig.placement(skeleton, standing);
+    let f = glam::Vec3::new(heading.sin(), 0.0, heading.cos());
+    let side = glam::Vec3::new(f.z, 0.0, -f.x);
+    let walk = locomotion::Walk { waypoints: vec![at + f * 2.0 + side, at], speed: 1.0, fps: 60.0 };
+    match locomotion::walk(&walker.rig, skeleton, &walker.map, &walker.gaits, standing, &walk) {
+        Ok(r) => {
+            let bar = (1.2 * r.clips_foot_slide).max(0.01);
+            vec![
+                TestResult {
+                    name: "walk to a point and back: stop".into(),
+                    value: r.stop_error * 100.0,
+                    unit: "cm",
+                    bar: "< 5 cm".into(),
+                    pass: r.stop_error < 0.05,
+                },
+                TestResult {
+                    name: "walk to a point and back: foot slide".into(),
+                    value: r.foot_slide,
+                    unit: "leg/s",
+                    bar: format!("<= {bar:.4} (clips {:.4})", r.clips_foot_slide),
+                    pass: r.foot_slide <= bar,
+                },
+            ]
+        }
+        Err(e) => vec![TestResult {
+            name: format!("walk to a point and back: {e}"),
+            value: f32::NAN,
+            unit: "",
+            bar: "walks".into(),
+            pass: false,
+        }],
+    }
+}
+
 /// Output format of an export.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ExportFormat {

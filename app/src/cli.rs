@@ -347,21 +347,37 @@ fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             .filter_map(Result::ok)
             .collect();
     let clip = |name: &str| moved.iter().find(|t| t.name == name).map(|t| &t.clip);
-    let timed = match bml::schedule(&script, &|k| match k {
-        bml::Kind::Animation { name } => clip(name).map(retarget_core::Clip::duration),
-        bml::Kind::Locomotion { target: bml::Target::Point(p), speed } => {
-            Some(glam::Vec2::new(p.x, p.z).length() / speed.max(0.1))
-        }
-        bml::Kind::Locomotion { .. } => Some(4.0),
-        _ => None,
-    }) {
-        Ok(t) => t,
-        Err(e) => return fail(err, EXIT_INPUT, format!("{}: {e}", a.script.display())),
-    };
+    let walks = script.behaviors.iter().any(|b| matches!(b.kind, bml::Kind::Locomotion { .. }));
+    let walker = if walks { crate::behaviors::walker(&set, &target) } else { None };
+    let objects = |name: &str| a.objects.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
     let skel = &target.imported.skeleton;
     let base = |t: f32, p: &mut [retarget_core::Transform]| match clip("idle") {
         Some(c) if c.duration() > 0.0 => c.sample(skel, t % c.duration(), p),
         _ => p.copy_from_slice(skel.rest_local()),
+    };
+    let timed = match bml::schedule(&script, &|k| match k {
+        bml::Kind::Animation { name } => clip(name).map(retarget_core::Clip::duration),
+        bml::Kind::Locomotion { target, speed } => {
+            let to = match target {
+                bml::Target::Point(p) => Some(*p),
+                bml::Target::Object(name) => objects(name),
+            };
+            // How long the walk from where the character stands takes.
+            Some(match (&walker, to) {
+                (Some(w), Some(to)) => {
+                    let mut standing = skel.rest_local().to_vec();
+                    base(0.0, &mut standing);
+                    let (at, heading) = w.rig.placement(skel, &standing);
+                    let walk = retarget_core::locomotion::Walk { waypoints: vec![to], speed: *speed, fps: a.fps };
+                    retarget_core::locomotion::duration(&w.gaits, at, heading, &walk)
+                }
+                _ => 4.0,
+            })
+        }
+        _ => None,
+    }) {
+        Ok(t) => t,
+        Err(e) => return fail(err, EXIT_INPUT, format!("{}: {e}", a.script.display())),
     };
     let animation = |name: &str, t: f32, p: &mut [retarget_core::Transform]| match clip(name) {
         Some(c) => {
@@ -370,8 +386,14 @@ fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         }
         None => false,
     };
-    let objects = |name: &str| a.objects.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
-    let stage = bml::Stage { body: &body, skeleton: skel, base: &base, animation: &animation, objects: &objects };
+    let stage = bml::Stage {
+        body: &body,
+        skeleton: skel,
+        base: &base,
+        animation: &animation,
+        objects: &objects,
+        walker: walker.as_ref(),
+    };
     let poses = match bml::perform(&stage, &timed, a.fps) {
         Ok(p) => p,
         Err(e) => return fail(err, EXIT_INPUT, format!("{}: {e}", a.script.display())),
@@ -444,7 +466,34 @@ fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Writ
             }
         }
     }
-    let results: Vec<retarget_core::controllers::TestResult> = trials.into_iter().map(|t| t.result).collect();
+    let mut results: Vec<retarget_core::controllers::TestResult> = trials.into_iter().map(|t| t.result).collect();
+    // Walking, with the default set's walking clips moved onto the character.
+    let target = crate::behaviors::Mapped { imported: tgt, map };
+    let set = crate::behaviors::load_set(None).ok();
+    let walker = set.as_ref().and_then(|set| crate::behaviors::walker(set, &target));
+    // It stands as in the set's idle (a T-pose rest is not how anyone stands).
+    let skel = &target.imported.skeleton;
+    let mut standing = skel.rest_local().to_vec();
+    if let Some(set) = &set {
+        let idle: Vec<usize> = (0..set.clips.len()).filter(|&i| set.clips[i].name == "idle").collect();
+        if let Some(Ok(t)) =
+            crate::behaviors::transfer_set(set, &idle, &target, retarget_core::retarget::RetargetOptions::default())
+                .into_iter()
+                .next()
+        {
+            t.clip.sample(skel, 0.0, &mut standing);
+        }
+    }
+    match &walker {
+        Some(w) => results.extend(crate::behaviors::walk_tests(w, skel, &standing)),
+        None => results.push(retarget_core::controllers::TestResult {
+            name: "walk to a point and back: no walking clip makes a step cycle on this character".into(),
+            value: f32::NAN,
+            unit: "",
+            bar: "walks".into(),
+            pass: false,
+        }),
+    }
     let _ = writeln!(out, "{:40} {:>9}  {:22} result", "test", "measure", "bar");
     for r in &results {
         let _ = writeln!(

@@ -575,11 +575,46 @@ impl Session {
         Ok((tgt, body))
     }
 
+    /// The target's walker: the source's walking clips moved onto it and cut to step cycles.
+    fn walker(&self, tgt: &Document) -> Option<retarget_core::locomotion::Walker> {
+        let t = &tgt.imported.skeleton;
+        let src = self.source.as_ref().filter(|src| src.report.humanoid)?;
+        let rig = retarget_core::locomotion::Rig::new(t, &tgt.imported.frame, &tgt.map).ok()?;
+        let rt = Retargeter::new(
+            (&src.imported.skeleton, &src.imported.frame, &src.map),
+            (t, &tgt.imported.frame, &tgt.map),
+            self.options,
+        )
+        .ok()?;
+        let gaits: Vec<_> = src
+            .imported
+            .clips
+            .iter()
+            .filter_map(|c| {
+                let clip = retarget::bake(&rt, &src.imported.skeleton, c, t, &src.map, &tgt.map).ok()?;
+                retarget_core::locomotion::Gait::new(&rig, t, &tgt.map, c.name(), &clip).ok()
+            })
+            .collect();
+        (!gaits.is_empty()).then(|| retarget_core::locomotion::Walker { rig, map: tgt.map.clone(), gaits })
+    }
+
     fn run_behavior_tests(&mut self) {
         match self.target_body() {
             Ok((tgt, body)) => {
                 let s = &tgt.imported.skeleton;
-                let trials = retarget_core::controllers::battery_trials(&body, s, s.rest_local());
+                let mut trials = retarget_core::controllers::battery_trials(&body, s, s.rest_local());
+                // Walking to a point and back, with the source's walking clips, if it has any.
+                if let Some(w) = self.walker(tgt) {
+                    let (home, _) = w.rig.placement(s, s.rest_local());
+                    for result in crate::behaviors::walk_tests(&w, s, s.rest_local()) {
+                        trials.push(retarget_core::controllers::Trial {
+                            result,
+                            pose: s.rest_local().to_vec(),
+                            target: Some(home),
+                            gaze_origin: None,
+                        });
+                    }
+                }
                 let passed = trials.iter().filter(|t| t.result.pass).count();
                 self.status = Some(Status {
                     text: format!("Behavior tests: {passed} of {} pass on the target", trials.len()),
@@ -625,9 +660,24 @@ impl Session {
                     clips.push((c.name().to_string(), poses, c.frame_period()));
                 }
             }
+            // A script that walks: the source's walking clips, moved onto the target, cut to
+            // step cycles.
+            let walker = if script.behaviors.iter().any(|b| matches!(b.kind, bml::Kind::Locomotion { .. })) {
+                self.walker(tgt)
+            } else {
+                None
+            };
             let clip = |name: &str| clips.iter().find(|c| c.0 == name);
             let timed = bml::schedule(&script, &|k| match k {
                 bml::Kind::Animation { name } => clip(name).map(|c| c.1.len().saturating_sub(1) as f32 * c.2),
+                bml::Kind::Locomotion { target: bml::Target::Point(p), speed } => Some(match &walker {
+                    Some(w) => {
+                        let (at, heading) = w.rig.placement(t, t.rest_local());
+                        let walk = retarget_core::locomotion::Walk { waypoints: vec![*p], speed: *speed, fps: 30.0 };
+                        retarget_core::locomotion::duration(&w.gaits, at, heading, &walk)
+                    }
+                    None => 4.0,
+                }),
                 bml::Kind::Locomotion { .. } => Some(4.0),
                 _ => None,
             })
@@ -653,7 +703,14 @@ impl Session {
             };
             let objects = if self.objects.is_empty() { scene_objects(&body) } else { self.objects.clone() };
             let find = |name: &str| objects.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
-            let stage = bml::Stage { body: &body, skeleton: t, base: &base, animation: &animation, objects: &find };
+            let stage = bml::Stage {
+                body: &body,
+                skeleton: t,
+                base: &base,
+                animation: &animation,
+                objects: &find,
+                walker: walker.as_ref(),
+            };
             let poses = bml::perform(&stage, &timed, 30.0).map_err(|e| format!("BML: {e}"))?;
             Ok(Performance { poses, period: 1.0 / 30.0, schedule: timed, objects })
         })();

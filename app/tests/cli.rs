@@ -368,11 +368,21 @@ fn test_behaviors_runs_the_battery_and_reports_it() {
     ]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(
-        out.contains("gaze yaw 60 pitch 0") && out.contains("reach right high") && out.contains("14 of 14 tests pass"),
+        out.contains("gaze yaw 60 pitch 0")
+            && out.contains("reach right high")
+            && out.contains("walk to a point and back: stop")
+            && out.contains("16 of 16 tests pass"),
         "{out}"
     );
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("json");
-    assert_eq!(v["passed"], 14);
+    assert_eq!(v["passed"], 16);
+    let stop = v["tests"]
+        .as_array()
+        .expect("tests")
+        .iter()
+        .find(|t| t["name"] == "walk to a point and back: stop")
+        .expect("walk");
+    assert!(stop["value"].as_f64().expect("value") < 5.0 && stop["unit"] == "cm", "{stop}");
     let gaze =
         v["tests"].as_array().expect("tests").iter().find(|t| t["name"] == "gaze yaw 30 pitch 10").expect("gaze");
     assert!(gaze["value"].as_f64().expect("value") < 2.0 && gaze["unit"] == "deg");
@@ -440,4 +450,54 @@ fn bml_performs_a_script_and_refuses_a_broken_one() {
     let (code, _, err) = retarget(&args);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("greet.bml: line 2, column 3") && err.contains("no scene object \"lamp\""), "{err}");
+}
+
+#[test]
+fn bml_walks_the_character_to_a_point_and_it_stops_there() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let demo = d.path().join("demo.glb");
+    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    let script = d.path().join("walk.bml");
+    std::fs::write(
+        &script,
+        r#"<bml>
+  <locomotion id="w" target="door" speed="1.3"/>
+  <head id="yes" lexeme="NOD" start="w:end"/>
+</bml>"#,
+    )
+    .expect("write");
+    let out = d.path().join("walk.bvh");
+    let (code, stdout, err) = retarget(&[
+        "bml",
+        "--target",
+        demo.to_str().expect("p"),
+        "--script",
+        script.to_str().expect("p"),
+        "--out",
+        out.to_str().expect("p"),
+        "--object",
+        "door=0.6,0,2.5",
+    ]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    // Where the hips stand on the last frame, on the floor plane: on the door's point.
+    let im = retarget_core::import(&std::fs::read(&out).expect("written"), None, "walk", &|_| None).expect("bvh");
+    let map = retarget_core::mapping::JointMap::from_report(&retarget_core::mapping::auto_map(&im.skeleton));
+    let rig = retarget_core::locomotion::Rig::new(&im.skeleton, &im.frame, &map).expect("rig");
+    let clip = &im.clips[0];
+    let mut pose = im.skeleton.rest_local().to_vec();
+    let mut first = pose.clone();
+    clip.sample(&im.skeleton, 0.0, &mut first);
+    clip.sample(&im.skeleton, clip.duration(), &mut pose);
+    let (start, _) = rig.placement(&im.skeleton, &first);
+    let (end, _) = rig.placement(&im.skeleton, &pose);
+    assert!(start.distance(glam::Vec3::new(0.6, 0.0, 2.5)) > 2.0, "started at {start}");
+    assert!(end.distance(glam::Vec3::new(0.6, 0.0, 2.5)) < 0.05, "stopped at {end}");
+    // The nod starts when the walk ends, after the walk's own length (it is not 0).
+    let w_end: f32 = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("w "))
+        .and_then(|l| l.split_whitespace().last())
+        .and_then(|x| x.parse().ok())
+        .expect("schedule line for w");
+    assert!(w_end > 2.0, "{stdout}");
 }

@@ -560,10 +560,13 @@ fn behavior_tests_and_a_bml_script_run_on_the_target() {
     h.get_by_label("Run behavior tests").click();
     h.run_steps(2);
     let trials = h.state().session.behavior_tests.as_ref().expect("tests ran");
-    assert_eq!(trials.len(), 14);
+    // The controllers' 14 and walking to a point and back (stop, foot slide) with the default
+    // set's walking clips.
+    assert_eq!(trials.len(), 16);
     assert!(trials.iter().all(|t| t.result.pass), "every test passes on the demo character");
     h.get_by_label("gaze yaw 60 pitch 0");
-    assert_eq!(h.query_all_by_label("pass").count(), 14);
+    h.get_by_label("walk to a point and back: stop");
+    assert_eq!(h.query_all_by_label("pass").count(), 16);
     // A row shows that test's pose on the target.
     h.get_by_label("head nod 15 deg").click();
     h.run_steps(2);

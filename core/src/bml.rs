@@ -14,7 +14,8 @@
 //! Elements: `gaze` (`target`, `influence` EYES|HEAD|NECK|CHEST|SPINE (default NECK),
 //! `speed` scale), `head` (`lexeme` NOD|SHAKE|TILT, `repeats`, `amount` 0..1 of 30°),
 //! `animation` (`name`: a clip of the behavior set), `reach` and `pointing` (`target`, `hand`
-//! LEFT|RIGHT, default the nearer), `locomotion` (`target`, `speed` m/s). Every element has
+//! LEFT|RIGHT, default the nearer), `locomotion` (`target`, `speed` m/s; performed by the
+//! stage's [`crate::locomotion::Walker`]). Every element has
 //! an `id` and may set its `start`, `ready`, `stroke`, `relax` or `end` sync point to seconds
 //! (`1.5`) or to another behavior's sync point with an offset (`g1:ready`, `h1:end+0.2`,
 //! `a1:start-0.5`). A behavior with neither starts at 0. Targets are `x y z` points (world
@@ -463,17 +464,21 @@ pub struct Stage<'a> {
     pub animation: &'a dyn Fn(&str, f32, &mut [Transform]) -> bool,
     /// Scene objects by name (world metres).
     pub objects: &'a dyn Fn(&str) -> Option<Vec3>,
+    /// The character's walking, for `locomotion` (none: scripts that walk are refused).
+    pub walker: Option<&'a crate::locomotion::Walker>,
 }
 
 /// Plays a scheduled script at `fps` frames per second: the base pose, animations cross-faded
 /// in and out over 0.2 s, gazes (eased on, held to `end`, then let go), reaches and pointing
 /// (blending in to `ready`, holding to `relax`, out by `end`; solved after the gaze has turned
-/// the torso), and head nods, shakes and tilts over their span. Returns one local pose per frame, to half a second after the last
+/// the torso), head nods, shakes and tilts over their span, and walks (`locomotion`: the stage's
+/// walker goes to the target from where the character stands; everything after plays where it
+/// stopped). Returns one local pose per frame, to half a second after the last
 /// behavior ends.
 ///
 /// # Errors
-/// A target names no scene object, or the script walks (`locomotion` parses and schedules but
-/// is not performed yet) — checked before anything runs.
+/// A target names no scene object, or the script walks and the stage has no walker (or the
+/// walker has no walking clip) — checked before anything runs.
 pub fn perform(stage: &Stage, timed: &[Timed], fps: f32) -> Result<Vec<Vec<Transform>>, BmlError> {
     let err = |b: &Timed, message: String| BmlError { line: b.line, column: b.column, message };
     let point = |b: &Timed, t: &Target| -> Result<Vec3, BmlError> {
@@ -489,11 +494,11 @@ pub fn perform(stage: &Stage, timed: &[Timed], fps: f32) -> Result<Vec<Vec<Trans
     for b in timed {
         targets.push(match &b.kind {
             Kind::Gaze { target, .. } | Kind::Reach { target, .. } => Some(point(b, target)?),
-            Kind::Locomotion { .. } => {
-                return Err(err(
-                    b,
-                    format!("{:?}: walking to a target is not performed yet (it parses and schedules)", b.id),
-                ));
+            Kind::Locomotion { target, .. } => {
+                if stage.walker.is_none_or(|w| w.gaits.is_empty()) {
+                    return Err(err(b, format!("{:?}: the behavior set has no walking clip for this character", b.id)));
+                }
+                Some(point(b, target)?)
             }
             Kind::Animation { name } => {
                 let mut probe = stage.skeleton.rest_local().to_vec();
@@ -506,9 +511,35 @@ pub fn perform(stage: &Stage, timed: &[Timed], fps: f32) -> Result<Vec<Vec<Trans
         });
     }
     let fps = if fps.is_finite() && fps > 0.0 { fps } else { 30.0 };
-    let end = timed.iter().map(|b| b.times[4]).fold(0.0f32, f32::max) + 0.5;
-    let frames = (end * fps).ceil() as usize + 1;
     let (body, skel) = (stage.body, stage.skeleton);
+    // Walks, in start order, each from where the one before left the character; after a walk
+    // everything plays where it ended (moved and turned there).
+    let mut walks: Vec<(usize, crate::locomotion::WalkResult)> = Vec::new();
+    let mut places: Vec<(usize, Vec3, Vec3, f32)> = Vec::new();
+    if let Some(w) = stage.walker {
+        let mut order: Vec<usize> =
+            (0..timed.len()).filter(|&i| matches!(timed[i].kind, Kind::Locomotion { .. })).collect();
+        order.sort_by(|&a, &b| timed[a].times[0].total_cmp(&timed[b].times[0]));
+        let mut standing = skel.rest_local().to_vec();
+        (stage.base)(0.0, &mut standing);
+        let (home, home_heading) = w.rig.placement(skel, &standing);
+        let (mut at, mut turn) = (home, 0.0f32);
+        for i in order {
+            let (b, Some(target)) = (&timed[i], targets[i]) else { continue };
+            let Kind::Locomotion { speed, .. } = b.kind else { continue };
+            let start = ((b.times[0] * fps).round() as usize).max(walks.last().map_or(0, |(s, r)| s + r.poses.len()));
+            (stage.base)(start as f32 / fps, &mut standing);
+            w.rig.relocate(skel, &mut standing, home, at, turn);
+            let r = w.walk_to(skel, &standing, target, speed, fps).map_err(|e| err(b, format!("{:?}: {e}", b.id)))?;
+            at = r.end;
+            turn = r.end_heading - home_heading;
+            places.push((start + r.poses.len(), home, at, turn));
+            walks.push((start, r));
+        }
+    }
+    let walked = walks.last().map_or(0, |(s, r)| s + r.poses.len());
+    let end = timed.iter().map(|b| b.times[4]).fold(0.0f32, f32::max).max(walked as f32 / fps) + 0.5;
+    let frames = (end * fps).ceil() as usize + 1;
     let mut scratch = body.scratch();
     let mut gazes: Vec<(usize, Gaze)> = timed
         .iter()
@@ -543,6 +574,14 @@ pub fn perform(stage: &Stage, timed: &[Timed], fps: f32) -> Result<Vec<Vec<Trans
                     p.rotation = p.rotation.slerp(l.rotation, w).normalize();
                     p.translation = p.translation.lerp(l.translation, w);
                 }
+            }
+        }
+        // Walking, or standing where the last walk ended.
+        if let Some(w) = stage.walker {
+            if let Some((s, r)) = walks.iter().find(|(s, r)| f >= *s && f < s + r.poses.len()) {
+                pose.copy_from_slice(&r.poses[f - s]);
+            } else if let Some(&(_, home, at, turn)) = places.iter().rev().find(|p| f >= p.0) {
+                w.rig.relocate(skel, &mut pose, home, at, turn);
             }
         }
         // Gazes: the latest started one that is on holds; the others let go.

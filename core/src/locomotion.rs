@@ -128,6 +128,24 @@ impl Rig {
         self.rest_heading
     }
 
+    /// Where a pose stands: the floor point under its hips (world, y = 0) and its facing (yaw,
+    /// radians from +Z).
+    #[must_use]
+    pub fn placement(&self, skeleton: &Skeleton, pose: &[Transform]) -> (Vec3, f32) {
+        let mut fk = Fk::new(skeleton.len());
+        let (p, q) = self.hips_world(skeleton, pose, &mut fk);
+        (Vec3::new(p.x, 0.0, p.z), heading_of(q * self.hips_forward))
+    }
+
+    /// Moves a pose over the floor: turned by `turn` (yaw, radians) about `from` and carried to
+    /// `to` (both floor points).
+    pub fn relocate(&self, skeleton: &Skeleton, pose: &mut [Transform], from: Vec3, to: Vec3, turn: f32) {
+        let mut fk = Fk::new(skeleton.len());
+        let (p, q) = self.hips_world(skeleton, pose, &mut fk);
+        let d = yaw(turn) * Vec3::new(p.x - from.x, 0.0, p.z - from.z);
+        self.set_hips(pose, Vec3::new(to.x + d.x, p.y, to.z + d.z), yaw(turn) * q);
+    }
+
     /// World hips position and rotation of a pose.
     fn hips_world(&self, skeleton: &Skeleton, pose: &[Transform], s: &mut Fk) -> (Vec3, Quat) {
         world_fk(skeleton, pose, self.rot, self.scale, &mut s.rot, &mut s.pos, &mut s.scl);
@@ -402,9 +420,10 @@ pub fn walk(
     let top = walk.speed.clamp(0.1, order[order.len() - 1].speed);
     let mut fk = Fk::new(skeleton.len());
     let (stand_pos, stand_rot) = rig.hips_world(skeleton, standing, &mut fk);
+    let stand_heading = heading_of(stand_rot * rig.hips_forward);
     let stand_offset = Vec3::new(0.0, stand_pos.y, 0.0);
-    let stand_rel = (yaw(-rig.rest_heading) * stand_rot).normalize();
-    let (path, reached) = plan(stand_pos, rig.rest_heading, walk, top);
+    let stand_rel = (yaw(-stand_heading) * stand_rot).normalize();
+    let (path, reached) = plan(stand_pos, stand_heading, walk, top);
     let slowest = order[0].speed;
     let mut blended = vec![false; order.len()];
     let (mut a, mut b) = (skeleton.rest_local().to_vec(), skeleton.rest_local().to_vec());
@@ -468,7 +487,7 @@ pub fn walk(
         .map_or(0.0, |clip| metrics::evaluate(&rig.identity, skeleton, &clip, map, skeleton, &poses, map).foot_slide);
     let used: Vec<&Gait> = order.iter().zip(&blended).filter(|(_, b)| **b).map(|(g, _)| *g).collect();
     let clips_foot_slide = used.iter().map(|g| g.foot_slide).sum::<f32>() / used.len().max(1) as f32;
-    let end_heading = path.last().map_or(rig.rest_heading, |&(_, t, _)| t);
+    let end_heading = path.last().map_or(stand_heading, |&(_, t, _)| t);
     let (hp, _) = poses.last().map_or((stand_pos, Quat::IDENTITY), |q| rig.hips_world(skeleton, q, &mut fk));
     let goal = walk.waypoints.last().copied().unwrap_or(hp);
     Ok(WalkResult {
@@ -497,4 +516,32 @@ pub fn duration(gaits: &[Gait], start: Vec3, heading: f32, walk: &Walk) -> f32 {
 fn smoothstep(x: f32) -> f32 {
     let x = x.clamp(0.0, 1.0);
     x * x * (3.0 - 2.0 * x)
+}
+
+/// A character ready to walk: its rig, map and step cycles.
+#[derive(Clone, Debug)]
+pub struct Walker {
+    /// The rig.
+    pub rig: Rig,
+    /// Its joint map.
+    pub map: JointMap,
+    /// Its walking clips, cut to step cycles.
+    pub gaits: Vec<Gait>,
+}
+
+impl Walker {
+    /// Walks from `standing` to `target` at up to `speed` m/s, `fps` frames per second.
+    ///
+    /// # Errors
+    /// No gaits.
+    pub fn walk_to(
+        &self,
+        skeleton: &Skeleton,
+        standing: &[Transform],
+        target: Vec3,
+        speed: f32,
+        fps: f32,
+    ) -> Result<WalkResult, LocomotionError> {
+        walk(&self.rig, skeleton, &self.map, &self.gaits, standing, &Walk { waypoints: vec![target], speed, fps })
+    }
 }

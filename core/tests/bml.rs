@@ -147,7 +147,8 @@ fn a_script_performs_on_the_character_at_its_sync_points() {
         name == "wave"
     };
     let objects = |name: &str| (name == "cup").then_some(cup);
-    let stage = bml::Stage { body: &body, skeleton: s, base: &base, animation: &animation, objects: &objects };
+    let stage =
+        bml::Stage { body: &body, skeleton: s, base: &base, animation: &animation, objects: &objects, walker: None };
     let script = bml::parse(
         r#"<bml>
   <gaze id="g" target="cup" influence="SPINE" start="0" end="2.7"/>
@@ -205,10 +206,11 @@ fn nothing_runs_when_a_target_or_clip_is_missing_or_the_script_walks() {
     let base = |_t: f32, p: &mut [retarget_core::Transform]| p.copy_from_slice(s.rest_local());
     let animation = |name: &str, _t: f32, _p: &mut [retarget_core::Transform]| name == "wave";
     let objects = |_: &str| None;
-    let stage = bml::Stage { body: &body, skeleton: s, base: &base, animation: &animation, objects: &objects };
+    let stage =
+        bml::Stage { body: &body, skeleton: s, base: &base, animation: &animation, objects: &objects, walker: None };
     for (text, line, needle) in [
         ("<bml>\n<gaze id=\"g\" target=\"lamp\"/></bml>", 2, "no scene object \"lamp\""),
-        ("<bml>\n\n<locomotion id=\"w\" target=\"1 0 2\"/></bml>", 3, "walking to a target is not performed yet"),
+        ("<bml>\n\n<locomotion id=\"w\" target=\"1 0 2\"/></bml>", 3, "no walking clip for this character"),
     ] {
         let timed = bml::schedule(&bml::parse(text).expect("parses"), &length).expect("schedules");
         let e = bml::perform(&stage, &timed, 30.0).expect_err(needle);
