@@ -28,6 +28,32 @@ fn every_fbx_loads_with_labelled_joints_and_bind_pose() {
                 assert_eq!(rp.kind.label(), kind, "{}", f.display());
             }
         }
+        // The bind pose's shape: the extents of the joints' box, largest first, relative to the
+        // largest, as labelled (the labels' boxes are in the file's own axes and, for the
+        // ripper, its mesh's space, so the shape is compared, not the size).
+        if let (Some(lo), Some(hi)) = (l.pointer("/verify/jointBBoxMin"), l.pointer("/verify/jointBBoxMax")) {
+            let v = |x: &Value, i: usize| x.get(i).and_then(Value::as_f64).unwrap_or(0.0) as f32;
+            let mut label: Vec<f32> = (0..3).map(|i| v(hi, i) - v(lo, i)).collect();
+            let p = im.skeleton.rest_positions();
+            let mut ours: Vec<f32> = (0..3)
+                .map(|i| {
+                    let (a, b) =
+                        p.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), q| (a.min(q[i]), b.max(q[i])));
+                    b - a
+                })
+                .collect();
+            label.sort_by(|a, b| b.total_cmp(a));
+            ours.sort_by(|a, b| b.total_cmp(a));
+            for i in 1..3 {
+                let (x, y) = (ours[i] / ours[0], label[i] / label[0]);
+                assert!((x - y).abs() < 0.03, "{}: box shape {ours:?} vs labelled {label:?}", f.display());
+            }
+        }
+        // A character a few centimetres tall by its declared unit (the ripper: inches for a
+        // model 1.4 units tall) is said to be so; the others are not.
+        let metres = im.frame.height * im.frame.metres_per_unit;
+        let warned = im.warnings.iter().any(|w| w.contains("its unit may be wrong"));
+        assert_eq!(warned, metres < 0.1, "{}: {metres} m tall, warnings {:?}", f.display(), im.warnings);
         println!("{}: {} joints, {} clips, rest {:?}", f.display(), im.skeleton.len(), im.clips.len(), rp);
     }
 }

@@ -282,7 +282,7 @@ pub fn import(
     frame.height = (hi - lo).max(0.0);
     warnings.push(format!(
         "converted from the file's units ({} m per unit) and axes to Y-up metres",
-        scene.settings.original_unit_meters
+        scene.settings.original_unit_meters as f32
     ));
     Ok(Imported {
         format: Format::Fbx,

@@ -156,12 +156,27 @@ pub fn import(
         (Some(s), _) => s,
         (None, _) => return Err(ImportError::UnknownFormat(describe_unknown(bytes))),
     };
-    match format {
+    let mut im = match format {
         Format::Bvh => import_bvh(bytes, name),
         Format::Fbx => fbx::import(bytes, name, resolve),
         _ => gltf::import(bytes, format, name, resolve),
+    }?;
+    // A skeleton whose size in the file's declared units is far from any character's usually
+    // means the unit is wrong (an exporter set to inches for a model built in metres). Motion
+    // still transfers (retargeting scales by proportions); the size is said, not changed.
+    let metres = im.frame.height * im.frame.metres_per_unit;
+    if im.skeleton.len() > 2 && metres > 0.0 && !(IMPLAUSIBLE_BELOW_M..=IMPLAUSIBLE_ABOVE_M).contains(&metres) {
+        im.warnings.push(format!(
+            "the skeleton is {} tall by the file's declared units: its unit may be wrong",
+            if metres < 0.1 { format!("{:.1} cm", metres * 100.0) } else { format!("{metres:.2} m") },
+        ));
     }
+    Ok(im)
 }
+
+/// Sizes (metres, rest height) beyond which an import warns that its unit may be wrong.
+const IMPLAUSIBLE_BELOW_M: f32 = 0.1;
+const IMPLAUSIBLE_ABOVE_M: f32 = 10.0;
 
 fn sniff(bytes: &[u8]) -> Option<Format> {
     if bytes.starts_with(b"glTF") {
