@@ -175,16 +175,16 @@ pub fn transfer_set(
 /// walk (legs or feet unmapped) or no clip makes a step cycle.
 #[must_use]
 pub fn walker(set: &BehaviorSet, target: &Mapped) -> Option<retarget_core::locomotion::Walker> {
-    use retarget_core::locomotion::{Gait, Rig, Walker};
-    let (s, m) = (&target.imported.skeleton, &target.map);
-    let rig = Rig::new(s, &target.imported.frame, m).ok()?;
     let which: Vec<usize> = (0..set.clips.len()).filter(|&i| set.clips[i].category == Category::Locomotion).collect();
-    let gaits: Vec<Gait> = transfer_set(set, &which, target, RetargetOptions::default())
-        .into_iter()
-        .filter_map(Result::ok)
-        .filter_map(|t| Gait::new(&rig, s, m, &t.name, &t.clip).ok())
-        .collect();
-    (!gaits.is_empty()).then(|| Walker { rig, map: m.clone(), gaits })
+    let moved: Vec<Transferred> =
+        transfer_set(set, &which, target, RetargetOptions::default()).into_iter().filter_map(Result::ok).collect();
+    let im = &target.imported;
+    retarget_core::locomotion::Walker::from_clips(
+        &im.skeleton,
+        &im.frame,
+        &target.map,
+        moved.iter().map(|t| (t.name.as_str(), &t.clip)),
+    )
 }
 
 /// The walking tests of the battery: 2 m ahead and 1 m aside, then back to the start. Measures

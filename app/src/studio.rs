@@ -18,7 +18,7 @@ use std::{
 use egui::{Color32, Pos2, Stroke, Vec2};
 use glam::Vec3;
 use retarget_core::{
-    Imported, Transform,
+    Clip, Imported, Transform,
     mapping::{self, AMBIGUOUS, Group, HUMANOID, JointMap, MappingReport},
     metrics::{self, Metrics},
     retarget::{self, RetargetOptions, Retargeter, RootScale},
@@ -579,23 +579,29 @@ impl Session {
     fn walker(&self, tgt: &Document) -> Option<retarget_core::locomotion::Walker> {
         let t = &tgt.imported.skeleton;
         let src = self.source.as_ref().filter(|src| src.report.humanoid)?;
-        let rig = retarget_core::locomotion::Rig::new(t, &tgt.imported.frame, &tgt.map).ok()?;
         let rt = Retargeter::new(
             (&src.imported.skeleton, &src.imported.frame, &src.map),
             (t, &tgt.imported.frame, &tgt.map),
             self.options,
         )
         .ok()?;
-        let gaits: Vec<_> = src
+        let moved: Vec<(String, Clip)> = src
             .imported
             .clips
             .iter()
             .filter_map(|c| {
-                let clip = retarget::bake(&rt, &src.imported.skeleton, c, t, &src.map, &tgt.map).ok()?;
-                retarget_core::locomotion::Gait::new(&rig, t, &tgt.map, c.name(), &clip).ok()
+                Some((
+                    c.name().to_string(),
+                    retarget::bake(&rt, &src.imported.skeleton, c, t, &src.map, &tgt.map).ok()?,
+                ))
             })
             .collect();
-        (!gaits.is_empty()).then(|| retarget_core::locomotion::Walker { rig, map: tgt.map.clone(), gaits })
+        retarget_core::locomotion::Walker::from_clips(
+            t,
+            &tgt.imported.frame,
+            &tgt.map,
+            moved.iter().map(|(n, c)| (n.as_str(), c)),
+        )
     }
 
     fn run_behavior_tests(&mut self) {

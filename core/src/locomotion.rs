@@ -530,6 +530,22 @@ pub struct Walker {
 }
 
 impl Walker {
+    /// A walker from clips already on the character's skeleton: those that make a forward,
+    /// repeating step cycle become its gaits, the others are left out. `None` when the
+    /// character cannot walk (legs or feet unmapped) or no clip makes a cycle.
+    #[must_use]
+    pub fn from_clips<'c>(
+        skeleton: &Skeleton,
+        frame: &CoordinateFrame,
+        map: &JointMap,
+        clips: impl IntoIterator<Item = (&'c str, &'c Clip)>,
+    ) -> Option<Self> {
+        let rig = Rig::new(skeleton, frame, map).ok()?;
+        let gaits: Vec<Gait> =
+            clips.into_iter().filter_map(|(name, clip)| Gait::new(&rig, skeleton, map, name, clip).ok()).collect();
+        (!gaits.is_empty()).then(|| Self { rig, map: map.clone(), gaits })
+    }
+
     /// Walks from `standing` to `target` at up to `speed` m/s, `fps` frames per second.
     ///
     /// # Errors
