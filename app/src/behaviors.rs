@@ -187,6 +187,12 @@ pub fn walker(set: &BehaviorSet, target: &Mapped) -> Option<retarget_core::locom
     )
 }
 
+/// Decimals a measure is shown with: foot slide (leg lengths per second) is small.
+#[must_use]
+pub fn measure_decimals(unit: &str) -> usize {
+    if unit == "leg/s" { 4 } else { 2 }
+}
+
 /// The walking tests of the battery: 2 m ahead and 1 m aside, then back to the start. Measures
 /// how far from the last point the walker stopped (bar 5 cm) and its foot slide against that of
 /// the clips it blended (bar 1.2x, or 0.01 leg lengths/s where the clips hardly slide at all).

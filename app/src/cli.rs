@@ -498,8 +498,9 @@ fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Writ
     for r in &results {
         let _ = writeln!(
             out,
-            "{:40} {:>6.2} {:3} {:22} {}",
+            "{:40} {:>6.*} {:3} {:22} {}",
             r.name,
+            crate::behaviors::measure_decimals(r.unit),
             r.value,
             r.unit,
             r.bar,

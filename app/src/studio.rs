@@ -1477,7 +1477,7 @@ impl StudioApp {
                         if ui.selectable_label(shown, &r.name).on_hover_text("Show this test's pose").clicked() {
                             cmds.push(Command::ShowTrial(if shown { None } else { Some(i) }));
                         }
-                        ui.label(format!("{:.2} {}", r.value, r.unit));
+                        ui.label(format!("{:.*} {}", crate::behaviors::measure_decimals(r.unit), r.value, r.unit));
                         ui.label(&r.bar);
                         if r.pass {
                             ui.colored_label(Color32::from_rgb(110, 210, 130), "pass");
@@ -1493,7 +1493,7 @@ impl StudioApp {
             ui.strong("BML script");
             ui.label(
                 egui::RichText::new(
-                    "gaze, head (NOD/SHAKE/TILT), animation (a source clip), reach, pointing; targets \"x y z\" or visitor, cup, ball, door",
+                    "gaze, head (NOD/SHAKE/TILT), animation (a source clip), reach, pointing, locomotion; targets \"x y z\" or visitor, cup, ball, door",
                 )
                 .small(),
             );
