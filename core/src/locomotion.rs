@@ -280,13 +280,31 @@ impl Gait {
             hips_rot.push((unyaw * hips[f].1).normalize());
         }
         let m = metrics::evaluate(&rig.identity, skeleton, clip, map, skeleton, &all, map);
+        // A seamless cycle: what the last frame misses of the first is spread evenly over the
+        // cycle, so the phase wraps without a pop.
+        let mut poses = all[a..=b].to_vec();
+        let last = poses.len() - 1;
+        let (first, end) = (poses[0].clone(), poses[last].clone());
+        let (o0, r0) = (offsets[0], hips_rot[0]);
+        let (on, rn) = (offsets[last], hips_rot[last]);
+        for (i, pose) in poses.iter_mut().enumerate() {
+            let phi = i as f32 / last as f32;
+            for ((t, f0), fe) in pose.iter_mut().zip(&first).zip(&end) {
+                let seam = crate::math::same_hemisphere(Quat::IDENTITY, fe.rotation.inverse() * f0.rotation);
+                t.rotation = (t.rotation * Quat::IDENTITY.slerp(seam, phi)).normalize();
+                t.translation += (f0.translation - fe.translation) * phi;
+            }
+            let seam = crate::math::same_hemisphere(Quat::IDENTITY, rn.inverse() * r0);
+            hips_rot[i] = (hips_rot[i] * Quat::IDENTITY.slerp(seam, phi)).normalize();
+            offsets[i] += (o0 - on) * phi;
+        }
         Ok(Self {
             name: name.to_string(),
             stride,
             period,
             speed: stride / period,
             foot_slide: m.foot_slide,
-            poses: all[a..=b].to_vec(),
+            poses,
             offsets,
             hips_rot,
         })
@@ -559,5 +577,74 @@ impl Walker {
         fps: f32,
     ) -> Result<WalkResult, LocomotionError> {
         walk(&self.rig, skeleton, &self.map, &self.gaits, standing, &Walk { waypoints: vec![target], speed, fps })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // Test code: a failure is a test failure.
+
+    use super::*;
+    use crate::{
+        canonical,
+        mapping::auto_map,
+        synth::{self, Direction, Spec},
+    };
+
+    fn canonical_rig() -> (Skeleton, JointMap, Rig) {
+        let s = canonical::skeleton();
+        let map = JointMap::from_report(&auto_map(&s));
+        let frame = crate::io::Imported::from_motion(s.clone(), Vec::new()).frame;
+        let rig = Rig::new(&s, &frame, &map).unwrap();
+        (s, map, rig)
+    }
+
+    fn walk_clip(speed: f32, turn: f32, direction: Direction, start: bool) -> Clip {
+        let spec = Spec::Locomotion { speed, turn_rate: turn, direction, cycles: 3, start, stop: false };
+        synth::synthesize(&spec, 60.0).unwrap().to_clip("w").unwrap()
+    }
+
+    #[test]
+    fn a_walk_is_cut_to_a_seamless_cycle_and_others_are_refused() {
+        let (s, map, rig) = canonical_rig();
+        let g = Gait::new(&rig, &s, &map, "walk", &walk_clip(1.3, 0.0, Direction::Forward, false)).unwrap();
+        // The synthesised walk: 1.3 m/s (within 5 %), one stride per cycle.
+        assert!((g.speed - 1.3).abs() < 0.065, "speed {}", g.speed);
+        // The cycle wraps without a pop: phase 0 and phase 1 are the same pose.
+        let (mut a, mut b) = (s.rest_local().to_vec(), s.rest_local().to_vec());
+        let (oa, ra) = g.sample(0.0, &mut a);
+        let (ob, rb) = g.sample(0.99999, &mut b);
+        assert!(oa.distance(ob) < 1e-3 && crate::math::quat_angle(ra, rb) < 1e-3, "{oa} {ob}");
+        for (x, y) in a.iter().zip(&b) {
+            assert!(crate::math::quat_angle(x.rotation, y.rotation) < 1e-3);
+        }
+        // Turning, backward and starting clips are not walking cycles.
+        for (clip, what) in [
+            (walk_clip(1.2, 45.0, Direction::Forward, false), "turn"),
+            (walk_clip(0.9, 0.0, Direction::Backward, false), "backward"),
+            (walk_clip(1.3, 0.0, Direction::Forward, true), "start"),
+        ] {
+            assert!(Gait::new(&rig, &s, &map, what, &clip).is_err(), "{what} accepted");
+        }
+    }
+
+    #[test]
+    fn the_walker_stops_on_the_point() {
+        let (s, map, rig) = canonical_rig();
+        let gaits: Vec<Gait> = [0.9, 1.3, 1.7]
+            .iter()
+            .map(|&v| Gait::new(&rig, &s, &map, "walk", &walk_clip(v, 0.0, Direction::Forward, false)).unwrap())
+            .collect();
+        let target = Vec3::new(1.0, 0.0, 3.0);
+        let r = walk(&rig, &s, &map, &gaits, s.rest_local(), &Walk { waypoints: vec![target], speed: 1.3, fps: 30.0 })
+            .unwrap();
+        assert!(r.stop_error < 0.05, "stopped {} m away", r.stop_error);
+        assert!(r.foot_slide < 0.02, "slide {}", r.foot_slide);
+        let (end, _) = rig.placement(&s, r.poses.last().unwrap());
+        assert!(end.distance(target) < 0.05, "{end}");
+        // It takes about as long as the plan says.
+        let (start, heading) = rig.placement(&s, s.rest_local());
+        let d = duration(&gaits, start, heading, &Walk { waypoints: vec![target], speed: 1.3, fps: 30.0 });
+        assert!((d - (r.poses.len() - 1) as f32 / 30.0).abs() < 0.05, "{d}");
     }
 }
