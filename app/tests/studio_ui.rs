@@ -585,6 +585,23 @@ fn behavior_tests_and_a_bml_script_run_on_the_target() {
     assert_eq!(p.schedule.iter().map(|t| t.id.as_str()).collect::<Vec<_>>(), ["look", "yes", "hi", "take"]);
     assert!(h.state().session.duration() > 5.0);
     assert!(h.state().session.playing);
+    // A script that walks: the target walks to the door with the source's walking clips, moved
+    // onto it, and nods there; its last frame stands on the door's point.
+    h.state_mut().bml_text =
+        "<bml>\n  <locomotion id=\"w\" target=\"1 0 2\"/>\n  <head id=\"n\" lexeme=\"NOD\" start=\"w:end\"/>\n</bml>"
+            .into();
+    h.get_by_label("Perform").click();
+    h.run_steps(2);
+    {
+        let session = &h.state().session;
+        let p = session.performance.as_ref().expect("walking");
+        assert!(p.schedule[1].times[0] > 1.5, "the nod waits for the walk: {:?}", p.schedule[1].times);
+        let tgt = session.target.as_ref().expect("target");
+        let rig =
+            retarget_core::locomotion::Rig::new(&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map).expect("rig");
+        let (end, _) = rig.placement(&tgt.imported.skeleton, p.poses.last().expect("frames"));
+        assert!(end.distance(glam::Vec3::new(1.0, 0.0, 2.0)) < 0.05, "stopped at {end}");
+    }
     // A broken script says where, and the performance stops nothing else.
     h.state_mut().bml_text = "<bml>\n  <head id=\"h\" lexeme=\"WINK\"/>\n</bml>".into();
     h.get_by_label("Perform").click();
