@@ -251,11 +251,6 @@ impl Body {
 }
 
 /// 0 below 0, 1 above 1, eased in and out between (the envelope of head movements and reaches).
-fn smoothstep(x: f32) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
-}
-
 /// Longest gaze chain (spine, chest, upper chest, neck, head).
 const MAX_CHAIN: usize = 8;
 
@@ -441,7 +436,7 @@ impl HeadMotion {
             return 0.0;
         }
         let u = t / self.duration;
-        let env = smoothstep(u / 0.2).min(smoothstep((1.0 - u) / 0.2));
+        let env = crate::math::smoothstep(u / 0.2).min(crate::math::smoothstep((1.0 - u) / 0.2));
         self.amount * env * (std::f32::consts::TAU * self.repeats * u).sin()
     }
 
@@ -509,11 +504,11 @@ impl Reach {
         if t < 0.0 || t > self.duration() {
             0.0
         } else if t < self.blend_in {
-            smoothstep(t / self.blend_in.max(1e-6))
+            crate::math::smoothstep(t / self.blend_in.max(1e-6))
         } else if t <= self.blend_in + self.hold {
             1.0
         } else {
-            smoothstep((self.duration() - t) / self.blend_out.max(1e-6))
+            crate::math::smoothstep((self.duration() - t) / self.blend_out.max(1e-6))
         }
     }
 

@@ -108,8 +108,7 @@ struct Part {
 }
 
 fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
-    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
+    crate::math::smoothstep((x - e0) / (e1 - e0))
 }
 
 fn add_vertex(part: &mut Part, p: Vec3, n: Vec3, w: &[(usize, f32)]) {

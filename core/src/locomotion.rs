@@ -480,7 +480,7 @@ pub fn walk(
         }
         let (mut off, mut rel) = (oa.lerp(ob, w), ra.slerp(rb, w));
         // Slower than the slowest clip: toward the standing pose.
-        let s = 1.0 - smoothstep(u / (0.6 * slowest));
+        let s = 1.0 - crate::math::smoothstep(u / (0.6 * slowest));
         if s > 0.0 {
             for (x, y) in pose.iter_mut().zip(standing) {
                 x.rotation = x.rotation.slerp(y.rotation, s);
@@ -529,11 +529,6 @@ pub fn duration(gaits: &[Gait], start: Vec3, heading: f32, walk: &Walk) -> f32 {
     }
     let (path, _) = plan(start, heading, walk, walk.speed.clamp(0.1, top));
     path.len().saturating_sub(1) as f32 / walk.fps
-}
-
-fn smoothstep(x: f32) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
 }
 
 /// A character ready to walk: its rig, map and step cycles.

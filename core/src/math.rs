@@ -94,3 +94,10 @@ mod tests {
         assert!(quat_angle(a, -a) < 1e-3);
     }
 }
+
+/// Smooth 0..1 ease of `x` clamped to 0..1 (zero slope at both ends).
+#[must_use]
+pub fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}

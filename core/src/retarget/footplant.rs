@@ -117,8 +117,7 @@ fn weight(pinned: &[Option<Vec3>], f: usize) -> (f32, Option<Vec3>) {
     for d in 1..=BLEND_FRAMES {
         for g in [f.checked_sub(d), f.checked_add(d).filter(|&x| x < pinned.len())].into_iter().flatten() {
             if let Some(p) = pinned[g] {
-                let t = 1.0 - d as f32 / (BLEND_FRAMES + 1) as f32;
-                let w = t * t * (3.0 - 2.0 * t);
+                let w = crate::math::smoothstep(1.0 - d as f32 / (BLEND_FRAMES + 1) as f32);
                 if w > best.0 {
                     best = (w, Some(p));
                 }
@@ -320,10 +319,7 @@ pub fn enforce_from(
         // smoothly from where the last plant left the foot to where the next one takes it, so
         // the foot never races to catch up at lift-off or touch-down. Before the first and after
         // the last plant the offset eases out over a few frames.
-        let ease = |u: f32| {
-            let u = u.clamp(0.0, 1.0);
-            u * u * (3.0 - 2.0 * u)
-        };
+        let ease = crate::math::smoothstep;
         let mut prev: Option<usize> = None;
         let mut f = 0;
         while f < frames {
