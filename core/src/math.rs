@@ -69,6 +69,13 @@ pub fn same_hemisphere(prev: Quat, q: Quat) -> Quat {
     if prev.dot(q) < 0.0 { -q } else { q }
 }
 
+/// Smooth 0..1 ease of `x` clamped to 0..1 (zero slope at both ends).
+#[must_use]
+pub fn smoothstep(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -93,11 +100,4 @@ mod tests {
         assert!((quat_angle(a, b) - 0.5).abs() < 1e-5);
         assert!(quat_angle(a, -a) < 1e-3);
     }
-}
-
-/// Smooth 0..1 ease of `x` clamped to 0..1 (zero slope at both ends).
-#[must_use]
-pub fn smoothstep(x: f32) -> f32 {
-    let x = x.clamp(0.0, 1.0);
-    x * x * (3.0 - 2.0 * x)
 }
