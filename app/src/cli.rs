@@ -312,6 +312,9 @@ fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     if !matches!(ext.as_deref(), Some("bvh" | "glb")) {
         return fail(err, EXIT_OTHER, format!("{}: the output must be .bvh or .glb", a.out.display()));
     }
+    if !(1.0..=240.0).contains(&a.fps) {
+        return fail(err, EXIT_OTHER, format!("--fps {} is outside 1 to 240 frames per second", a.fps));
+    }
     let text = match std::fs::read(&a.script) {
         Ok(b) => String::from_utf8_lossy(&b).into_owned(),
         Err(e) => return fail(err, EXIT_INPUT, format!("{}: cannot read the script: {e}", a.script.display())),

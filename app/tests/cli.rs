@@ -500,4 +500,19 @@ fn bml_walks_the_character_to_a_point_and_it_stops_there() {
         .and_then(|x| x.parse().ok())
         .expect("schedule line for w");
     assert!(w_end > 2.0, "{stdout}");
+    // A frame rate that would make millions of frames is refused, nothing written.
+    let out2 = d.path().join("fast.bvh");
+    let (code, _, err) = retarget(&[
+        "bml",
+        "--target",
+        demo.to_str().expect("p"),
+        "--script",
+        script.to_str().expect("p"),
+        "--out",
+        out2.to_str().expect("p"),
+        "--fps",
+        "100000",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("--fps 100000") && !out2.exists(), "{err}");
 }
