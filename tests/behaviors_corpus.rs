@@ -3,11 +3,9 @@
 //! transfers, bone lengths stay exact, no foot goes below the floor on more than a few frames
 //! of the standing clips, and foot-plant enforcement lowers the sliding of every moving clip.
 //!
-//! The bar "foot slide at most 1.2x the source's" is printed per clip and counted. It holds for
-//! over 90 % of the transfers and is asserted at that level; where it does not, the frames that
-//! count are the source's lift-offs of its fast walk and turns, where its heel is still "in
-//! contact" by the detector (low and slow, 5 cm up and peeling) while the target's foot, longer
-//! for its legs, rolls off its ball faster than the synthesised source's.
+//! The foot slide is at most 1.2x the source's for every locomotion transfer (the source's
+//! contacts and the target's are found the same way, per foot: heel and ball, a raised heel
+//! counting as airborne once its ball has lifted).
 
 use retarget_app::behaviors::{Mapped, load_set, transfer_set};
 use retarget_core::{
@@ -78,5 +76,5 @@ fn default_set_onto_every_corpus_character() {
     }
     println!("{met} of {total} locomotion transfers slide at most 1.2x the source's");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
-    assert!(met * 10 >= total * 9, "only {met} of {total} locomotion transfers meet 1.2x");
+    assert!(total >= 100 && met == total, "only {met} of {total} locomotion transfers meet 1.2x");
 }

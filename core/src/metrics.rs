@@ -16,7 +16,7 @@ use crate::{
     mapping::{HUMANOID, JointMap, bone},
     math::Transform,
     motion::Clip,
-    retarget::{Retargeter, footplant::detect_contacts, world_fk},
+    retarget::{Retargeter, footplant::foot_contacts, world_fk},
     skeleton::Skeleton,
 };
 
@@ -110,14 +110,16 @@ pub fn evaluate(
             Vec3::new(a.x - b.x, 0.0, a.z - b.z).length() / dt
         };
         let mut foot: Vec<Option<(f32, f32)>> = vec![None; frames];
-        for (s_joint, t_joint) in [(sa, ta), (st, tt)] {
-            let s_pts: Vec<Vec3> = sp.points.iter().map(|p| p[s_joint]).collect();
-            let t_pts: Vec<Vec3> = tp.points.iter().map(|p| p[t_joint]).collect();
-            let sc = detect_contacts(&s_pts, src_len, dt);
-            let tc = detect_contacts(&t_pts, tgt_len, dt);
+        let pts = |w: &Track3, j: usize| -> Vec<Vec3> { w.points.iter().map(|p| p[j]).collect() };
+        let (s_heel, s_toe, t_heel, t_toe) = (pts(&sp, sa), pts(&sp, st), pts(&tp, ta), pts(&tp, tt));
+        let s_flags = foot_contacts(&s_heel, &s_toe, src_len, dt);
+        let t_flags = foot_contacts(&t_heel, &t_toe, tgt_len, dt);
+        for ((s_pts, t_pts), (sc, tc)) in
+            [(&s_heel, &t_heel), (&s_toe, &t_toe)].into_iter().zip(s_flags.iter().zip(t_flags.iter()))
+        {
             for f in 1..frames {
                 if sc[f] && sc[f - 1] {
-                    let v = (h(&t_pts, f) / tgt_len, h(&s_pts, f) / src_len);
+                    let v = (h(t_pts, f) / tgt_len, h(s_pts, f) / src_len);
                     foot[f] = Some(foot[f].map_or(v, |(t, s)| (t.min(v.0), s.min(v.1))));
                 }
             }

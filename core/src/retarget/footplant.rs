@@ -11,7 +11,7 @@
 //!    then the ball alone (the foot pivots about it). Between plants the foot follows the
 //!    transferred swing plus an offset that moves smoothly (smoothstep) from where the last plant
 //!    left the foot to where the next one takes it, so it never races to catch up; before the
-//!    first and after the last plant the offset eases out over a few frames. No pops.
+//!    first and after the last plant the offset eases out over a swing's length. No pops.
 //! 4. Per frame, a Jacobian pseudo-inverse IK ([`super::ik`]) with a null-space pull toward the
 //!    transferred pose moves hip and knee; the foot keeps its world orientation, and neither
 //!    heel nor toes go below the floor.
@@ -32,6 +32,10 @@ use crate::{
 
 /// Frames over which a plant blends in and out.
 const BLEND_FRAMES: usize = 4;
+
+/// About the length of a walking step's swing: the time over which a foot eases back to the
+/// transferred path after the last plant of a clip (and into the first).
+const SWING_SECONDS: f32 = 0.3;
 
 /// Contact flags of one point over a clip: low and slow.
 ///
@@ -82,6 +86,42 @@ pub fn detect_contacts(points: &[Vec3], size: f32, period: f32) -> Vec<bool> {
     }
     c
 }
+
+/// Contact flags of one foot's heel (ankle) and ball (toes): [`detect_contacts`] on each, and
+/// then the foot as a whole. A heel still flagged "down" after the ball of the same foot has
+/// lifted, while it is raised above the ground, is the end of a peel that the height band
+/// still covers: with both the ball up and the heel up the foot is in the air. (A heel that is
+/// down, toes raised, stays in contact.) Without a toe joint pass the ankle twice.
+#[must_use]
+pub fn foot_contacts(heel: &[Vec3], toes: &[Vec3], size: f32, period: f32) -> [Vec<bool>; 2] {
+    let mut h = detect_contacts(heel, size, period);
+    let t = detect_contacts(toes, size, period);
+    let n = heel.len().min(toes.len());
+    if n == 0 {
+        return [h, t];
+    }
+    let mut heights: Vec<f32> = heel.iter().map(|p| p.y).collect();
+    heights.sort_by(f32::total_cmp);
+    let low = heights[(heights.len() / 20).min(heights.len() - 1)];
+    // Whether the ball has been down during the heel's current run of contact.
+    let mut ball_was_down = false;
+    for f in 0..n {
+        if !h[f] {
+            ball_was_down = false;
+            continue;
+        }
+        if t[f] {
+            ball_was_down = true;
+        } else if ball_was_down && heel[f].y - low > HEEL_RAISED * size {
+            h[f] = false;
+        }
+    }
+    [h, t]
+}
+
+/// A heel this far above its resting height (share of the leg length) is off the ground when
+/// the ball of its foot is up too.
+const HEEL_RAISED: f32 = 0.02;
 
 /// One leg of the target (and the matching source joints).
 struct Leg {
@@ -190,8 +230,7 @@ pub fn enforce_from(
     let mut goals: Vec<Vec<Option<Vec3>>> = vec![vec![None; frames]; legs.len()];
     let mut planted: Vec<Vec<bool>> = vec![vec![false; frames]; legs.len()];
     for (k, _) in legs.iter().enumerate() {
-        let heel = detect_contacts(&src_pts[k][0], src_size, clip.frame_period());
-        let toes = detect_contacts(&src_pts[k][1], src_size, clip.frame_period());
+        let [heel, toes] = foot_contacts(&src_pts[k][0], &src_pts[k][1], src_size, clip.frame_period());
         // Pins: the warped trajectory from each touch-down, held exactly while planted.
         let mut heel_pin: Vec<Option<Vec3>> = vec![None; frames];
         let mut toe_pin: Vec<Option<Vec3>> = vec![None; frames];
@@ -317,9 +356,12 @@ pub fn enforce_from(
         }
         // Swing: the foot follows the transferred trajectory, warped by an offset that moves
         // smoothly from where the last plant left the foot to where the next one takes it, so
-        // the foot never races to catch up at lift-off or touch-down. Before the first and after
-        // the last plant the offset eases out over a few frames.
+        // the foot never races to catch up at lift-off or touch-down.
         let ease = crate::math::smoothstep;
+        // Before the first and after the last plant the offset eases out over about a swing's
+        // length, so the clip's last lift-off moves like the others instead of hurrying back to
+        // the transferred path.
+        let span = ((SWING_SECONDS / clip.frame_period()).round() as usize).max(BLEND_FRAMES + 1);
         let mut prev: Option<usize> = None;
         let mut f = 0;
         while f < frames {
@@ -336,12 +378,8 @@ pub fn enforce_from(
                         let (oa, ob) = (offset[a].unwrap_or_default(), offset[b].unwrap_or_default());
                         oa.lerp(ob, ease((g - a) as f32 / (b - a) as f32))
                     }
-                    (Some(a), None) => {
-                        offset[a].unwrap_or_default() * (1.0 - ease((g - a) as f32 / (BLEND_FRAMES + 1) as f32))
-                    }
-                    (None, Some(b)) => {
-                        offset[b].unwrap_or_default() * (1.0 - ease((b - g) as f32 / (BLEND_FRAMES + 1) as f32))
-                    }
+                    (Some(a), None) => offset[a].unwrap_or_default() * (1.0 - ease((g - a) as f32 / span as f32)),
+                    (None, Some(b)) => offset[b].unwrap_or_default() * (1.0 - ease((b - g) as f32 / span as f32)),
                     (None, None) => Vec3::ZERO,
                 };
                 offset[g] = Some(o);
@@ -479,5 +517,34 @@ mod tests {
         assert!(c[..9].iter().all(|&x| x));
         assert!(c[11..19].iter().all(|&x| !x));
         assert!(c[21..].iter().all(|&x| x), "{c:?}");
+    }
+
+    #[test]
+    fn a_raised_heel_is_airborne_once_the_ball_has_lifted() {
+        // Leg length 1, 60 fps. Frames 0-19 flat on the ground; 20-29 the heel peels up to 5.5 cm
+        // (inside the 6 % band) about a still ball; from 30 the ball lifts and moves off while
+        // the heel, still rotating up, is slow on frame 30.
+        let (mut heel, mut ball) = (Vec::new(), Vec::new());
+        for f in 0..60 {
+            let peel = (f as f32 - 19.0).clamp(0.0, 11.0) * 0.005;
+            let lift = (f as f32 - 29.0).max(0.0);
+            heel.push(Vec3::new(-0.15 + lift * 0.002, 0.08 + peel + lift * lift * 0.002, 0.0));
+            ball.push(Vec3::new(lift * 0.012, 0.01 + lift * lift * 0.002, 0.0));
+        }
+        // Ground contact later in the clip so the resting heights are the flat ones.
+        for _ in 0..30 {
+            heel.push(Vec3::new(1.0, 0.08, 0.0));
+            ball.push(Vec3::new(1.15, 0.01, 0.0));
+        }
+        let [h, t] = foot_contacts(&heel, &ball, 1.0, 1.0 / 60.0);
+        let plain = detect_contacts(&heel, 1.0, 1.0 / 60.0);
+        assert!(t[..30].iter().all(|&x| x) && !t[30], "ball {t:?}");
+        assert!(plain[30], "the height band alone keeps the raised heel down");
+        assert!(h[..30].iter().all(|&x| x), "heel down while the ball is: {h:?}");
+        assert!(!h[30], "heel 5.5 cm up with the ball lifted is in the air");
+        assert!(h[70..].iter().all(|&x| x), "a flat foot later is down");
+        // Without a toe joint (ankle passed twice) nothing changes.
+        let [h2, _] = foot_contacts(&heel, &heel, 1.0, 1.0 / 60.0);
+        assert_eq!(h2, plain);
     }
 }
