@@ -1,7 +1,8 @@
 //! Acceptance (issue [6/6], built-in content): the default behavior set onto every humanoid
 //! character of `corpus/models` (glTF, GLB, VRM and FBX; not the VRMA motion file). Every clip
 //! transfers, bone lengths stay exact, no foot goes below the floor on more than a few frames
-//! of the standing clips, and foot-plant enforcement lowers the sliding of every moving clip.
+//! of the standing clips (whose feet stay put), and foot-plant enforcement lowers the sliding of
+//! every moving clip.
 //!
 //! The foot slide is at most 1.2x the source's for every locomotion transfer (the source's
 //! contacts and the target's are found the same way, per foot: heel and ball, a raised heel
@@ -50,6 +51,14 @@ fn default_set_onto_every_corpus_character() {
                 failures.push(format!("{name} {}: bones change by {:.1e}", clip.name, a.bone_length_change));
             }
             if clip.category != Category::Locomotion {
+                // Standing clips: the feet stay put on both (a thousandth of a leg length per
+                // second, under a millimetre per second, of IK tolerance allowed, as elsewhere).
+                if a.foot_slide > 1.2 * a.source_foot_slide + 1e-3 {
+                    failures.push(format!(
+                        "{name} {}: foot slide {:.5} > 1.2x the source's {:.5}",
+                        clip.name, a.foot_slide, a.source_foot_slide
+                    ));
+                }
                 if a.below_floor > 0.05 {
                     failures.push(format!(
                         "{name} {}: below the floor on {:.0}% of frames",

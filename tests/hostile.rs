@@ -226,7 +226,7 @@ fn broken_mapping_files_and_manifests_are_named_errors() {
         assert_eq!(code, cli::EXIT_INPUT, "{name}: {err}");
         assert!(err.contains(name) && err.contains(needle), "{name}: {err}");
     }
-    assert!(!out.join("report.json").exists(), "nothing half-runs");
+    assert!(!out.join("summary.json").exists(), "nothing half-runs");
     assert_bounded_memory();
 }
 

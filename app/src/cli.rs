@@ -133,7 +133,7 @@ pub struct BehaviorsArgs {
     /// The character that receives the set (BVH, glTF, GLB, VRM, FBX).
     #[arg(long)]
     pub target: PathBuf,
-    /// Output folder (created if missing); gets one file per clip and `report.json`.
+    /// Output folder (created if missing); gets one file per clip and `summary.json`.
     #[arg(long)]
     pub out: PathBuf,
     /// Output format.
@@ -810,7 +810,7 @@ fn behaviors(a: &BehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32
         "footPlant": !a.no_footplant,
         "clips": rows,
     });
-    let report_name = a.shard.map_or_else(|| "report.json".to_string(), |(i, n)| format!("report-{i}-of-{n}.json"));
+    let report_name = a.shard.map_or_else(|| "summary.json".to_string(), |(i, n)| format!("summary-{i}-of-{n}.json"));
     let text = serde_json::to_string_pretty(&report).unwrap_or_default();
     if let Err(e) = crate::save::write_atomic(&a.out.join(&report_name), text.as_bytes()) {
         return fail(err, EXIT_OTHER, format!("{}: cannot write the report: {e}", a.out.display()));

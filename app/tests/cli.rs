@@ -300,7 +300,7 @@ fn behaviors_moves_the_default_set_and_shards_it() {
         assert!(stdout.contains(&e.name), "{stdout}");
     }
     let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("report.json")).expect("report")).expect("json");
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary")).expect("json");
     assert_eq!(report["clips"].as_array().map(Vec::len), Some(manifest.clips.len()));
     // A shard takes every N-th clip; GLB output.
     let shard = d.path().join("shard");
@@ -324,7 +324,7 @@ fn behaviors_moves_the_default_set_and_shards_it() {
     names.sort();
     let want: Vec<String> = manifest.clips.iter().skip(1).step_by(8).map(|e| format!("{}.glb", e.name)).collect();
     let mut want = want;
-    want.push("report-1-of-8.json".into());
+    want.push("summary-1-of-8.json".into());
     want.sort();
     assert_eq!(names, want);
     // Bad shard, bad manifest, missing target.
