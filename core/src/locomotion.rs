@@ -366,6 +366,10 @@ const ACCELERATION: f32 = 1.2;
 const BRAKING: f32 = 0.9;
 /// Longest walk, seconds.
 const MAX_SECONDS: f32 = 120.0;
+/// The fastest stepping while slowing toward standing, relative to the slowest clip's cadence.
+const MAX_CADENCE: f32 = 1.5;
+/// Blend weights toward standing at which the slowest clip's remaining stride is measured.
+const STAND_LEVELS: usize = 8;
 
 /// The speed profile and path of a walk, without poses: hips ground positions, headings and
 /// speeds per frame. Ends standing on the last waypoint (or at `MAX_SECONDS`).
@@ -445,7 +449,39 @@ pub fn walk(
     let slowest = order[0].speed;
     let mut blended = vec![false; order.len()];
     let (mut a, mut b) = (skeleton.rest_local().to_vec(), skeleton.rest_local().to_vec());
+    // Blending the slowest clip toward standing shortens its steps: per blend weight
+    // `m / STAND_LEVELS`, the share of the clip's stride that is left, measured as the reach of
+    // the left ankle's fore-and-aft swing about the hips' path over the cycle.
+    let stride_left: Vec<f32> = {
+        let g = order[0];
+        let n = g.poses.len();
+        let reach = |s: f32, a: &mut Vec<Transform>, fk: &mut Fk| {
+            let (mut lo, mut hi) = (f32::MAX, f32::MIN);
+            for i in 0..n {
+                let (off, rel) = g.sample(i as f32 / (n - 1) as f32, a);
+                for (x, y) in a.iter_mut().zip(standing) {
+                    x.rotation = x.rotation.slerp(y.rotation, s);
+                }
+                let (off, rel) = (off.lerp(stand_offset, s), rel.slerp(stand_rel, s));
+                rig.set_hips(a, off, rel);
+                rig.hips_world(skeleton, a, fk);
+                let z = fk.pos[rig.left_ankle].z;
+                (lo, hi) = (lo.min(z), hi.max(z));
+            }
+            hi - lo
+        };
+        let full = reach(0.0, &mut a, &mut fk).max(1e-6);
+        (0..=STAND_LEVELS)
+            .map(|m| (reach(m as f32 / STAND_LEVELS as f32, &mut a, &mut fk) / full).clamp(0.0, 1.0))
+            .collect()
+    };
+    let left_at = |s: f32| {
+        let x = s.clamp(0.0, 1.0) * STAND_LEVELS as f32;
+        let m = (x as usize).min(STAND_LEVELS - 1);
+        stride_left[m] + (stride_left[m + 1] - stride_left[m]) * (x - m as f32)
+    };
     let mut phi = 0.0f32;
+    let dt = 1.0 / walk.fps;
     let mut poses = Vec::with_capacity(path.len());
     for (f, &(p, theta, u)) in path.iter().enumerate() {
         let step = if f == 0 { 0.0 } else { p.distance(path[f - 1].0) };
@@ -470,8 +506,14 @@ pub fn walk(
             }
         };
         let stride = order[i].stride + (order[j].stride - order[i].stride) * w;
-        // The time warp: the phase advances by distance, so stance feet stay put.
-        phi = (phi + step / stride.max(1e-4)).rem_euclid(1.0);
+        let cycle = order[i].period + (order[j].period - order[i].period) * w;
+        // Slower than the slowest clip the pose blends toward standing, which shortens the
+        // steps.
+        let s = 1.0 - crate::math::smoothstep(u / (0.6 * slowest));
+        // The time warp: the phase advances by distance over the (shortened) stride, so stance
+        // feet stay put; the steps quicken as they shorten, up to half again the clip's cadence.
+        let advance = step / (stride * if s > 0.0 { left_at(s) } else { 1.0 }).max(1e-4);
+        phi = (phi + advance.min(MAX_CADENCE * dt / cycle)).rem_euclid(1.0);
         let (oa, ra) = order[i].sample(phi, &mut a);
         let (ob, rb) = order[j].sample(phi, &mut b);
         let mut pose = a.clone();
@@ -480,7 +522,6 @@ pub fn walk(
         }
         let (mut off, mut rel) = (oa.lerp(ob, w), ra.slerp(rb, w));
         // Slower than the slowest clip: toward the standing pose.
-        let s = 1.0 - crate::math::smoothstep(u / (0.6 * slowest));
         if s > 0.0 {
             for (x, y) in pose.iter_mut().zip(standing) {
                 x.rotation = x.rotation.slerp(y.rotation, s);
