@@ -192,6 +192,9 @@ pub struct Gait {
     /// height), and hips rotation relative to the heading.
     offsets: Vec<Vec3>,
     hips_rot: Vec<Quat>,
+    /// Share of the cycle the left heel is down: over half for a walk (both feet down at
+    /// times), under half for a jog or run (both feet up at times).
+    duty: f32,
 }
 
 impl Gait {
@@ -269,6 +272,7 @@ impl Gait {
             return Err(LocomotionError::NotPeriodic(name.to_string()));
         }
         let period = (b - a) as f32 * dt;
+        let duty = contact[a..b].iter().filter(|&&c| c).count() as f32 / (b - a) as f32;
         let unyaw = yaw(-heading);
         let mut offsets = Vec::with_capacity(b - a + 1);
         let mut hips_rot = Vec::with_capacity(b - a + 1);
@@ -307,6 +311,7 @@ impl Gait {
             poses,
             offsets,
             hips_rot,
+            duty,
         })
     }
 
@@ -368,6 +373,12 @@ const BRAKING: f32 = 0.9;
 const MAX_SECONDS: f32 = 120.0;
 /// The fastest stepping while slowing toward standing, relative to the slowest clip's cadence.
 const MAX_CADENCE: f32 = 1.5;
+/// A gait whose heel is down for more than this share of the cycle walks (the heel is down for
+/// about half of a walk's cycle or more, the peel at its end not counted; for a third or less
+/// of a jog's).
+const WALK_DUTY: f32 = 0.4;
+/// Width of the band of blend weights over which the walker changes between a walk and a jog.
+const GAIT_CHANGE: f32 = 0.3;
 /// Blend weights toward standing at which the slowest clip's remaining stride is measured.
 const STAND_LEVELS: usize = 8;
 
@@ -502,7 +513,15 @@ pub fn walk(
                         w1 = w;
                     }
                 }
-                (j - 1, j, 0.5 * (w0 + w1))
+                let w = 0.5 * (w0 + w1);
+                // A walk and a jog do not blend: one has both feet down at times, the other
+                // both up, and a blend of their stances lets the planted foot drift. Between
+                // them the walker changes gait over a short band of speeds (each clip played
+                // at its own stride, its cadence following the speed), as people do.
+                let walking = |g: &Gait| g.duty > WALK_DUTY;
+                let w =
+                    if walking(lo) == walking(hi) { w } else { crate::math::smoothstep((w - 0.5) / GAIT_CHANGE + 0.5) };
+                (j - 1, j, w)
             }
         };
         let stride = order[i].stride + (order[j].stride - order[i].stride) * w;
