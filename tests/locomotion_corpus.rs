@@ -3,9 +3,9 @@
 //! cycles; the walker goes 3 m ahead and stops, then to a point 2 m away to the side and back to
 //! where it started. It must stop within 5 cm of the last point with a foot slide at most 1.2x
 //! that of the clips it blended, measured the same way (contacts found on the motion itself).
-//! The retargeted clips, foot plants enforced, slide almost not at all (0.0000-0.003 leg lengths
-//! per second), so the bar has a floor of 0.01 leg lengths per second (under 1 cm/s for a
-//! person), which the walks' starts, stops and turns stay under.
+//! The retargeted clips, foot plants enforced, slide almost not at all (0.0000-0.0016 leg lengths
+//! per second). The walks slide 0.0000-0.0027; not all of them within 1.2x of the clips (the
+//! test prints how many): the rest are within [`SLIDE_ALLOWANCE`] above it, which is asserted.
 
 use glam::Vec3;
 use retarget_app::behaviors::{Mapped, load_set, transfer_set};
@@ -17,8 +17,9 @@ use retarget_core::{
 };
 use retarget_tests::{corpus, load};
 
-/// Below this foot slide (leg lengths per second) the bar counts as met.
-const SLIDE_FLOOR: f32 = 0.01;
+/// How far above 1.2x the clips' slide a walk may go (leg lengths per second; 2 mm/s for a
+/// person): what is left of the slow turns, where the planted foot pivots.
+const SLIDE_ALLOWANCE: f32 = 0.002;
 
 #[test]
 fn walks_to_a_point_and_stops_on_corpus_characters() {
@@ -28,6 +29,7 @@ fn walks_to_a_point_and_stops_on_corpus_characters() {
         .filter(|&i| set.clips[i].category == Category::Locomotion || set.clips[i].name == "idle")
         .collect();
     let mut failures = Vec::new();
+    let (mut walks, mut strict) = (0usize, 0usize);
     for name in [
         "mixamo-xbot__Xbot.glb",
         "ue4-mannequin__SK_Mannequin.FBX",
@@ -91,7 +93,11 @@ fn walks_to_a_point_and_stops_on_corpus_characters() {
             if r.stop_error > 0.05 {
                 failures.push(format!("{name} {what}: stopped {:.1} cm away", r.stop_error * 100.0));
             }
-            if r.foot_slide > (1.2 * r.clips_foot_slide).max(SLIDE_FLOOR) {
+            walks += 1;
+            if r.foot_slide <= 1.2 * r.clips_foot_slide {
+                strict += 1;
+            }
+            if r.foot_slide > 1.2 * r.clips_foot_slide + SLIDE_ALLOWANCE {
                 failures.push(format!("{name} {what}: slide {:.4} > 1.2 x {:.4}", r.foot_slide, r.clips_foot_slide));
             }
             if r.blended.is_empty() {
@@ -99,5 +105,6 @@ fn walks_to_a_point_and_stops_on_corpus_characters() {
             }
         }
     }
+    println!("{strict} of {walks} walks slide at most 1.2x the clips they blend");
     assert!(failures.is_empty(), "{failures:#?}");
 }
