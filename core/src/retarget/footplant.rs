@@ -304,9 +304,9 @@ pub fn enforce_from(
             }
             let overlap: Vec<usize> = (start..f).filter(|&g| heel_pin[g].is_some()).collect();
             let Some(&last) = overlap.last() else { continue };
-            // The ball is anchored on the last frame before it starts taking over (the foot is
-            // still as the heel plant holds it), so the blend toward it starts without a jump.
-            let first_toe = overlap.iter().copied().find(|&g| toe_pref[g] > 1e-3).unwrap_or(last);
+            // The ball is anchored on the last frame before it takes over (the foot is still as
+            // the heel plant holds it), so the hand-over starts without a jump.
+            let first_toe = overlap.iter().copied().find(|&g| toe_pref[g] >= 0.5).unwrap_or(last);
             let switch = overlap.iter().copied().rev().find(|&g| g < first_toe).unwrap_or(first_toe);
             if let Some(hp) = heel_pin[switch] {
                 let anchor = hp + (tgt_pts[k][1][switch] - tgt_pts[k][0][switch]);
@@ -343,8 +343,10 @@ pub fn enforce_from(
             let goal = match (from_heel, from_toe) {
                 (_, Some(t)) if toe_carries[f] => t,
                 (Some(h), Some(t)) => {
-                    // Weight each by how planted it is, then by which moves less.
-                    let a = wt * toe_pref[f] + (wt - wh).max(0.0) * (1.0 - toe_pref[f]);
+                    // One of the two holds, the one that moves less in the source (a blend of
+                    // two pins holds neither once the foot turns, as it does in a turn); the
+                    // ball takes over as the heel's plant fades out.
+                    let a = if toe_pref[f] >= 0.5 { wt } else { (wt - wh).max(0.0) };
                     h.lerp(t, (a / wt.max(1e-6)).clamp(0.0, 1.0))
                 }
                 (Some(h), None) => h,
