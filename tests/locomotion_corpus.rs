@@ -4,8 +4,7 @@
 //! where it started. It must stop within 5 cm of the last point with a foot slide at most 1.2x
 //! that of the clips it blended, measured the same way (contacts found on the motion itself).
 //! The retargeted clips, foot plants enforced, slide almost not at all (0.0000-0.0016 leg lengths
-//! per second). The walks slide 0.0000-0.0027; not all of them within 1.2x of the clips (the
-//! test prints how many): the rest are within [`SLIDE_ALLOWANCE`] above it, which is asserted.
+//! per second), and so do the walks (0.0000-0.0003).
 
 use glam::Vec3;
 use retarget_app::behaviors::{Mapped, load_set, transfer_set};
@@ -15,11 +14,12 @@ use retarget_core::{
     mapping::{self, JointMap},
     retarget::RetargetOptions,
 };
-use retarget_tests::{corpus, load};
+use retarget_tests::{corpus, humanoid_files, load};
 
-/// How far above 1.2x the clips' slide a walk may go (leg lengths per second; 2 mm/s for a
-/// person): what is left of the slow turns, where the planted foot pivots.
-const SLIDE_ALLOWANCE: f32 = 0.002;
+/// IK tolerance allowed above 1.2x the clips' slide, as in every slide bar of the project (leg
+/// lengths per second; under a millimetre per second for a person). All ten walks here meet
+/// 1.2x without it (printed).
+const SLIDE_ALLOWANCE: f32 = 1e-3;
 
 #[test]
 fn walks_to_a_point_and_stops_on_corpus_characters() {
@@ -106,5 +106,41 @@ fn walks_to_a_point_and_stops_on_corpus_characters() {
         }
     }
     println!("{strict} of {walks} walks slide at most 1.2x the clips they blend");
+    assert!(walks == 10 && failures.is_empty(), "{failures:#?}");
+}
+
+/// The battery's walk (2 m ahead and 1 m aside and back, for an adult; in proportion for other
+/// sizes) on every humanoid corpus character whose legs and feet are mapped, from 3.6 cm tall
+/// (an FBX whose declared unit is wrong) to giants: it stops on the point and its feet slide at
+/// most 1.2x as much as the clips'.
+#[test]
+fn the_battery_walk_passes_on_every_character_that_can_walk() {
+    let Some(c) = corpus("the_battery_walk_passes_on_every_character_that_can_walk") else { return };
+    let set = load_set(None).unwrap_or_else(|e| panic!("default set: {e}"));
+    let idle: Vec<usize> = (0..set.clips.len()).filter(|&i| set.clips[i].name == "idle").collect();
+    let (mut walked, mut failures) = (0usize, Vec::new());
+    for file in humanoid_files(&c) {
+        let name = file.file_name().and_then(|n| n.to_str()).unwrap_or("?").to_string();
+        let imported = load(&file);
+        let report = mapping::auto_map_imported(&imported);
+        let target = Mapped { map: JointMap::from_report(&report), imported };
+        let Some(walker) = retarget_app::behaviors::walker(&set, &target) else {
+            println!("{name:<60} cannot walk (legs unmapped, or no clip makes a step cycle on it)");
+            continue;
+        };
+        let s = &target.imported.skeleton;
+        let mut standing = s.rest_local().to_vec();
+        if let Some(Ok(t)) = transfer_set(&set, &idle, &target, RetargetOptions::default()).into_iter().next() {
+            t.clip.sample(s, 0.0, &mut standing);
+        }
+        walked += 1;
+        for r in retarget_app::behaviors::walk_tests(&walker, s, &standing) {
+            println!("{name:<60} {:<40} {:.4} {} ({})", r.name, r.value, r.unit, r.bar);
+            if !r.pass {
+                failures.push(format!("{name}: {} {:.4} {} (bar {})", r.name, r.value, r.unit, r.bar));
+            }
+        }
+    }
+    assert!(walked >= 30, "only {walked} characters walked");
     assert!(failures.is_empty(), "{failures:#?}");
 }

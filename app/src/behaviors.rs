@@ -193,9 +193,11 @@ pub fn measure_decimals(unit: &str) -> usize {
     if unit == "leg/s" { 4 } else { 2 }
 }
 
-/// The walking tests of the battery: 2 m ahead and 1 m aside, then back to the start. Measures
+/// The walking tests of the battery: 2 m ahead and 1 m aside (for an adult; in proportion to
+/// the character's size), then back to the start. Measures
 /// how far from the last point the walker stopped (bar 5 cm) and its foot slide against that of
-/// the clips it blended (bar 1.2x, or 0.01 leg lengths/s where the clips hardly slide at all).
+/// the clips it blended (bar 1.2x, plus the thousandth of a leg length per second, under a
+/// millimetre per second, that every slide bar of the project allows for IK tolerance).
 #[must_use]
 pub fn walk_tests(
     walker: &retarget_core::locomotion::Walker,
@@ -206,10 +208,12 @@ pub fn walk_tests(
     let (at, heading) = walker.rig.placement(skeleton, standing);
     let f = glam::Vec3::new(heading.sin(), 0.0, heading.cos());
     let side = glam::Vec3::new(f.z, 0.0, -f.x);
-    let walk = locomotion::Walk { waypoints: vec![at + f * 2.0 + side, at], speed: 1.0, fps: 60.0 };
+    // 2 m ahead and 1 m aside for an adult, in proportion for a smaller or larger character.
+    let k = walker.rig.size();
+    let walk = locomotion::Walk { waypoints: vec![at + (f * 2.0 + side) * k, at], speed: 1.0 * k, fps: 60.0 };
     match locomotion::walk(&walker.rig, skeleton, &walker.map, &walker.gaits, standing, &walk) {
         Ok(r) => {
-            let bar = (1.2 * r.clips_foot_slide).max(0.01);
+            let bar = 1.2 * r.clips_foot_slide + 1e-3;
             vec![
                 TestResult {
                     name: "walk to a point and back: stop".into(),

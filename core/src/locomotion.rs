@@ -122,6 +122,19 @@ impl Rig {
         })
     }
 
+    /// Leg length (hip to ankle, metres).
+    #[must_use]
+    pub fn leg_length(&self) -> f32 {
+        self.leg_length
+    }
+
+    /// How big the character is against an adult (its leg length over an adult's): the scale
+    /// of its walks.
+    #[must_use]
+    pub fn size(&self) -> f32 {
+        self.leg_length / REFERENCE_LEG
+    }
+
     /// Facing at rest, radians about +Y from +Z.
     #[must_use]
     pub fn rest_heading(&self) -> f32 {
@@ -192,6 +205,8 @@ pub struct Gait {
     /// height), and hips rotation relative to the heading.
     offsets: Vec<Vec3>,
     hips_rot: Vec<Quat>,
+    /// The character's leg length (metres), which sizes its walks.
+    leg_length: f32,
     /// Share of the cycle the left heel is down: over half for a walk (both feet down at
     /// times), under half for a jog or run (both feet up at times).
     duty: f32,
@@ -311,6 +326,7 @@ impl Gait {
             poses,
             offsets,
             hips_rot,
+            leg_length: rig.leg_length,
             duty,
         })
     }
@@ -379,13 +395,21 @@ const MAX_CADENCE: f32 = 1.5;
 const WALK_DUTY: f32 = 0.4;
 /// Width of the band of blend weights over which the walker changes between a walk and a jog.
 const GAIT_CHANGE: f32 = 0.3;
+/// An adult's leg (hip to ankle, metres): the size the walker's distances and accelerations
+/// are set for.
+const REFERENCE_LEG: f32 = 0.85;
+/// Most foot-plant passes over a walk.
+const PLANT_PASSES: usize = 3;
 /// Blend weights toward standing at which the slowest clip's remaining stride is measured.
 const STAND_LEVELS: usize = 8;
 
 /// The speed profile and path of a walk, without poses: hips ground positions, headings and
 /// speeds per frame. Ends standing on the last waypoint (or at `MAX_SECONDS`).
-fn plan(start: Vec3, heading: f32, walk: &Walk, top: f32) -> (Vec<(Vec3, f32, f32)>, Vec<usize>) {
+fn plan(start: Vec3, heading: f32, walk: &Walk, top: f32, size: f32) -> (Vec<(Vec3, f32, f32)>, Vec<usize>) {
     let dt = 1.0 / walk.fps;
+    // Distances, speeds and accelerations below are an adult's; `size` scales them to the
+    // character (a doll or a giant walks the same way at its own scale).
+    let (accel, braking, curvature) = (ACCELERATION * size, BRAKING * size, CURVATURE / size);
     let (mut p, mut theta, mut u) = (Vec3::new(start.x, 0.0, start.z), heading, 0.0f32);
     let mut k = 0;
     let mut out = vec![(p, theta, 0.0)];
@@ -397,31 +421,32 @@ fn plan(start: Vec3, heading: f32, walk: &Walk, top: f32) -> (Vec<(Vec3, f32, f3
         let last = k + 1 == walk.waypoints.len();
         let to = target - p;
         let d = to.length();
-        if !last && d < 0.35 {
+        if !last && d < 0.35 * size {
             reached.push(out.len() - 1);
             k += 1;
             continue;
         }
-        let err = if d > 1e-4 { wrap(heading_of(to) - theta) } else { 0.0 };
+        let err = if d > 1e-4 * size { wrap(heading_of(to) - theta) } else { 0.0 };
         // Turns follow the steps: a bounded rate, and a bounded curvature (so a planted foot
         // never has to twist far under a slow step); on the spot only when stuck close by.
-        let by_distance = CURVATURE * u * dt;
-        let max_turn = if u < 0.05 && d > 0.05 { TURN_RATE * dt * 0.5 } else { by_distance.min(TURN_RATE * dt) };
-        if d > 0.05 || !last {
+        let by_distance = curvature * u * dt;
+        let near = 0.05 * size;
+        let max_turn = if u < 0.05 * size && d > near { TURN_RATE * dt * 0.5 } else { by_distance.min(TURN_RATE * dt) };
+        if d > near || !last {
             theta = wrap(theta + err.clamp(-max_turn, max_turn));
         }
         // Slower while turning, but walking on (an arc, not a turn on the spot) unless the
         // point is close.
         let along = err.cos().max(0.0);
-        let mut want = top * if last && d < 0.5 { along } else { along.max(0.35) };
+        let mut want = top * if last && d < 0.5 * size { along } else { along.max(0.35) };
         if last {
-            want = want.min((2.0 * BRAKING * d).sqrt());
+            want = want.min((2.0 * braking * d).sqrt());
         }
-        u = if want > u { (u + ACCELERATION * dt).min(want) } else { want.max(u - 3.0 * BRAKING * dt) };
+        u = if want > u { (u + accel * dt).min(want) } else { want.max(u - 3.0 * braking * dt) };
         let step = if last { (u * dt).min(d) } else { u * dt };
         p += yaw(theta) * Vec3::Z * step;
         out.push((p, theta, u));
-        if last && d < 0.005 {
+        if last && d < 0.005 * size {
             still += 1;
             if still as f32 > 0.6 * walk.fps {
                 reached.push(out.len() - 1);
@@ -450,13 +475,14 @@ pub fn walk(
         return Err(LocomotionError::NoGaits);
     }
     order.sort_by(|a, b| a.speed.total_cmp(&b.speed));
-    let top = walk.speed.clamp(0.1, order[order.len() - 1].speed);
+    let top = top_speed(walk.speed, order[order.len() - 1].speed, rig.size());
     let mut fk = Fk::new(skeleton.len());
     let (stand_pos, stand_rot) = rig.hips_world(skeleton, standing, &mut fk);
     let stand_heading = heading_of(stand_rot * rig.hips_forward);
     let stand_offset = Vec3::new(0.0, stand_pos.y, 0.0);
     let stand_rel = (yaw(-stand_heading) * stand_rot).normalize();
-    let (path, reached) = plan(stand_pos, stand_heading, walk, top);
+    let size = rig.size();
+    let (path, reached) = plan(stand_pos, stand_heading, walk, top, size);
     let slowest = order[0].speed;
     let mut blended = vec![false; order.len()];
     let (mut a, mut b) = (skeleton.rest_local().to_vec(), skeleton.rest_local().to_vec());
@@ -556,13 +582,28 @@ pub fn walk(
         rig.set_hips(&mut pose, Vec3::new(p.x + ground.x, off.y, p.z + ground.z), yaw(theta) * rel);
         poses.push(pose);
     }
-    // Feet planted: contacts found on the walk itself, pinned by the retargeter's IK.
     let period = 1.0 / walk.fps;
-    if let Ok(clip) = retarget::poses_to_clip("walk", period, skeleton, &poses) {
+    // Feet planted: contacts found on the walk itself, pinned by the retargeter's IK. Pinning
+    // slows the feet around their plants, so the result can show a frame or two more of
+    // contact than the blend did (a slow step's lift-off); each further pass pins what the
+    // previous result shows, and the pass whose feet slide least is kept.
+    let mut foot_slide = f32::INFINITY;
+    let mut best = poses.clone();
+    for _ in 0..PLANT_PASSES {
+        let Ok(clip) = retarget::poses_to_clip("walk", period, skeleton, &poses) else { break };
         footplant::enforce(&rig.identity, skeleton, &clip, skeleton, map, map, &mut poses);
+        let Ok(planted) = retarget::poses_to_clip("walk", period, skeleton, &poses) else { break };
+        let m = metrics::evaluate(&rig.identity, skeleton, &planted, map, skeleton, &poses, map);
+        if m.foot_slide < foot_slide {
+            foot_slide = m.foot_slide;
+            best.clone_from(&poses);
+        }
+        if m.foot_slide <= 0.0 {
+            break;
+        }
     }
-    let foot_slide = retarget::poses_to_clip("walk", period, skeleton, &poses)
-        .map_or(0.0, |clip| metrics::evaluate(&rig.identity, skeleton, &clip, map, skeleton, &poses, map).foot_slide);
+    let poses = best;
+    let foot_slide = if foot_slide.is_finite() { foot_slide } else { 0.0 };
     let used: Vec<&Gait> = order.iter().zip(&blended).filter(|(_, b)| **b).map(|(g, _)| *g).collect();
     let clips_foot_slide = used.iter().map(|g| g.foot_slide).sum::<f32>() / used.len().max(1) as f32;
     let end_heading = path.last().map_or(stand_heading, |&(_, t, _)| t);
@@ -580,6 +621,12 @@ pub fn walk(
     })
 }
 
+/// The requested speed within what the clips do: at most the fastest clip's, at least 0.1 m/s
+/// at an adult's size, unless every clip is slower.
+fn top_speed(requested: f32, fastest: f32, size: f32) -> f32 {
+    requested.min(fastest).max((0.1 * size).min(fastest))
+}
+
 /// The duration (seconds) a walk from `start` (world hips position) facing `heading` would take.
 #[must_use]
 pub fn duration(gaits: &[Gait], start: Vec3, heading: f32, walk: &Walk) -> f32 {
@@ -587,7 +634,8 @@ pub fn duration(gaits: &[Gait], start: Vec3, heading: f32, walk: &Walk) -> f32 {
     if top <= 0.0 {
         return 0.0;
     }
-    let (path, _) = plan(start, heading, walk, walk.speed.clamp(0.1, top));
+    let size = gaits.first().map_or(1.0, |g| g.leg_length / REFERENCE_LEG);
+    let (path, _) = plan(start, heading, walk, top_speed(walk.speed, top, size), size);
     path.len().saturating_sub(1) as f32 / walk.fps
 }
 
@@ -681,6 +729,31 @@ mod tests {
         ] {
             assert!(Gait::new(&rig, &s, &map, what, &clip).is_err(), "{what} accepted");
         }
+    }
+
+    #[test]
+    fn a_tiny_character_walks_without_a_panic() {
+        // The canonical skeleton read as if in half-centimetres: under a centimetre tall, its
+        // clips walk at a few millimetres per second, slower than any speed asked for.
+        let s = canonical::skeleton();
+        let map = JointMap::from_report(&auto_map(&s));
+        let mut frame = crate::io::Imported::from_motion(s.clone(), Vec::new()).frame;
+        frame.metres_per_unit *= 0.005;
+        let rig = Rig::new(&s, &frame, &map).unwrap();
+        let g = Gait::new(&rig, &s, &map, "walk", &walk_clip(1.3, 0.0, Direction::Forward, false)).unwrap();
+        assert!(g.speed < 0.01, "speed {}", g.speed);
+        let target = Vec3::new(0.0, 0.0, 0.01);
+        let r = walk(
+            &rig,
+            &s,
+            &map,
+            std::slice::from_ref(&g),
+            s.rest_local(),
+            &Walk { waypoints: vec![target], speed: 1.3, fps: 30.0 },
+        )
+        .unwrap();
+        assert!(!r.poses.is_empty());
+        assert!(duration(&[g], Vec3::ZERO, 0.0, &Walk { waypoints: vec![target], speed: 1.3, fps: 30.0 }) > 0.0);
     }
 
     #[test]
