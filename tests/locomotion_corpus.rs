@@ -57,7 +57,16 @@ fn walks_to_a_point_and_stops_on_corpus_characters() {
         }
         let names: Vec<String> = gaits
             .iter()
-            .map(|g| format!("{} {:.2} m/s ({:.2} m in {:.2} s)", g.name, g.speed, g.stride, g.period))
+            .map(|g| {
+                format!(
+                    "{} {:.2} m/s {:.0}°/s ({:.2} m in {:.2} s)",
+                    g.name,
+                    g.speed,
+                    g.turn_rate.to_degrees(),
+                    g.stride,
+                    g.period
+                )
+            })
             .collect();
         println!("{name}: gaits {}", names.join(", "));
         let ahead = |d: f32, side: f32| {

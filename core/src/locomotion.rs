@@ -1,20 +1,25 @@
 //! Locomotion controller (issue [8]): walk a character to a point by blending its walking clips
-//! by speed, steering toward the point and stopping there, with the feet planted.
+//! by speed and turn rate, steering toward the point and stopping there, with the feet planted.
 //!
 //! 1. Each walking clip (already on the character's skeleton, e.g. retargeted from the behavior
 //!    set) is cut to one step cycle between two touch-downs of the left foot, found from its own
-//!    foot contacts; its stride (hips travel over the cycle), period and speed are measured,
-//!    and its hips are stored relative to the straight path of the cycle and its heading. Clips
-//!    whose cycle does not repeat (starts, stops) or that do not travel forward are refused.
+//!    foot contacts; its stride (hips travel over the cycle), period, speed and turn rate are
+//!    measured, and its hips are stored relative to the cycle's path (straight, or an arc for a
+//!    turning clip) and its heading there. Clips whose cycle does not repeat (starts, stops) or
+//!    that do not travel forward are refused.
 //! 2. Per output frame the walker picks a speed (up to the requested one, slowing on a
 //!    `sqrt(2 a d)` profile before the last point and while turning), turns its heading toward
-//!    the next point at a bounded rate, and advances along it. Cycles are aligned by their
-//!    touch-downs: the phase advances by distance over the blended stride (the time warp), and
-//!    the two clips bracketing the speed are sampled at that phase and blended joint by joint.
-//!    Below the slowest clip's speed the cycle is played slower and blended into the standing
-//!    pose, so the walker comes to rest standing.
+//!    the next point at a bounded rate and curvature, and advances along it (distances, speeds
+//!    and accelerations scaled to the character's size). Cycles are aligned by their
+//!    touch-downs: the phase advances by distance over the blended stride (the time warp), the
+//!    two straight clips bracketing the speed are sampled at that phase and blended joint by
+//!    joint (a walk and a jog change over a short band instead), and while turning the turning
+//!    clip of that side joins in by the share of its turn rate. Below the slowest clip's speed
+//!    the cycle is blended into the standing pose with the phase advancing over the shorter
+//!    stride that leaves, so the walker comes to rest standing.
 //! 3. The whole walk then goes through foot-plant enforcement on itself ([`footplant`]):
-//!    contacts found on the walk, planted feet pinned by the same IK as the retargeter.
+//!    contacts found on the walk, planted feet pinned by the same IK as the retargeter, in up to
+//!    three passes (the least sliding kept).
 //!
 //! [`walk`] reports where the walker stopped and its foot slide next to that of the clips it
 //! blended, measured the same way ([`metrics`]).
@@ -205,6 +210,8 @@ pub struct Gait {
     /// height), and hips rotation relative to the heading.
     offsets: Vec<Vec3>,
     hips_rot: Vec<Quat>,
+    /// Turn rate, radians per second (positive: to the left, about +Y).
+    pub turn_rate: f32,
     /// The character's leg length (metres), which sizes its walks.
     leg_length: f32,
     /// Share of the cycle the left heel is down: over half for a walk (both feet down at
@@ -244,7 +251,9 @@ impl Gait {
         // The cycle's length: the lag at which the left ankle, seen from the hips, repeats best
         // (the shortest one nearly as good as the best, not a multiple of it); contact flags
         // alone flicker where the heel peels off.
-        let rel: Vec<Vec3> = (0..frames).map(|f| ankle[f] - hips[f].0).collect();
+        // (In the hips' heading frame, so a turning clip repeats too.)
+        let facing_at = |f: usize| heading_of(hips[f].1 * rig.hips_forward);
+        let rel: Vec<Vec3> = (0..frames).map(|f| yaw(-facing_at(f)) * (ankle[f] - hips[f].0)).collect();
         let min_lag = ((0.3 / dt) as usize).max(4);
         let errs: Vec<(usize, f32)> = (min_lag..frames.saturating_sub(min_lag / 2))
             .map(|lag| {
@@ -268,8 +277,13 @@ impl Gait {
             _ => return Err(LocomotionError::NoCycle(name.to_string())),
         };
         let travel = Vec3::new(hips[b].0.x - hips[a].0.x, 0.0, hips[b].0.z - hips[a].0.z);
-        let stride = travel.length();
+        // A turning clip's hips follow an arc: `turn` over the cycle, the chord's heading
+        // halfway between the headings at its ends, the arc a little longer than the chord.
+        let turn = wrap(facing_at(b) - facing_at(a));
+        let stride =
+            if turn.abs() > 1e-4 { travel.length() * (turn / 2.0) / (turn / 2.0).sin() } else { travel.length() };
         let heading = heading_of(travel);
+        let start_heading = heading - turn / 2.0;
         // Facing over the cycle: the hips' forward, on average.
         let facing = (a..b).map(|f| hips[f].1 * rig.hips_forward).sum::<Vec3>();
         if stride < 0.05 * rig.leg_length || wrap(heading_of(facing) - heading).abs() > 35f32.to_radians() {
@@ -277,23 +291,32 @@ impl Gait {
         }
         // Repeats: the pose at the second touch-down is the first's, moved by the stride.
         let same_height = (hips[b].0.y - hips[a].0.y).abs() < 0.05 * rig.leg_length;
-        let turned = crate::math::quat_angle(hips[a].1, hips[b].1).to_degrees();
+        let turned = crate::math::quat_angle(yaw(turn) * hips[a].1, hips[b].1).to_degrees();
         let legs_alike = ["leftUpperLeg", "rightUpperLeg", "leftLowerLeg", "rightLowerLeg"].iter().all(|n| {
             bone(n)
                 .and_then(|x| map.get(x))
                 .is_none_or(|j| crate::math::quat_angle(all[a][j].rotation, all[b][j].rotation).to_degrees() < 25.0)
         });
-        if !(same_height && turned < 12.0 && legs_alike) {
+        if !(same_height && turned < 12.0 && legs_alike && turn.abs() < MAX_CYCLE_TURN) {
             return Err(LocomotionError::NotPeriodic(name.to_string()));
         }
         let period = (b - a) as f32 * dt;
         let duty = contact[a..b].iter().filter(|&&c| c).count() as f32 / (b - a) as f32;
-        let unyaw = yaw(-heading);
         let mut offsets = Vec::with_capacity(b - a + 1);
         let mut hips_rot = Vec::with_capacity(b - a + 1);
         for (i, f) in (a..=b).enumerate() {
             let phi = i as f32 / (b - a) as f32;
-            let on_path = hips[a].0 + travel * phi;
+            // The point on the cycle's path (straight, or an arc of constant curvature) and
+            // the path's heading there; offsets and rotations are taken in that frame.
+            let h = start_heading + turn * phi;
+            let along = if turn.abs() > 1e-4 {
+                let (h0, k) = (start_heading, stride / turn);
+                Vec3::new(k * (h0.cos() - h.cos()), 0.0, k * (h.sin() - h0.sin()))
+            } else {
+                travel * phi
+            };
+            let on_path = hips[a].0 + along;
+            let unyaw = yaw(-h);
             let d = unyaw * Vec3::new(hips[f].0.x - on_path.x, 0.0, hips[f].0.z - on_path.z);
             offsets.push(Vec3::new(d.x, hips[f].0.y, d.z));
             hips_rot.push((unyaw * hips[f].1).normalize());
@@ -328,6 +351,7 @@ impl Gait {
             hips_rot,
             leg_length: rig.leg_length,
             duty,
+            turn_rate: turn / period,
         })
     }
 
@@ -398,6 +422,10 @@ const GAIT_CHANGE: f32 = 0.3;
 /// An adult's leg (hip to ankle, metres): the size the walker's distances and accelerations
 /// are set for.
 const REFERENCE_LEG: f32 = 0.85;
+/// The most a step cycle may turn (radians): more is a turn on the spot, not a walk.
+const MAX_CYCLE_TURN: f32 = 1.6;
+/// Below this turn rate (radians per second) a clip walks straight.
+const STRAIGHT: f32 = 0.15;
 /// Most foot-plant passes over a walk.
 const PLANT_PASSES: usize = 3;
 /// Blend weights toward standing at which the slowest clip's remaining stride is measured.
@@ -470,7 +498,8 @@ pub fn walk(
     standing: &[Transform],
     walk: &Walk,
 ) -> Result<WalkResult, LocomotionError> {
-    let mut order: Vec<&Gait> = gaits.iter().collect();
+    // Straight clips blend by speed; turning ones join in by turn rate.
+    let (mut order, turning): (Vec<&Gait>, Vec<&Gait>) = gaits.iter().partition(|g| g.turn_rate.abs() < STRAIGHT);
     if order.is_empty() {
         return Err(LocomotionError::NoGaits);
     }
@@ -520,6 +549,19 @@ pub fn walk(
     let mut phi = 0.0f32;
     let dt = 1.0 / walk.fps;
     let mut poses = Vec::with_capacity(path.len());
+    // The walker's turn rate per frame, smoothed over a quarter second either side so a turning
+    // clip fades in and out rather than popping in when a turn starts.
+    let raw_rate: Vec<f32> =
+        (0..path.len()).map(|f| if f == 0 { 0.0 } else { wrap(path[f].1 - path[f - 1].1) / dt }).collect();
+    let half = (0.25 * walk.fps) as usize;
+    let rate: Vec<f32> = (0..path.len())
+        .map(|f| {
+            let w = &raw_rate[f.saturating_sub(half)..(f + half + 1).min(path.len())];
+            w.iter().sum::<f32>() / w.len() as f32
+        })
+        .collect();
+    let mut turned = vec![false; turning.len()];
+    let mut c = skeleton.rest_local().to_vec();
     for (f, &(p, theta, u)) in path.iter().enumerate() {
         let step = if f == 0 { 0.0 } else { p.distance(path[f - 1].0) };
         // The two clips around the speed and their weight; below the slowest, the slowest.
@@ -550,8 +592,25 @@ pub fn walk(
                 (j - 1, j, w)
             }
         };
-        let stride = order[i].stride + (order[j].stride - order[i].stride) * w;
-        let cycle = order[i].period + (order[j].period - order[i].period) * w;
+        // The turning clip that turns the same way at about this speed, weighted by the share
+        // of its turn rate the walker turns at (and by how near its speed is).
+        let omega = rate[f];
+        let turn = turning
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| g.turn_rate * omega > 0.0)
+            .map(|(k, g)| {
+                let near = (1.0 - (u - g.speed).abs() / (0.5 * g.speed)).clamp(0.0, 1.0);
+                (k, (omega / g.turn_rate).min(1.0) * near)
+            })
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+            .filter(|&(_, t)| t > 0.0);
+        let mut stride = order[i].stride + (order[j].stride - order[i].stride) * w;
+        let mut cycle = order[i].period + (order[j].period - order[i].period) * w;
+        if let Some((k, t)) = turn {
+            stride += (turning[k].stride - stride) * t;
+            cycle += (turning[k].period - cycle) * t;
+        }
         // Slower than the slowest clip the pose blends toward standing, which shortens the
         // steps.
         let s = 1.0 - crate::math::smoothstep(u / (0.6 * slowest));
@@ -566,6 +625,15 @@ pub fn walk(
             x.rotation = x.rotation.slerp(y.rotation, w);
         }
         let (mut off, mut rel) = (oa.lerp(ob, w), ra.slerp(rb, w));
+        if let Some((k, t)) = turn {
+            let (oc, rc) = turning[k].sample(phi, &mut c);
+            for (x, y) in pose.iter_mut().zip(&c) {
+                x.rotation = x.rotation.slerp(y.rotation, t);
+            }
+            off = off.lerp(oc, t);
+            rel = rel.slerp(rc, t);
+            turned[k] |= s < 1.0;
+        }
         // Slower than the slowest clip: toward the standing pose.
         if s > 0.0 {
             for (x, y) in pose.iter_mut().zip(standing) {
@@ -604,7 +672,8 @@ pub fn walk(
     }
     let poses = best;
     let foot_slide = if foot_slide.is_finite() { foot_slide } else { 0.0 };
-    let used: Vec<&Gait> = order.iter().zip(&blended).filter(|(_, b)| **b).map(|(g, _)| *g).collect();
+    let used: Vec<&Gait> =
+        order.iter().zip(&blended).chain(turning.iter().zip(&turned)).filter(|(_, b)| **b).map(|(g, _)| *g).collect();
     let clips_foot_slide = used.iter().map(|g| g.foot_slide).sum::<f32>() / used.len().max(1) as f32;
     let end_heading = path.last().map_or(stand_heading, |&(_, t, _)| t);
     let (hp, _) = poses.last().map_or((stand_pos, Quat::IDENTITY), |q| rig.hips_world(skeleton, q, &mut fk));
@@ -630,7 +699,7 @@ fn top_speed(requested: f32, fastest: f32, size: f32) -> f32 {
 /// The duration (seconds) a walk from `start` (world hips position) facing `heading` would take.
 #[must_use]
 pub fn duration(gaits: &[Gait], start: Vec3, heading: f32, walk: &Walk) -> f32 {
-    let top = gaits.iter().map(|g| g.speed).fold(0.0f32, f32::max);
+    let top = gaits.iter().filter(|g| g.turn_rate.abs() < STRAIGHT).map(|g| g.speed).fold(0.0f32, f32::max);
     if top <= 0.0 {
         return 0.0;
     }
@@ -721,9 +790,13 @@ mod tests {
         for (x, y) in a.iter().zip(&b) {
             assert!(crate::math::quat_angle(x.rotation, y.rotation) < 1e-3);
         }
-        // Turning, backward and starting clips are not walking cycles.
+        // A turning clip is a cycle about an arc, turning at its rate.
+        let t = Gait::new(&rig, &s, &map, "turn", &walk_clip(1.2, 45.0, Direction::Forward, false)).unwrap();
+        assert!((t.turn_rate.to_degrees() - 45.0).abs() < 2.0, "turn rate {}°/s", t.turn_rate.to_degrees());
+        assert!((t.speed - 1.2).abs() < 0.1, "speed {}", t.speed);
+        assert!(g.turn_rate.abs().to_degrees() < 1.0, "a straight walk turns {}°/s", g.turn_rate.to_degrees());
+        // Backward and starting clips are not walking cycles.
         for (clip, what) in [
-            (walk_clip(1.2, 45.0, Direction::Forward, false), "turn"),
             (walk_clip(0.9, 0.0, Direction::Backward, false), "backward"),
             (walk_clip(1.3, 0.0, Direction::Forward, true), "start"),
         ] {
@@ -774,5 +847,29 @@ mod tests {
         let (start, heading) = rig.placement(&s, s.rest_local());
         let d = duration(&gaits, start, heading, &Walk { waypoints: vec![target], speed: 1.3, fps: 30.0 });
         assert!((d - (r.poses.len() - 1) as f32 / 30.0).abs() < 0.05, "{d}");
+    }
+
+    #[test]
+    fn turning_blends_the_turning_clip_of_that_side() {
+        let (s, map, rig) = canonical_rig();
+        let mut gaits: Vec<Gait> = [0.9, 1.3]
+            .iter()
+            .map(|&v| Gait::new(&rig, &s, &map, "walk", &walk_clip(v, 0.0, Direction::Forward, false)).unwrap())
+            .collect();
+        for (name, rate) in [("left", 45.0), ("right", -45.0)] {
+            gaits.push(Gait::new(&rig, &s, &map, name, &walk_clip(1.2, rate, Direction::Forward, false)).unwrap());
+        }
+        // Facing +Z; a point ahead and well to the right (-X): a right turn on the way.
+        let target = Vec3::new(-3.0, 0.0, 2.0);
+        let r = walk(&rig, &s, &map, &gaits, s.rest_local(), &Walk { waypoints: vec![target], speed: 1.2, fps: 30.0 })
+            .unwrap();
+        assert!(r.blended.iter().any(|n| n == "right"), "{:?}", r.blended);
+        assert!(r.stop_error < 0.05, "stopped {} m away", r.stop_error);
+        assert!(r.foot_slide <= 1.2 * r.clips_foot_slide + 1e-3, "slide {} vs {}", r.foot_slide, r.clips_foot_slide);
+        // Straight ahead, no turning clip joins in.
+        let ahead = Vec3::new(0.0, 0.0, 3.0);
+        let r = walk(&rig, &s, &map, &gaits, s.rest_local(), &Walk { waypoints: vec![ahead], speed: 1.2, fps: 30.0 })
+            .unwrap();
+        assert!(r.blended.iter().all(|n| n == "walk"), "{:?}", r.blended);
     }
 }
