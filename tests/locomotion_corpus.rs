@@ -3,8 +3,8 @@
 //! cycles; the walker goes 3 m ahead and stops, then to a point 2 m away to the side and back to
 //! where it started. It must stop within 5 cm of the last point with a foot slide at most 1.2x
 //! that of the clips it blended, measured the same way (contacts found on the motion itself).
-//! The retargeted clips, foot plants enforced, slide almost not at all (0.0000-0.0016 leg lengths
-//! per second), and so do the walks (0.0000-0.0003).
+//! The retargeted clips, foot plants enforced, slide almost not at all (0.0007-0.0019 leg lengths
+//! per second with the turning clips), and the walks less (0.0000-0.0005).
 
 use glam::Vec3;
 use retarget_app::behaviors::{Mapped, load_set, transfer_set};
