@@ -4,9 +4,11 @@
 //! Asserted: arm directions within 3° of the source, no feet below the floor, jerk at most
 //! 1.15x the source's, limb lengths exact, and foot slide at most 1.1x the source's. Reported,
 //! not yet met everywhere: the mean squared position error against Mixamo's result (0.5e-3 h² is
-//! the goal). What is left there is mostly the hips: Mixamo's own hip trajectories for the same
-//! pair scale the source's by different factors in different clips (Ortiz 2.3-2.4 in Angry,
-//! 2.0-2.1 in Gangnam Style), which no per-character rule reproduces.
+//! the goal; met for Angry onto Ortiz). What is left there is mostly the hips: Mixamo moves the
+//! feet about 2.0x as far as Mousey's for both targets although their hip heights are 2.23x and
+//! 2.51x Mousey's, and sways the hips over the feet by about their leg-length ratio, which no
+//! per-character rule of ours reproduces. (Mousey has no little fingers: the targets' follow
+//! their ring fingers, as Mixamo's do.)
 
 use retarget_core::{
     Imported,

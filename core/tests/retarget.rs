@@ -248,3 +248,39 @@ fn short_legs_take_shorter_strides() {
     let h = tgt.find("hips").unwrap();
     assert!((p[h].z - rest[h].z - 0.25).abs() < 1e-3, "{}", p[h].z - rest[h].z);
 }
+
+#[test]
+fn a_finger_the_source_lacks_follows_its_neighbour() {
+    // A four-fingered source (its little fingers unmapped) curls the left ring finger; the
+    // five-fingered target's little finger curls with its ring finger instead of staying straight.
+    let s = canonical::skeleton();
+    let mut sm = JointMap::from_report(&auto_map(&s));
+    for b in ["leftLittleProximal", "leftLittleIntermediate", "leftLittleDistal"] {
+        sm.joints[retarget_core::mapping::bone(b).unwrap()] = None;
+    }
+    let tm = JointMap::from_report(&auto_map(&s));
+    let opts = RetargetOptions { foot_plant: false, ..Default::default() };
+    let rt = Retargeter::new((&s, &frame(1.75), &sm), (&s, &frame(1.75), &tm), opts).unwrap();
+    let times: Vec<f32> = (0..=10).map(|i| i as f32 / 10.0).collect();
+    let rest = s.rest_local();
+    let curl = |n: &str| {
+        let joint = s.find(n).unwrap();
+        let v: Vec<Quat> = times.iter().map(|&t| rest[joint].rotation * Quat::from_rotation_z(-t * 1.2)).collect();
+        JointTrack {
+            joint,
+            translation: None,
+            rotation: Some(Track::new(times.clone(), v, Interpolation::Linear).unwrap()),
+            scale: None,
+        }
+    };
+    let clip = Clip::new("curl", 10.0, vec![curl("leftRingProximal"), curl("leftRingIntermediate")], s.len()).unwrap();
+    let poses = retarget::bake_poses(&rt, &s, &clip, &s, &sm, &tm);
+    let last = poses.last().unwrap();
+    let bend = |a: &str, b: &str| dir(&s, last, a, b).angle_between(dir(&s, rest, a, b)).to_degrees();
+    let ring = bend("leftRingProximal", "leftRingIntermediate");
+    let little = bend("leftLittleProximal", "leftLittleIntermediate");
+    assert!(ring > 60.0, "the ring finger curls: {ring}°");
+    assert!((little - ring).abs() < 3.0, "the little finger follows: {little}° vs {ring}°");
+    // The other hand's little finger (mapped on both sides, not moved) stays put.
+    assert!(bend("rightLittleProximal", "rightLittleIntermediate") < 0.1);
+}

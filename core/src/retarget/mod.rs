@@ -337,6 +337,38 @@ const REQUIRED: &[&str] = &[
     "rightLowerArm",
 ];
 
+/// A finger's neighbours, nearest first: the finger a missing one follows.
+const FINGER_NEIGHBOURS: [(&str, &[&str]); 4] = [
+    ("Little", &["Ring", "Middle", "Index"]),
+    ("Ring", &["Middle", "Little", "Index"]),
+    ("Middle", &["Ring", "Index"]),
+    ("Index", &["Middle", "Ring"]),
+];
+
+/// The source map with each finger bone that the target maps and the source does not (a
+/// four-fingered cartoon hand onto a five-fingered one) set to the same segment of the nearest
+/// finger the source has, so the target's extra finger curls with its neighbour instead of
+/// staying straight. Thumbs move apart from the fingers and are never filled in.
+fn with_neighbour_fingers(source: &JointMap, target: &JointMap) -> JointMap {
+    let mut out = source.clone();
+    for side in ["left", "right"] {
+        for (finger, neighbours) in FINGER_NEIGHBOURS {
+            for segment in ["Proximal", "Intermediate", "Distal"] {
+                let Some(b) = bone(&format!("{side}{finger}{segment}")) else { continue };
+                if source.get(b).is_some() || target.get(b).is_none() {
+                    continue;
+                }
+                let near =
+                    neighbours.iter().find_map(|n| bone(&format!("{side}{n}{segment}")).and_then(|nb| source.get(nb)));
+                if let Some(j) = near {
+                    out.joints[b] = Some(j);
+                }
+            }
+        }
+    }
+    out
+}
+
 impl Retargeter {
     /// Builds a retargeter. Both skeletons need their hips, legs and arms mapped.
     pub fn new(
@@ -362,6 +394,9 @@ impl Retargeter {
         let src = Side::new(ss, sf, sm);
         let tgt = Side::new(ts, tf, tm);
         let n = ts.len();
+        // Fingers the target has and the source lacks follow their neighbour on the source.
+        let filled = with_neighbour_fingers(sm, tm);
+        let sm = &filled;
 
         // Bones mapped on both sides, by target joint.
         let mut src_of_tgt: Vec<Option<JointIndex>> = vec![None; n];
