@@ -284,3 +284,52 @@ fn a_finger_the_source_lacks_follows_its_neighbour() {
     // The other hand's little finger (mapped on both sides, not moved) stays put.
     assert!(bend("rightLittleProximal", "rightLittleIntermediate") < 0.1);
 }
+
+#[test]
+fn frame_reorientation_round_trip() {
+    // The target: the canonical skeleton with every joint's local frame turned by a rotation of
+    // its own (as in files whose bones point along X), its rest geometry unchanged.
+    let orig = canonical::raw();
+    let turn = |j: usize| {
+        let k = j as f32;
+        Quat::from_euler(glam::EulerRot::XYZ, 0.3 + k * 0.7, -0.5 + k * 0.3, 1.1 - k * 0.2)
+    };
+    let mut raw = orig.clone();
+    for (j, joint) in raw.joints.iter_mut().enumerate() {
+        let o = &orig.joints[j];
+        let rp = o.parent.map_or(Quat::IDENTITY, turn);
+        joint.rest.translation = rp.inverse() * o.rest.translation;
+        joint.rest.rotation = (rp.inverse() * o.rest.rotation * turn(j)).normalize();
+        joint.end_site = o.end_site.map(|e| turn(j).inverse() * e);
+    }
+    let tgt = Skeleton::from_raw(&raw).unwrap().0;
+    let (src, sm, tm, rt) = setup(&tgt);
+    let clip = wave(&src);
+    // There: the same motion on the other frames.
+    let there = retarget::bake_poses(&rt, &src, &clip, &tgt, &sm, &tm);
+    let mut local = src.rest_local().to_vec();
+    for (f, pose) in there.iter().enumerate() {
+        clip.sample(&src, clip.frame_time(f), &mut local);
+        for (j, (a, b)) in positions(&src, &local).iter().zip(positions(&tgt, pose)).enumerate() {
+            assert!(a.distance(b) < 1e-4, "there, frame {f} {}: {a} vs {b}", src.name(j));
+        }
+    }
+    // And back: the original motion.
+    let baked = retarget::poses_to_clip("there", clip.frame_period(), &tgt, &there).unwrap();
+    let opts = RetargetOptions { foot_plant: false, ..Default::default() };
+    let back_rt = Retargeter::new((&tgt, &frame(1.75), &tm), (&src, &frame(1.75), &sm), opts).unwrap();
+    let back = retarget::bake_poses(&back_rt, &tgt, &baked, &src, &tm, &sm);
+    for (f, pose) in back.iter().enumerate() {
+        clip.sample(&src, clip.frame_time(f), &mut local);
+        for (j, (a, b)) in positions(&src, &local).iter().zip(positions(&src, pose)).enumerate() {
+            assert!(a.distance(b) < 1e-4, "back, frame {f} {}: {a} vs {b}", src.name(j));
+        }
+        // Rotations of joints that carry others (a leaf's own rotation moves nothing).
+        for (j, (a, b)) in local.iter().zip(pose).enumerate() {
+            if (0..src.len()).any(|c| src.parent(c) == Some(j)) {
+                let deg = a.rotation.angle_between(b.rotation).to_degrees();
+                assert!(deg < 0.1, "back, frame {f} {}: {deg}°", src.name(j));
+            }
+        }
+    }
+}
