@@ -37,6 +37,14 @@ const BLEND_FRAMES: usize = 4;
 /// transferred path after the last plant of a clip (and into the first).
 const SWING_SECONDS: f32 = 0.3;
 
+/// A point's resting height over a clip: a low percentile (the 5th) of its heights, not the
+/// minimum (mocap files often start with a reference frame in another place or pose).
+fn resting_height(points: &[Vec3]) -> f32 {
+    let mut heights: Vec<f32> = points.iter().map(|p| p.y).collect();
+    heights.sort_by(f32::total_cmp);
+    heights.get((heights.len() / 20).min(heights.len().saturating_sub(1))).copied().unwrap_or(0.0)
+}
+
 /// Contact flags of one point over a clip: low and slow.
 ///
 /// `points` are world positions (Y up) per frame, `size` the leg length, `period` the frame
@@ -50,11 +58,7 @@ pub fn detect_contacts(points: &[Vec3], size: f32, period: f32) -> Vec<bool> {
     if n == 0 {
         return Vec::new();
     }
-    // The point's resting height: a low percentile, not the minimum (mocap files often start
-    // with a reference frame in another place or pose).
-    let mut heights: Vec<f32> = points.iter().map(|p| p.y).collect();
-    heights.sort_by(f32::total_cmp);
-    let low = heights[(n / 20).min(n - 1)];
+    let low = resting_height(points);
     let mut c: Vec<bool> = (0..n)
         .map(|f| {
             let a = points[f.saturating_sub(1)];
@@ -100,9 +104,7 @@ pub fn foot_contacts(heel: &[Vec3], toes: &[Vec3], size: f32, period: f32) -> [V
     if n == 0 {
         return [h, t];
     }
-    let mut heights: Vec<f32> = heel.iter().map(|p| p.y).collect();
-    heights.sort_by(f32::total_cmp);
-    let low = heights[(heights.len() / 20).min(heights.len() - 1)];
+    let low = resting_height(heel);
     // Whether the ball has been down during the heel's current run of contact.
     let mut ball_was_down = false;
     for f in 0..n {
