@@ -20,9 +20,9 @@ fn the_battery_passes_on_corpus_characters_of_different_rigs() {
     for name in rigs {
         let im = load(&c.join("models").join(name));
         let map = JointMap::from_report(&auto_map_imported(&im));
-        let body = retarget_core::controllers::Body::new(&im.skeleton, &im.frame, &map)
+        let body = retarget_core::behavior::controllers::Body::new(&im.skeleton, &im.frame, &map)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        let results = retarget_core::controllers::battery(&body, &im.skeleton, im.skeleton.rest_local());
+        let results = retarget_core::behavior::controllers::battery(&body, &im.skeleton, im.skeleton.rest_local());
         assert_eq!(results.len(), 14, "{name}");
         for r in &results {
             assert!(r.pass, "{name}: {}: {:.3} {} (bar {})", r.name, r.value, r.unit, r.bar);

@@ -10,7 +10,7 @@
 
 use retarget_app::behaviors::{Mapped, load_set, transfer_set};
 use retarget_core::{
-    behaviors::Category,
+    behavior::set::Category,
     mapping::{self, JointMap},
     retarget::RetargetOptions,
 };

@@ -94,7 +94,7 @@ fn rest_pose_matches_bind_pose_labels() {
             continue;
         }
         let im = load(&f);
-        let rp = retarget_app::cli::rest_pose_of(&im);
+        let rp = im.rest_pose();
         assert_eq!(rp.kind.label(), kind, "{}: rest pose kind", f.display());
         if let Some(angle) = l.pointer("/verify/armAngleBelowHorizontalDeg/bind").and_then(Value::as_f64) {
             let ours = rp.arm_angle_below_horizontal.expect("arms found") as f64;

@@ -18,7 +18,7 @@ fn every_fbx_loads_with_labelled_joints_and_bind_pose() {
         for name in labelled_names(&l) {
             assert!(im.skeleton.find(&name).is_some(), "{}: labelled joint {name:?} missing", f.display());
         }
-        let rp = retarget_app::cli::rest_pose_of(&im);
+        let rp = im.rest_pose();
         if let Some(angle) = l.pointer("/verify/armAngleBelowHorizontalDeg/bind").and_then(Value::as_f64) {
             let ours = f64::from(rp.arm_angle_below_horizontal.expect("arms found"));
             assert!((ours - angle).abs() < 6.0, "{}: arm angle {ours:.1} vs labelled {angle:.1}", f.display());

@@ -9,8 +9,8 @@
 use glam::Vec3;
 use retarget_app::behaviors::{Mapped, load_set, transfer_set};
 use retarget_core::{
-    behaviors::Category,
-    locomotion::{self, Gait, Rig, Walk},
+    behavior::locomotion::{self, Gait, Rig, Walk},
+    behavior::set::Category,
     mapping::{self, JointMap},
     retarget::RetargetOptions,
 };

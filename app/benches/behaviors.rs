@@ -5,7 +5,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use retarget_app::behaviors::{Mapped, load_set, transfer_set};
 use retarget_core::{
-    demo,
+    behavior::demo,
     mapping::{JointMap, auto_map_imported},
     retarget::RetargetOptions,
 };

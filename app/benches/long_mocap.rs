@@ -36,10 +36,10 @@ fn main() {
     let dir = tempfile::tempdir().expect("tempdir");
     let source = dir.path().join("hour.bvh");
     let target = dir.path().join("demo.glb");
-    std::fs::write(&target, retarget_core::demo::glb()).expect("write demo");
+    std::fs::write(&target, retarget_core::behavior::demo::glb()).expect("write demo");
     let t = Instant::now();
     let mut f = std::io::BufWriter::new(std::fs::File::create(&source).expect("create"));
-    let frames = retarget_core::synth::long::write_walk_bvh(seconds, 120.0, &mut f).expect("generate");
+    let frames = retarget_core::behavior::synth::long::write_walk_bvh(seconds, 120.0, &mut f).expect("generate");
     f.flush().expect("flush");
     drop(f);
     let size = std::fs::metadata(&source).map_or(0, |m| m.len());

@@ -10,12 +10,12 @@ use std::{
 use rayon::prelude::*;
 use retarget_core::{
     Clip, Imported,
-    behaviors::{self, Category, Manifest, Source},
+    behavior::set::{self, Category, Manifest, Source},
+    behavior::synth,
     canonical,
     mapping::{self, JointMap},
     metrics::{self, Metrics},
     retarget::{self, RetargetOptions, Retargeter},
-    synth,
 };
 
 use crate::load::{self, LoadOptions};
@@ -80,7 +80,7 @@ pub fn load_set(path: Option<&Path>) -> Result<BehaviorSet, String> {
         }
     };
     let shown = manifest_path.as_ref().map_or_else(|| "built-in default set".to_string(), |p| p.display().to_string());
-    let manifest = behaviors::parse(&text).map_err(|e| format!("{shown}: {e}"))?;
+    let manifest = set::parse(&text).map_err(|e| format!("{shown}: {e}"))?;
     // Synthesised clips, in parallel, all on one canonical skeleton.
     let synth: Vec<(usize, Result<Clip, String>)> = manifest
         .clips
@@ -174,12 +174,12 @@ pub fn transfer_set(
 /// (those that are not forward, repeating walks are left out). `None` when the character cannot
 /// walk (legs or feet unmapped) or no clip makes a step cycle.
 #[must_use]
-pub fn walker(set: &BehaviorSet, target: &Mapped) -> Option<retarget_core::locomotion::Walker> {
+pub fn walker(set: &BehaviorSet, target: &Mapped) -> Option<retarget_core::behavior::locomotion::Walker> {
     let which: Vec<usize> = (0..set.clips.len()).filter(|&i| set.clips[i].category == Category::Locomotion).collect();
     let moved: Vec<Transferred> =
         transfer_set(set, &which, target, RetargetOptions::default()).into_iter().filter_map(Result::ok).collect();
     let im = &target.imported;
-    retarget_core::locomotion::Walker::from_clips(
+    retarget_core::behavior::locomotion::Walker::from_clips(
         &im.skeleton,
         &im.frame,
         &target.map,
@@ -200,11 +200,11 @@ pub fn measure_decimals(unit: &str) -> usize {
 /// millimetre per second, that every slide bar of the project allows for IK tolerance).
 #[must_use]
 pub fn walk_tests(
-    walker: &retarget_core::locomotion::Walker,
+    walker: &retarget_core::behavior::locomotion::Walker,
     skeleton: &retarget_core::Skeleton,
     standing: &[retarget_core::Transform],
-) -> Vec<retarget_core::controllers::TestResult> {
-    use retarget_core::{controllers::TestResult, locomotion};
+) -> Vec<retarget_core::behavior::controllers::TestResult> {
+    use retarget_core::{behavior::controllers::TestResult, behavior::locomotion};
     let (at, heading) = walker.rig.placement(skeleton, standing);
     let f = glam::Vec3::new(heading.sin(), 0.0, heading.cos());
     let side = glam::Vec3::new(f.z, 0.0, -f.x);
@@ -425,7 +425,7 @@ mod tests {
         // Export two clips to a folder, then one to a file; a cancelled export writes nothing.
         let d = tempfile::tempdir().expect("tempdir");
         let canonical = &set.clips[0].source;
-        let demo_im = retarget_core::demo::character().expect("demo");
+        let demo_im = retarget_core::behavior::demo::character().expect("demo");
         let demo_map = JointMap::from_report(&mapping::auto_map_imported(&demo_im));
         let demo = Mapped { imported: demo_im, map: demo_map };
         let (done, cancel) = (std::sync::atomic::AtomicUsize::new(0), std::sync::atomic::AtomicBool::new(false));
@@ -462,7 +462,7 @@ mod tests {
             &cancel,
         );
         assert!(out.is_empty() && !none.exists());
-        let demo = retarget_core::demo::character().expect("demo");
+        let demo = retarget_core::behavior::demo::character().expect("demo");
         let report = mapping::auto_map_imported(&demo);
         let target = Mapped { map: JointMap::from_report(&report), imported: demo };
         let which: Vec<usize> = (0..set.clips.len()).collect();

@@ -8,7 +8,7 @@ use std::{
 };
 
 use clap::{Args, Parser, Subcommand};
-use retarget_core::{Imported, io::MeshKind, mapping, rest_pose};
+use retarget_core::{Imported, io::MeshKind, mapping};
 use serde_json::json;
 
 use crate::load::{self, LoadError, LoadOptions};
@@ -307,7 +307,7 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
 /// `bml`: parse and schedule the script, move the behavior set's clips it names (and its
 /// idle, as the base) onto the character, perform, write.
 fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
-    use retarget_core::bml;
+    use retarget_core::behavior::bml;
     let ext = a.out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if !matches!(ext.as_deref(), Some("bvh" | "glb")) {
         return fail(err, EXIT_OTHER, format!("{}: the output must be .bvh or .glb", a.out.display()));
@@ -331,7 +331,7 @@ fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Ok(x) => x,
         Err(code) => return code,
     };
-    let body = match retarget_core::controllers::Body::new(&tgt.skeleton, &tgt.frame, &map) {
+    let body = match retarget_core::behavior::controllers::Body::new(&tgt.skeleton, &tgt.frame, &map) {
         Ok(b) => b,
         Err(e) => return fail(err, EXIT_OTHER, format!("{}: cannot perform behaviors: {e}", a.target.display())),
     };
@@ -371,8 +371,9 @@ fn bml(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
                     let mut standing = skel.rest_local().to_vec();
                     base(0.0, &mut standing);
                     let (at, heading) = w.rig.placement(skel, &standing);
-                    let walk = retarget_core::locomotion::Walk { waypoints: vec![to], speed: *speed, fps: a.fps };
-                    retarget_core::locomotion::duration(&w.gaits, at, heading, &walk)
+                    let walk =
+                        retarget_core::behavior::locomotion::Walk { waypoints: vec![to], speed: *speed, fps: a.fps };
+                    retarget_core::behavior::locomotion::duration(&w.gaits, at, heading, &walk)
                 }
                 _ => 4.0,
             })
@@ -437,11 +438,11 @@ fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Writ
         Ok(x) => x,
         Err(code) => return code,
     };
-    let body = match retarget_core::controllers::Body::new(&tgt.skeleton, &tgt.frame, &map) {
+    let body = match retarget_core::behavior::controllers::Body::new(&tgt.skeleton, &tgt.frame, &map) {
         Ok(b) => b,
         Err(e) => return fail(err, EXIT_OTHER, format!("{}: cannot run the behaviors: {e}", a.target.display())),
     };
-    let trials = retarget_core::controllers::battery_trials(&body, &tgt.skeleton, tgt.skeleton.rest_local());
+    let trials = retarget_core::behavior::controllers::battery_trials(&body, &tgt.skeleton, tgt.skeleton.rest_local());
     if let Some(dir) = &a.frames {
         if let Err(e) = std::fs::create_dir_all(dir) {
             return fail(err, EXIT_OTHER, format!("{}: cannot create the folder: {e}", dir.display()));
@@ -469,7 +470,8 @@ fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Writ
             }
         }
     }
-    let mut results: Vec<retarget_core::controllers::TestResult> = trials.into_iter().map(|t| t.result).collect();
+    let mut results: Vec<retarget_core::behavior::controllers::TestResult> =
+        trials.into_iter().map(|t| t.result).collect();
     // Walking, with the default set's walking clips moved onto the character.
     let target = crate::behaviors::Mapped { imported: tgt, map };
     let set = crate::behaviors::load_set(None).ok();
@@ -489,7 +491,7 @@ fn test_behaviors(a: &TestBehaviorsArgs, out: &mut dyn Write, err: &mut dyn Writ
     }
     match &walker {
         Some(w) => results.extend(crate::behaviors::walk_tests(w, skel, &standing)),
-        None => results.push(retarget_core::controllers::TestResult {
+        None => results.push(retarget_core::behavior::controllers::TestResult {
             name: "walk to a point and back: no walking clip makes a step cycle on this character".into(),
             value: f32::NAN,
             unit: "",
@@ -1009,12 +1011,6 @@ pub fn map_text(path: &std::path::Path, im: &Imported, r: &mapping::MappingRepor
     o
 }
 
-/// The rest pose classified with the file's up axis.
-#[must_use]
-pub fn rest_pose_of(imported: &Imported) -> rest_pose::RestPose {
-    rest_pose::classify(&imported.skeleton, imported.frame.up.vector())
-}
-
 /// `inspect --json` object.
 #[must_use]
 pub fn inspect_json(path: &std::path::Path, im: &Imported) -> serde_json::Value {
@@ -1033,7 +1029,7 @@ pub fn inspect_json(path: &std::path::Path, im: &Imported) -> serde_json::Value 
             v
         })
         .collect();
-    let rp = rest_pose_of(im);
+    let rp = im.rest_pose();
     let meshes: Vec<serde_json::Value> = im
         .meshes
         .iter()
@@ -1119,7 +1115,7 @@ pub fn inspect_text(path: &std::path::Path, im: &Imported) -> String {
         f.forward.label(),
         prov(f.forward_source)
     );
-    let rp = rest_pose_of(im);
+    let rp = im.rest_pose();
     let angle = rp.arm_angle_below_horizontal.map_or(String::new(), |a| format!(", arms {a:.1}° below horizontal"));
     let src = match im.rest.source {
         retarget_core::io::RestSource::Offsets => "BVH offsets".to_string(),

@@ -158,7 +158,7 @@ pub struct Session {
     /// Playback stops at the end instead of starting over.
     pub no_loop: bool,
     /// The behavior battery's results on the target, each with its pose, once run.
-    pub behavior_tests: Option<Vec<retarget_core::controllers::Trial>>,
+    pub behavior_tests: Option<Vec<retarget_core::behavior::controllers::Trial>>,
     /// The test whose pose the target view shows instead of the clip.
     pub shown_trial: Option<usize>,
     /// A performed BML script, playing on the target instead of the clip.
@@ -177,7 +177,7 @@ pub struct Performance {
     /// Seconds per frame.
     pub period: f32,
     /// The behaviors with their sync points.
-    pub schedule: Vec<retarget_core::bml::Timed>,
+    pub schedule: Vec<retarget_core::behavior::bml::Timed>,
     /// The scene objects it may look at or reach for (name, world point).
     pub objects: Vec<(String, Vec3)>,
 }
@@ -310,7 +310,7 @@ impl Session {
             }
             Err(e) => self.status = Some(Status { text: e, is_error: true }),
         }
-        match retarget_core::demo::character() {
+        match retarget_core::behavior::demo::character() {
             Ok(imported) => {
                 let _ = self.set_doc(Slot::Target, PathBuf::from("Built-in: demo character"), imported);
                 if let Some(d) = &self.target {
@@ -565,18 +565,19 @@ impl Session {
     }
 
     /// The target's body for the controllers, or why there is none.
-    fn target_body(&self) -> Result<(&Document, retarget_core::controllers::Body), String> {
+    fn target_body(&self) -> Result<(&Document, retarget_core::behavior::controllers::Body), String> {
         let tgt = self.target.as_ref().ok_or("Open a target character first")?;
         if !tgt.report.humanoid {
             return Err(format!("{} is not a humanoid", tgt.path.display()));
         }
-        let body = retarget_core::controllers::Body::new(&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map)
-            .map_err(|e| format!("Cannot run behaviors on the target: {e}"))?;
+        let body =
+            retarget_core::behavior::controllers::Body::new(&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map)
+                .map_err(|e| format!("Cannot run behaviors on the target: {e}"))?;
         Ok((tgt, body))
     }
 
     /// The target's walker: the source's walking clips moved onto it and cut to step cycles.
-    fn walker(&self, tgt: &Document) -> Option<retarget_core::locomotion::Walker> {
+    fn walker(&self, tgt: &Document) -> Option<retarget_core::behavior::locomotion::Walker> {
         let t = &tgt.imported.skeleton;
         let src = self.source.as_ref().filter(|src| src.report.humanoid)?;
         let rt = Retargeter::new(
@@ -596,7 +597,7 @@ impl Session {
                 ))
             })
             .collect();
-        retarget_core::locomotion::Walker::from_clips(
+        retarget_core::behavior::locomotion::Walker::from_clips(
             t,
             &tgt.imported.frame,
             &tgt.map,
@@ -608,12 +609,12 @@ impl Session {
         match self.target_body() {
             Ok((tgt, body)) => {
                 let s = &tgt.imported.skeleton;
-                let mut trials = retarget_core::controllers::battery_trials(&body, s, s.rest_local());
+                let mut trials = retarget_core::behavior::controllers::battery_trials(&body, s, s.rest_local());
                 // Walking to a point and back, with the source's walking clips, if it has any.
                 if let Some(w) = self.walker(tgt) {
                     let (home, _) = w.rig.placement(s, s.rest_local());
                     for result in crate::behaviors::walk_tests(&w, s, s.rest_local()) {
-                        trials.push(retarget_core::controllers::Trial {
+                        trials.push(retarget_core::behavior::controllers::Trial {
                             result,
                             pose: s.rest_local().to_vec(),
                             target: Some(home),
@@ -636,7 +637,7 @@ impl Session {
     /// Parses, schedules and performs a BML script on the target, with the source's clips
     /// (retargeted) for `animation` and its `idle` clip, if any, as the base.
     fn perform(&mut self, text: &str) {
-        use retarget_core::bml;
+        use retarget_core::behavior::bml;
         let result = (|| -> Result<Performance, String> {
             let script = bml::parse(text).map_err(|e| format!("BML: {e}"))?;
             let (tgt, body) = self.target_body()?;
@@ -679,8 +680,9 @@ impl Session {
                 bml::Kind::Locomotion { target: bml::Target::Point(p), speed } => Some(match &walker {
                     Some(w) => {
                         let (at, heading) = w.rig.placement(t, t.rest_local());
-                        let walk = retarget_core::locomotion::Walk { waypoints: vec![*p], speed: *speed, fps: 30.0 };
-                        retarget_core::locomotion::duration(&w.gaits, at, heading, &walk)
+                        let walk =
+                            retarget_core::behavior::locomotion::Walk { waypoints: vec![*p], speed: *speed, fps: 30.0 };
+                        retarget_core::behavior::locomotion::duration(&w.gaits, at, heading, &walk)
                     }
                     None => 4.0,
                 }),
@@ -1629,7 +1631,7 @@ impl StudioApp {
                         ("Joints", im.skeleton.len().to_string()),
                         ("Units", format!("{} ({:.2} m tall)", f.unit, f.height * f.metres_per_unit)),
                         ("Up / forward", format!("{} / {}", f.up.label(), f.forward.label())),
-                        ("Rest pose", crate::cli::rest_pose_of(im).kind.label().to_string()),
+                        ("Rest pose", im.rest_pose().kind.label().to_string()),
                         ("Clips", im.clips.len().to_string()),
                         (
                             "Humanoid",
@@ -2418,8 +2420,8 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
 /// little to the target's left), `cup` (within reach of the right hand), `ball` (up to the
 /// right), `door` (far to the left).
 #[must_use]
-pub fn scene_objects(body: &retarget_core::controllers::Body) -> Vec<(String, Vec3)> {
-    let (right_shoulder, len) = retarget_core::controllers::arm_reach(body, 1);
+pub fn scene_objects(body: &retarget_core::behavior::controllers::Body) -> Vec<(String, Vec3)> {
+    let (right_shoulder, len) = retarget_core::behavior::controllers::arm_reach(body, 1);
     let eye = body.rest_world.iter().map(|p| p.y).fold(0.0f32, f32::max) * 0.93;
     let at = |fwd: f32, left: f32, up: f32| body.forward * fwd + body.left * left + Vec3::Y * up;
     vec![

@@ -286,12 +286,13 @@ fn render_writes_pngs() {
 fn behaviors_moves_the_default_set_and_shards_it() {
     let d = tempfile::tempdir().expect("tempdir");
     let demo = d.path().join("demo.glb");
-    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    std::fs::write(&demo, retarget_core::behavior::demo::glb()).expect("write");
     let out = d.path().join("out");
     let (code, stdout, err) =
         retarget(&["behaviors", "--target", demo.to_str().expect("utf-8"), "--out", out.to_str().expect("utf-8")]);
     assert_eq!(code, 0, "{err}");
-    let manifest = retarget_core::behaviors::parse(retarget_app::behaviors::DEFAULT_MANIFEST.as_bytes()).expect("ok");
+    let manifest =
+        retarget_core::behavior::set::parse(retarget_app::behaviors::DEFAULT_MANIFEST.as_bytes()).expect("ok");
     for e in &manifest.clips {
         let f = out.join(format!("{}.bvh", e.name));
         let bytes = std::fs::read(&f).unwrap_or_else(|_| panic!("{} not written", f.display()));
@@ -357,7 +358,7 @@ fn behaviors_moves_the_default_set_and_shards_it() {
 fn test_behaviors_runs_the_battery_and_reports_it() {
     let d = tempfile::tempdir().expect("tempdir");
     let demo = d.path().join("demo.glb");
-    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    std::fs::write(&demo, retarget_core::behavior::demo::glb()).expect("write");
     let report = d.path().join("battery.json");
     let (code, out, err) = retarget(&[
         "test-behaviors",
@@ -403,7 +404,7 @@ fn test_behaviors_runs_the_battery_and_reports_it() {
 fn bml_performs_a_script_and_refuses_a_broken_one() {
     let d = tempfile::tempdir().expect("tempdir");
     let demo = d.path().join("demo.glb");
-    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    std::fs::write(&demo, retarget_core::behavior::demo::glb()).expect("write");
     let script = d.path().join("greet.bml");
     std::fs::write(
         &script,
@@ -456,7 +457,7 @@ fn bml_performs_a_script_and_refuses_a_broken_one() {
 fn bml_walks_the_character_to_a_point_and_it_stops_there() {
     let d = tempfile::tempdir().expect("tempdir");
     let demo = d.path().join("demo.glb");
-    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    std::fs::write(&demo, retarget_core::behavior::demo::glb()).expect("write");
     let script = d.path().join("walk.bml");
     std::fs::write(
         &script,
@@ -482,7 +483,7 @@ fn bml_walks_the_character_to_a_point_and_it_stops_there() {
     // Where the hips stand on the last frame, on the floor plane: on the door's point.
     let im = retarget_core::import(&std::fs::read(&out).expect("written"), None, "walk", &|_| None).expect("bvh");
     let map = retarget_core::mapping::JointMap::from_report(&retarget_core::mapping::auto_map(&im.skeleton));
-    let rig = retarget_core::locomotion::Rig::new(&im.skeleton, &im.frame, &map).expect("rig");
+    let rig = retarget_core::behavior::locomotion::Rig::new(&im.skeleton, &im.frame, &map).expect("rig");
     let clip = &im.clips[0];
     let mut pose = im.skeleton.rest_local().to_vec();
     let mut first = pose.clone();

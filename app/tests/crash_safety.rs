@@ -32,7 +32,7 @@ fn editing_worker() {
 fn autosave_survives_sigkill() {
     let d = tempfile::tempdir().expect("tempdir");
     let file = d.path().join("demo.glb");
-    std::fs::write(&file, retarget_core::demo::glb()).expect("write");
+    std::fs::write(&file, retarget_core::behavior::demo::glb()).expect("write");
     let mut child = Process::new(std::env::current_exe().expect("test binary"))
         .args(["--ignored", "--exact", "editing_worker", "--nocapture", "--test-threads", "1"])
         .env(WORKER_ENV, &file)
@@ -79,5 +79,5 @@ fn autosave_survives_sigkill() {
         .collect();
     assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
     // The input file is untouched.
-    assert_eq!(std::fs::read(&file).expect("input"), retarget_core::demo::glb());
+    assert_eq!(std::fs::read(&file).expect("input"), retarget_core::behavior::demo::glb());
 }

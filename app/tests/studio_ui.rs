@@ -142,7 +142,7 @@ fn opens_on_the_built_in_content_without_files() {
 fn demo_files() -> (tempfile::TempDir, PathBuf, PathBuf) {
     let (d, source, _, _) = files();
     let demo = d.path().join("demo.glb");
-    std::fs::write(&demo, retarget_core::demo::glb()).expect("write");
+    std::fs::write(&demo, retarget_core::behavior::demo::glb()).expect("write");
     (d, source, demo)
 }
 
@@ -211,7 +211,7 @@ fn fix_an_ambiguous_joint_undo_redo_and_it_is_saved_next_to_the_file() {
     let status = h2.state().session.status.clone().expect("status");
     assert!(status.text.contains("restored the joint map"), "{}", status.text);
     // The input file itself is never written.
-    assert_eq!(std::fs::read(_d.path().join("demo.glb")).expect("demo"), retarget_core::demo::glb());
+    assert_eq!(std::fs::read(_d.path().join("demo.glb")).expect("demo"), retarget_core::behavior::demo::glb());
 }
 
 #[test]
@@ -516,7 +516,7 @@ fn a_long_take_previews_its_first_minute_and_exports_whole() {
     let d = tempfile::tempdir().expect("tempdir");
     let take = d.path().join("six_minutes.bvh");
     let mut f = std::io::BufWriter::new(std::fs::File::create(&take).expect("create"));
-    let frames = retarget_core::synth::long::write_walk_bvh(360.0, 120.0, &mut f).expect("generate");
+    let frames = retarget_core::behavior::synth::long::write_walk_bvh(360.0, 120.0, &mut f).expect("generate");
     drop(f);
     let (_keep, _, demo) = demo_files();
     let mut h = harness(&[]);
@@ -597,8 +597,8 @@ fn behavior_tests_and_a_bml_script_run_on_the_target() {
         let p = session.performance.as_ref().expect("walking");
         assert!(p.schedule[1].times[0] > 1.5, "the nod waits for the walk: {:?}", p.schedule[1].times);
         let tgt = session.target.as_ref().expect("target");
-        let rig =
-            retarget_core::locomotion::Rig::new(&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map).expect("rig");
+        let rig = retarget_core::behavior::locomotion::Rig::new(&tgt.imported.skeleton, &tgt.imported.frame, &tgt.map)
+            .expect("rig");
         let (end, _) = rig.placement(&tgt.imported.skeleton, p.poses.last().expect("frames"));
         assert!(end.distance(glam::Vec3::new(1.0, 0.0, 2.0)) < 0.05, "stopped at {end}");
     }

@@ -4,7 +4,7 @@
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args().nth(1).ok_or("usage: demo_character OUT.glb")?;
-    std::fs::write(&out, retarget_core::demo::glb())?;
+    std::fs::write(&out, retarget_core::behavior::demo::glb())?;
     println!("wrote {out}");
     Ok(())
 }

@@ -8,7 +8,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = args.next().ok_or("usage: long_walk OUT.bvh [SECONDS]")?;
     let seconds: f32 = args.next().map_or(Ok(3600.0), |s| s.parse())?;
     let mut f = std::io::BufWriter::new(std::fs::File::create(&out)?);
-    let frames = retarget_core::synth::long::write_walk_bvh(seconds, 120.0, &mut f)?;
+    let frames = retarget_core::behavior::synth::long::write_walk_bvh(seconds, 120.0, &mut f)?;
     f.flush()?;
     println!("wrote {out}: {frames} frames at 120 Hz");
     Ok(())

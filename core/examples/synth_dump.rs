@@ -8,12 +8,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         [_, m, o] => (m, o),
         _ => return Err("usage: synth_dump MANIFEST OUT_DIR".into()),
     };
-    let m = retarget_core::behaviors::parse(&std::fs::read(manifest)?)?;
+    let m = retarget_core::behavior::set::parse(&std::fs::read(manifest)?)?;
     std::fs::create_dir_all(out)?;
     let skeleton = retarget_core::canonical::skeleton();
     for e in &m.clips {
-        let retarget_core::behaviors::Source::Synth(spec) = e.source() else { continue };
-        let s = retarget_core::synth::synthesize(spec, m.frame_rate)?;
+        let retarget_core::behavior::set::Source::Synth(spec) = e.source() else { continue };
+        let s = retarget_core::behavior::synth::synthesize(spec, m.frame_rate)?;
         let clip = s.to_clip(&e.name)?;
         let bvh = retarget_core::io::bvh::write(&skeleton, Some(&clip), None);
         std::fs::write(format!("{out}/{}.bvh", e.name), bvh)?;

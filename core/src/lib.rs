@@ -8,14 +8,10 @@
 //!       -> Clip::sample -> pose::local_to_model -> renderer / io::bvh::write / io::gltf::export_glb
 //! ```
 
-pub mod behaviors;
-pub mod bml;
+pub mod behavior;
 pub mod canonical;
-pub mod controllers;
-pub mod demo;
 pub mod frame;
 pub mod io;
-pub mod locomotion;
 pub mod mapping;
 pub mod math;
 pub mod metrics;
@@ -24,7 +20,6 @@ pub mod pose;
 pub mod rest_pose;
 pub mod retarget;
 pub mod skeleton;
-pub mod synth;
 
 pub use frame::{Axis, CoordinateFrame};
 pub use io::{Format, ImportError, Imported, import};

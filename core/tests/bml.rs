@@ -2,7 +2,7 @@
 //! in frames at 30 fps), and each kind of invalid script is refused with its line, column and
 //! reason.
 
-use retarget_core::bml::{self, Kind, Target};
+use retarget_core::behavior::bml::{self, Kind, Target};
 
 /// Clip lengths the scripts may name.
 fn length(k: &Kind) -> Option<f32> {
@@ -124,10 +124,10 @@ fn invalid_scripts_are_refused_with_their_place_and_reason() {
 }
 
 /// The demo character standing in its rest pose, with a cup on a table in front of it.
-fn stage_parts() -> (retarget_core::Imported, retarget_core::controllers::Body) {
-    let im = retarget_core::demo::character().expect("demo");
+fn stage_parts() -> (retarget_core::Imported, retarget_core::behavior::controllers::Body) {
+    let im = retarget_core::behavior::demo::character().expect("demo");
     let map = retarget_core::mapping::JointMap::from_report(&retarget_core::mapping::auto_map(&im.skeleton));
-    let body = retarget_core::controllers::Body::new(&im.skeleton, &im.frame, &map).expect("body");
+    let body = retarget_core::behavior::controllers::Body::new(&im.skeleton, &im.frame, &map).expect("body");
     (im, body)
 }
 
@@ -136,7 +136,7 @@ fn a_script_performs_on_the_character_at_its_sync_points() {
     let (im, body) = stage_parts();
     let s = &im.skeleton;
     let rest = s.rest_local().to_vec();
-    let (shoulder, len) = retarget_core::controllers::arm_reach(&body, 1);
+    let (shoulder, len) = retarget_core::behavior::controllers::arm_reach(&body, 1);
     let cup = shoulder + (body.forward - body.left * 0.3).normalize() * 0.8 * len;
     let base = |_t: f32, p: &mut [retarget_core::Transform]| p.copy_from_slice(&rest);
     let animation = |name: &str, t: f32, p: &mut [retarget_core::Transform]| {
@@ -188,10 +188,10 @@ fn a_script_performs_on_the_character_at_its_sync_points() {
 
 /// World positions of a pose of the demo character (metres).
 fn world_of(
-    _body: &retarget_core::controllers::Body,
+    _body: &retarget_core::behavior::controllers::Body,
     s: &retarget_core::Skeleton,
     pose: &[retarget_core::Transform],
-    _scratch: &mut retarget_core::controllers::Scratch,
+    _scratch: &mut retarget_core::behavior::controllers::Scratch,
 ) -> Vec<glam::Vec3> {
     let n = s.len();
     let (mut r, mut p, mut sc) = (vec![glam::Quat::IDENTITY; n], vec![glam::Vec3::ZERO; n], vec![1.0; n]);

@@ -3,8 +3,8 @@
 
 use glam::{Quat, Vec3};
 use retarget_core::{
-    controllers::{Body, Gaze, GazeRange, HeadKind, HeadMotion, Reach, arm_reach},
-    demo,
+    behavior::controllers::{Body, Gaze, GazeRange, HeadKind, HeadMotion, Reach, arm_reach},
+    behavior::demo,
     mapping::{JointMap, auto_map},
 };
 
@@ -140,7 +140,7 @@ fn reaches_put_the_hand_on_the_target_and_report_what_is_out_of_reach() {
 #[test]
 fn the_battery_passes_on_the_demo_character() {
     let (im, _, body) = demo_body();
-    let results = retarget_core::controllers::battery(&body, &im.skeleton, im.skeleton.rest_local());
+    let results = retarget_core::behavior::controllers::battery(&body, &im.skeleton, im.skeleton.rest_local());
     assert_eq!(results.len(), 4 + 2 + 8);
     for r in &results {
         assert!(r.pass, "{}: {:.3} {} (bar {})", r.name, r.value, r.unit, r.bar);

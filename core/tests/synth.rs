@@ -6,11 +6,11 @@
 
 use glam::{Mat4, Vec3};
 use retarget_core::{
-    behaviors::{self, Category, Source},
+    behavior::set::{self, Category, Source},
+    behavior::synth::{self, Spec},
     canonical,
     math::{Transform, quat_angle},
     pose::local_to_model,
-    synth::{self, Spec},
 };
 
 struct Sampled {
@@ -26,7 +26,7 @@ struct Sampled {
 
 fn default_set() -> Vec<Sampled> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/behaviors/default/manifest.json");
-    let manifest = behaviors::parse(&std::fs::read(path).unwrap()).unwrap();
+    let manifest = set::parse(&std::fs::read(path).unwrap()).unwrap();
     let skeleton = canonical::skeleton();
     manifest
         .clips

@@ -3,11 +3,11 @@
 //! many do.
 
 use retarget_core::{
+    behavior::synth::{self, Spec},
     canonical,
     mapping::{JointMap, auto_map},
     math::Transform,
     retarget::{self, RetargetOptions, Retargeter},
-    synth::{self, Spec},
 };
 
 fn angle(a: &Transform, b: &Transform) -> f32 {
@@ -26,7 +26,7 @@ fn windowed_bake_matches_the_whole_clip_bake() {
         stop: false,
     };
     let clip = synth::synthesize(&spec, 60.0).expect("walk").to_clip("walk").expect("clip");
-    let tgt_im = retarget_core::demo::character().expect("demo");
+    let tgt_im = retarget_core::behavior::demo::character().expect("demo");
     let tgt = &tgt_im.skeleton;
     let sm = JointMap::from_report(&auto_map(&src));
     let tm = JointMap::from_report(&auto_map(tgt));

@@ -4,7 +4,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Ok(m) = retarget_core::behaviors::parse(data) {
+    if let Ok(m) = retarget_core::behavior::set::parse(data) {
         for c in &m.clips {
             let _ = c.source();
             let _ = c.speed_and_turn();

@@ -231,6 +231,12 @@ impl Imported {
             .collect();
         bvh_like(skeleton, clips, frame, channels, Vec::new())
     }
+
+    /// The rest pose classified (T, A or other) with the file's up axis.
+    #[must_use]
+    pub fn rest_pose(&self) -> crate::rest_pose::RestPose {
+        crate::rest_pose::classify(&self.skeleton, self.frame.up.vector())
+    }
 }
 
 /// A skeleton and motion without meshes, as a BVH file gives them (rest from the offsets).

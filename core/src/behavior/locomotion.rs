@@ -758,9 +758,9 @@ mod tests {
 
     use super::*;
     use crate::{
+        behavior::synth::{self, Direction, Spec},
         canonical,
         mapping::auto_map,
-        synth::{self, Direction, Spec},
     };
 
     fn canonical_rig() -> (Skeleton, JointMap, Rig) {

@@ -15,7 +15,7 @@
 //! `speed` scale), `head` (`lexeme` NOD|SHAKE|TILT, `repeats`, `amount` 0..1 of 30°),
 //! `animation` (`name`: a clip of the behavior set), `reach` and `pointing` (`target`, `hand`
 //! LEFT|RIGHT, default the nearer), `locomotion` (`target`, `speed` m/s; performed by the
-//! stage's [`crate::locomotion::Walker`]). Every element has
+//! stage's [`crate::behavior::locomotion::Walker`]). Every element has
 //! an `id` and may set its `start`, `ready`, `stroke`, `relax` or `end` sync point to seconds
 //! (`1.5`) or to another behavior's sync point with an offset (`g1:ready`, `h1:end+0.2`,
 //! `a1:start-0.5`). A behavior with neither starts at 0. Targets are `x y z` points (world
@@ -26,7 +26,7 @@
 use glam::Vec3;
 
 use crate::{
-    controllers::{Body, Gaze, GazeRange, HeadKind, HeadMotion, Reach, arm_reach},
+    behavior::controllers::{Body, Gaze, GazeRange, HeadKind, HeadMotion, Reach, arm_reach},
     math::Transform,
     skeleton::Skeleton,
 };
@@ -465,7 +465,7 @@ pub struct Stage<'a> {
     /// Scene objects by name (world metres).
     pub objects: &'a dyn Fn(&str) -> Option<Vec3>,
     /// The character's walking, for `locomotion` (none: scripts that walk are refused).
-    pub walker: Option<&'a crate::locomotion::Walker>,
+    pub walker: Option<&'a crate::behavior::locomotion::Walker>,
 }
 
 /// Plays a scheduled script at `fps` frames per second: the base pose, animations cross-faded
@@ -514,7 +514,7 @@ pub fn perform(stage: &Stage, timed: &[Timed], fps: f32) -> Result<Vec<Vec<Trans
     let (body, skel) = (stage.body, stage.skeleton);
     // Walks, in start order, each from where the one before left the character; after a walk
     // everything plays where it ended (moved and turned there).
-    let mut walks: Vec<(usize, crate::locomotion::WalkResult)> = Vec::new();
+    let mut walks: Vec<(usize, crate::behavior::locomotion::WalkResult)> = Vec::new();
     let mut places: Vec<(usize, Vec3, Vec3, f32)> = Vec::new();
     if let Some(w) = stage.walker {
         let mut order: Vec<usize> =

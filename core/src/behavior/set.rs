@@ -1,5 +1,5 @@
 //! Behavior-set manifests: a JSON list of clips with a category and parameters, each clip either
-//! synthesised ([`crate::synth::Spec`]) or read from a motion file next to the manifest.
+//! synthesised ([`crate::behavior::synth::Spec`]) or read from a motion file next to the manifest.
 //!
 //! ```json
 //! {
@@ -21,7 +21,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::synth::{Spec, SpecError};
+use crate::behavior::synth::{Spec, SpecError};
 
 /// What kind of behavior a clip is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
