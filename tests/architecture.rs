@@ -234,19 +234,29 @@ fn every_cli_file_is_a_thin_shell() {
     );
 }
 
-#[test]
-fn only_the_entry_point_uses_the_cli() {
+/// The modules of `app/src` outside `app/src/{front}` (and `main.rs`) whose code names it.
+fn users_of_front_end(front: &str) -> Vec<String> {
     let mut users = Vec::new();
     for f in rust_files("app/src") {
-        if f.starts_with("app/src/cli") || f == Path::new("app/src/main.rs") {
+        if f.starts_with(format!("app/src/{front}")) || f == Path::new("app/src/main.rs") {
             continue;
         }
         let code = code_only(&read(&f));
-        if code.contains("crate::cli") || code.contains("retarget_app::cli") || code.contains("super::cli") {
+        let names = [format!("crate::{front}"), format!("retarget_app::{front}"), format!("super::{front}")];
+        if names.iter().any(|n| code.contains(n.as_str())) {
             users.push(f.display().to_string());
         }
     }
-    assert!(users.is_empty(), "modules outside app/src/cli/ that use it (move what both need out of it): {users:?}");
+    users
+}
+
+#[test]
+fn only_the_entry_point_uses_the_cli_or_the_studio() {
+    // What the two front ends both need lives in core or a shared app module, never in one of them.
+    let cli = users_of_front_end("cli");
+    assert!(cli.is_empty(), "modules outside app/src/cli/ that use it (move what they need out of it): {cli:?}");
+    let studio = users_of_front_end("studio");
+    assert!(studio.is_empty(), "modules outside app/src/studio/ that use it: {studio:?}");
 }
 
 /// The declared dependencies (normal and build, not dev) of a workspace package, by `cargo metadata`.
