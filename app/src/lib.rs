@@ -1,8 +1,15 @@
 //! Retarget Studio application: the egui studio and the headless CLI behind the `retarget` binary.
 
+pub mod battery;
 pub mod behaviors;
+pub mod bml;
 pub mod cli;
+pub mod job;
 pub mod load;
 pub mod render;
+pub mod render_job;
+pub mod report;
 pub mod save;
+pub mod set_export;
 pub mod studio;
+pub mod transfer;

@@ -1,0 +1,114 @@
+//! `retarget behaviors` as a job: a whole behavior set (or every N-th clip of it) moved onto one
+//! character and written to a folder, one BVH or GLB per clip, with `summary.json` (or
+//! `summary-I-of-N.json` for a shard) listing each clip's quality.
+
+use std::path::{Path, PathBuf};
+
+use retarget_core::{metrics::Metrics, retarget::RetargetOptions};
+use serde_json::json;
+
+use crate::{
+    behaviors::{self, ExportFormat, Mapped},
+    job::{self, JobError},
+};
+
+/// Which set goes onto which character, and where.
+#[derive(Clone, Copy, Debug)]
+pub struct SetExportRequest<'a> {
+    /// The set: a folder holding `manifest.json`, or a manifest (`None`: the built-in set).
+    pub set: Option<&'a Path>,
+    /// The character that receives the set.
+    pub target: &'a Path,
+    /// Mapping file for the target (`None`: the automatic map).
+    pub target_map: Option<&'a Path>,
+    /// Output folder (created if missing).
+    pub out: &'a Path,
+    /// What each clip is written as.
+    pub format: ExportFormat,
+    /// Every N-th clip starting at I, as `(I, N)` (`None`: all).
+    pub shard: Option<(usize, usize)>,
+    /// Enforce foot plants.
+    pub foot_plant: bool,
+}
+
+/// One clip written.
+#[derive(Clone, Debug)]
+pub struct ClipRow {
+    /// Clip name in the manifest.
+    pub name: String,
+    /// Frames written.
+    pub frames: usize,
+    /// Quality of the transfer.
+    pub metrics: Metrics,
+    /// Where it was written.
+    pub path: PathBuf,
+}
+
+/// What an export of a set did.
+#[derive(Debug)]
+pub struct SetExport {
+    /// Each clip in set order: written, or why not.
+    pub clips: Vec<Result<ClipRow, String>>,
+    /// Writing the summary, or why it failed.
+    pub summary: Result<(), String>,
+}
+
+/// Loads the set and the character (mapped), moves the clips onto it in parallel and writes
+/// each to `req.out`, then the summary. A clip that fails is reported in its row and the
+/// others are still written.
+///
+/// # Errors
+/// [`JobError::Input`] when the set or the character cannot be read or is malformed;
+/// [`JobError::Other`] when the character is not a humanoid or the folder cannot be created.
+pub fn export_set(req: &SetExportRequest<'_>) -> Result<SetExport, JobError> {
+    let set = behaviors::load_set(req.set).map_err(JobError::Input)?;
+    let (tgt, map) = job::load_mapped(req.target, req.target_map)?;
+    let target = Mapped { imported: tgt, map };
+    let (first, step) = req.shard.unwrap_or((0, 1));
+    let which: Vec<usize> = (first..set.clips.len()).step_by(step).collect();
+    std::fs::create_dir_all(req.out)
+        .map_err(|e| JobError::Other(format!("{}: cannot create the folder: {e}", req.out.display())))?;
+    let options = RetargetOptions { foot_plant: req.foot_plant, ..RetargetOptions::default() };
+    let results = behaviors::transfer_set(&set, &which, &target, options);
+    let mut clips = Vec::with_capacity(which.len());
+    let mut rows = Vec::new();
+    for (&i, r) in which.iter().zip(results) {
+        let name = &set.clips[i].name;
+        let row = write_clip(req, &target, name, r);
+        if let Ok(row) = &row {
+            rows.push(json!({
+                "clip": name,
+                "file": row.path.display().to_string(),
+                "frames": row.frames,
+                "metrics": row.metrics,
+            }));
+        }
+        clips.push(row);
+    }
+    let report = json!({
+        "set": set.path.as_ref().map_or_else(|| "built-in default".to_string(), |p| p.display().to_string()),
+        "target": req.target.display().to_string(),
+        "shard": req.shard.map(|(i, n)| format!("{i}/{n}")),
+        "footPlant": req.foot_plant,
+        "clips": rows,
+    });
+    let report_name = req.shard.map_or_else(|| "summary.json".to_string(), |(i, n)| format!("summary-{i}-of-{n}.json"));
+    let summary = job::write_report(&req.out.join(&report_name), &report)
+        .map_err(|e| format!("{}: cannot write the report: {e}", req.out.display()));
+    Ok(SetExport { clips, summary })
+}
+
+/// Writes one transferred clip to `<out>/<name>.<ext>`.
+fn write_clip(
+    req: &SetExportRequest<'_>,
+    target: &Mapped,
+    name: &str,
+    moved: Result<behaviors::Transferred, String>,
+) -> Result<ClipRow, String> {
+    let t = moved.map_err(|msg| format!("cannot retarget clip {name:?}: {msg}"))?;
+    let bytes = behaviors::encode(&target.imported, &t.clip, req.format)
+        .map_err(|e| format!("clip {name:?}: cannot write the GLB: {e}"))?;
+    let path = req.out.join(format!("{}.{}", behaviors::file_stem(name), req.format.extension()));
+    crate::save::write_atomic(&path, &bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    Ok(ClipRow { name: name.to_string(), frames: t.clip.frame_count(), metrics: t.metrics, path })
+}

@@ -1,0 +1,177 @@
+//! `retarget transfer` as a job: one clip of a source file moved onto a target character and
+//! written as BVH or GLB, with its quality metrics (with and without foot-plant enforcement).
+//! Takes over [`LONG_CLIP_FRAMES`] going to BVH are baked in windows and streamed to the file
+//! instead, without metrics.
+
+use std::path::Path;
+
+use retarget_core::{
+    Clip, Imported,
+    mapping::JointMap,
+    metrics::{self, Metrics},
+    retarget::{self, RetargetOptions, Retargeter, RootScale},
+};
+use serde_json::json;
+
+use crate::{
+    behaviors::{ExportFormat, LONG_CLIP_FRAMES},
+    job::{self, JobError},
+    load::{self, LoadOptions},
+};
+
+/// What to transfer, and how.
+#[derive(Clone, Copy, Debug)]
+pub struct TransferRequest<'a> {
+    /// The file holding the clip.
+    pub source: &'a Path,
+    /// The character that receives it.
+    pub target: &'a Path,
+    /// The output file.
+    pub out: &'a Path,
+    /// What the output file is.
+    pub format: ExportFormat,
+    /// Mapping file for the source (`None`: the automatic map).
+    pub source_map: Option<&'a Path>,
+    /// Mapping file for the target (`None`: the automatic map).
+    pub target_map: Option<&'a Path>,
+    /// Which clip of the source (`None`: the first).
+    pub clip: Option<&'a str>,
+    /// Enforce foot plants.
+    pub foot_plant: bool,
+    /// How the root translation is scaled.
+    pub root_scale: RootScale,
+}
+
+/// A clip transferred whole, with its metrics.
+#[derive(Clone, Debug)]
+pub struct WholeTransfer {
+    /// The clip's name.
+    pub clip: String,
+    /// Frames written.
+    pub frames: usize,
+    /// Frames per second written.
+    pub frame_rate: f32,
+    /// Scale applied to the root translation.
+    pub root_scale: f32,
+    /// Scale applied to strides.
+    pub stride_scale: f32,
+    /// Quality as written (with foot-plant enforcement when it was asked for).
+    pub with: Metrics,
+    /// Quality without foot-plant enforcement.
+    pub without: Metrics,
+}
+
+/// What a transfer wrote.
+#[derive(Clone, Debug)]
+pub enum TransferOutcome {
+    /// The clip was baked whole and its metrics computed.
+    Whole(Box<WholeTransfer>),
+    /// A long take streamed to BVH in one-minute windows; no metrics.
+    Windowed {
+        /// Frames written.
+        frames: usize,
+        /// Frames per second of the source clip.
+        frame_rate: f32,
+    },
+}
+
+/// Loads both files, maps them, transfers the clip and writes `req.out` (atomically).
+///
+/// # Errors
+/// [`JobError::Input`] when a file (or mapping file) cannot be read or is malformed;
+/// [`JobError::Other`] when there is no such clip, a character is not a humanoid, the
+/// retargeter cannot be built or the output cannot be written.
+pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> {
+    let opts = LoadOptions::default();
+    let src = load::load_path(req.source, &opts)?;
+    let tgt = load::load_path(req.target, &opts)?;
+    let clip = match req.clip {
+        Some(name) => src.clips.iter().find(|c| c.name() == name),
+        None => src.clips.first(),
+    };
+    let Some(clip) = clip else {
+        let names: Vec<&str> = src.clips.iter().map(|c| c.name()).collect();
+        let what = req.clip.map_or_else(
+            || "has no animation".to_string(),
+            |n| format!("has no clip {n:?} (clips: {})", names.join(", ")),
+        );
+        return Err(JobError::Other(format!("{}: {what}", req.source.display())));
+    };
+    let sm = job::joint_map(&src, req.source, req.source_map)?;
+    let tm = job::joint_map(&tgt, req.target, req.target_map)?;
+    let root_scale = req.root_scale;
+    let build = |foot_plant: bool| {
+        Retargeter::new(
+            (&src.skeleton, &src.frame, &sm),
+            (&tgt.skeleton, &tgt.frame, &tm),
+            RetargetOptions { root_scale, foot_plant },
+        )
+    };
+    let rt = build(req.foot_plant).map_err(|e| {
+        JobError::Other(format!("cannot retarget {} onto {}: {e}", req.source.display(), req.target.display()))
+    })?;
+    if req.format == ExportFormat::Bvh && clip.frame_count() > LONG_CLIP_FRAMES {
+        return transfer_long(req.out, &rt, &src, &sm, clip, &tgt, &tm);
+    }
+    let poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
+    let baked = retarget::poses_to_clip(clip.name(), clip.frame_period(), &tgt.skeleton, &poses)
+        .map_err(|e| JobError::Other(format!("cannot build the output clip: {e}")))?;
+    let bytes = match req.format {
+        ExportFormat::Bvh => retarget_core::io::bvh::write(&tgt.skeleton, Some(&baked), None).into_bytes(),
+        ExportFormat::Glb => retarget_core::io::gltf::export_glb(&tgt, &[&baked])
+            .map_err(|e| JobError::Other(format!("cannot write the GLB: {e}")))?,
+    };
+    crate::save::write_atomic(req.out, &bytes)
+        .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", req.out.display())))?;
+    let with = metrics::evaluate(&rt, &src.skeleton, clip, &sm, &tgt.skeleton, &poses, &tm);
+    let without = match build(false) {
+        Ok(rt0) => {
+            let p0 = retarget::bake_poses(&rt0, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
+            metrics::evaluate(&rt0, &src.skeleton, clip, &sm, &tgt.skeleton, &p0, &tm)
+        }
+        Err(_) => with,
+    };
+    Ok(TransferOutcome::Whole(Box::new(WholeTransfer {
+        clip: clip.name().to_string(),
+        frames: baked.frame_count(),
+        frame_rate: baked.frame_rate(),
+        root_scale: rt.root_scale(),
+        stride_scale: rt.stride_scale(),
+        with,
+        without,
+    })))
+}
+
+/// The transfer of a long clip to BVH: windowed bake (one-minute windows, two-second margins
+/// for foot plants) streamed into the output file; the whole-clip metrics are not computed.
+fn transfer_long(
+    out: &Path,
+    rt: &Retargeter,
+    src: &Imported,
+    sm: &JointMap,
+    clip: &Clip,
+    tgt: &Imported,
+    tm: &JointMap,
+) -> Result<TransferOutcome, JobError> {
+    let frames = clip.frame_count();
+    crate::behaviors::write_bvh_windowed(rt, &src.skeleton, sm, clip, &tgt.skeleton, tm, out)
+        .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", out.display())))?;
+    Ok(TransferOutcome::Windowed { frames, frame_rate: clip.frame_rate() })
+}
+
+/// The `--report` object of a whole transfer.
+#[must_use]
+pub fn report_json(req: &TransferRequest<'_>, t: &WholeTransfer) -> serde_json::Value {
+    json!({
+        "source": req.source.display().to_string(),
+        "target": req.target.display().to_string(),
+        "clip": t.clip,
+        "frames": t.frames,
+        "frameRate": t.frame_rate,
+        "rootScale": t.root_scale,
+        "strideScale": t.stride_scale,
+        "footPlant": req.foot_plant,
+        "metrics": t.with,
+        "withoutFootPlant": t.without,
+    })
+}
