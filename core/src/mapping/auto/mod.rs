@@ -1,0 +1,339 @@
+//! Automatic joint mapping (paper §3, Algorithms 1–3), topology and geometry first.
+//!
+//! ```text
+//!  pose positions ──► mirror-symmetric child pairs (bone-length profiles, pose independent)
+//!        │                 │
+//!        │        legs: the pair that reaches the floor ──► hips = their parent (Alg. 1)
+//!        │        arms: the pair nearest the hips in the upper body ──► chest (Alg. 2)
+//!        │        head chain: the remaining chain that rises highest from the chest
+//!        ▼
+//!  chains scored as hypotheses (upper / elbow / wrist, thigh / knee / ankle) on bone ratios,
+//!  lateral offsets, collinearity of skipped twist joints and name evidence (Alg. 3)
+//!        ▼
+//!  left / right from geometry (left = up × forward, forward from feet or knees), names as a
+//!  tie-break; fingers ordered across the hand from the thumb (the chain set apart).
+//! ```
+//!
+//! Every bone gets a confidence from the cost margin to its best alternative, the runner-up joint
+//! and a one-line reason. Nothing aborts on one missing bone.
+//!
+//! # How it works
+//!
+//! [`auto_map_with`] builds a `Mapper` (this file: the skeleton's positions, children, height and
+//! the name evidence of every joint) and runs its steps in this order; the first step that fails
+//! marks the skeleton as not a humanoid and stops.
+//!
+//! 1. The hips ([`torso`], Algorithm 1): the joint whose two mirror-symmetric children reach the
+//!    floor (the legs); climbed past a pelvis helper to the joint that also carries the upper
+//!    body, and moved up to a Biped pelvis.
+//! 2. The chest and the arm roots ([`arms`], Algorithm 2): the mirror-symmetric pair of long
+//!    chains nearest the hips in the upper body.
+//! 3. The sagittal plane ([`sides`]): the lateral axis from the leg (else arm) roots.
+//! 4. The head chain ([`torso`]): the chain from the chest that rises highest.
+//! 5. The limb chains, side-agnostic ([`legs`] and [`arms`], Algorithm 3): every (upper, middle,
+//!    end) triple along each chain scored as a hypothesis ([`scoring`]); mirror-symmetric limbs
+//!    take the same positions along their chains.
+//! 6. Left and right ([`sides`]): forward from the toes, the motion, the knee and elbow bend or
+//!    the file's axes; names break ties.
+//! 7. The bones are set: hips, neck and head, spine and chest ([`torso`]); legs and toes
+//!    ([`legs`]); clavicles, arms and hands ([`arms`]); fingers ([`hands`]); eyes and jaw
+//!    ([`face`]).
+//!
+//! The geometric measures every step uses (reach, heights, main paths, the symmetry of two
+//! subtrees) live in [`geometry`].
+
+mod arms;
+mod face;
+mod geometry;
+mod hands;
+mod legs;
+mod scoring;
+mod sides;
+mod torso;
+
+use glam::Vec3;
+
+use super::{
+    names::{self, NameInfo},
+    profile::{Bone, HUMANOID, Side, bone},
+};
+use crate::skeleton::{JointIndex, Skeleton};
+use geometry::up_of;
+use scoring::symmetric_choice;
+
+/// Geometry the mapper works on.
+#[derive(Clone, Debug)]
+pub struct MapInput<'a> {
+    /// Model-space joint positions of a representative pose (rest pose, or a frame when the
+    /// rest pose is not meaningful).
+    pub positions: &'a [Vec3],
+    /// Model-space end-site positions per joint, where the file has them.
+    pub tips: &'a [Option<Vec3>],
+    /// The character's up direction.
+    pub up: Vec3,
+    /// The direction the character faces, when known from the file's axes (weak evidence: used
+    /// only when feet and knees are silent).
+    pub forward: Option<Vec3>,
+    /// The facing measured over the motion (knees bend forward, elbows backward): strong
+    /// evidence, second only to the toes.
+    pub motion_forward: Option<Vec3>,
+}
+
+/// The guess for one canonical bone.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoneGuess {
+    /// The canonical bone.
+    pub bone: Bone,
+    /// The chosen joint, if any.
+    pub joint: Option<JointIndex>,
+    /// 0..=1; below [`AMBIGUOUS`] the artist should check it.
+    pub confidence: f32,
+    /// The best alternative joint.
+    pub runner_up: Option<JointIndex>,
+    /// Why, in one line.
+    pub reason: String,
+}
+
+/// Confidence below which a guess is flagged ambiguous.
+pub const AMBIGUOUS: f32 = 0.5;
+
+/// Result of [`auto_map`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MappingReport {
+    /// False when the skeleton is not a humanoid; `reason` says why.
+    pub humanoid: bool,
+    /// Why the skeleton is not a humanoid.
+    pub reason: Option<String>,
+    /// One guess per canonical bone, in profile order.
+    pub bones: Vec<BoneGuess>,
+    /// Non-fatal findings (names contradicting geometry, ...).
+    pub warnings: Vec<String>,
+}
+
+impl MappingReport {
+    /// The chosen joint of a bone.
+    #[must_use]
+    pub fn joint(&self, b: Bone) -> Option<JointIndex> {
+        self.bones.get(b).and_then(|g| g.joint)
+    }
+
+    /// Mapped bones whose confidence is below [`AMBIGUOUS`].
+    #[must_use]
+    pub fn ambiguous(&self) -> Vec<Bone> {
+        self.bones.iter().filter(|g| g.joint.is_some() && g.confidence < AMBIGUOUS).map(|g| g.bone).collect()
+    }
+
+    /// Required bones that were not found.
+    #[must_use]
+    pub fn missing_required(&self) -> Vec<Bone> {
+        self.bones.iter().filter(|g| g.joint.is_none() && HUMANOID[g.bone].required).map(|g| g.bone).collect()
+    }
+}
+
+/// Maps a skeleton using its rest pose, with up detected from the geometry.
+#[must_use]
+pub fn auto_map(skeleton: &Skeleton) -> MappingReport {
+    let p = skeleton.rest_positions();
+    let model = skeleton.rest_model();
+    let tips: Vec<Option<Vec3>> =
+        skeleton.end_sites().iter().enumerate().map(|(j, e)| e.map(|e| model[j].transform_point3(e))).collect();
+    let frame = crate::frame::detect(&[&p], skeleton.parents());
+    auto_map_with(
+        skeleton,
+        &MapInput { positions: &p, tips: &tips, up: frame.up.vector(), forward: None, motion_forward: None },
+    )
+}
+
+/// Maps a skeleton in a given pose.
+#[must_use]
+pub fn auto_map_with(skeleton: &Skeleton, input: &MapInput<'_>) -> MappingReport {
+    let mut m = Mapper::new(skeleton, input);
+    m.run();
+    m.finish()
+}
+
+/// The mapper's state: the pose it reads and the guesses it writes. The steps are `impl` blocks
+/// in the child modules, one per stage.
+struct Mapper<'a> {
+    /// The skeleton being mapped.
+    s: &'a Skeleton,
+    /// Model-space joint positions of the pose mapped.
+    p: Vec<Vec3>,
+    /// Model-space end-site positions per joint.
+    tip: Vec<Option<Vec3>>,
+    /// Unit up direction.
+    up: Vec3,
+    /// The file's forward axis, when known (weak evidence).
+    forward_hint: Option<Vec3>,
+    /// The facing measured over the motion, when known (strong evidence).
+    motion_forward: Option<Vec3>,
+    /// Height of the figure along `up` (joints and end sites), at least 1e-6.
+    h: f32,
+    /// Lowest point along `up`.
+    floor: f32,
+    /// Children of each joint.
+    children: Vec<Vec<usize>>,
+    /// One past the last joint of each joint's subtree (joints are in depth-first order).
+    end: Vec<usize>,
+    /// Name evidence per joint.
+    names: Vec<NameInfo>,
+    /// One guess per canonical bone, in profile order.
+    guesses: Vec<BoneGuess>,
+    /// Non-fatal findings.
+    warnings: Vec<String>,
+    /// False once a step has found the skeleton is not a humanoid.
+    humanoid: bool,
+    /// Why it is not a humanoid (the first reason found).
+    reason: Option<String>,
+    /// Sagittal-plane normal (points to one side) and a point on it.
+    lateral: Vec3,
+    midpoint: Vec3,
+}
+
+impl<'a> Mapper<'a> {
+    /// Reads the pose and the names; no guess yet.
+    fn new(s: &'a Skeleton, input: &MapInput<'_>) -> Self {
+        let n = s.len();
+        let up = input.up.try_normalize().unwrap_or(Vec3::Y);
+        let p: Vec<Vec3> = (0..n).map(|j| input.positions.get(j).copied().unwrap_or(Vec3::ZERO)).collect();
+        let tip: Vec<Option<Vec3>> = (0..n).map(|j| input.tips.get(j).copied().flatten()).collect();
+        let mut children = vec![Vec::new(); n];
+        for j in 1..n {
+            if let Some(par) = s.parent(j) {
+                children[par].push(j);
+            }
+        }
+        let mut end = vec![0usize; n];
+        for j in (0..n).rev() {
+            end[j] = end[j].max(j + 1);
+            if let Some(par) = s.parent(j) {
+                end[par] = end[par].max(end[j]);
+            }
+        }
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for (j, x) in p.iter().enumerate() {
+            for q in std::iter::once(*x).chain(tip[j]) {
+                lo = lo.min(up_of(q, up));
+                hi = hi.max(up_of(q, up));
+            }
+        }
+        let h = (hi - lo).max(1e-6);
+        let prefix = names::shared_prefix(s.names());
+        let names = s.names().iter().map(|nm| names::read(nm, &prefix)).collect();
+        let guesses = (0..HUMANOID.len())
+            .map(|b| BoneGuess { bone: b, joint: None, confidence: 0.0, runner_up: None, reason: "not found".into() })
+            .collect();
+        Self {
+            s,
+            p,
+            tip,
+            up,
+            forward_hint: input.forward,
+            motion_forward: input.motion_forward,
+            h,
+            floor: lo,
+            children,
+            end,
+            names,
+            guesses,
+            warnings: Vec::new(),
+            humanoid: true,
+            reason: None,
+            lateral: Vec3::X,
+            midpoint: Vec3::ZERO,
+        }
+    }
+
+    /// The report of what the steps found.
+    fn finish(self) -> MappingReport {
+        MappingReport { humanoid: self.humanoid, reason: self.reason, bones: self.guesses, warnings: self.warnings }
+    }
+
+    /// Marks the skeleton as not a humanoid; the first reason given is kept.
+    fn not_humanoid(&mut self, why: impl Into<String>) {
+        self.humanoid = false;
+        if self.reason.is_none() {
+            self.reason = Some(why.into());
+        }
+    }
+
+    /// Sets the guess of the canonical bone `name` (confidence clamped to 0..=1; a runner-up equal
+    /// to the joint is dropped).
+    fn set(&mut self, name: &str, joint: Option<usize>, confidence: f32, runner_up: Option<usize>, reason: String) {
+        let Some(b) = bone(name) else { return };
+        let g = &mut self.guesses[b];
+        g.joint = joint;
+        g.confidence = confidence.clamp(0.0, 1.0);
+        g.runner_up = runner_up.filter(|r| Some(*r) != joint);
+        g.reason = reason;
+    }
+
+    /// The steps, in order (see the module documentation).
+    fn run(&mut self) {
+        let n = self.s.len();
+        if n < 8 {
+            self.not_humanoid(format!(
+                "only {n} joints: a humanoid needs at least hips, spine, head, two arms and two legs"
+            ));
+            return;
+        }
+        let Some(hips) = self.find_hips() else {
+            return;
+        };
+        let [leg_a, leg_b] = hips.legs;
+        let Some((chest, arm_a, arm_b, arm_q)) = self.find_arms(hips.upper) else {
+            self.not_humanoid("no pair of arms branches from the spine");
+            return;
+        };
+        self.set_sagittal_plane(hips.joint, [leg_a, leg_b], [arm_a, arm_b]);
+        let Some(head_chain) = self.head_chain(chest, arm_a, arm_b) else {
+            self.not_humanoid("no head above the shoulders");
+            return;
+        };
+
+        // Limb chains (side-agnostic), then left / right from their geometry.
+        let (Some(pla), Some(plb)) = (self.leg_pick(leg_a), self.leg_pick(leg_b)) else {
+            self.not_humanoid("the legs have no thigh, knee and ankle");
+            return;
+        };
+        let (Some(paa), Some(pab)) = (self.arm_pick(arm_a), self.arm_pick(arm_b)) else {
+            self.not_humanoid("the arms have no upper arm, elbow and wrist");
+            return;
+        };
+        let (mut pla, mut plb, mut paa, mut pab) = (pla, plb, paa, pab);
+        // Mirror-symmetric limbs take the same joints along their chains.
+        if hips.leg_q > 0.9 {
+            symmetric_choice(&mut pla, &mut plb);
+        }
+        if arm_q > 0.9 {
+            symmetric_choice(&mut paa, &mut pab);
+        }
+        let (legs_swapped, arms_swapped, side_conf) =
+            self.sides([&pla, &plb], [&paa, &pab], [leg_a, leg_b], [arm_a, arm_b]);
+        let (left_leg, right_leg) = if legs_swapped { (plb, pla) } else { (pla, plb) };
+        let (left_arm, right_arm) = if arms_swapped { (pab, paa) } else { (paa, pab) };
+
+        // Hips.
+        self.assign_hips(&hips);
+
+        // Neck, head, spine chain.
+        let (neck, head) = self.neck_and_head(chest, &head_chain);
+        self.spine_chain(hips.joint, neck.or(head));
+
+        // Limbs.
+        let arm_conf = (0.5 + 0.5 * arm_q).min(1.0) * side_conf;
+        self.assign_leg(Side::Left, &left_leg, side_conf);
+        self.assign_leg(Side::Right, &right_leg, side_conf);
+        let lh = self.assign_arm(Side::Left, &left_arm, arm_conf);
+        let rh = self.assign_arm(Side::Right, &right_arm, arm_conf);
+        if let Some(h) = lh {
+            self.map_fingers(Side::Left, h);
+        }
+        if let Some(h) = rh {
+            self.map_fingers(Side::Right, h);
+        }
+        if let Some(h) = head {
+            self.map_face(h);
+        }
+    }
+}
