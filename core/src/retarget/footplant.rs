@@ -2,7 +2,8 @@
 //!
 //! 1. Contacts are detected on the source, per foot and separately for heel (ankle) and toes:
 //!    low (relative to that point's lowest height in the clip) and slow (relative to the leg
-//!    length), cleaned of one-frame flickers.
+//!    length), cleaned of one-frame flickers ([`detect_contacts`], [`foot_contacts`]; they live in
+//!    `contacts.rs`, beside this file, and are re-exported here).
 //! 2. The target foot trajectory is warped from the source's,
 //!    `p'(t + dt) = p'(t) + s_r (p_s(t + dt) − p_s(t))` (`s_r` horizontally the retargeter's
 //!    stride scale, vertically its root scale), starting from the transferred pose at
@@ -15,9 +16,14 @@
 //! 4. Per frame, a Jacobian pseudo-inverse IK ([`super::ik`]) with a null-space pull toward the
 //!    transferred pose moves hip and knee; the foot keeps its world orientation, and neither
 //!    heel nor toes go below the floor.
+//!
+//! [`enforce_from`] runs these as named steps, in this order: `foot_tracks` (source and target
+//! foot positions), per leg `leg_goals` (contacts, `warped_pins`, `toe_preference`, `hand_over`,
+//! `plant_offsets`, `fill_swing`, `ankle_goals`), `pelvis_drop`, and `apply_plants` (the IK).
 
 use glam::{Quat, Vec3};
 
+pub use super::contacts::{detect_contacts, foot_contacts};
 use super::{
     Retargeter,
     ik::{self, TwoBoneChain, TwoBoneIk},
@@ -36,94 +42,6 @@ const BLEND_FRAMES: usize = 4;
 /// About the length of a walking step's swing: the time over which a foot eases back to the
 /// transferred path after the last plant of a clip (and into the first).
 const SWING_SECONDS: f32 = 0.3;
-
-/// A point's resting height over a clip: a low percentile (the 5th) of its heights, not the
-/// minimum (mocap files often start with a reference frame in another place or pose).
-fn resting_height(points: &[Vec3]) -> f32 {
-    let mut heights: Vec<f32> = points.iter().map(|p| p.y).collect();
-    heights.sort_by(f32::total_cmp);
-    heights.get((heights.len() / 20).min(heights.len().saturating_sub(1))).copied().unwrap_or(0.0)
-}
-
-/// Contact flags of one point over a clip: low and slow.
-///
-/// `points` are world positions (Y up) per frame, `size` the leg length, `period` the frame
-/// time. A point is in contact when within 6 % of `size` of its resting height (the 5th
-/// percentile of its heights over the clip) and
-/// moving slower than 40 % of `size` per second; runs shorter than 3 frames are dropped and gaps
-/// shorter than 3 frames filled.
-#[must_use]
-pub fn detect_contacts(points: &[Vec3], size: f32, period: f32) -> Vec<bool> {
-    let n = points.len();
-    if n == 0 {
-        return Vec::new();
-    }
-    let low = resting_height(points);
-    let mut c: Vec<bool> = (0..n)
-        .map(|f| {
-            let a = points[f.saturating_sub(1)];
-            let b = points[(f + 1).min(n - 1)];
-            let dt = period * ((f + 1).min(n - 1) - f.saturating_sub(1)).max(1) as f32;
-            let v = Vec3::new(b.x - a.x, 0.0, b.z - a.z).length() / dt;
-            points[f].y - low < 0.06 * size && v < 0.4 * size
-        })
-        .collect();
-    // Fill short gaps, then drop short runs.
-    for (want, min_len) in [(false, 3usize), (true, 3usize)] {
-        let mut f = 0;
-        while f < n {
-            if c[f] == want {
-                let start = f;
-                while f < n && c[f] == want {
-                    f += 1;
-                }
-                let bounded = start > 0 && f < n;
-                if f - start < min_len && (bounded || want) {
-                    for x in c.iter_mut().take(f).skip(start) {
-                        *x = !want;
-                    }
-                }
-            } else {
-                f += 1;
-            }
-        }
-    }
-    c
-}
-
-/// Contact flags of one foot's heel (ankle) and ball (toes): [`detect_contacts`] on each, and
-/// then the foot as a whole. A heel still flagged "down" after the ball of the same foot has
-/// lifted, while it is raised above the ground, is the end of a peel that the height band
-/// still covers: with both the ball up and the heel up the foot is in the air. (A heel that is
-/// down, toes raised, stays in contact.) Without a toe joint pass the ankle twice.
-#[must_use]
-pub fn foot_contacts(heel: &[Vec3], toes: &[Vec3], size: f32, period: f32) -> [Vec<bool>; 2] {
-    let mut h = detect_contacts(heel, size, period);
-    let t = detect_contacts(toes, size, period);
-    let n = heel.len().min(toes.len());
-    if n == 0 {
-        return [h, t];
-    }
-    let low = resting_height(heel);
-    // Whether the ball has been down during the heel's current run of contact.
-    let mut ball_was_down = false;
-    for f in 0..n {
-        if !h[f] {
-            ball_was_down = false;
-            continue;
-        }
-        if t[f] {
-            ball_was_down = true;
-        } else if ball_was_down && heel[f].y - low > HEEL_RAISED * size {
-            h[f] = false;
-        }
-    }
-    [h, t]
-}
-
-/// A heel this far above its resting height (share of the leg length) is off the ground when
-/// the ball of its foot is up too.
-const HEEL_RAISED: f32 = 0.02;
 
 /// One leg of the target (and the matching source joints).
 struct Leg {
@@ -183,6 +101,10 @@ pub fn enforce(
 }
 
 /// [`enforce`] on a window of the clip: `poses[i]` is the transfer of source frame `first + i`.
+///
+/// The steps: the source and target foot tracks over the window (`foot_tracks`); per leg, the
+/// ankle goals from the plants (`leg_goals`); the pelvis drop where a planted leg cannot reach
+/// its goal (`pelvis_drop`); then, frame by frame, the drop and the leg IK (`apply_plants`).
 #[allow(clippy::too_many_arguments)]
 pub fn enforce_from(
     rt: &Retargeter,
@@ -199,211 +121,359 @@ pub fn enforce_from(
     if frames == 0 || legs.is_empty() {
         return;
     }
-    let (_, s_rot, s_scale) = rt.source_world();
-    let (floor, t_rot, t_scale) = rt.target_world();
-    let (sn, tn) = (source.len(), target.len());
-    let (mut srot, mut spos, mut ssc) = (vec![Quat::IDENTITY; sn], vec![Vec3::ZERO; sn], vec![1.0; sn]);
-    let (mut trot, mut tpos, mut tsc) = (vec![Quat::IDENTITY; tn], vec![Vec3::ZERO; tn], vec![1.0; tn]);
-    let mut local = source.rest_local().to_vec();
-    // Source and target world positions of ankles and toes per frame.
-    let mut src_pts: Vec<[Vec<Vec3>; 2]> =
-        legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
-    let mut tgt_pts: Vec<[Vec<Vec3>; 2]> =
-        legs.iter().map(|_| [Vec::with_capacity(frames), Vec::with_capacity(frames)]).collect();
-    let mut tgt_hip: Vec<Vec<Vec3>> = legs.iter().map(|_| Vec::with_capacity(frames)).collect();
-    for (f, pose) in poses.iter().enumerate() {
-        clip.sample(source, clip.frame_time(first + f), &mut local);
-        world_fk(source, &local, s_rot, s_scale, &mut srot, &mut spos, &mut ssc);
-        world_fk(target, pose, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
-        for (k, leg) in legs.iter().enumerate() {
-            src_pts[k][0].push(spos[leg.src_ankle]);
-            src_pts[k][1].push(leg.src_toe.map_or(spos[leg.src_ankle], |t| spos[t]));
-            tgt_pts[k][0].push(tpos[leg.ankle]);
-            tgt_pts[k][1].push(leg.toe.map_or(tpos[leg.ankle], |t| tpos[t]));
-            tgt_hip[k].push(tpos[leg.hip]);
-        }
-    }
-    let src_size = rt.src.leg_length;
+    let (floor, _, _) = rt.target_world();
+    let mut fk = WorldPose::new(target.len());
+    let tracks = foot_tracks(rt, source, clip, first, target, &legs, poses, &mut fk);
     // Rest heights of the target ankle and toes above the floor: the lowest they may go.
     let rest_ankle_h: Vec<f32> = legs.iter().map(|l| rt.tgt.rest_pos[l.ankle].y - floor).collect();
     let rest_toe_h: Vec<f32> = legs.iter().map(|l| l.toe.map_or(0.0, |t| rt.tgt.rest_pos[t].y - floor)).collect();
 
     // Per leg and frame: the ankle goal, where it differs from the transferred pose.
-    let mut goals: Vec<Vec<Option<Vec3>>> = vec![vec![None; frames]; legs.len()];
-    let mut planted: Vec<Vec<bool>> = vec![vec![false; frames]; legs.len()];
-    for (k, _) in legs.iter().enumerate() {
-        let [heel, toes] = foot_contacts(&src_pts[k][0], &src_pts[k][1], src_size, clip.frame_period());
-        // Pins: the warped trajectory from each touch-down, held exactly while planted.
-        let mut heel_pin: Vec<Option<Vec3>> = vec![None; frames];
-        let mut toe_pin: Vec<Option<Vec3>> = vec![None; frames];
-        for (flags, src, tgt, pins, min_h) in [
-            (&heel, &src_pts[k][0], &tgt_pts[k][0], &mut heel_pin, rest_ankle_h[k] * 0.7),
-            (&toes, &src_pts[k][1], &tgt_pts[k][1], &mut toe_pin, rest_toe_h[k].min(0.0)),
-        ] {
-            let mut f = 0;
-            while f < frames {
-                if !flags[f] {
-                    f += 1;
-                    continue;
-                }
-                let start = f;
-                while f < frames && flags[f] {
-                    f += 1;
-                }
-                // Warp: p'(t) = p'(t0) + s_r (p_s(t) - p_s(t0)); planted, the source barely moves,
-                // and the pin is its mean over the plant, held constant.
-                let mut mean = Vec3::ZERO;
-                for g in start..f {
-                    mean += tgt[start] + rt.scale_travel(src[g] - src[start]);
-                }
-                let mut pin = mean / (f - start) as f32;
-                pin.y = pin.y.max(floor + min_h);
-                for p in pins.iter_mut().take(f).skip(start) {
-                    *p = Some(pin);
-                }
+    let mut goals: Vec<Vec<Option<Vec3>>> = Vec::with_capacity(legs.len());
+    let mut planted: Vec<Vec<bool>> = Vec::with_capacity(legs.len());
+    for (k, track) in tracks.iter().enumerate() {
+        let (g, p) = leg_goals(rt, clip.frame_period(), track, floor, rest_ankle_h[k], rest_toe_h[k]);
+        goals.push(g);
+        planted.push(p);
+    }
+    let smooth = pelvis_drop(rt, &legs, &tracks, &goals, &planted, frames);
+    apply_plants(rt, target, &legs, &goals, &smooth, poses, &mut fk);
+}
+
+/// World rotations, positions and scales of one pose (the outputs of [`world_fk`]), one entry
+/// per joint, reused from frame to frame.
+struct WorldPose {
+    rot: Vec<Quat>,
+    pos: Vec<Vec3>,
+    scale: Vec<f32>,
+}
+
+impl WorldPose {
+    fn new(n: usize) -> Self {
+        Self { rot: vec![Quat::IDENTITY; n], pos: vec![Vec3::ZERO; n], scale: vec![1.0; n] }
+    }
+}
+
+/// One leg's world positions (metres) per frame: `src` the source heel (ankle) and toes, `tgt`
+/// the target ankle and toes, `hip` the target hip. Without a toe joint the toes are the ankle.
+struct LegTrack {
+    src: [Vec<Vec3>; 2],
+    tgt: [Vec<Vec3>; 2],
+    hip: Vec<Vec3>,
+}
+
+/// The source and target tracks of every leg over the window: the source sampled at frames
+/// `first..`, the target from the transferred `poses` (through `fk`, the target's buffers).
+#[allow(clippy::too_many_arguments)]
+fn foot_tracks(
+    rt: &Retargeter,
+    source: &Skeleton,
+    clip: &Clip,
+    first: usize,
+    target: &Skeleton,
+    legs: &[Leg],
+    poses: &[Vec<Transform>],
+    fk: &mut WorldPose,
+) -> Vec<LegTrack> {
+    let frames = poses.len();
+    let (_, s_rot, s_scale) = rt.source_world();
+    let (_, t_rot, t_scale) = rt.target_world();
+    let mut src_fk = WorldPose::new(source.len());
+    let mut local = source.rest_local().to_vec();
+    let mut tracks: Vec<LegTrack> = legs
+        .iter()
+        .map(|_| LegTrack {
+            src: [Vec::with_capacity(frames), Vec::with_capacity(frames)],
+            tgt: [Vec::with_capacity(frames), Vec::with_capacity(frames)],
+            hip: Vec::with_capacity(frames),
+        })
+        .collect();
+    for (f, pose) in poses.iter().enumerate() {
+        clip.sample(source, clip.frame_time(first + f), &mut local);
+        world_fk(source, &local, s_rot, s_scale, &mut src_fk.rot, &mut src_fk.pos, &mut src_fk.scale);
+        world_fk(target, pose, t_rot, t_scale, &mut fk.rot, &mut fk.pos, &mut fk.scale);
+        let (spos, tpos) = (&src_fk.pos, &fk.pos);
+        for (leg, track) in legs.iter().zip(tracks.iter_mut()) {
+            track.src[0].push(spos[leg.src_ankle]);
+            track.src[1].push(leg.src_toe.map_or(spos[leg.src_ankle], |t| spos[t]));
+            track.tgt[0].push(tpos[leg.ankle]);
+            track.tgt[1].push(leg.toe.map_or(tpos[leg.ankle], |t| tpos[t]));
+            track.hip.push(tpos[leg.hip]);
+        }
+    }
+    tracks
+}
+
+/// One leg's ankle goal per frame (`None` where the transferred pose stands) and whether the
+/// frame is planted: contacts on the source, pins warped from it, the heel-to-ball hand-over,
+/// the planted offsets, the swing between plants and the floor. `period` is the frame time,
+/// `rest_ankle_h` and `rest_toe_h` the target's rest heights above the `floor`.
+fn leg_goals(
+    rt: &Retargeter,
+    period: f32,
+    track: &LegTrack,
+    floor: f32,
+    rest_ankle_h: f32,
+    rest_toe_h: f32,
+) -> (Vec<Option<Vec3>>, Vec<bool>) {
+    let src_size = rt.src.leg_length;
+    let [heel, toes] = foot_contacts(&track.src[0], &track.src[1], src_size, period);
+    // Pins: the warped trajectory from each touch-down, held exactly while planted.
+    let mut heel_pin = warped_pins(rt, &heel, &track.src[0], &track.tgt[0], floor, rest_ankle_h * 0.7);
+    let mut toe_pin = warped_pins(rt, &toes, &track.src[1], &track.tgt[1], floor, rest_toe_h.min(0.0));
+    let toe_pref = toe_preference(&track.src[0], &track.src[1], src_size, &toe_pin);
+    let toe_carries = hand_over(&mut heel_pin, &mut toe_pin, &toe_pref, &track.tgt);
+    let mut offset = plant_offsets(&heel_pin, &toe_pin, &toe_pref, &toe_carries, &track.tgt);
+    let planted: Vec<bool> = offset.iter().map(Option::is_some).collect();
+    // Before the first and after the last plant the offset eases out over about a swing's
+    // length, so the clip's last lift-off moves like the others instead of hurrying back to
+    // the transferred path.
+    let span = ((SWING_SECONDS / period).round() as usize).max(BLEND_FRAMES + 1);
+    fill_swing(&mut offset, span);
+    (ankle_goals(&offset, &track.tgt, floor, rest_ankle_h, src_size), planted)
+}
+
+/// Pins of one point (heel or toes) per frame from its contact `flags`: over each plant the
+/// warped trajectory from the touch-down, `p'(t) = p'(t0) + s_r (p_s(t) - p_s(t0))`, averaged and
+/// held, at least `min_h` above the `floor`. `src` and `tgt` are the point's source and
+/// transferred target positions.
+fn warped_pins(
+    rt: &Retargeter,
+    flags: &[bool],
+    src: &[Vec3],
+    tgt: &[Vec3],
+    floor: f32,
+    min_h: f32,
+) -> Vec<Option<Vec3>> {
+    let frames = src.len();
+    let mut pins: Vec<Option<Vec3>> = vec![None; frames];
+    let mut f = 0;
+    while f < frames {
+        if !flags[f] {
+            f += 1;
+            continue;
+        }
+        let start = f;
+        while f < frames && flags[f] {
+            f += 1;
+        }
+        // Warp: p'(t) = p'(t0) + s_r (p_s(t) - p_s(t0)); planted, the source barely moves,
+        // and the pin is its mean over the plant, held constant.
+        let mut mean = Vec3::ZERO;
+        for g in start..f {
+            mean += tgt[start] + rt.scale_travel(src[g] - src[start]);
+        }
+        let mut pin = mean / (f - start) as f32;
+        pin.y = pin.y.max(floor + min_h);
+        for p in pins.iter_mut().take(f).skip(start) {
+            *p = Some(pin);
+        }
+    }
+    pins
+}
+
+/// Per frame, 0..1, how much the ball rather than the heel should carry the plant: the heel's
+/// source speed over the ball's, smoothed over five frames, and never falling within a toe plant
+/// once the ball has taken over. `src_heel` and `src_toe` are the source tracks, `src_size` the
+/// source leg length.
+fn toe_preference(src_heel: &[Vec3], src_toe: &[Vec3], src_size: f32, toe_pin: &[Option<Vec3>]) -> Vec<f32> {
+    let frames = src_heel.len();
+    // Where heel and toes are both down, the one that moves less in the source carries the
+    // plant: the heel while the foot rolls onto it, the ball while the heel peels off (a
+    // pinned heel under a pitching foot would drag the toes). Smoothed so it never pops.
+    let speed = |pts: &[Vec3], f: usize| {
+        let (a, b) = (f.saturating_sub(1), (f + 1).min(frames - 1));
+        pts[b].distance(pts[a]) / (b - a).max(1) as f32
+    };
+    let raw_pref: Vec<f32> = (0..frames)
+        .map(|f| {
+            let (vh, vt) = (speed(src_heel, f), speed(src_toe, f));
+            (((vh - vt) / (vh + vt + 1e-4 * src_size)) * 2.0).clamp(0.0, 1.0)
+        })
+        .collect();
+    let mut toe_pref: Vec<f32> = (0..frames)
+        .map(|f| {
+            let w = &raw_pref[f.saturating_sub(2)..(f + 3).min(frames)];
+            w.iter().sum::<f32>() / w.len() as f32
+        })
+        .collect();
+    // Once the ball has taken over within a toe plant, the heel has left the ground: it
+    // does not take the plant back when it slows down at the top of its peel.
+    let mut run = 0.0f32;
+    for f in 0..frames {
+        run = if toe_pin[f].is_some() { run.max(toe_pref[f]) } else { 0.0 };
+        toe_pref[f] = run;
+    }
+    toe_pref
+}
+
+/// The hand-over from heel to ball within each toe plant that overlaps a heel plant: the toe
+/// pin re-anchored where the heel-pinned foot puts the ball, the heel pin cleared from the
+/// hand-over on. Returns, per frame, whether the ball alone carries the plant. `tgt` are the
+/// target ankle and toe tracks.
+fn hand_over(
+    heel_pin: &mut [Option<Vec3>],
+    toe_pin: &mut [Option<Vec3>],
+    toe_pref: &[f32],
+    tgt: &[Vec<Vec3>; 2],
+) -> Vec<bool> {
+    let frames = toe_pin.len();
+    // A toe plant that overlaps a heel plant continues it: the ball is held where the
+    // heel-pinned foot put it when the ball takes over, so the hand-over never moves the foot.
+    // From the hand-over on the ball alone carries the plant (the foot pivots about it); a
+    // blend of the two pins would hold neither.
+    let mut toe_carries = vec![false; frames];
+    let mut f = 0;
+    while f < frames {
+        if toe_pin[f].is_none() {
+            f += 1;
+            continue;
+        }
+        let start = f;
+        while f < frames && toe_pin[f].is_some() {
+            f += 1;
+        }
+        let overlap: Vec<usize> = (start..f).filter(|&g| heel_pin[g].is_some()).collect();
+        let Some(&last) = overlap.last() else { continue };
+        // The ball is anchored on the last frame before it takes over (the foot is still as
+        // the heel plant holds it), so the hand-over starts without a jump.
+        let first_toe = overlap.iter().copied().find(|&g| toe_pref[g] >= 0.5).unwrap_or(last);
+        let switch = overlap.iter().copied().rev().find(|&g| g < first_toe).unwrap_or(first_toe);
+        if let Some(hp) = heel_pin[switch] {
+            let anchor = hp + (tgt[1][switch] - tgt[0][switch]);
+            for p in toe_pin.iter_mut().take(f).skip(start) {
+                *p = Some(anchor);
             }
         }
-        // Where heel and toes are both down, the one that moves less in the source carries the
-        // plant: the heel while the foot rolls onto it, the ball while the heel peels off (a
-        // pinned heel under a pitching foot would drag the toes). Smoothed so it never pops.
-        let speed = |pts: &[Vec3], f: usize| {
-            let (a, b) = (f.saturating_sub(1), (f + 1).min(frames - 1));
-            pts[b].distance(pts[a]) / (b - a).max(1) as f32
-        };
-        let raw_pref: Vec<f32> = (0..frames)
-            .map(|f| {
-                let (vh, vt) = (speed(&src_pts[k][0], f), speed(&src_pts[k][1], f));
-                (((vh - vt) / (vh + vt + 1e-4 * src_size)) * 2.0).clamp(0.0, 1.0)
-            })
-            .collect();
-        let mut toe_pref: Vec<f32> = (0..frames)
-            .map(|f| {
-                let w = &raw_pref[f.saturating_sub(2)..(f + 3).min(frames)];
-                w.iter().sum::<f32>() / w.len() as f32
-            })
-            .collect();
-        // Once the ball has taken over within a toe plant, the heel has left the ground: it
-        // does not take the plant back when it slows down at the top of its peel.
-        let mut run = 0.0f32;
-        for f in 0..frames {
-            run = if toe_pin[f].is_some() { run.max(toe_pref[f]) } else { 0.0 };
-            toe_pref[f] = run;
-        }
-        // A toe plant that overlaps a heel plant continues it: the ball is held where the
-        // heel-pinned foot put it when the ball takes over, so the hand-over never moves the foot.
-        // From the hand-over on the ball alone carries the plant (the foot pivots about it); a
-        // blend of the two pins would hold neither.
-        let mut toe_carries = vec![false; frames];
-        let mut f = 0;
-        while f < frames {
-            if toe_pin[f].is_none() {
-                f += 1;
-                continue;
+        // From the hand-over on, the heel is off the ground for the rest of its plant.
+        if (switch..f).any(|g| toe_pref[g] >= 0.5) {
+            let mut g = switch + 1;
+            while g < frames && heel_pin[g].is_some() {
+                heel_pin[g] = None;
+                g += 1;
             }
-            let start = f;
-            while f < frames && toe_pin[f].is_some() {
-                f += 1;
-            }
-            let overlap: Vec<usize> = (start..f).filter(|&g| heel_pin[g].is_some()).collect();
-            let Some(&last) = overlap.last() else { continue };
-            // The ball is anchored on the last frame before it takes over (the foot is still as
-            // the heel plant holds it), so the hand-over starts without a jump.
-            let first_toe = overlap.iter().copied().find(|&g| toe_pref[g] >= 0.5).unwrap_or(last);
-            let switch = overlap.iter().copied().rev().find(|&g| g < first_toe).unwrap_or(first_toe);
-            if let Some(hp) = heel_pin[switch] {
-                let anchor = hp + (tgt_pts[k][1][switch] - tgt_pts[k][0][switch]);
-                for p in toe_pin.iter_mut().take(f).skip(start) {
-                    *p = Some(anchor);
-                }
-            }
-            // From the hand-over on, the heel is off the ground for the rest of its plant.
-            if (switch..f).any(|g| toe_pref[g] >= 0.5) {
-                let mut g = switch + 1;
-                while g < frames && heel_pin[g].is_some() {
-                    heel_pin[g] = None;
-                    g += 1;
-                }
-                for c in toe_carries.iter_mut().take((f + BLEND_FRAMES).min(frames)).skip(switch + 1) {
-                    *c = true;
-                }
-            }
-        }
-        // Planted frames: the goal from the pins.
-        let mut offset: Vec<Option<Vec3>> = vec![None; frames];
-        for (f, off) in offset.iter_mut().enumerate() {
-            if heel_pin[f].is_none() && toe_pin[f].is_none() {
-                continue;
-            }
-            let ankle = tgt_pts[k][0][f];
-            let toe = tgt_pts[k][1][f];
-            let (wh, ph) = weight(&heel_pin, f);
-            let (wt, pt) = weight(&toe_pin, f);
-            // Goal for the ankle: the heel pin, or the toe pin carried back to the ankle along
-            // the foot as it is oriented in the transferred pose.
-            let from_heel = ph.map(|p| ankle.lerp(p, wh));
-            let from_toe = pt.map(|p| ankle.lerp(p - (toe - ankle), wt));
-            let goal = match (from_heel, from_toe) {
-                (_, Some(t)) if toe_carries[f] => t,
-                (Some(h), Some(t)) => {
-                    // One of the two holds, the one that moves less in the source (a blend of
-                    // two pins holds neither once the foot turns, as it does in a turn); the
-                    // ball takes over as the heel's plant fades out.
-                    let a = if toe_pref[f] >= 0.5 { wt } else { (wt - wh).max(0.0) };
-                    h.lerp(t, (a / wt.max(1e-6)).clamp(0.0, 1.0))
-                }
-                (Some(h), None) => h,
-                (None, Some(t)) => t,
-                (None, None) => ankle,
-            };
-            *off = Some(goal - ankle);
-            planted[k][f] = true;
-        }
-        // Swing: the foot follows the transferred trajectory, warped by an offset that moves
-        // smoothly from where the last plant left the foot to where the next one takes it, so
-        // the foot never races to catch up at lift-off or touch-down.
-        let ease = crate::math::smoothstep;
-        // Before the first and after the last plant the offset eases out over about a swing's
-        // length, so the clip's last lift-off moves like the others instead of hurrying back to
-        // the transferred path.
-        let span = ((SWING_SECONDS / clip.frame_period()).round() as usize).max(BLEND_FRAMES + 1);
-        let mut prev: Option<usize> = None;
-        let mut f = 0;
-        while f < frames {
-            if offset[f].is_some() {
-                prev = Some(f);
-                f += 1;
-                continue;
-            }
-            let next = (f..frames).find(|&g| offset[g].is_some());
-            let end = next.unwrap_or(frames);
-            for g in f..end {
-                let o = match (prev, next) {
-                    (Some(a), Some(b)) => {
-                        let (oa, ob) = (offset[a].unwrap_or_default(), offset[b].unwrap_or_default());
-                        oa.lerp(ob, ease((g - a) as f32 / (b - a) as f32))
-                    }
-                    (Some(a), None) => offset[a].unwrap_or_default() * (1.0 - ease((g - a) as f32 / span as f32)),
-                    (None, Some(b)) => offset[b].unwrap_or_default() * (1.0 - ease((b - g) as f32 / span as f32)),
-                    (None, None) => Vec3::ZERO,
-                };
-                offset[g] = Some(o);
-            }
-            f = end;
-        }
-        for (f, off) in offset.iter().enumerate() {
-            let ankle = tgt_pts[k][0][f];
-            let toe = tgt_pts[k][1][f];
-            let mut goal = ankle + off.unwrap_or_default();
-            // Never below the floor: neither heel nor toes.
-            let toe_goal = goal + (toe - ankle);
-            let lift = (floor + rest_ankle_h[k] * 0.5 - goal.y).max(floor - toe_goal.y).max(0.0);
-            goal.y += lift;
-            if goal.distance(ankle) >= 1e-5 * src_size.max(1e-3) {
-                goals[k][f] = Some(goal);
+            for c in toe_carries.iter_mut().take((f + BLEND_FRAMES).min(frames)).skip(switch + 1) {
+                *c = true;
             }
         }
     }
+    toe_carries
+}
 
+/// Per planted frame (a heel or toe pin), the offset from the transferred ankle to its goal: the
+/// heel pin, or the toe pin carried back to the ankle along the foot, whichever carries the plant
+/// (`toe_pref`, `toe_carries`), blended in and out over [`BLEND_FRAMES`]. `None` on the other
+/// frames. `tgt` are the target ankle and toe tracks.
+fn plant_offsets(
+    heel_pin: &[Option<Vec3>],
+    toe_pin: &[Option<Vec3>],
+    toe_pref: &[f32],
+    toe_carries: &[bool],
+    tgt: &[Vec<Vec3>; 2],
+) -> Vec<Option<Vec3>> {
+    let frames = toe_pin.len();
+    // Planted frames: the goal from the pins.
+    let mut offset: Vec<Option<Vec3>> = vec![None; frames];
+    for (f, off) in offset.iter_mut().enumerate() {
+        if heel_pin[f].is_none() && toe_pin[f].is_none() {
+            continue;
+        }
+        let ankle = tgt[0][f];
+        let toe = tgt[1][f];
+        let (wh, ph) = weight(heel_pin, f);
+        let (wt, pt) = weight(toe_pin, f);
+        // Goal for the ankle: the heel pin, or the toe pin carried back to the ankle along
+        // the foot as it is oriented in the transferred pose.
+        let from_heel = ph.map(|p| ankle.lerp(p, wh));
+        let from_toe = pt.map(|p| ankle.lerp(p - (toe - ankle), wt));
+        let goal = match (from_heel, from_toe) {
+            (_, Some(t)) if toe_carries[f] => t,
+            (Some(h), Some(t)) => {
+                // One of the two holds, the one that moves less in the source (a blend of
+                // two pins holds neither once the foot turns, as it does in a turn); the
+                // ball takes over as the heel's plant fades out.
+                let a = if toe_pref[f] >= 0.5 { wt } else { (wt - wh).max(0.0) };
+                h.lerp(t, (a / wt.max(1e-6)).clamp(0.0, 1.0))
+            }
+            (Some(h), None) => h,
+            (None, Some(t)) => t,
+            (None, None) => ankle,
+        };
+        *off = Some(goal - ankle);
+    }
+    offset
+}
+
+/// Fills the swing frames (those without an offset) so the foot follows the transferred
+/// trajectory warped by an offset that moves smoothly from one plant to the next, and eases out
+/// over `span` frames before the first and after the last plant.
+fn fill_swing(offset: &mut [Option<Vec3>], span: usize) {
+    let frames = offset.len();
+    // Swing: the foot follows the transferred trajectory, warped by an offset that moves
+    // smoothly from where the last plant left the foot to where the next one takes it, so
+    // the foot never races to catch up at lift-off or touch-down.
+    let ease = crate::math::smoothstep;
+    let mut prev: Option<usize> = None;
+    let mut f = 0;
+    while f < frames {
+        if offset[f].is_some() {
+            prev = Some(f);
+            f += 1;
+            continue;
+        }
+        let next = (f..frames).find(|&g| offset[g].is_some());
+        let end = next.unwrap_or(frames);
+        for g in f..end {
+            let o = match (prev, next) {
+                (Some(a), Some(b)) => {
+                    let (oa, ob) = (offset[a].unwrap_or_default(), offset[b].unwrap_or_default());
+                    oa.lerp(ob, ease((g - a) as f32 / (b - a) as f32))
+                }
+                (Some(a), None) => offset[a].unwrap_or_default() * (1.0 - ease((g - a) as f32 / span as f32)),
+                (None, Some(b)) => offset[b].unwrap_or_default() * (1.0 - ease((b - g) as f32 / span as f32)),
+                (None, None) => Vec3::ZERO,
+            };
+            offset[g] = Some(o);
+        }
+        f = end;
+    }
+}
+
+/// The ankle goal per frame: the transferred ankle plus its offset, lifted so neither heel nor
+/// toes go below the floor; `None` where it does not move the ankle.
+fn ankle_goals(
+    offset: &[Option<Vec3>],
+    tgt: &[Vec<Vec3>; 2],
+    floor: f32,
+    rest_ankle_h: f32,
+    src_size: f32,
+) -> Vec<Option<Vec3>> {
+    let mut goals = vec![None; offset.len()];
+    for (f, off) in offset.iter().enumerate() {
+        let ankle = tgt[0][f];
+        let toe = tgt[1][f];
+        let mut goal = ankle + off.unwrap_or_default();
+        // Never below the floor: neither heel nor toes.
+        let toe_goal = goal + (toe - ankle);
+        let lift = (floor + rest_ankle_h * 0.5 - goal.y).max(floor - toe_goal.y).max(0.0);
+        goal.y += lift;
+        if goal.distance(ankle) >= 1e-5 * src_size.max(1e-3) {
+            goals[f] = Some(goal);
+        }
+    }
+    goals
+}
+
+/// The pelvis drop per frame (world metres, smoothed over time so it never pops) where a
+/// planted leg cannot reach its goal, as an animator would bend the other knee.
+fn pelvis_drop(
+    rt: &Retargeter,
+    legs: &[Leg],
+    tracks: &[LegTrack],
+    goals: &[Vec<Option<Vec3>>],
+    planted: &[Vec<bool>],
+    frames: usize,
+) -> Vec<f32> {
     // Reach: where a planted leg cannot reach its goal, the pelvis comes down just enough
     // (smoothed over time so it never pops), as an animator would bend the other knee.
     let reach: Vec<f32> = legs
@@ -417,7 +487,7 @@ pub fn enforce_from(
     for (f, d) in drop.iter_mut().enumerate() {
         for k in 0..legs.len() {
             let Some(g) = goals[k][f].filter(|_| planted[k][f]) else { continue };
-            let h = tgt_hip[k][f];
+            let h = tracks[k].hip[f];
             let flat = Vec3::new(h.x - g.x, 0.0, h.z - g.z).length();
             let v = h.y - g.y;
             if flat < reach[k] && (flat * flat + v * v).sqrt() > reach[k] {
@@ -429,12 +499,26 @@ pub fn enforce_from(
     let peak: Vec<f32> = (0..frames)
         .map(|f| drop[f.saturating_sub(window)..(f + window + 1).min(frames)].iter().copied().fold(0.0, f32::max))
         .collect();
-    let smooth: Vec<f32> = (0..frames)
+    (0..frames)
         .map(|f| {
             let w = &peak[f.saturating_sub(window)..(f + window + 1).min(frames)];
             w.iter().sum::<f32>() / w.len() as f32
         })
-        .collect();
+        .collect()
+}
+
+/// Lowers the hips by the pelvis drop and solves each leg toward its goal, frame by frame; `fk`
+/// holds the target's world pose buffers.
+fn apply_plants(
+    rt: &Retargeter,
+    target: &Skeleton,
+    legs: &[Leg],
+    goals: &[Vec<Option<Vec3>>],
+    smooth: &[f32],
+    poses: &mut [Vec<Transform>],
+    fk: &mut WorldPose,
+) {
+    let (_, t_rot, t_scale) = rt.target_world();
     let hips = rt.tgt_hips;
     for (f, pose) in poses.iter_mut().enumerate() {
         if smooth[f] > 0.0 {
@@ -447,10 +531,10 @@ pub fn enforce_from(
             continue;
         }
         // One forward pass serves both legs: each leg's IK changes only its own subtree.
-        world_fk(target, pose, t_rot, t_scale, &mut trot, &mut tpos, &mut tsc);
+        world_fk(target, pose, t_rot, t_scale, &mut fk.rot, &mut fk.pos, &mut fk.scale);
         for (k, leg) in legs.iter().enumerate() {
             if let Some(goal) = goals[k][f] {
-                apply_ik(target, pose, leg, goal, t_rot, &trot, &tpos);
+                apply_ik(target, pose, leg, goal, t_rot, &fk.rot, &fk.pos);
             }
         }
     }
@@ -489,66 +573,4 @@ fn apply_ik(target: &Skeleton, pose: &mut [Transform], leg: &Leg, goal: Vec3, t_
     let ankle_parent_world = new_knee_world * (rot[knee].inverse() * rot[ankle_parent]);
     // The foot keeps its world orientation.
     pose[ankle].rotation = (ankle_parent_world.inverse() * rot[ankle]).normalize();
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn contacts_low_and_slow_without_flicker() {
-        // A foot that rests, swings for 10 frames, rests again; one noisy frame inside a rest.
-        let mut pts = Vec::new();
-        for f in 0..40 {
-            let swing = (10..20).contains(&f);
-            let x = if f < 10 {
-                0.0
-            } else if swing {
-                (f - 10) as f32 * 0.05
-            } else {
-                0.5
-            };
-            let y = if swing {
-                0.1
-            } else if f == 30 {
-                0.02
-            } else {
-                0.0
-            };
-            pts.push(Vec3::new(x, y, 0.0));
-        }
-        let c = detect_contacts(&pts, 0.9, 1.0 / 30.0);
-        assert!(c[..9].iter().all(|&x| x));
-        assert!(c[11..19].iter().all(|&x| !x));
-        assert!(c[21..].iter().all(|&x| x), "{c:?}");
-    }
-
-    #[test]
-    fn a_raised_heel_is_airborne_once_the_ball_has_lifted() {
-        // Leg length 1, 60 fps. Frames 0-19 flat on the ground; 20-29 the heel peels up to 5.5 cm
-        // (inside the 6 % band) about a still ball; from 30 the ball lifts and moves off while
-        // the heel, still rotating up, is slow on frame 30.
-        let (mut heel, mut ball) = (Vec::new(), Vec::new());
-        for f in 0..60 {
-            let peel = (f as f32 - 19.0).clamp(0.0, 11.0) * 0.005;
-            let lift = (f as f32 - 29.0).max(0.0);
-            heel.push(Vec3::new(-0.15 + lift * 0.002, 0.08 + peel + lift * lift * 0.002, 0.0));
-            ball.push(Vec3::new(lift * 0.012, 0.01 + lift * lift * 0.002, 0.0));
-        }
-        // Ground contact later in the clip so the resting heights are the flat ones.
-        for _ in 0..30 {
-            heel.push(Vec3::new(1.0, 0.08, 0.0));
-            ball.push(Vec3::new(1.15, 0.01, 0.0));
-        }
-        let [h, t] = foot_contacts(&heel, &ball, 1.0, 1.0 / 60.0);
-        let plain = detect_contacts(&heel, 1.0, 1.0 / 60.0);
-        assert!(t[..30].iter().all(|&x| x) && !t[30], "ball {t:?}");
-        assert!(plain[30], "the height band alone keeps the raised heel down");
-        assert!(h[..30].iter().all(|&x| x), "heel down while the ball is: {h:?}");
-        assert!(!h[30], "heel 5.5 cm up with the ball lifted is in the air");
-        assert!(h[70..].iter().all(|&x| x), "a flat foot later is down");
-        // Without a toe joint (ankle passed twice) nothing changes.
-        let [h2, _] = foot_contacts(&heel, &heel, 1.0, 1.0 / 60.0);
-        assert_eq!(h2, plain);
-    }
 }

@@ -22,19 +22,33 @@
 //! [`Retargeter::new`] precomputes everything; [`Retargeter::retarget_pose`] works on
 //! caller-owned buffers and allocates nothing. [`bake`] runs a whole clip and then enforces foot
 //! plants ([`footplant`]).
+//!
+//! Where it lives: this file holds the options, the per-character world frames (`Side`),
+//! [`Retargeter::new`] as named steps and the per-frame [`Retargeter::retarget_pose`]; the rest
+//! alignment is in `align.rs`, the per-joint rules (which source joint drives each target joint)
+//! in `rules.rs`, whole clips ([`bake`], [`bake_poses`], [`bake_windowed`], [`poses_to_clip`]) in
+//! `baking.rs`, foot contacts in `contacts.rs`, foot plants in [`footplant`] and the leg IK in
+//! [`ik`].
 
+mod align;
+mod baking;
+mod contacts;
 pub mod footplant;
 pub mod ik;
+mod rules;
+
+pub use baking::{bake, bake_poses, bake_windowed, poses_to_clip};
 
 use glam::{Mat3, Mat4, Quat, Vec3};
 
 use crate::{
     frame::CoordinateFrame,
-    mapping::{HUMANOID, JointMap, bone},
+    mapping::{JointMap, bone},
     math::Transform,
-    motion::{Clip, ClipError, Interpolation, JointTrack, Track},
+    motion::Clip,
     skeleton::{JointIndex, Skeleton},
 };
+use rules::{JointRule, MappedBones, with_neighbour_fingers};
 
 /// How the root translation is scaled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -185,101 +199,6 @@ impl Side {
     }
 }
 
-/// For each canonical bone, the canonical bones whose direction from it defines the bone's
-/// direction, in order of preference.
-fn direction_children(name: &str) -> &'static [&'static str] {
-    match name {
-        "hips" => &["spine", "chest", "upperChest", "neck"],
-        "spine" => &["chest", "upperChest", "neck", "head"],
-        "chest" => &["upperChest", "neck", "head"],
-        "upperChest" => &["neck", "head"],
-        "neck" => &["head"],
-        "leftShoulder" => &["leftUpperArm"],
-        "rightShoulder" => &["rightUpperArm"],
-        "leftUpperArm" => &["leftLowerArm"],
-        "rightUpperArm" => &["rightLowerArm"],
-        "leftLowerArm" => &["leftHand"],
-        "rightLowerArm" => &["rightHand"],
-        "leftHand" => &["leftMiddleProximal", "leftIndexProximal", "leftRingProximal"],
-        "rightHand" => &["rightMiddleProximal", "rightIndexProximal", "rightRingProximal"],
-        "leftUpperLeg" => &["leftLowerLeg"],
-        "rightUpperLeg" => &["rightLowerLeg"],
-        "leftLowerLeg" => &["leftFoot"],
-        "rightLowerLeg" => &["rightFoot"],
-        "leftFoot" => &["leftToes"],
-        "rightFoot" => &["rightToes"],
-        "leftThumbMetacarpal" => &["leftThumbProximal"],
-        "leftThumbProximal" => &["leftThumbDistal"],
-        "rightThumbMetacarpal" => &["rightThumbProximal"],
-        "rightThumbProximal" => &["rightThumbDistal"],
-        n if n.ends_with("Proximal") => match n {
-            "leftIndexProximal" => &["leftIndexIntermediate"],
-            "leftMiddleProximal" => &["leftMiddleIntermediate"],
-            "leftRingProximal" => &["leftRingIntermediate"],
-            "leftLittleProximal" => &["leftLittleIntermediate"],
-            "rightIndexProximal" => &["rightIndexIntermediate"],
-            "rightMiddleProximal" => &["rightMiddleIntermediate"],
-            "rightRingProximal" => &["rightRingIntermediate"],
-            "rightLittleProximal" => &["rightLittleIntermediate"],
-            _ => &[],
-        },
-        n if n.ends_with("Intermediate") => match n {
-            "leftIndexIntermediate" => &["leftIndexDistal"],
-            "leftMiddleIntermediate" => &["leftMiddleDistal"],
-            "leftRingIntermediate" => &["leftRingDistal"],
-            "leftLittleIntermediate" => &["leftLittleDistal"],
-            "rightIndexIntermediate" => &["rightIndexDistal"],
-            "rightMiddleIntermediate" => &["rightMiddleDistal"],
-            "rightRingIntermediate" => &["rightRingDistal"],
-            "rightLittleIntermediate" => &["rightLittleDistal"],
-            _ => &[],
-        },
-        _ => &[],
-    }
-}
-
-/// Bones whose rest direction is anatomy rather than pose: the torso, neck, clavicles and feet. Two
-/// humanoids standing at rest differ there by build (a mouse's neck leans back, a person's
-/// forward; one foot is flat, another steep), not by pose, so the target keeps its own rest and
-/// receives the source's rotation from rest as it is (Mixamo's result on the paired clips does
-/// the same). The limbs are where rests differ by pose (T, A, arms down) and are aligned.
-fn is_posture_bone(name: &str) -> bool {
-    matches!(
-        name,
-        "hips"
-            | "spine"
-            | "chest"
-            | "upperChest"
-            | "neck"
-            | "head"
-            | "leftShoulder"
-            | "rightShoulder"
-            | "leftFoot"
-            | "rightFoot"
-            | "leftToes"
-            | "rightToes"
-    )
-}
-
-/// Beyond this angle between the source's and the target's rest direction of a posture bone the
-/// rests differ by more than build (a zero-rotation rest lying along an axis) and the bone is
-/// aligned like a limb.
-const POSTURE_TOLERANCE_DEG: f32 = 60.0;
-
-/// What the per-frame pass does with one target joint.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum JointRule {
-    /// Keep the aligned rest local rotation.
-    Rest,
-    /// Take the world rotation of this source joint's delta (index into `pairs`).
-    Mapped(usize),
-    /// An unmapped joint between mapped ones: a share of the rotation from the mapped ancestor
-    /// to the mapped descendant `pair`; `k` of `n` joints in the chain. Inside a limb segment
-    /// (twist joints of the upper arm, forearm, thigh, shin) only the twist about the segment's
-    /// rest axis `twist_axis` (aligned rest, world) is shared, so the segment stays straight.
-    Share { pair: usize, k: u16, n: u16, twist_axis: Option<Vec3> },
-}
-
 /// A source/target pair, precomputed once.
 #[derive(Clone, Debug)]
 pub struct Retargeter {
@@ -323,6 +242,7 @@ pub struct Scratch {
     tgt_world: Vec<Quat>,
 }
 
+/// The bones both skeletons must map.
 const REQUIRED: &[&str] = &[
     "hips",
     "leftUpperLeg",
@@ -337,36 +257,17 @@ const REQUIRED: &[&str] = &[
     "rightLowerArm",
 ];
 
-/// A finger's neighbours, nearest first: the finger a missing one follows.
-const FINGER_NEIGHBOURS: [(&str, &[&str]); 4] = [
-    ("Little", &["Ring", "Middle", "Index"]),
-    ("Ring", &["Middle", "Little", "Index"]),
-    ("Middle", &["Ring", "Index"]),
-    ("Index", &["Middle", "Ring"]),
-];
-
-/// The source map with each finger bone that the target maps and the source does not (a
-/// four-fingered cartoon hand onto a five-fingered one) set to the same segment of the nearest
-/// finger the source has, so the target's extra finger curls with its neighbour instead of
-/// staying straight. Thumbs move apart from the fingers and are never filled in.
-fn with_neighbour_fingers(source: &JointMap, target: &JointMap) -> JointMap {
-    let mut out = source.clone();
-    for side in ["left", "right"] {
-        for (finger, neighbours) in FINGER_NEIGHBOURS {
-            for segment in ["Proximal", "Intermediate", "Distal"] {
-                let Some(b) = bone(&format!("{side}{finger}{segment}")) else { continue };
-                if source.get(b).is_some() || target.get(b).is_none() {
-                    continue;
-                }
-                let near =
-                    neighbours.iter().find_map(|n| bone(&format!("{side}{n}{segment}")).and_then(|nb| source.get(nb)));
-                if let Some(j) = near {
-                    out.joints[b] = Some(j);
-                }
-            }
-        }
+/// Checks that a map refers only to joints the skeleton has and maps every [`REQUIRED`] bone.
+fn check_map(which: &'static str, s: &Skeleton, m: &JointMap) -> Result<(), RetargetError> {
+    if m.joints.iter().flatten().any(|&j| j >= s.len()) {
+        return Err(RetargetError::BadMap(which));
     }
-    out
+    let missing: Vec<String> =
+        REQUIRED.iter().filter(|b| bone(b).and_then(|b| m.get(b)).is_none()).map(|b| (*b).to_string()).collect();
+    if !missing.is_empty() {
+        return Err(RetargetError::MissingBones { which, missing });
+    }
+    Ok(())
 }
 
 impl Retargeter {
@@ -379,148 +280,30 @@ impl Retargeter {
         let (ss, sf, sm) = source;
         let (ts, tf, tm) = target;
         for (which, s, m) in [("source", ss, sm), ("target", ts, tm)] {
-            if m.joints.iter().flatten().any(|&j| j >= s.len()) {
-                return Err(RetargetError::BadMap(which));
-            }
-            let missing: Vec<String> = REQUIRED
-                .iter()
-                .filter(|b| bone(b).and_then(|b| m.get(b)).is_none())
-                .map(|b| (*b).to_string())
-                .collect();
-            if !missing.is_empty() {
-                return Err(RetargetError::MissingBones { which, missing });
-            }
+            check_map(which, s, m)?;
         }
         let src = Side::new(ss, sf, sm);
-        let tgt = Side::new(ts, tf, tm);
+        let mut tgt = Side::new(ts, tf, tm);
         let n = ts.len();
         // Fingers the target has and the source lacks follow their neighbour on the source.
         let filled = with_neighbour_fingers(sm, tm);
         let sm = &filled;
 
         // Bones mapped on both sides, by target joint.
-        let mut src_of_tgt: Vec<Option<JointIndex>> = vec![None; n];
-        let mut bone_of_tgt: Vec<Option<usize>> = vec![None; n];
-        for b in 0..HUMANOID.len() {
-            if let (Some(js), Some(jt)) = (sm.get(b), tm.get(b)) {
-                src_of_tgt[jt] = Some(js);
-                bone_of_tgt[jt] = Some(b);
-            }
-        }
+        let mapped = MappedBones::new(sm, tm, n);
 
         // Rest alignment, root to leaves: turn each mapped target bone so its world direction
         // matches the source's.
         let tgt_rest_model = ts.rest_model();
-        let mut aligned_world = vec![Quat::IDENTITY; n];
-        for j in 0..n {
-            let parent_world = ts.parent(j).map_or(tgt.rot, |p| aligned_world[p]);
-            let mut w = parent_world * ts.rest_local()[j].rotation;
-            if let Some(b) = bone_of_tgt[j] {
-                let name = HUMANOID[b].name;
-                let child = direction_children(name).iter().find_map(|c| {
-                    let cb = bone(c)?;
-                    Some((sm.get(cb)?, tm.get(cb)?))
-                });
-                if let (Some((cs, ct)), Some(js)) = (child, src_of_tgt[j]) {
-                    let dir_s = src.rest_pos[cs] - src.rest_pos[js];
-                    // The child's offset in this joint's frame is fixed (joints between keep rest).
-                    let v_local = tgt_rest_model[j].inverse().transform_point3(tgt_rest_model[ct].w_axis.truncate());
-                    let dir_t = w * v_local;
-                    if dir_s.length() > 1e-6 && dir_t.length() > 1e-6 {
-                        let (dir_s, dir_t) = (dir_s.normalize(), dir_t.normalize());
-                        // Posture bones keep the target's own rest unless the two rests differ
-                        // by more than anatomy does (a rest that does not stand).
-                        let keep = is_posture_bone(name) && dir_s.dot(dir_t) > POSTURE_TOLERANCE_DEG.to_radians().cos();
-                        if !keep {
-                            w = (Quat::from_rotation_arc(dir_t, dir_s) * w).normalize();
-                        }
-                    }
-                }
-            }
-            aligned_world[j] = w;
-        }
+        let aligned_world = align::aligned_rest_rotations(ts, tgt.rot, &src.rest_pos, sm, tm, &mapped, &tgt_rest_model);
         // The aligned rest is the pose the target stands in when the source stands at rest: its
         // floor and hip height (not those of a zero-rotation rest that may not stand at all).
-        let mut tgt = tgt;
-        let aligned_pos = {
-            let mut pos = vec![Vec3::ZERO; n];
-            let mut scl = vec![tgt.scale; n];
-            for j in 0..n {
-                let t = &ts.rest_local()[j];
-                let s = (t.scale.x + t.scale.y + t.scale.z) / 3.0;
-                match ts.parent(j) {
-                    Some(p) => {
-                        pos[j] = pos[p] + aligned_world[p] * (t.translation * scl[p]);
-                        scl[j] = scl[p] * s;
-                    }
-                    None => {
-                        pos[j] = tgt.rot * (t.translation * tgt.scale);
-                        scl[j] = tgt.scale * s;
-                    }
-                }
-            }
-            tgt.set_rest_positions(pos.clone(), tm);
-            pos
-        };
-        let aligned_local: Vec<Quat> = (0..n)
-            .map(|j| {
-                let pw = ts.parent(j).map_or(tgt.rot, |p| aligned_world[p]);
-                (pw.inverse() * aligned_world[j]).normalize()
-            })
-            .collect();
+        let aligned_pos = align::aligned_rest_positions(ts, tgt.rot, tgt.scale, &aligned_world);
+        tgt.set_rest_positions(aligned_pos.clone(), tm);
+        let aligned_local = align::aligned_local_rotations(ts, tgt.rot, &aligned_world);
 
         // Rules. Pairs are listed in target joint order.
-        let mut pairs = Vec::new();
-        let mut rules = vec![JointRule::Rest; n];
-        let mut pair_of = vec![usize::MAX; n];
-        for j in 0..n {
-            if let Some(js) = src_of_tgt[j] {
-                pair_of[j] = pairs.len();
-                rules[j] = JointRule::Mapped(pairs.len());
-                pairs.push((js, j));
-            }
-        }
-        // Unmapped joints on a single-child path from a mapped joint to a mapped descendant.
-        for j in 0..n {
-            if !matches!(rules[j], JointRule::Mapped(_)) {
-                continue;
-            }
-            for c in ts.children(j) {
-                let mut chain = Vec::new();
-                let mut cur = c;
-                loop {
-                    if matches!(rules[cur], JointRule::Mapped(_)) {
-                        break;
-                    }
-                    chain.push(cur);
-                    let kids: Vec<usize> = ts.children(cur).collect();
-                    // Follow the branch that leads to a mapped joint.
-                    let next = kids
-                        .iter()
-                        .copied()
-                        .find(|&k| (k..n).take_while(|&x| is_desc(ts, x, k)).any(|x| pair_of[x] != usize::MAX));
-                    match next {
-                        Some(nx) => cur = nx,
-                        None => {
-                            chain.clear();
-                            break;
-                        }
-                    }
-                }
-                if !chain.is_empty() && pair_of[cur] != usize::MAX {
-                    let len = chain.len() as u16 + 1;
-                    let limb = bone_of_tgt[j].is_some_and(|b| {
-                        let name = HUMANOID[b].name;
-                        ["UpperArm", "LowerArm", "UpperLeg", "LowerLeg"].iter().any(|l| name.ends_with(l))
-                    });
-                    let axis = (aligned_pos[cur] - aligned_pos[j]).normalize_or_zero();
-                    let twist_axis = (limb && axis != Vec3::ZERO).then_some(axis);
-                    for (k, &x) in chain.iter().enumerate() {
-                        rules[x] = JointRule::Share { pair: pair_of[cur], k: k as u16 + 1, n: len, twist_axis };
-                    }
-                }
-            }
-        }
+        let (pairs, rules) = rules::joint_rules(ts, &mapped, &aligned_pos);
 
         let j_s = |b: &str| bone(b).and_then(|b| sm.get(b)).unwrap_or(0);
         let j_t = |b: &str| bone(b).and_then(|b| tm.get(b)).unwrap_or(0);
@@ -743,141 +526,4 @@ impl Retargeter {
     pub fn source_world(&self) -> (f32, Quat, f32) {
         (self.src.floor, self.src.rot, self.src.scale)
     }
-}
-
-fn is_desc(s: &Skeleton, x: usize, of: usize) -> bool {
-    let mut cur = Some(x);
-    while let Some(c) = cur {
-        if c == of {
-            return true;
-        }
-        if c < of {
-            return false;
-        }
-        cur = s.parent(c);
-    }
-    false
-}
-
-/// Transfers a whole clip, frame by frame at the source's frame rate, then (if enabled) enforces
-/// foot plants. Returns one target pose (local transforms) per source frame.
-#[must_use]
-pub fn bake_poses(
-    rt: &Retargeter,
-    source: &Skeleton,
-    clip: &Clip,
-    target: &Skeleton,
-    src_map: &JointMap,
-    tgt_map: &JointMap,
-) -> Vec<Vec<Transform>> {
-    let frames = clip.frame_count();
-    let grounded = rt.with_source_floor_from(source, clip, src_map);
-    let rt = &grounded;
-    let mut scratch = rt.scratch();
-    let mut src_local = source.rest_local().to_vec();
-    let mut poses: Vec<Vec<Transform>> = Vec::with_capacity(frames);
-    for f in 0..frames {
-        clip.sample(source, clip.frame_time(f), &mut src_local);
-        let mut out = target.rest_local().to_vec();
-        rt.retarget_pose(source, &src_local, &mut scratch, &mut out);
-        poses.push(out);
-    }
-    if rt.options.foot_plant {
-        footplant::enforce(rt, source, clip, target, src_map, tgt_map, &mut poses);
-    }
-    poses
-}
-
-/// [`bake_poses`] for clips too long to hold every target pose (an hour of mocap): the clip is
-/// transferred in windows of `window` frames, each with foot plants enforced over the window and
-/// `margin` frames either side (so plants that cross a window edge are handled whole), and
-/// `sink` receives every target pose in frame order, returning false to stop early. Memory is
-/// bounded by the window, not the clip; with windows longer than the clip the poses equal
-/// [`bake_poses`]'s.
-#[allow(clippy::too_many_arguments)]
-pub fn bake_windowed(
-    rt: &Retargeter,
-    source: &Skeleton,
-    clip: &Clip,
-    target: &Skeleton,
-    src_map: &JointMap,
-    tgt_map: &JointMap,
-    window: usize,
-    margin: usize,
-    sink: &mut dyn FnMut(usize, &[Transform]) -> bool,
-) {
-    let frames = clip.frame_count();
-    let window = window.max(1);
-    let grounded = rt.with_source_floor_from(source, clip, src_map);
-    let rt = &grounded;
-    let mut scratch = rt.scratch();
-    let mut src_local = source.rest_local().to_vec();
-    let span = window + 2 * margin;
-    let mut poses: Vec<Vec<Transform>> = (0..span.min(frames)).map(|_| target.rest_local().to_vec()).collect();
-    let mut start = 0;
-    while start < frames {
-        let end = (start + window).min(frames);
-        let (a, b) = if rt.options.foot_plant {
-            (start.saturating_sub(margin), (end + margin).min(frames))
-        } else {
-            (start, end)
-        };
-        let n = b - a;
-        for (i, out) in poses[..n].iter_mut().enumerate() {
-            clip.sample(source, clip.frame_time(a + i), &mut src_local);
-            out.copy_from_slice(target.rest_local());
-            rt.retarget_pose(source, &src_local, &mut scratch, out);
-        }
-        if rt.options.foot_plant {
-            footplant::enforce_from(rt, source, clip, a, target, src_map, tgt_map, &mut poses[..n]);
-        }
-        for f in start..end {
-            if !sink(f, &poses[f - a]) {
-                return;
-            }
-        }
-        start = end;
-    }
-}
-
-/// [`bake_poses`] as a clip on the target skeleton (every joint's rotation, and translation
-/// where it moves), at the source's frame timing.
-pub fn bake(
-    rt: &Retargeter,
-    source: &Skeleton,
-    clip: &Clip,
-    target: &Skeleton,
-    src_map: &JointMap,
-    tgt_map: &JointMap,
-) -> Result<Clip, ClipError> {
-    let poses = bake_poses(rt, source, clip, target, src_map, tgt_map);
-    poses_to_clip(clip.name(), clip.frame_period(), target, &poses)
-}
-
-/// Builds a clip from per-frame local poses (linear keys, one per frame): rotation tracks for
-/// every joint, translation tracks where the translation moves.
-pub fn poses_to_clip(name: &str, period: f32, target: &Skeleton, poses: &[Vec<Transform>]) -> Result<Clip, ClipError> {
-    let times: Vec<f32> = (0..poses.len()).map(|f| f as f32 * period).collect();
-    let mut tracks = Vec::with_capacity(target.len());
-    for j in 0..target.len() {
-        let mut prev = Quat::IDENTITY;
-        let rot: Vec<Quat> = poses
-            .iter()
-            .enumerate()
-            .map(|(f, p)| {
-                let q = if f == 0 { p[j].rotation } else { crate::math::same_hemisphere(prev, p[j].rotation) };
-                prev = q;
-                q
-            })
-            .collect();
-        let moves = poses.iter().any(|p| p[j].translation != target.rest_local()[j].translation);
-        let translation = if moves {
-            Track::new(times.clone(), poses.iter().map(|p| p[j].translation).collect(), Interpolation::Linear).ok()
-        } else {
-            None
-        };
-        let rotation = Track::new(times.clone(), rot, Interpolation::Linear).ok();
-        tracks.push(JointTrack { joint: j, translation, rotation, scale: None });
-    }
-    Clip::with_frame_period(name, period, tracks, target.len())
 }
