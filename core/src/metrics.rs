@@ -63,8 +63,10 @@ fn world_positions(
     }
     (Track3 { points }, rots)
 }
-
 /// Evaluates `target_poses` (one per frame of `clip`) against the source clip.
+///
+/// Both clips are taken to world space once; then the foot metrics (`Transfer::feet`), the
+/// jerk ratio, the arm-direction error and the bone-length change are computed from them.
 #[must_use]
 pub fn evaluate(
     rt: &Retargeter,
@@ -91,105 +93,172 @@ pub fn evaluate(
     let dt = clip.frame_period();
     let (src_len, tgt_len) = rt.leg_lengths();
     let (src_len, tgt_len) = (src_len.max(1e-6), tgt_len.max(1e-6));
-
-    // Foot slide and contacts.
-    let (mut slide_t, mut slide_s, mut n_contact) = (0.0f32, 0.0f32, 0usize);
-    let (mut tp_count, mut fp_count, mut fn_count) = (0usize, 0usize, 0usize);
-    let mut below = vec![false; frames];
-    for side in ["left", "right"] {
-        let js = |b: &str| bone(&format!("{side}{b}")).and_then(|b| src_map.get(b));
-        let jt = |b: &str| bone(&format!("{side}{b}")).and_then(|b| tgt_map.get(b));
-        let (Some(sa), Some(ta)) = (js("Foot"), jt("Foot")) else { continue };
-        let st = js("Toes").unwrap_or(sa);
-        let tt = jt("Toes").unwrap_or(ta);
-        // Per foot and frame: the speed of its planted point. Where heel and ball are both
-        // down, the foot slides only if neither holds still (rolling over the ball while the
-        // heel peels off is not sliding), so the slower of the two counts.
-        let h = |pts: &[Vec3], f: usize| {
-            let (a, b) = (pts[f], pts[f - 1]);
-            Vec3::new(a.x - b.x, 0.0, a.z - b.z).length() / dt
-        };
-        let mut foot: Vec<Option<(f32, f32)>> = vec![None; frames];
-        let pts = |w: &Track3, j: usize| -> Vec<Vec3> { w.points.iter().map(|p| p[j]).collect() };
-        let (s_heel, s_toe, t_heel, t_toe) = (pts(&sp, sa), pts(&sp, st), pts(&tp, ta), pts(&tp, tt));
-        let s_flags = foot_contacts(&s_heel, &s_toe, src_len, dt);
-        let t_flags = foot_contacts(&t_heel, &t_toe, tgt_len, dt);
-        for ((s_pts, t_pts), (sc, tc)) in
-            [(&s_heel, &t_heel), (&s_toe, &t_toe)].into_iter().zip(s_flags.iter().zip(t_flags.iter()))
-        {
-            for f in 1..frames {
-                if sc[f] && sc[f - 1] {
-                    let v = (h(t_pts, f) / tgt_len, h(s_pts, f) / src_len);
-                    foot[f] = Some(foot[f].map_or(v, |(t, s)| (t.min(v.0), s.min(v.1))));
-                }
-            }
-            for f in 0..frames {
-                match (sc[f], tc[f]) {
-                    (true, true) => tp_count += 1,
-                    (false, true) => fp_count += 1,
-                    (true, false) => fn_count += 1,
-                    _ => {}
-                }
-                if t_pts[f].y < floor - 0.01 * tgt_len {
-                    below[f] = true;
-                }
-            }
-        }
-        for (t, s) in foot.into_iter().flatten() {
-            slide_t += t;
-            slide_s += s;
-            n_contact += 1;
-        }
+    let transfer = Transfer { src: sp, tgt: tp, src_map, tgt_map, dt, src_len, tgt_len, frames };
+    let feet = transfer.feet(floor);
+    let jerk_ratio = transfer.jerk_ratio();
+    let arm_direction_error_deg = transfer.arm_direction_error_deg();
+    let change = bone_length_change(rt, target, target_poses, &transfer.tgt, tgt_len);
+    Metrics {
+        foot_slide: feet.foot_slide,
+        source_foot_slide: feet.source_foot_slide,
+        contact_f1: feet.contact_f1,
+        below_floor: feet.below_floor,
+        jerk_ratio,
+        arm_direction_error_deg,
+        bone_length_change: change,
+        frames,
     }
-    let foot_slide = if n_contact > 0 { slide_t / n_contact as f32 } else { 0.0 };
-    let source_foot_slide = if n_contact > 0 { slide_s / n_contact as f32 } else { 0.0 };
-    let contact_f1 =
-        if tp_count == 0 { 0.0 } else { 2.0 * tp_count as f32 / (2 * tp_count + fp_count + fn_count) as f32 };
-    let below_floor = below.iter().filter(|&&b| b).count() as f32 / frames as f32;
+}
 
-    // Jerk of the mapped joints.
-    let pairs: Vec<(usize, usize)> =
-        (0..HUMANOID.len()).filter_map(|b| Some((src_map.get(b)?, tgt_map.get(b)?))).collect();
-    let jerk = |pts: &Vec<Vec<Vec3>>, joints: &[usize], size: f32| -> f32 {
-        if frames < 4 {
-            return 0.0;
-        }
-        let mut sum = 0.0;
-        let mut n = 0usize;
-        for f in 3..frames {
-            for &j in joints {
-                let d3 = pts[f][j] - pts[f - 1][j] * 3.0 + pts[f - 2][j] * 3.0 - pts[f - 3][j];
-                sum += d3.length() / (dt * dt * dt) / size;
-                n += 1;
-            }
-        }
-        sum / n.max(1) as f32
-    };
-    let sj: Vec<usize> = pairs.iter().map(|p| p.0).collect();
-    let tj: Vec<usize> = pairs.iter().map(|p| p.1).collect();
-    let (js_, jt_) = (jerk(&sp.points, &sj, src_len), jerk(&tp.points, &tj, tgt_len));
-    let jerk_ratio = if js_ > 1e-9 { jt_ / js_ } else { 1.0 };
+/// A transfer in world space: source and target joint positions per frame (metres), the maps,
+/// the frame time and the leg lengths every metric divides by.
+struct Transfer<'a> {
+    src: Track3,
+    tgt: Track3,
+    src_map: &'a JointMap,
+    tgt_map: &'a JointMap,
+    dt: f32,
+    src_len: f32,
+    tgt_len: f32,
+    frames: usize,
+}
 
-    // Arm-bone directions.
-    let mut angle_sum = 0.0;
-    let mut angle_n = 0usize;
-    for side in ["left", "right"] {
-        for (a, b) in [("UpperArm", "LowerArm"), ("LowerArm", "Hand")] {
-            let g = |m: &JointMap, x: &str| bone(&format!("{side}{x}")).and_then(|bb| m.get(bb));
-            let (Some(sa), Some(sb), Some(ta), Some(tb)) = (g(src_map, a), g(src_map, b), g(tgt_map, a), g(tgt_map, b))
-            else {
-                continue;
+/// The foot metrics of a transfer.
+struct FootMetrics {
+    foot_slide: f32,
+    source_foot_slide: f32,
+    contact_f1: f32,
+    below_floor: f32,
+}
+
+impl Transfer<'_> {
+    /// Foot slide (target and source), contact F1 and the share of frames below the `floor`.
+    fn feet(&self, floor: f32) -> FootMetrics {
+        let (sp, tp, src_map, tgt_map) = (&self.src, &self.tgt, self.src_map, self.tgt_map);
+        let (dt, src_len, tgt_len, frames) = (self.dt, self.src_len, self.tgt_len, self.frames);
+        // Foot slide and contacts.
+        let (mut slide_t, mut slide_s, mut n_contact) = (0.0f32, 0.0f32, 0usize);
+        let (mut tp_count, mut fp_count, mut fn_count) = (0usize, 0usize, 0usize);
+        let mut below = vec![false; frames];
+        for side in ["left", "right"] {
+            let js = |b: &str| bone(&format!("{side}{b}")).and_then(|b| src_map.get(b));
+            let jt = |b: &str| bone(&format!("{side}{b}")).and_then(|b| tgt_map.get(b));
+            let (Some(sa), Some(ta)) = (js("Foot"), jt("Foot")) else { continue };
+            let st = js("Toes").unwrap_or(sa);
+            let tt = jt("Toes").unwrap_or(ta);
+            // Per foot and frame: the speed of its planted point. Where heel and ball are both
+            // down, the foot slides only if neither holds still (rolling over the ball while the
+            // heel peels off is not sliding), so the slower of the two counts.
+            let h = |pts: &[Vec3], f: usize| {
+                let (a, b) = (pts[f], pts[f - 1]);
+                Vec3::new(a.x - b.x, 0.0, a.z - b.z).length() / dt
             };
-            for f in 0..frames {
-                let ds = (sp.points[f][sb] - sp.points[f][sa]).normalize_or_zero();
-                let dtg = (tp.points[f][tb] - tp.points[f][ta]).normalize_or_zero();
-                angle_sum += ds.dot(dtg).clamp(-1.0, 1.0).acos().to_degrees();
-                angle_n += 1;
+            let mut foot: Vec<Option<(f32, f32)>> = vec![None; frames];
+            let pts = |w: &Track3, j: usize| -> Vec<Vec3> { w.points.iter().map(|p| p[j]).collect() };
+            let (s_heel, s_toe, t_heel, t_toe) = (pts(sp, sa), pts(sp, st), pts(tp, ta), pts(tp, tt));
+            let s_flags = foot_contacts(&s_heel, &s_toe, src_len, dt);
+            let t_flags = foot_contacts(&t_heel, &t_toe, tgt_len, dt);
+            for ((s_pts, t_pts), (sc, tc)) in
+                [(&s_heel, &t_heel), (&s_toe, &t_toe)].into_iter().zip(s_flags.iter().zip(t_flags.iter()))
+            {
+                for f in 1..frames {
+                    if sc[f] && sc[f - 1] {
+                        let v = (h(t_pts, f) / tgt_len, h(s_pts, f) / src_len);
+                        foot[f] = Some(foot[f].map_or(v, |(t, s)| (t.min(v.0), s.min(v.1))));
+                    }
+                }
+                for f in 0..frames {
+                    match (sc[f], tc[f]) {
+                        (true, true) => tp_count += 1,
+                        (false, true) => fp_count += 1,
+                        (true, false) => fn_count += 1,
+                        _ => {}
+                    }
+                    if t_pts[f].y < floor - 0.01 * tgt_len {
+                        below[f] = true;
+                    }
+                }
+            }
+            for (t, s) in foot.into_iter().flatten() {
+                slide_t += t;
+                slide_s += s;
+                n_contact += 1;
             }
         }
+        let foot_slide = if n_contact > 0 { slide_t / n_contact as f32 } else { 0.0 };
+        let source_foot_slide = if n_contact > 0 { slide_s / n_contact as f32 } else { 0.0 };
+        let contact_f1 =
+            if tp_count == 0 { 0.0 } else { 2.0 * tp_count as f32 / (2 * tp_count + fp_count + fn_count) as f32 };
+        let below_floor = below.iter().filter(|&&b| b).count() as f32 / frames as f32;
+        FootMetrics { foot_slide, source_foot_slide, contact_f1, below_floor }
     }
-    let arm_direction_error_deg = if angle_n > 0 { angle_sum / angle_n as f32 } else { 0.0 };
 
+    /// Mean jerk of the mapped joints, target over source (each in leg lengths); 1 when the
+    /// source does not move.
+    fn jerk_ratio(&self) -> f32 {
+        let (sp, tp, src_map, tgt_map) = (&self.src, &self.tgt, self.src_map, self.tgt_map);
+        let (dt, src_len, tgt_len, frames) = (self.dt, self.src_len, self.tgt_len, self.frames);
+        // Jerk of the mapped joints.
+        let pairs: Vec<(usize, usize)> =
+            (0..HUMANOID.len()).filter_map(|b| Some((src_map.get(b)?, tgt_map.get(b)?))).collect();
+        let jerk = |pts: &Vec<Vec<Vec3>>, joints: &[usize], size: f32| -> f32 {
+            if frames < 4 {
+                return 0.0;
+            }
+            let mut sum = 0.0;
+            let mut n = 0usize;
+            for f in 3..frames {
+                for &j in joints {
+                    let d3 = pts[f][j] - pts[f - 1][j] * 3.0 + pts[f - 2][j] * 3.0 - pts[f - 3][j];
+                    sum += d3.length() / (dt * dt * dt) / size;
+                    n += 1;
+                }
+            }
+            sum / n.max(1) as f32
+        };
+        let sj: Vec<usize> = pairs.iter().map(|p| p.0).collect();
+        let tj: Vec<usize> = pairs.iter().map(|p| p.1).collect();
+        let (js_, jt_) = (jerk(&sp.points, &sj, src_len), jerk(&tp.points, &tj, tgt_len));
+        if js_ > 1e-9 { jt_ / js_ } else { 1.0 }
+    }
+
+    /// Mean angle between source and target world directions of the arm bones, degrees.
+    fn arm_direction_error_deg(&self) -> f32 {
+        let (sp, tp, src_map, tgt_map) = (&self.src, &self.tgt, self.src_map, self.tgt_map);
+        let frames = self.frames;
+        // Arm-bone directions.
+        let mut angle_sum = 0.0;
+        let mut angle_n = 0usize;
+        for side in ["left", "right"] {
+            for (a, b) in [("UpperArm", "LowerArm"), ("LowerArm", "Hand")] {
+                let g = |m: &JointMap, x: &str| bone(&format!("{side}{x}")).and_then(|bb| m.get(bb));
+                let (Some(sa), Some(sb), Some(ta), Some(tb)) =
+                    (g(src_map, a), g(src_map, b), g(tgt_map, a), g(tgt_map, b))
+                else {
+                    continue;
+                };
+                for f in 0..frames {
+                    let ds = (sp.points[f][sb] - sp.points[f][sa]).normalize_or_zero();
+                    let dtg = (tp.points[f][tb] - tp.points[f][ta]).normalize_or_zero();
+                    angle_sum += ds.dot(dtg).clamp(-1.0, 1.0).acos().to_degrees();
+                    angle_n += 1;
+                }
+            }
+        }
+        if angle_n > 0 { angle_sum / angle_n as f32 } else { 0.0 }
+    }
+}
+
+/// Largest relative change of a target bone length over the clip (`tp` the target's world
+/// positions, `tgt_len` its leg length): bones whose joint translation is animated, and helper
+/// stubs shorter than 1 % of the leg length, are left out.
+fn bone_length_change(
+    rt: &Retargeter,
+    target: &Skeleton,
+    target_poses: &[Vec<Transform>],
+    tp: &Track3,
+    tgt_len: f32,
+) -> f32 {
     // Bone lengths.
     let rest = rt.target_rest_positions();
     let mut change = 0.0f32;
@@ -208,14 +277,5 @@ pub fn evaluate(
             change = change.max((pts[j].distance(pts[p]) - l0).abs() / l0);
         }
     }
-    Metrics {
-        foot_slide,
-        source_foot_slide,
-        contact_f1,
-        below_floor,
-        jerk_ratio,
-        arm_direction_error_deg,
-        bone_length_change: change,
-        frames,
-    }
+    change
 }
