@@ -164,49 +164,98 @@ impl Path {
     }
 }
 
-/// Generates the clip's frames.
-#[must_use]
-pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
-    let g = gait(spec.speed, spec.direction, rate);
-    let t_period = g.period;
-    let cycles = spec.cycles.max(1) as f32;
-    // Timeline.
-    let stand_before = if spec.start { 0.6 } else { 0.0 };
-    let ramp = (spec.speed * 0.6).clamp(0.8, 1.6);
-    let start_gait = stand_before;
-    let moving_full = cycles * t_period;
-    let t_stop_begin = stand_before + if spec.start { ramp } else { 0.0 } + moving_full;
-    let t_stop_end = t_stop_begin + ramp;
-    let speed_at = |t: f32| -> f32 {
-        let mut k = 1.0;
-        if spec.start {
-            k *= ease((t - start_gait) / ramp);
-        }
-        if spec.stop {
-            k *= 1.0 - ease((t - t_stop_begin) / ramp);
-        }
-        spec.speed * k
-    };
-    // Phase: right foot lifts exactly at the start of the gait.
-    let phi0 = if spec.start { g.duty - 0.5 } else { 0.0 };
-    let phase = |t: f32| phi0 + (t - start_gait) / t_period;
-    let time_of_phase = |p: f32| start_gait + (p - phi0) * t_period;
+/// The clip's timeline: standing before the start, the speed ramps of a start and a stop, and
+/// the gait phase over time.
+struct Timeline {
+    /// Travel speed at full gait (the spec's).
+    speed: f32,
+    start: bool,
+    stop: bool,
+    /// Gait cycle, seconds.
+    period: f32,
+    /// Length of a start's or a stop's speed ramp, seconds.
+    ramp: f32,
+    /// When the gait begins (after standing, for a start).
+    start_gait: f32,
+    /// When the stop's ramp begins and ends (the clip's end without a stop).
+    t_stop_begin: f32,
+    t_stop_end: f32,
+    /// Phase at `start_gait`.
+    phi0: f32,
+    /// The clip's end before the final settle is known.
+    provisional_end: f32,
+    /// Padding either side of the clip over which the path and stances are planned.
+    pad: f32,
+}
 
-    let provisional_end = if spec.stop { t_stop_end + 2.0 * t_period } else { t_stop_begin };
-    // Path over a padded range (stances near the ends need it).
-    let pad = 2.0 * t_period;
+impl Timeline {
+    /// The timeline of a clip of `spec` in gait `g`.
+    fn new(spec: &Locomotion, g: &Gait) -> Self {
+        let t_period = g.period;
+        let cycles = spec.cycles.max(1) as f32;
+        let stand_before = if spec.start { 0.6 } else { 0.0 };
+        let ramp = (spec.speed * 0.6).clamp(0.8, 1.6);
+        let start_gait = stand_before;
+        let moving_full = cycles * t_period;
+        let t_stop_begin = stand_before + if spec.start { ramp } else { 0.0 } + moving_full;
+        let t_stop_end = t_stop_begin + ramp;
+        // Phase: right foot lifts exactly at the start of the gait.
+        let phi0 = if spec.start { g.duty - 0.5 } else { 0.0 };
+        let provisional_end = if spec.stop { t_stop_end + 2.0 * t_period } else { t_stop_begin };
+        let pad = 2.0 * t_period;
+        Self {
+            speed: spec.speed,
+            start: spec.start,
+            stop: spec.stop,
+            period: t_period,
+            ramp,
+            start_gait,
+            t_stop_begin,
+            t_stop_end,
+            phi0,
+            provisional_end,
+            pad,
+        }
+    }
+
+    /// Travel speed at `t`, eased in by a start and out by a stop.
+    fn speed_at(&self, t: f32) -> f32 {
+        let mut k = 1.0;
+        if self.start {
+            k *= ease((t - self.start_gait) / self.ramp);
+        }
+        if self.stop {
+            k *= 1.0 - ease((t - self.t_stop_begin) / self.ramp);
+        }
+        self.speed * k
+    }
+
+    /// Gait phase at `t` (cycles).
+    fn phase(&self, t: f32) -> f32 {
+        self.phi0 + (t - self.start_gait) / self.period
+    }
+
+    /// Time at gait phase `p`.
+    fn time_of_phase(&self, p: f32) -> f32 {
+        self.start_gait + (p - self.phi0) * self.period
+    }
+}
+
+/// The root path over the padded timeline: integrated forward from t = 0 and backward for the
+/// padding before it, on a grid four times finer than the frames.
+fn integrate_path(spec: &Locomotion, tl: &Timeline, rate: f32) -> Path {
+    let pad = tl.pad;
     let dt = 1.0 / (rate * 4.0);
-    let steps = ((provisional_end + 2.0 * pad) / dt).ceil() as usize + 2;
+    let steps = ((tl.provisional_end + 2.0 * pad) / dt).ceil() as usize + 2;
     let dir = spec.direction.vector();
     let (mut pos, mut heading, mut speed) = (Vec::with_capacity(steps), Vec::with_capacity(steps), Vec::new());
-    // Integrate forward from t = 0 and backward for the padding before it.
     let back = (pad / dt).ceil() as usize;
     let mut p = Vec3::ZERO;
     let mut h = 0.0f32;
     let mut before = Vec::with_capacity(back);
     for i in 1..=back {
         let t = -(i as f32) * dt;
-        let v = speed_at(t);
+        let v = tl.speed_at(t);
         let w = spec.turn_rate * v / spec.speed.max(1e-3);
         h -= w * dt;
         p -= yaw(h) * dir * v * dt;
@@ -221,7 +270,7 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
     h = 0.0;
     for i in 0..steps {
         let t = i as f32 * dt;
-        let v = speed_at(t);
+        let v = tl.speed_at(t);
         pos.push(p);
         heading.push(h);
         speed.push(v);
@@ -229,9 +278,13 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
         p += yaw(h + 0.5 * w * dt) * dir * v * dt;
         h += w * dt;
     }
-    let path = Path { t0: -(back as f32) * dt, dt, pos, heading, speed };
+    Path { t0: -(back as f32) * dt, dt, pos, heading, speed }
+}
 
-    // Footsteps.
+/// Footsteps of both feet over the padded timeline: a stance per cycle, planted where the root
+/// is at mid-stance (standing spots before a start and after a stop, merged when on the same
+/// spot), each with the heel-off of the step after it.
+fn plan_stances(rig: &Rig, spec: &Locomotion, g: &Gait, tl: &Timeline, path: &Path) -> [Vec<Stance>; 2] {
     let ankle_h = rig.ankle_height();
     let foot_z = rig.skeleton.rest_positions()[rig.side[0].foot].z;
     let plant_at = |s: usize, t: f32| -> (Vec3, f32) {
@@ -240,21 +293,21 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
         let a = p + yaw(h) * Vec3::new(w, 0.0, foot_z);
         (Vec3::new(a.x, ankle_h, a.z), h)
     };
-    let t_lo = -pad;
-    let t_hi = provisional_end + pad;
+    let t_lo = -tl.pad;
+    let t_hi = tl.provisional_end + tl.pad;
     let mut stances: [Vec<Stance>; 2] = [Vec::new(), Vec::new()];
     for (s, list) in stances.iter_mut().enumerate() {
         let offset = if s == 0 { 0.0 } else { 0.5 };
-        let k_lo = (phase(t_lo) - offset).floor() as i64 - 1;
-        let k_hi = (phase(t_hi) - offset).ceil() as i64 + 1;
+        let k_lo = (tl.phase(t_lo) - offset).floor() as i64 - 1;
+        let k_hi = (tl.phase(t_hi) - offset).ceil() as i64 + 1;
         for k in k_lo..=k_hi {
-            let on = time_of_phase(k as f32 + offset);
-            let off = time_of_phase(k as f32 + offset + g.duty);
-            let mid = time_of_phase(k as f32 + offset + g.duty * 0.5);
-            let (ankle, yaw_s) = if spec.start && on < start_gait - 1e-4 {
+            let on = tl.time_of_phase(k as f32 + offset);
+            let off = tl.time_of_phase(k as f32 + offset + g.duty);
+            let mid = tl.time_of_phase(k as f32 + offset + g.duty * 0.5);
+            let (ankle, yaw_s) = if spec.start && on < tl.start_gait - 1e-4 {
                 plant_at(s, 0.0)
-            } else if spec.stop && mid >= t_stop_end {
-                plant_at(s, t_stop_end)
+            } else if spec.stop && mid >= tl.t_stop_end {
+                plant_at(s, tl.t_stop_end)
             } else {
                 plant_at(s, mid)
             };
@@ -266,27 +319,52 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
                 _ => list.push(st),
             }
         }
-        // Heel-off before each real step, scaled by the step's length.
-        let stride = spec.speed * t_period;
-        for i in 0..list.len().saturating_sub(1) {
-            let d = list[i + 1].ankle - list[i].ankle;
-            let ahead = d.dot(yaw(list[i].yaw) * Vec3::Z).max(0.0);
-            list[i].heel_off = g.heel_off * (ahead / stride.max(1e-3)).min(1.0);
-        }
+        set_heel_offs(list, g, spec.speed * tl.period);
     }
-    // Standing ends once both feet are on their final spot (plus a hold).
-    let duration = if spec.stop {
-        let settle = stances.iter().filter_map(|l| l.last().map(|s| s.on)).fold(0.0f32, f32::max);
-        settle.max(t_stop_end) + 0.6
-    } else {
-        t_stop_begin
-    };
-    let frames = (duration * rate).round() as usize + 1;
+    stances
+}
 
-    // Foot goals per time.
-    let toes_off = rig.offset[rig.side[0].toes];
-    let foot_state = |s: usize, t: f32| -> (Vec3, Quat, Quat, bool) {
-        let list = &stances[s];
+/// Heel-off before each real step, scaled by the step's length against the `stride`.
+fn set_heel_offs(list: &mut [Stance], g: &Gait, stride: f32) {
+    for i in 0..list.len().saturating_sub(1) {
+        let d = list[i + 1].ankle - list[i].ankle;
+        let ahead = d.dot(yaw(list[i].yaw) * Vec3::Z).max(0.0);
+        list[i].heel_off = g.heel_off * (ahead / stride.max(1e-3)).min(1.0);
+    }
+}
+
+/// The clip's length, seconds: with a stop, standing ends once both feet are on their final
+/// spot (plus a hold).
+fn clip_duration(spec: &Locomotion, tl: &Timeline, stances: &[Vec<Stance>; 2]) -> f32 {
+    if spec.stop {
+        let settle = stances.iter().filter_map(|l| l.last().map(|s| s.on)).fold(0.0f32, f32::max);
+        settle.max(tl.t_stop_end) + 0.6
+    } else {
+        tl.t_stop_begin
+    }
+}
+
+/// Where a foot is at a time: ankle position, foot and toes rotations (world), and whether it
+/// is planted.
+type FootGoal = (Vec3, Quat, Quat, bool);
+
+/// The feet over the clip: their stances and what shapes their swings.
+struct Feet<'a> {
+    stances: &'a [Vec<Stance>; 2],
+    /// Offset of the toes from the ankle (rest, local).
+    toes_off: Vec3,
+    /// Swing lift at a full step, metres.
+    lift: f32,
+    /// Travel speed and gait cycle, which size a full step.
+    speed: f32,
+    period: f32,
+}
+
+impl Feet<'_> {
+    /// The goal of foot `s` at `t`: before its first stance, on it; in a stance, fixed (the heel
+    /// peeling off about the ball at its end); between stances, swinging to the next.
+    fn state(&self, s: usize, t: f32) -> FootGoal {
+        let list = &self.stances[s];
         let i = list.partition_point(|st| st.on <= t);
         // `i - 1` is the last stance that began at or before t.
         if i == 0 {
@@ -294,31 +372,40 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
             return (st.ankle, yaw(st.yaw), yaw(st.yaw), true);
         }
         let st = &list[i - 1];
+        if t <= st.off || i >= list.len() {
+            return self.stance(st, t);
+        }
+        self.swing(st, &list[i], t)
+    }
+
+    /// In stance: flat, then the heel peels off about the ball.
+    fn stance(&self, st: &Stance, t: f32) -> FootGoal {
+        let toes_off = self.toes_off;
         let flat = yaw(st.yaw);
+        let peel_start = st.off - (st.off - st.on) * 0.35;
+        let u = ((t - peel_start) / (st.off - peel_start).max(1e-4)).clamp(0.0, 1.0);
+        let a = st.heel_off * ease(u);
+        if a <= 0.0 {
+            return (st.ankle, flat, flat, true);
+        }
+        let r = flat * Quat::from_rotation_x(a);
+        let ball = st.ankle + flat * toes_off;
+        (ball - r * toes_off, r, flat, true)
+    }
+
+    /// In swing from stance `st` to `next`: from where the heel-off left the ankle at lift to
+    /// the landing, with a lift bump; the toes bent at lift and straightening.
+    fn swing(&self, st: &Stance, next: &Stance, t: f32) -> FootGoal {
+        let toes_off = self.toes_off;
+        let u = (t - st.off) / (next.on - st.off).max(1e-4);
+        let e = ease(u);
         // Ankle where the heel-off leaves it at lift.
-        let lift_ankle = |st: &Stance| {
+        let lift_ankle = {
             let r = yaw(st.yaw) * Quat::from_rotation_x(st.heel_off);
             st.ankle + yaw(st.yaw) * toes_off - r * toes_off
         };
-        if t <= st.off || i >= list.len() {
-            // Stance: flat, then the heel peels off about the ball.
-            let peel_start = st.off - (st.off - st.on) * 0.35;
-            let u = ((t - peel_start) / (st.off - peel_start).max(1e-4)).clamp(0.0, 1.0);
-            let a = st.heel_off * ease(u);
-            if a <= 0.0 {
-                return (st.ankle, flat, flat, true);
-            }
-            let r = flat * Quat::from_rotation_x(a);
-            let ball = st.ankle + flat * toes_off;
-            return (ball - r * toes_off, r, flat, true);
-        }
-        // Swing to the next stance.
-        let next = &list[i];
-        let u = (t - st.off) / (next.on - st.off).max(1e-4);
-        let e = ease(u);
-        let lift_ankle = lift_ankle(st);
         let span = lift_ankle.distance(next.ankle);
-        let height = g.lift * (span / (spec.speed * t_period * 0.5).max(0.2)).min(1.0);
+        let height = self.lift * (span / (self.speed * self.period * 0.5).max(0.2)).min(1.0);
         let ankle = lift_ankle.lerp(next.ankle, e) + Vec3::Y * height * bump(u);
         let yaw_u = st.yaw + (next.yaw - st.yaw) * e;
         let pitch = st.heel_off * (1.0 - ease(u * 1.6)) - 0.15 * bump(u);
@@ -327,11 +414,27 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
         let toes_bend = -st.heel_off * (1.0 - ease(u * 2.0));
         let toes = r * Quat::from_rotation_x(toes_bend);
         (ankle, r, toes, false)
-    };
+    }
+}
 
-    // Pass 1: everything but the pelvis height, and the height cap from the planted ankles.
-    let first = -(pad * rate).round() as i64;
-    let last = frames as i64 - 1 + (pad * rate).round() as i64;
+/// The pelvis over the padded frames (pass 1): its ground position and rotation, its nominal
+/// height, and the height cap that keeps every planted ankle within reach.
+struct Pelvis {
+    pelvis: Vec<(Vec3, Quat)>,
+    height: Vec<f32>,
+    cap: Vec<f32>,
+}
+
+/// Pass 1: everything but the pelvis height, and the height cap from the planted ankles, for
+/// frames `first..=last` (padded either side of the clip).
+fn pelvis_pass(
+    rig: &Rig,
+    spec: &Locomotion,
+    g: &Gait,
+    (tl, path, feet): (&Timeline, &Path, &Feet),
+    (first, last): (i64, i64),
+    rate: f32,
+) -> Pelvis {
     let n_all = (last - first + 1) as usize;
     let (l1, l2) = rig.leg_lengths();
     let reach = (l1 + l2) * 0.985;
@@ -343,7 +446,7 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
         let t = fi as f32 / rate;
         let (p, h, v) = path.at(t);
         let amp = (v / spec.speed.max(1e-3)).clamp(0.0, 1.0);
-        let ph = phase(t);
+        let ph = tl.phase(t);
         let c = (TAU * ph).cos();
         let sw = (TAU * (ph - 0.05)).sin();
         let rot = yaw(h - g.pelvis_yaw * c * amp)
@@ -355,71 +458,87 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
         let bob = (2.0 * TAU * (ph - mid)).cos();
         let nominal =
             rest_hips - g.drop * amp - 0.01 * (1.0 - amp) + if g.running { -g.bob * bob } else { g.bob * bob } * amp;
-        let mut limit = f32::INFINITY;
-        for s in 0..2 {
-            let (ankle, _, _, planted) = foot_state(s, t);
-            let hip = rot * rig.hip_offset(s);
-            let d = Vec3::new(root_xz.x + hip.x - ankle.x, 0.0, root_xz.z + hip.z - ankle.z).length();
-            let r = if planted { reach } else { reach * 1.01 };
-            if d < r {
-                limit = limit.min(ankle.y + (r * r - d * d).sqrt() - hip.y);
-            } else {
-                limit = limit.min(ankle.y - hip.y);
-            }
-        }
+        let limit = height_cap(rig, feet, t, (root_xz, rot), reach);
         pelvis.push((root_xz, rot));
         height.push(nominal);
         cap.push(limit);
     }
-    // Soft minimum with the cap, then smooth, repeating so the result stays under the cap.
-    let mut y: Vec<f32> = height.iter().zip(&cap).map(|(&a, &b)| soft_min(a, b, 0.012)).collect();
+    Pelvis { pelvis, height, cap }
+}
+
+/// The highest the pelvis may be at `t` (placed at `root_xz`, turned by `rot`) with both
+/// ankles within `reach` of their hips (a swinging foot a little more).
+fn height_cap(rig: &Rig, feet: &Feet, t: f32, (root_xz, rot): (Vec3, Quat), reach: f32) -> f32 {
+    let mut limit = f32::INFINITY;
+    for s in 0..2 {
+        let (ankle, _, _, planted) = feet.state(s, t);
+        let hip = rot * rig.hip_offset(s);
+        let d = Vec3::new(root_xz.x + hip.x - ankle.x, 0.0, root_xz.z + hip.z - ankle.z).length();
+        let r = if planted { reach } else { reach * 1.01 };
+        if d < r {
+            limit = limit.min(ankle.y + (r * r - d * d).sqrt() - hip.y);
+        } else {
+            limit = limit.min(ankle.y - hip.y);
+        }
+    }
+    limit
+}
+
+/// The pelvis height: a soft minimum with the cap, then smoothed, repeating so the result
+/// stays under the cap.
+fn pelvis_height(height: &[f32], cap: &[f32], rate: f32) -> Vec<f32> {
+    let mut y: Vec<f32> = height.iter().zip(cap).map(|(&a, &b)| soft_min(a, b, 0.012)).collect();
     let sigma = rate * 0.035;
     for _ in 0..6 {
         y = smooth(&y, sigma);
-        for (yi, &c) in y.iter_mut().zip(&cap) {
+        for (yi, &c) in y.iter_mut().zip(cap) {
             *yi = soft_min(*yi, c, 0.004);
         }
     }
-    y = smooth(&y, sigma * 0.5);
+    smooth(&y, sigma * 0.5)
+}
+
+/// Generates the clip's frames.
+#[must_use]
+pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
+    let g = gait(spec.speed, spec.direction, rate);
+    let tl = Timeline::new(spec, &g);
+    let pad = tl.pad;
+    let path = integrate_path(spec, &tl, rate);
+    let stances = plan_stances(rig, spec, &g, &tl, &path);
+    let duration = clip_duration(spec, &tl, &stances);
+    let frames = (duration * rate).round() as usize + 1;
+    let feet = Feet {
+        stances: &stances,
+        toes_off: rig.offset[rig.side[0].toes],
+        lift: g.lift,
+        speed: spec.speed,
+        period: tl.period,
+    };
+    let first = -(pad * rate).round() as i64;
+    let last = frames as i64 - 1 + (pad * rate).round() as i64;
+    let Pelvis { pelvis, height, cap } = pelvis_pass(rig, spec, &g, (&tl, &path, &feet), (first, last), rate);
+    let y = pelvis_height(&height, &cap, rate);
 
     // Pass 2: poses.
-    let skeleton = &rig.skeleton;
     let mut poses = Vec::with_capacity(frames);
     let mut contacts = [Vec::with_capacity(frames), Vec::with_capacity(frames)];
     let mut unreachable = 0usize;
-    let back_walk = spec.direction == Direction::Backward;
     for f in 0..frames {
         let k = f + (pad * rate).round() as usize;
         let t = f as f32 / rate;
         let (_, h, v) = path.at(t);
         let amp = (v / spec.speed.max(1e-3)).clamp(0.0, 1.0);
-        let ph = phase(t);
-        let mut pose: Vec<Transform> = skeleton.rest_local().to_vec();
+        let ph = tl.phase(t);
+        let mut pose: Vec<Transform> = rig.skeleton.rest_local().to_vec();
         let (root_xz, rot) = pelvis[k];
         pose[rig.hips] = Transform::from_translation_rotation(Vec3::new(root_xz.x, y[k], root_xz.z), rot);
-        // Spine: counter-rotate the pelvis yaw, take back most of the lean and the roll.
         let c = (TAU * ph).cos();
-        let sw = (TAU * (ph - 0.05)).sin();
-        let spine_yaw = g.pelvis_yaw * c * amp * 1.7;
-        let spine_pitch = -g.lean * 0.25 * amp;
-        let spine_roll = -0.04 * sw * amp;
-        let breath = 0.01 * (TAU * 0.3 * t).sin();
-        for (i, &j) in rig.spine.iter().enumerate() {
-            let share = [0.2, 0.25, 0.25, 0.3][i];
-            pose[j].rotation = yaw(spine_yaw * share)
-                * Quat::from_rotation_x(spine_pitch * share + breath * share)
-                * Quat::from_rotation_z(spine_roll * share);
-        }
-        // Head toward the heading, looking a little into the turn.
-        let look = yaw(h + spec.turn_rate * 0.25 * amp) * Quat::from_rotation_x(0.06);
-        let chest = rig.world_rotation(&pose, rig.spine[3]);
-        let rel = chest.inverse() * look;
-        let neck = Quat::IDENTITY.slerp(rel, 0.45);
-        pose[rig.neck].rotation = neck;
-        pose[rig.head].rotation = (neck.inverse() * rel).normalize();
+        set_spine(rig, &mut pose, &g, (ph, c, amp), t);
+        set_head(rig, &mut pose, h + spec.turn_rate * 0.25 * amp);
         // Legs.
         for (s, list) in contacts.iter_mut().enumerate() {
-            let (ankle, foot_rot, toes_rot, planted) = foot_state(s, t);
+            let (ankle, foot_rot, toes_rot, planted) = feet.state(s, t);
             let knee = foot_rot * Vec3::Z;
             let knee = Vec3::new(knee.x, 0.0, knee.z).normalize_or_zero();
             if !rig.set_leg(&mut pose, s, ankle, knee, foot_rot, toes_rot) && planted {
@@ -427,22 +546,54 @@ pub fn synthesize(rig: &Rig, spec: &Locomotion, rate: f32) -> Synthesized {
             }
             list.push(planted);
         }
-        // Arms swing against the legs.
-        for (s, &sg) in SIDES.iter().enumerate() {
-            let l = &rig.side[s];
-            let swing = -sg * g.arm_swing * c * amp * if back_walk { -1.0 } else { 1.0 };
-            let down = if g.running { 1.15 } else { 1.25 };
-            let elbow = g.elbow * (0.6 + 0.4 * amp) + 0.25 * swing.max(0.0) + 0.15;
-            pose[l.shoulder].rotation = Quat::from_rotation_z(-sg * 0.04);
-            pose[l.upper_arm].rotation =
-                Quat::from_rotation_z(sg * 0.04) * Quat::from_rotation_x(-swing) * Quat::from_rotation_z(-sg * down);
-            pose[l.lower_arm].rotation = Quat::from_rotation_y(-sg * elbow);
-            pose[l.hand].rotation = Quat::from_rotation_z(-sg * 0.1);
-            relax_fingers(rig, &mut pose, s, if g.running { 0.8 } else { 0.3 });
-        }
+        swing_arms(rig, &mut pose, &g, (c, amp), spec.direction == Direction::Backward);
         poses.push(pose);
     }
     Synthesized { poses, contacts, rate, unreachable }
+}
+
+/// Spine: counter-rotate the pelvis yaw, take back most of the lean and the roll, and breathe
+/// (`ph` the gait phase, `c` the cosine of its angle, `amp` the share of full speed).
+fn set_spine(rig: &Rig, pose: &mut [Transform], g: &Gait, (ph, c, amp): (f32, f32, f32), t: f32) {
+    let sw = (TAU * (ph - 0.05)).sin();
+    let spine_yaw = g.pelvis_yaw * c * amp * 1.7;
+    let spine_pitch = -g.lean * 0.25 * amp;
+    let spine_roll = -0.04 * sw * amp;
+    let breath = 0.01 * (TAU * 0.3 * t).sin();
+    for (i, &j) in rig.spine.iter().enumerate() {
+        let share = [0.2, 0.25, 0.25, 0.3][i];
+        pose[j].rotation = yaw(spine_yaw * share)
+            * Quat::from_rotation_x(spine_pitch * share + breath * share)
+            * Quat::from_rotation_z(spine_roll * share);
+    }
+}
+
+/// Head toward the heading `look_yaw` (the heading, a little into the turn), tipped slightly
+/// down, shared between neck and head.
+fn set_head(rig: &Rig, pose: &mut [Transform], look_yaw: f32) {
+    let look = yaw(look_yaw) * Quat::from_rotation_x(0.06);
+    let chest = rig.world_rotation(pose, rig.spine[3]);
+    let rel = chest.inverse() * look;
+    let neck = Quat::IDENTITY.slerp(rel, 0.45);
+    pose[rig.neck].rotation = neck;
+    pose[rig.head].rotation = (neck.inverse() * rel).normalize();
+}
+
+/// Arms swing against the legs (`c` the cosine of the phase angle, `amp` the share of full
+/// speed; mirrored walking backward), fingers relaxed.
+fn swing_arms(rig: &Rig, pose: &mut [Transform], g: &Gait, (c, amp): (f32, f32), back_walk: bool) {
+    for (s, &sg) in SIDES.iter().enumerate() {
+        let l = &rig.side[s];
+        let swing = -sg * g.arm_swing * c * amp * if back_walk { -1.0 } else { 1.0 };
+        let down = if g.running { 1.15 } else { 1.25 };
+        let elbow = g.elbow * (0.6 + 0.4 * amp) + 0.25 * swing.max(0.0) + 0.15;
+        pose[l.shoulder].rotation = Quat::from_rotation_z(-sg * 0.04);
+        pose[l.upper_arm].rotation =
+            Quat::from_rotation_z(sg * 0.04) * Quat::from_rotation_x(-swing) * Quat::from_rotation_z(-sg * down);
+        pose[l.lower_arm].rotation = Quat::from_rotation_y(-sg * elbow);
+        pose[l.hand].rotation = Quat::from_rotation_z(-sg * 0.1);
+        relax_fingers(rig, pose, s, if g.running { 0.8 } else { 0.3 });
+    }
 }
 
 /// Curls the fingers of a side by `amount` (0 open .. 1 fist).
