@@ -1,0 +1,270 @@
+//! Reading a BML script: the root, each behavior element's tag, attributes and values, its
+//! sync constraints, and references checked against the script's ids; errors at their line and
+//! column.
+
+use glam::Vec3;
+
+use super::{Behavior, BmlError, Kind, MAX_SCRIPT_BYTES, SYNC_POINTS, Script, Sync, Target};
+use crate::behavior::controllers::{GazeRange, HeadKind};
+
+/// Parses a script.
+///
+/// # Errors
+/// Malformed XML, an unknown element or attribute, a bad value, a duplicate id, or a reference
+/// to an id that does not exist — each with its line and column.
+pub fn parse(text: &str) -> Result<Script, BmlError> {
+    if text.len() > MAX_SCRIPT_BYTES {
+        return Err(BmlError { line: 1, column: 1, message: format!("the script is over {MAX_SCRIPT_BYTES} bytes") });
+    }
+    let doc = roxmltree::Document::parse(text).map_err(|e| {
+        let p = e.pos();
+        BmlError { line: p.row, column: p.col, message: e.to_string() }
+    })?;
+    let root = doc.root_element();
+    check_root(&doc, root)?;
+    let mut behaviors: Vec<Behavior> = Vec::new();
+    for n in root.children().filter(roxmltree::Node::is_element) {
+        let b = parse_behavior(&doc, n, &behaviors)?;
+        behaviors.push(b);
+    }
+    check_references(&behaviors)?;
+    Ok(Script { id: root.attribute("id").unwrap_or("bml").to_string(), behaviors })
+}
+
+/// An error at the start of a node.
+fn at(doc: &roxmltree::Document, n: roxmltree::Node, message: String) -> BmlError {
+    let p = doc.text_pos_at(n.range().start);
+    BmlError { line: p.row, column: p.col, message }
+}
+
+/// The root is one `<bml>` element with only the attributes BML gives it.
+fn check_root(doc: &roxmltree::Document, root: roxmltree::Node) -> Result<(), BmlError> {
+    if root.tag_name().name() != "bml" {
+        return Err(at(
+            doc,
+            root,
+            format!("the root element is <{}>; a script is one <bml> element", root.tag_name().name()),
+        ));
+    }
+    for a in root.attributes() {
+        if !matches!(a.name(), "id" | "characterId" | "composition") {
+            return Err(at(doc, root, format!("<bml> has no attribute {:?}", a.name())));
+        }
+    }
+    Ok(())
+}
+
+/// One behavior element: its tag and attributes checked, its id new among `behaviors` (those
+/// before it), its kind and sync points parsed.
+fn parse_behavior<'a, 'input>(
+    doc: &'a roxmltree::Document<'input>,
+    n: roxmltree::Node<'a, 'input>,
+    behaviors: &[Behavior],
+) -> Result<Behavior, BmlError> {
+    let tag = n.tag_name().name();
+    let allowed: &[&str] = match tag {
+        "gaze" => &["target", "influence", "speed"],
+        "head" => &["lexeme", "repeats", "amount"],
+        "animation" => &["name"],
+        "reach" | "pointing" => &["target", "hand", "mode"],
+        "locomotion" => &["target", "speed"],
+        other => {
+            return Err(at(
+                doc,
+                n,
+                format!("unknown behavior <{other}> (known: gaze, head, animation, reach, pointing, locomotion)"),
+            ));
+        }
+    };
+    for a in n.attributes() {
+        let name = a.name();
+        if name != "id" && !SYNC_POINTS.contains(&name) && !allowed.contains(&name) {
+            return Err(at(doc, n, format!("<{tag}> has no attribute {name:?}")));
+        }
+    }
+    let id = n.attribute("id").ok_or_else(|| at(doc, n, format!("<{tag}> needs an id")))?.to_string();
+    if behaviors.iter().any(|b| b.id == id) {
+        return Err(at(doc, n, format!("the id {id:?} is used twice")));
+    }
+    let el = Element { doc, n, tag, id };
+    let kind = el.kind()?;
+    let sync = el.sync()?;
+    let p = doc.text_pos_at(n.range().start);
+    Ok(Behavior { id: el.id, kind, sync, line: p.row, column: p.col })
+}
+
+/// A behavior element being parsed: its node, tag and id, for values and their errors.
+struct Element<'a, 'input> {
+    doc: &'a roxmltree::Document<'input>,
+    n: roxmltree::Node<'a, 'input>,
+    tag: &'input str,
+    id: String,
+}
+
+impl<'a> Element<'a, '_> {
+    /// An error at this element.
+    fn error(&self, message: String) -> BmlError {
+        at(self.doc, self.n, message)
+    }
+
+    /// A required attribute.
+    fn need(&self, name: &str) -> Result<&'a str, BmlError> {
+        let (tag, id) = (self.tag, &self.id);
+        self.n.attribute(name).ok_or_else(|| self.error(format!("<{tag} id={id:?}> needs {name}")))
+    }
+
+    /// A number attribute within `range`, `default` when absent.
+    fn number(&self, name: &str, default: f32, range: std::ops::RangeInclusive<f32>) -> Result<f32, BmlError> {
+        let (tag, id) = (self.tag, &self.id);
+        match self.n.attribute(name) {
+            None => Ok(default),
+            Some(v) => match v.trim().parse::<f32>() {
+                Ok(x) if x.is_finite() && range.contains(&x) => Ok(x),
+                _ => Err(self.error(format!(
+                    "{name}={v:?} on <{tag} id={id:?}> is not a number in {}..={}",
+                    range.start(),
+                    range.end()
+                ))),
+            },
+        }
+    }
+
+    /// A target: `x y z` or an object name.
+    fn target(&self, t: &str) -> Result<Target, BmlError> {
+        let (tag, id) = (self.tag, &self.id);
+        let parts: Vec<&str> = t.split_whitespace().collect();
+        if parts.len() == 3 {
+            let v: Vec<f32> = parts.iter().filter_map(|p| p.parse::<f32>().ok()).filter(|x| x.is_finite()).collect();
+            if v.len() == 3 {
+                return Ok(Target::Point(Vec3::new(v[0], v[1], v[2])));
+            }
+            return Err(self.error(format!("target {t:?} on <{tag} id={id:?}> is not three numbers")));
+        }
+        if parts.len() == 1 {
+            return Ok(Target::Object(parts[0].to_string()));
+        }
+        Err(self.error(format!("target {t:?} on <{tag} id={id:?}> is neither \"x y z\" nor an object name")))
+    }
+
+    /// A hand: LEFT or RIGHT (0 or 1), `None` when absent.
+    fn hand(&self, v: Option<&str>) -> Result<Option<usize>, BmlError> {
+        let (tag, id) = (self.tag, &self.id);
+        match v.map(str::to_ascii_uppercase).as_deref() {
+            None => Ok(None),
+            Some("LEFT" | "LEFT_HAND") => Ok(Some(0)),
+            Some("RIGHT" | "RIGHT_HAND") => Ok(Some(1)),
+            Some(other) => Err(self.error(format!("hand {other:?} on <{tag} id={id:?}> is not LEFT or RIGHT"))),
+        }
+    }
+
+    /// What the behavior does, from its tag and attributes.
+    fn kind(&self) -> Result<Kind, BmlError> {
+        let n = self.n;
+        Ok(match self.tag {
+            "gaze" => self.gaze()?,
+            "head" => self.head()?,
+            "animation" => Kind::Animation { name: self.need("name")?.to_string() },
+            "reach" | "pointing" => Kind::Reach {
+                target: self.target(self.need("target")?)?,
+                hand: self.hand(n.attribute("hand").or(n.attribute("mode")))?,
+                pointing: self.tag == "pointing",
+            },
+            _ => Kind::Locomotion {
+                target: self.target(self.need("target")?)?,
+                speed: self.number("speed", 1.3, 0.3..=4.0)?,
+            },
+        })
+    }
+
+    /// A `gaze`: its influence, target and speed.
+    fn gaze(&self) -> Result<Kind, BmlError> {
+        let id = &self.id;
+        let range = match self.n.attribute("influence").map(str::to_ascii_uppercase).as_deref() {
+            None | Some("NECK") => GazeRange::Neck,
+            Some("EYES") => GazeRange::Eyes,
+            Some("HEAD") => GazeRange::Head,
+            Some("CHEST" | "SHOULDER") => GazeRange::Chest,
+            Some("SPINE" | "WAIST" | "WHOLE") => GazeRange::Spine,
+            Some(other) => {
+                return Err(self.error(format!(
+                    "influence {other:?} on <gaze id={id:?}> is not EYES, HEAD, NECK, CHEST or SPINE"
+                )));
+            }
+        };
+        Ok(Kind::Gaze {
+            target: self.target(self.need("target")?)?,
+            range,
+            speed: self.number("speed", 1.0, 0.1..=5.0)?,
+        })
+    }
+
+    /// A `head` movement: its lexeme, repeats and amount.
+    fn head(&self) -> Result<Kind, BmlError> {
+        let id = &self.id;
+        let kind = match self.need("lexeme")?.to_ascii_uppercase().as_str() {
+            "NOD" => HeadKind::Nod,
+            "SHAKE" => HeadKind::Shake,
+            "TILT" => HeadKind::Tilt,
+            other => {
+                return Err(self.error(format!("lexeme {other:?} on <head id={id:?}> is not NOD, SHAKE or TILT")));
+            }
+        };
+        Ok(Kind::Head {
+            kind,
+            repeats: self.number("repeats", 1.0, 0.5..=10.0)?,
+            amount_deg: self.number("amount", 0.5, 0.0..=1.0)? * 30.0,
+        })
+    }
+
+    /// The constraints on its sync points.
+    fn sync(&self) -> Result<[Option<Sync>; 5], BmlError> {
+        let (tag, id) = (self.tag, &self.id);
+        let mut sync: [Option<Sync>; 5] = Default::default();
+        for (k, point) in SYNC_POINTS.iter().enumerate() {
+            let Some(v) = self.n.attribute(*point) else { continue };
+            sync[k] = Some(parse_sync(v).ok_or_else(|| {
+                self.error(format!(
+                    "{point}={v:?} on <{tag} id={id:?}> is neither seconds nor \"id:syncpoint[+/-seconds]\""
+                ))
+            })?);
+        }
+        Ok(sync)
+    }
+}
+
+/// References must name behaviors of the script.
+fn check_references(behaviors: &[Behavior]) -> Result<(), BmlError> {
+    for b in behaviors {
+        for s in b.sync.iter().flatten() {
+            if let Sync::Ref { id, .. } = s
+                && !behaviors.iter().any(|x| &x.id == id)
+            {
+                return Err(BmlError {
+                    line: b.line,
+                    column: b.column,
+                    message: format!("{:?} refers to {id:?}, which is not a behavior of this script", b.id),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `1.5`, `g1:ready`, `h1:end+0.2`, `a1:start - 0.5`.
+fn parse_sync(v: &str) -> Option<Sync> {
+    let v = v.trim();
+    if let Ok(t) = v.parse::<f32>() {
+        return (t.is_finite() && t >= 0.0).then_some(Sync::At(t));
+    }
+    let (id, rest) = v.split_once(':')?;
+    let split = rest.find(['+', '-']);
+    let (point, offset) = match split {
+        Some(i) => {
+            let off: f32 = rest[i..].replace(' ', "").parse().ok()?;
+            (rest[..i].trim(), off)
+        }
+        None => (rest.trim(), 0.0),
+    };
+    let point = SYNC_POINTS.iter().position(|p| *p == point)?;
+    (!id.trim().is_empty() && offset.is_finite()).then(|| Sync::Ref { id: id.trim().to_string(), point, offset })
+}
