@@ -159,7 +159,7 @@ struct StrideLeft(Vec<f32>);
 impl StrideLeft {
     /// Measures the slowest clip `g` blended toward `stand` at each level (`a` and `fk` are
     /// scratch).
-    fn measure(rig: &Rig, skeleton: &Skeleton, g: &Gait, stand: &Stand, a: &mut Vec<Transform>, fk: &mut Fk) -> Self {
+    fn measure(rig: &Rig, skeleton: &Skeleton, g: &Gait, stand: &Stand, a: &mut [Transform], fk: &mut Fk) -> Self {
         let full = ankle_reach(rig, skeleton, g, stand, 0.0, a, fk).max(1e-6);
         Self(
             (0..=STAND_LEVELS)
@@ -186,7 +186,7 @@ fn ankle_reach(
     g: &Gait,
     stand: &Stand,
     s: f32,
-    a: &mut Vec<Transform>,
+    a: &mut [Transform],
     fk: &mut Fk,
 ) -> f32 {
     let n = g.poses.len();
