@@ -1,7 +1,12 @@
 //! glTF 2.0 (`.gltf`, `.glb`), VRM 0.x/1.0 and VRMA: import and GLB export.
 
+mod animation;
+mod document;
 mod export;
 mod import;
+mod meshes;
+mod nodes;
+mod skins;
 mod vrm;
 
 use crate::skeleton::JointIndex;

@@ -1,0 +1,209 @@
+//! glTF import, the document: the GLB container, the JSON, checks the gltf crate leaves out,
+//! buffers (embedded, external or data: URIs), buffer views and accessors.
+//!
+//! Everything here runs before any node or skin is read, so the later steps may index buffers
+//! by the ranges checked here.
+
+use base64::Engine as _;
+
+use crate::io::ImportError;
+
+/// The JSON chunk and the binary chunk (GLB only) of a glTF or GLB file.
+pub(super) fn split_container(bytes: &[u8]) -> Result<(Vec<u8>, Option<Vec<u8>>), ImportError> {
+    Ok(if bytes.starts_with(b"glTF") {
+        let glb = gltf::Glb::from_slice(bytes).map_err(|e| ImportError::gltf("GLB container", e.to_string()))?;
+        (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))
+    } else {
+        (bytes.to_vec(), None)
+    })
+}
+
+/// The data of every buffer, each at least as long as it declares. `blob` is the GLB binary chunk.
+pub(super) fn read_buffers(
+    doc: &gltf::Document,
+    blob: &Option<Vec<u8>>,
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+) -> Result<Vec<Vec<u8>>, ImportError> {
+    let mut buffers: Vec<Vec<u8>> = Vec::new();
+    for b in doc.buffers() {
+        let place = format!("buffers[{}]", b.index());
+        let data = match b.source() {
+            gltf::buffer::Source::Bin => blob
+                .clone()
+                .ok_or_else(|| ImportError::gltf(&place, "refers to the GLB binary chunk, but the file has none"))?,
+            gltf::buffer::Source::Uri(uri) => load_uri(uri, resolve).map_err(|m| ImportError::gltf(&place, m))?,
+        };
+        if data.len() < b.length() {
+            return Err(ImportError::gltf(
+                &place,
+                format!("declares {} bytes but only {} are present (truncated file?)", b.length(), data.len()),
+            ));
+        }
+        buffers.push(data);
+    }
+    Ok(buffers)
+}
+
+/// Refuses a buffer view that reaches past its buffer, then an accessor that reaches past its view.
+pub(super) fn check_views_and_accessors(doc: &gltf::Document, buffers: &[Vec<u8>]) -> Result<(), ImportError> {
+    for v in doc.views() {
+        let len = buffers.get(v.buffer().index()).map_or(0, Vec::len);
+        if v.offset().checked_add(v.length()).is_none_or(|end| end > len) {
+            return Err(ImportError::gltf(
+                format!("bufferViews[{}]", v.index()),
+                format!("bytes {}..{} lie outside its buffer of {len} bytes", v.offset(), v.offset() + v.length()),
+            ));
+        }
+    }
+    for a in doc.accessors() {
+        check_accessor(&a)?;
+    }
+    Ok(())
+}
+
+/// The gltf crate's validation, with the checks it leaves out (and would panic on later) first.
+pub(super) fn validate(doc: &gltf::Document) -> Result<(), ImportError> {
+    use gltf::json::validation::Validate as _;
+    let root = doc.as_json();
+    let mut errors = Vec::new();
+    // The gltf crate's own check of a primitive's POSITION accessor indexes the accessor list
+    // before checking the index (and panics on a bad one; found by the gltf fuzz target).
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, accessor) in &prim.attributes {
+                if accessor.value() >= root.accessors.len() {
+                    let name = match semantic {
+                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        gltf::json::validation::Checked::Invalid => "?".to_string(),
+                    };
+                    let place = format!("meshes[{m}].primitives[{p}].attributes.{name}");
+                    return Err(ImportError::gltf(place, "refers to an index that does not exist"));
+                }
+            }
+        }
+    }
+    root.validate(root, gltf::json::Path::new, &mut |path, err| errors.push((path(), err)));
+    // The gltf crate leaves animation channel targets unchecked (and panics on them later).
+    for (a, anim) in root.animations.iter().enumerate() {
+        for (c, ch) in anim.channels.iter().enumerate() {
+            let at = |field: &str| {
+                gltf::json::Path::new()
+                    .field("animations")
+                    .index(a)
+                    .field("channels")
+                    .index(c)
+                    .field("target")
+                    .field(field)
+            };
+            if ch.target.node.value() >= root.nodes.len() {
+                errors.push((at("node"), gltf::json::validation::Error::IndexOutOfBounds));
+            }
+            if matches!(ch.target.path, gltf::json::validation::Checked::Invalid) {
+                errors.push((at("path"), gltf::json::validation::Error::Invalid));
+            }
+        }
+    }
+    if let Some((path, err)) = errors.first() {
+        let more = if errors.len() > 1 { format!(" (and {} more problems)", errors.len() - 1) } else { String::new() };
+        let msg = match err {
+            gltf::json::validation::Error::IndexOutOfBounds => "refers to an index that does not exist".to_string(),
+            other => other.to_string(),
+        };
+        return Err(ImportError::gltf(path.as_str(), format!("{msg}{more}")));
+    }
+    Ok(())
+}
+
+/// Refuses an accessor (or its sparse part) whose elements do not fit in its buffer view.
+fn check_accessor(a: &gltf::Accessor) -> Result<(), ImportError> {
+    let place = format!("accessors[{}]", a.index());
+    let size = a.size();
+    if let Some(view) = a.view() {
+        let stride = view.stride().unwrap_or(size);
+        if a.count() > 0 {
+            let need = (a.count() - 1)
+                .checked_mul(stride)
+                .and_then(|x| x.checked_add(a.offset()))
+                .and_then(|x| x.checked_add(size));
+            if need.is_none_or(|need| need > view.length()) {
+                return Err(ImportError::gltf(
+                    &place,
+                    format!(
+                        "{} elements of {size} bytes do not fit in bufferViews[{}] ({} bytes)",
+                        a.count(),
+                        view.index(),
+                        view.length()
+                    ),
+                ));
+            }
+        }
+    }
+    if let Some(sp) = a.sparse() {
+        let idx = sp.indices();
+        let isz = match idx.index_type() {
+            gltf::accessor::sparse::IndexType::U8 => 1,
+            gltf::accessor::sparse::IndexType::U16 => 2,
+            gltf::accessor::sparse::IndexType::U32 => 4,
+        };
+        let ok_i = sp
+            .count()
+            .checked_mul(isz)
+            .and_then(|x| x.checked_add(idx.offset()))
+            .is_some_and(|e| e <= idx.view().length());
+        let vals = sp.values();
+        let ok_v = sp
+            .count()
+            .checked_mul(size)
+            .and_then(|x| x.checked_add(vals.offset()))
+            .is_some_and(|e| e <= vals.view().length());
+        if !ok_i || !ok_v || sp.count() > a.count() {
+            return Err(ImportError::gltf(
+                format!("{place}.sparse"),
+                "sparse indices or values do not fit in their buffer views",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The bytes of a buffer or image URI: a base64 `data:` URI, or a relative file read through `resolve`
+/// (absolute paths, schemes and `..` steps are refused).
+pub(super) fn load_uri(uri: &str, resolve: &dyn Fn(&str) -> Option<Vec<u8>>) -> Result<Vec<u8>, String> {
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let Some(comma) = rest.find(',') else { return Err("malformed data: URI (no comma)".into()) };
+        let (meta, data) = rest.split_at(comma);
+        if !meta.ends_with(";base64") {
+            return Err("data: URI is not base64-encoded".into());
+        }
+        return base64::engine::general_purpose::STANDARD
+            .decode(data[1..].trim())
+            .map_err(|e| format!("data: URI is not valid base64 ({e})"));
+    }
+    let decoded = percent_decode(uri);
+    if let Some(why) = crate::io::refused_uri(&decoded) {
+        return Err(format!(
+            "external file {decoded:?} is refused: {why} (only relative paths inside the model's own folder and data: URIs are read)"
+        ));
+    }
+    resolve(&decoded).ok_or_else(|| format!("external file {decoded:?} could not be read"))
+}
+
+/// Decodes `%XX` escapes; other bytes (and malformed escapes) are kept.
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let Some(v) = std::str::from_utf8(&b[i + 1..i + 3]).ok().and_then(|h| u8::from_str_radix(h, 16).ok())
+        {
+            out.push(v);
+            i += 3;
+            continue;
+        }
+        out.push(b[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}

@@ -1,0 +1,175 @@
+//! glTF import, what is drawn: images (embedded or by URI) and meshes, each placed as skinned,
+//! rigid under a joint or static, with their triangle primitives.
+
+use std::collections::HashMap;
+
+use super::{
+    Mesh, MeshKind, Primitive, Skin, Texture,
+    document::load_uri,
+    nodes::{NodeTree, nearest_joint},
+};
+
+/// Every image's encoded bytes, and for the images given by URI their bytes and MIME type again
+/// (for writing the document back). An image that cannot be loaded is left empty, with a warning.
+pub(super) fn read_textures(
+    doc: &gltf::Document,
+    buffers: &[Vec<u8>],
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+    warnings: &mut Vec<String>,
+) -> (Vec<Texture>, Vec<Option<(Vec<u8>, String)>>) {
+    let mut textures = Vec::new();
+    let mut uri_images = Vec::new();
+    for img in doc.images() {
+        let place = format!("images[{}]", img.index());
+        let (bytes, mime, from_uri) = match img.source() {
+            gltf::image::Source::View { view, mime_type } => {
+                let b = &buffers[view.buffer().index()][view.offset()..view.offset() + view.length()];
+                (b.to_vec(), mime_type.to_string(), false)
+            }
+            gltf::image::Source::Uri { uri, mime_type } => match load_uri(uri, resolve) {
+                Ok(b) => {
+                    let m = mime_type.map_or_else(|| guess_mime(&b).to_string(), str::to_string);
+                    (b, m, true)
+                }
+                Err(m) => {
+                    warnings.push(format!("{place}: {m}; the texture is left out"));
+                    (Vec::new(), String::new(), true)
+                }
+            },
+        };
+        uri_images.push(if from_uri && !bytes.is_empty() { Some((bytes.clone(), mime.clone())) } else { None });
+        let name = img.name().map_or_else(|| format!("image{}", img.index()), str::to_string);
+        textures.push(Texture { name, mime, bytes });
+    }
+    (textures, uri_images)
+}
+
+/// The mesh on every node that holds one. A primitive that is not a triangle list or cannot be
+/// read is left out with a warning.
+pub(super) fn read_meshes(
+    tree: &NodeTree,
+    is_joint: &[bool],
+    node_to_joint: &HashMap<usize, usize>,
+    skins: &[Skin],
+    buffers: &[Vec<u8>],
+    textures: &[Texture],
+    warnings: &mut Vec<String>,
+) -> Vec<Mesh> {
+    let mut meshes = Vec::new();
+    for n in &tree.nodes {
+        let Some(mesh) = n.mesh() else { continue };
+        let kind = mesh_kind(n, tree, is_joint, node_to_joint);
+        let skin_joints = match &kind {
+            MeshKind::Skinned { skin } => skins.get(*skin).map(|s| s.joints.clone()),
+            _ => None,
+        };
+        let mut primitives = Vec::new();
+        for p in mesh.primitives() {
+            let place = format!("meshes[{}].primitives[{}]", mesh.index(), p.index());
+            if p.mode() != gltf::mesh::Mode::Triangles {
+                warnings.push(format!("{place}: mode {:?} is not drawn (only triangles are)", p.mode()));
+                continue;
+            }
+            match read_primitive(&p, buffers, skin_joints.as_deref(), textures) {
+                Ok(prim) => primitives.push(prim),
+                Err(m) => warnings.push(format!("{place}: {m}; the primitive is left out")),
+            }
+        }
+        let name = n.name().or(mesh.name()).map_or_else(|| format!("mesh{}", mesh.index()), str::to_string);
+        meshes.push(Mesh { name, kind, primitives });
+    }
+    meshes
+}
+
+/// Skinned when the node has a skin; else rigid under its nearest joint ancestor; else static.
+fn mesh_kind(n: &gltf::Node, tree: &NodeTree, is_joint: &[bool], node_to_joint: &HashMap<usize, usize>) -> MeshKind {
+    match n.skin() {
+        Some(s) => MeshKind::Skinned { skin: s.index() },
+        None => match nearest_joint(&tree.parent, is_joint, n.index()) {
+            Some(jn) => MeshKind::Rigid {
+                joint: node_to_joint[&jn],
+                joint_from_mesh: tree.world[jn].inverse() * tree.world[n.index()],
+            },
+            None => MeshKind::Static { model_from_mesh: tree.world[n.index()] },
+        },
+    }
+}
+
+/// One triangle primitive: attributes checked against the vertex count, joints remapped from skin slots to
+/// skeleton joints, indices checked, the base colour (and its texture, where that image was read).
+fn read_primitive(
+    p: &gltf::Primitive,
+    buffers: &[Vec<u8>],
+    skin_joints: Option<&[usize]>,
+    textures: &[Texture],
+) -> Result<Primitive, String> {
+    let reader = p.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+    let positions: Vec<[f32; 3]> = reader.read_positions().ok_or("no POSITION attribute")?.collect();
+    let n = positions.len();
+    if positions.iter().any(|v| !v.iter().all(|x| x.is_finite())) {
+        return Err("POSITION holds NaN or infinity".into());
+    }
+    let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(Iterator::collect);
+    let uvs: Option<Vec<[f32; 2]>> = reader.read_tex_coords(0).map(|t| t.into_f32().collect());
+    let mut joints: Option<Vec<[u16; 4]>> = reader.read_joints(0).map(|j| j.into_u16().collect());
+    let weights: Option<Vec<[f32; 4]>> = reader.read_weights(0).map(|w| w.into_f32().collect());
+    for (what, len) in [
+        ("NORMAL", normals.as_ref().map(Vec::len)),
+        ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
+        ("JOINTS_0", joints.as_ref().map(Vec::len)),
+        ("WEIGHTS_0", weights.as_ref().map(Vec::len)),
+    ] {
+        if let Some(l) = len
+            && l != n
+        {
+            return Err(format!("{what} has {l} entries for {n} vertices"));
+        }
+    }
+    if let (Some(js), Some(skin)) = (joints.as_mut(), skin_joints) {
+        for v in js.iter_mut() {
+            for slot in v.iter_mut() {
+                let Some(&j) = skin.get(*slot as usize) else {
+                    return Err(format!("JOINTS_0 refers to skin joint {} but the skin has {}", slot, skin.len()));
+                };
+                *slot = u16::try_from(j).map_err(|_| "joint index beyond 65535")?;
+            }
+        }
+    } else {
+        joints = None;
+    }
+    let mut indices: Vec<u32> = match reader.read_indices() {
+        Some(i) => i.into_u32().collect(),
+        None => (0..n as u32).collect(),
+    };
+    if let Some(bad) = indices.iter().find(|&&i| i as usize >= n) {
+        return Err(format!("index {bad} is beyond the {n} vertices"));
+    }
+    indices.truncate(indices.len() / 3 * 3);
+    let mat = p.material();
+    let pbr = mat.pbr_metallic_roughness();
+    let base_color_texture = pbr
+        .base_color_texture()
+        .and_then(|t| t.texture().source().index().into())
+        .filter(|&i: &usize| textures.get(i).is_some_and(|t| !t.bytes.is_empty()));
+    Ok(Primitive {
+        positions,
+        normals,
+        uvs,
+        joints: if weights.is_some() { joints } else { None },
+        weights,
+        indices,
+        base_color: pbr.base_color_factor(),
+        base_color_texture,
+    })
+}
+
+/// MIME type of encoded image bytes, from their signature.
+fn guess_mime(b: &[u8]) -> &'static str {
+    if b.starts_with(b"\x89PNG") {
+        "image/png"
+    } else if b.starts_with(b"\xFF\xD8") {
+        "image/jpeg"
+    } else {
+        "application/octet-stream"
+    }
+}

@@ -1,0 +1,320 @@
+//! glTF import, the node tree: parents, local and world matrices, which nodes are skeleton
+//! joints, and the raw skeleton built from them (in node order, before it is sorted).
+
+use std::collections::HashMap;
+
+use glam::Mat4;
+
+use crate::{
+    io::ImportError,
+    math::Transform,
+    skeleton::{RawJoint, RawSkeleton},
+};
+
+/// Largest node count accepted.
+const MAX_NODES: usize = 1 << 20;
+
+/// The file's nodes with their hierarchy and transforms (checked: one parent each, no cycles,
+/// finite transforms).
+pub(super) struct NodeTree<'a> {
+    /// Every node, in file order.
+    pub nodes: Vec<gltf::Node<'a>>,
+    /// Parent node of each node.
+    pub parent: Vec<Option<usize>>,
+    /// Each node's local matrix.
+    pub local: Vec<Mat4>,
+    /// Each node's world matrix (the node pose).
+    pub world: Vec<Mat4>,
+}
+
+/// Reads the node hierarchy. Too many nodes or none, a node with two parents, a cycle or a
+/// non-finite transform is an error (checked in that order).
+pub(super) fn read_tree<'a>(doc: &'a gltf::Document) -> Result<NodeTree<'a>, ImportError> {
+    let nodes: Vec<gltf::Node> = doc.nodes().collect();
+    if nodes.len() > MAX_NODES {
+        return Err(ImportError::gltf("nodes", format!("{} nodes is more than supported", nodes.len())));
+    }
+    if nodes.is_empty() {
+        return Err(ImportError::gltf("nodes", "the file has no nodes, so there is no skeleton"));
+    }
+    let parent = node_parents(&nodes)?;
+    check_acyclic(&parent)?;
+    let local: Vec<Mat4> = nodes.iter().map(|n| Mat4::from_cols_array_2d(&n.transform().matrix())).collect();
+    for (i, m) in local.iter().enumerate() {
+        if !m.is_finite() {
+            return Err(ImportError::gltf(format!("nodes[{i}]"), "transform holds NaN or infinity"));
+        }
+    }
+    let world = world_matrices(&parent, &local);
+    Ok(NodeTree { nodes, parent, local, world })
+}
+
+/// The parent of every node; a node listed as the child of two nodes is an error.
+fn node_parents(nodes: &[gltf::Node]) -> Result<Vec<Option<usize>>, ImportError> {
+    let mut parent: Vec<Option<usize>> = vec![None; nodes.len()];
+    for n in nodes {
+        for c in n.children() {
+            let ci = c.index();
+            if let Some(p) = parent[ci] {
+                return Err(ImportError::gltf(
+                    format!("nodes[{ci}]"),
+                    format!("is a child of both nodes[{p}] and nodes[{}]", n.index()),
+                ));
+            }
+            parent[ci] = Some(n.index());
+        }
+    }
+    Ok(parent)
+}
+
+/// Refuses a hierarchy in which a node is its own ancestor.
+fn check_acyclic(parent: &[Option<usize>]) -> Result<(), ImportError> {
+    for start in 0..parent.len() {
+        let mut cur = start;
+        let mut steps = 0;
+        while let Some(p) = parent[cur] {
+            steps += 1;
+            if p == start || steps > parent.len() {
+                return Err(ImportError::gltf(
+                    format!("nodes[{start}]"),
+                    "the node hierarchy has a cycle (a node is its own ancestor)",
+                ));
+            }
+            cur = p;
+        }
+    }
+    Ok(())
+}
+
+/// Which nodes are skeleton joints.
+pub(super) struct Joints {
+    /// Per node: is it a joint.
+    pub is_joint: Vec<bool>,
+    /// Joint nodes in the order they were found (skin order, then an added common root).
+    pub joint_nodes: Vec<usize>,
+    /// Joints with no joint ancestor, before a common root was added.
+    pub roots: Vec<usize>,
+    /// Name of the common parent node added as the root, when the joints had several roots.
+    pub added_root: Option<String>,
+}
+
+/// The joint set: the union of all skins' joints; without skins, every node that holds no mesh
+/// (and no camera). Joints with several roots get their common ancestor added as the root.
+pub(super) fn choose_joints(
+    skins: &[gltf::Skin],
+    tree: &NodeTree,
+    warnings: &mut Vec<String>,
+) -> Result<Joints, ImportError> {
+    let mut is_joint = vec![false; tree.nodes.len()];
+    let mut joint_nodes: Vec<usize> = Vec::new();
+    for s in skins {
+        for j in s.joints() {
+            if !is_joint[j.index()] {
+                is_joint[j.index()] = true;
+                joint_nodes.push(j.index());
+            }
+        }
+    }
+    if joint_nodes.is_empty() {
+        for n in &tree.nodes {
+            if n.mesh().is_none() && n.camera().is_none() {
+                is_joint[n.index()] = true;
+                joint_nodes.push(n.index());
+            }
+        }
+    }
+    if joint_nodes.is_empty() {
+        return Err(ImportError::gltf("nodes", "no skin and no plain nodes: the file has no skeleton"));
+    }
+    // Nearest joint ancestor of each joint; roots have none. Several roots: add their common ancestor.
+    let roots: Vec<usize> =
+        joint_nodes.iter().copied().filter(|&n| nearest_joint(&tree.parent, &is_joint, n).is_none()).collect();
+    let mut joints = Joints { is_joint, joint_nodes, roots, added_root: None };
+    if joints.roots.len() > 1 {
+        add_common_root(tree, &mut joints, warnings)?;
+    }
+    Ok(joints)
+}
+
+/// Adds the nearest common ancestor of several joint roots as the skeleton root (with a
+/// warning); roots with none are an error.
+fn add_common_root(tree: &NodeTree, joints: &mut Joints, warnings: &mut Vec<String>) -> Result<(), ImportError> {
+    let roots = &joints.roots;
+    let nodes = &tree.nodes;
+    let Some(lca) = common_ancestor(&tree.parent, roots) else {
+        let names: Vec<String> = roots.iter().map(|&r| node_name(&nodes[r])).collect();
+        return Err(ImportError::gltf(
+            "skins",
+            format!("the joints form {} separate trees ({}) with no common parent node", roots.len(), names.join(", ")),
+        ));
+    };
+    let names: Vec<String> = roots.iter().map(|&r| node_name(&nodes[r])).collect();
+    warnings.push(format!(
+        "the skin's joints have {} roots ({}); their common parent node {:?} was added as the skeleton root",
+        roots.len(),
+        names.join(", "),
+        node_name(&nodes[lca])
+    ));
+    joints.is_joint[lca] = true;
+    joints.joint_nodes.push(lca);
+    joints.added_root = Some(node_name(&nodes[lca]));
+    Ok(())
+}
+
+/// The skeleton as the nodes give it, one raw joint per joint node (in `joint_nodes` order),
+/// with what the rest-pose choice needs beside it.
+pub(super) struct RawRig {
+    /// Joints named (duplicates renamed `name#2`...) with the node transforms as rest.
+    pub raw: RawSkeleton,
+    /// `joint_from_node` of each raw joint: the non-joint nodes above it, up to its joint parent.
+    pub pre_of_raw: Vec<Mat4>,
+    /// World matrix of each raw joint in the node pose.
+    pub node_rest_world: Vec<Mat4>,
+    /// World matrix of each raw joint in the bind pose, where a skin gives one.
+    pub bind_rest_world: Vec<Option<Mat4>>,
+}
+
+/// Builds the raw skeleton from the joint nodes; `bind_world` is the bind pose of the joints that
+/// have one. A repeated joint name is renamed with a warning.
+pub(super) fn raw_skeleton(
+    tree: &NodeTree,
+    joints: &Joints,
+    bind_world: &HashMap<usize, Mat4>,
+    warnings: &mut Vec<String>,
+) -> RawRig {
+    let joint_nodes = &joints.joint_nodes;
+    let node_to_raw: HashMap<usize, usize> = joint_nodes.iter().enumerate().map(|(i, &n)| (n, i)).collect();
+    let mut names_seen: HashMap<String, usize> = HashMap::new();
+    let mut raw = RawSkeleton::default();
+    let mut pre_of_raw = Vec::with_capacity(joint_nodes.len());
+    let mut node_rest_world = Vec::with_capacity(joint_nodes.len());
+    let mut bind_rest_world = Vec::with_capacity(joint_nodes.len());
+    for &n in joint_nodes {
+        let jp = nearest_joint(&tree.parent, &joints.is_joint, n);
+        let pre = joint_from_node(tree, n, jp);
+        let name = unique_name(node_name(&tree.nodes[n]), n, &mut names_seen, warnings);
+        raw.joints.push(RawJoint::new(name, jp.map(|p| node_to_raw[&p]), Transform::from_mat4(&(pre * tree.local[n]))));
+        pre_of_raw.push(pre);
+        node_rest_world.push(tree.world[n]);
+        bind_rest_world.push(bind_world.get(&n).copied());
+    }
+    RawRig { raw, pre_of_raw, node_rest_world, bind_rest_world }
+}
+
+/// `joint_from_node`: the non-joint nodes between the joint parent `jp` and node `n` (or all its
+/// ancestors, for a root).
+fn joint_from_node(tree: &NodeTree, n: usize, jp: Option<usize>) -> Mat4 {
+    let mut pre = Mat4::IDENTITY;
+    let mut p = tree.parent[n];
+    while let Some(x) = p {
+        if Some(x) == jp {
+            break;
+        }
+        pre = tree.local[x] * pre;
+        p = tree.parent[x];
+    }
+    pre
+}
+
+/// `name`, or `name#k` (with a warning) when it is the k-th joint of that name.
+fn unique_name(
+    name: String,
+    node: usize,
+    names_seen: &mut HashMap<String, usize>,
+    warnings: &mut Vec<String>,
+) -> String {
+    let count = names_seen.entry(name.clone()).or_insert(0);
+    *count += 1;
+    if *count > 1 {
+        let new = format!("{name}#{count}");
+        warnings.push(format!("nodes[{node}]: joint name {name:?} is used more than once; this one is called {new:?}"));
+        return new;
+    }
+    name
+}
+
+/// Where each joint node landed in the sorted skeleton.
+pub(super) struct JointOrder {
+    /// Skeleton joint of each joint node.
+    pub node_to_joint: HashMap<usize, usize>,
+    /// glTF node of every skeleton joint.
+    pub joint_nodes: Vec<usize>,
+    /// `joint_from_node` of every skeleton joint.
+    pub joint_pre: Vec<Mat4>,
+}
+
+/// Maps the raw joints (in `joint_nodes` order) to skeleton joints through `raw_to_joint`.
+pub(super) fn joint_order(
+    joint_nodes: &[usize],
+    raw_to_joint: &[usize],
+    pre_of_raw: &[Mat4],
+    joint_count: usize,
+) -> JointOrder {
+    let node_to_joint: HashMap<usize, usize> =
+        joint_nodes.iter().enumerate().map(|(i, &n)| (n, raw_to_joint[i])).collect();
+    let mut joint_nodes_sorted = vec![0usize; joint_count];
+    let mut joint_pre = vec![Mat4::IDENTITY; joint_count];
+    for (i, &n) in joint_nodes.iter().enumerate() {
+        joint_nodes_sorted[raw_to_joint[i]] = n;
+        joint_pre[raw_to_joint[i]] = pre_of_raw[i];
+    }
+    JointOrder { node_to_joint, joint_nodes: joint_nodes_sorted, joint_pre }
+}
+
+/// The node's name, or `node{i}` when it has none (or an empty one).
+pub(super) fn node_name(n: &gltf::Node) -> String {
+    match n.name() {
+        Some(s) if !s.is_empty() => s.to_string(),
+        _ => format!("node{}", n.index()),
+    }
+}
+
+/// World matrices from parents and local matrices (any node order).
+fn world_matrices(parent: &[Option<usize>], local: &[Mat4]) -> Vec<Mat4> {
+    let n = local.len();
+    let mut world: Vec<Option<Mat4>> = vec![None; n];
+    for start in 0..n {
+        // Collect the chain of not-yet-computed ancestors, then fill it top-down.
+        let mut chain = Vec::new();
+        let mut cur = Some(start);
+        while let Some(c) = cur {
+            if world[c].is_some() {
+                break;
+            }
+            chain.push(c);
+            cur = parent[c];
+        }
+        for &c in chain.iter().rev() {
+            let pw = parent[c].and_then(|p| world[p]).unwrap_or(Mat4::IDENTITY);
+            world[c] = Some(pw * local[c]);
+        }
+    }
+    world.into_iter().map(|m| m.unwrap_or(Mat4::IDENTITY)).collect()
+}
+
+/// The nearest node that is a proper ancestor of all `nodes`.
+fn common_ancestor(parent: &[Option<usize>], nodes: &[usize]) -> Option<usize> {
+    let ancestors = |n: usize| {
+        let mut v = Vec::new();
+        let mut p = parent[n];
+        while let Some(x) = p {
+            v.push(x);
+            p = parent[x];
+        }
+        v
+    };
+    let first = ancestors(*nodes.first()?);
+    first.into_iter().find(|a| nodes[1..].iter().all(|&n| ancestors(n).contains(a)))
+}
+
+/// The nearest proper ancestor of node `n` that is a joint.
+pub(super) fn nearest_joint(parent: &[Option<usize>], is_joint: &[bool], n: usize) -> Option<usize> {
+    let mut p = parent[n];
+    while let Some(x) = p {
+        if is_joint[x] {
+            return Some(x);
+        }
+        p = parent[x];
+    }
+    None
+}
