@@ -9,6 +9,9 @@ use super::{
     nodes::{NodeTree, nearest_joint},
 };
 
+/// The bytes and MIME type of an image given by URI (`None`: embedded, or not read).
+type UriImage = Option<(Vec<u8>, String)>;
+
 /// Every image's encoded bytes, and for the images given by URI their bytes and MIME type again
 /// (for writing the document back). An image that cannot be loaded is left empty, with a warning.
 pub(super) fn read_textures(
@@ -16,7 +19,7 @@ pub(super) fn read_textures(
     buffers: &[Vec<u8>],
     resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
     warnings: &mut Vec<String>,
-) -> (Vec<Texture>, Vec<Option<(Vec<u8>, String)>>) {
+) -> (Vec<Texture>, Vec<UriImage>) {
     let mut textures = Vec::new();
     let mut uri_images = Vec::new();
     for img in doc.images() {
