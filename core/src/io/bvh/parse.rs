@@ -97,8 +97,25 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
     let text = String::from_utf8_lossy(bytes);
     let mut lines = Lines { rest: &text, line: 0 };
     let mut warnings = Vec::new();
+    expect_hierarchy(&mut lines)?;
+    let hierarchy = read_hierarchy(&mut lines, &mut warnings)?;
+    let (skeleton, channels) = order_skeleton(hierarchy)?;
+    let (frames, frame_time) = read_motion_header(&mut lines)?;
+    let stride: usize = channels.iter().map(Vec::len).sum();
+    let data = read_frames(&mut lines, frames, stride, bytes.len(), &mut warnings)?;
+    let clip = if frames == 0 {
+        None
+    } else {
+        Some(
+            build_clip(&skeleton, &channels, &data, frames, frame_time, clip_name)
+                .map_err(|m| BvhError { line: 0, message: m })?,
+        )
+    };
+    Ok(BvhFile { skeleton, channels, frame_time, clip, warnings })
+}
 
-    // Hierarchy tokens: (line, token); JOINT/ROOT names take the rest of their line.
+/// The first non-empty line must be `HIERARCHY` (a byte-order mark before it is allowed).
+fn expect_hierarchy(lines: &mut Lines<'_>) -> Result<(), BvhError> {
     let Some((l, first)) = lines.next_nonempty() else {
         return err(0, "the file is empty (expected HIERARCHY)");
     };
@@ -106,144 +123,45 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
     if !first.eq_ignore_ascii_case("HIERARCHY") {
         return err(l, format!("expected HIERARCHY, found {:?}", truncate(first)));
     }
+    Ok(())
+}
 
-    let mut raw = RawSkeleton::default();
-    let mut channels: Vec<Vec<Channel>> = Vec::new();
-    // Stack of open blocks: Some(joint) or None for an End Site.
-    let mut stack: Vec<Option<usize>> = Vec::new();
-    // Joint declared but its '{' not yet seen.
-    let mut pending: Option<Option<usize>> = None;
-    let mut saw_root = false;
-    let motion_line;
-    loop {
+/// The HIERARCHY section as read so far: joints in file order with their channels, and the
+/// blocks still open.
+#[derive(Default)]
+struct Hierarchy {
+    raw: RawSkeleton,
+    /// Channels of each raw joint.
+    channels: Vec<Vec<Channel>>,
+    /// Stack of open blocks: Some(joint) or None for an End Site.
+    stack: Vec<Option<usize>>,
+    /// Joint (or End Site) declared but its '{' not yet seen.
+    pending: Option<Option<usize>>,
+    saw_root: bool,
+}
+
+/// Reads the HIERARCHY section up to and including its `MOTION` line (tokens: JOINT/ROOT names
+/// take the rest of their line).
+fn read_hierarchy(lines: &mut Lines<'_>, warnings: &mut Vec<String>) -> Result<Hierarchy, BvhError> {
+    let mut h = Hierarchy::default();
+    let motion_line = loop {
         let Some((l, line)) = lines.next_nonempty() else {
             return err(lines.line, "the file ends inside the HIERARCHY section (expected MOTION)");
         };
         let mut toks = line.split_ascii_whitespace().peekable();
         let Some(kw) = toks.next() else { continue };
         match kw.to_ascii_uppercase().as_str() {
-            "ROOT" | "JOINT" => {
-                if pending.is_some() {
-                    return err(l, "expected '{' after the joint name");
-                }
-                let is_root = kw.eq_ignore_ascii_case("ROOT");
-                let mut parts: Vec<&str> = toks.collect();
-                let opens = parts.last() == Some(&"{");
-                if opens {
-                    parts.pop();
-                }
-                let name = parts.join(" ");
-                if name.is_empty() {
-                    return err(l, format!("{kw} without a name"));
-                }
-                let parent = if is_root {
-                    if !stack.is_empty() {
-                        return err(l, "ROOT inside another joint");
-                    }
-                    saw_root = true;
-                    None
-                } else {
-                    match stack.last() {
-                        Some(Some(p)) => Some(*p),
-                        Some(None) => return err(l, "JOINT inside an End Site"),
-                        None => return err(l, "JOINT outside any ROOT"),
-                    }
-                };
-                raw.joints.push(RawJoint::new(name, parent, Transform::IDENTITY));
-                channels.push(Vec::new());
-                let j = raw.joints.len() - 1;
-                if opens {
-                    stack.push(Some(j));
-                } else {
-                    pending = Some(Some(j));
-                }
-            }
-            "END" => {
-                if pending.is_some() {
-                    return err(l, "expected '{' after the joint name");
-                }
-                if !matches!(stack.last(), Some(Some(_))) {
-                    return err(l, "End Site outside a joint");
-                }
-                let opens = line.trim_end().ends_with('{');
-                if opens {
-                    stack.push(None);
-                } else {
-                    pending = Some(None);
-                }
-            }
-            "{" => match pending.take() {
-                Some(b) => stack.push(b),
-                None => return err(l, "unexpected '{'"),
-            },
-            "}" => {
-                if pending.is_some() {
-                    return err(l, "unexpected '}' (expected '{')");
-                }
-                if stack.pop().is_none() {
-                    return err(l, "unexpected '}' (no open joint)");
-                }
-                if toks.peek().is_some() {
-                    return err(l, "unexpected text after '}'");
-                }
-            }
-            "OFFSET" => {
-                if pending.is_some() {
-                    return err(l, "expected '{' before OFFSET");
-                }
-                let v = parse_vec3(toks, l, "OFFSET")?;
-                match stack.last() {
-                    Some(Some(j)) => raw.joints[*j].rest.translation = v,
-                    Some(None) => {
-                        let Some(Some(j)) = stack.iter().rev().nth(1) else {
-                            return err(l, "End Site outside a joint");
-                        };
-                        let joint = &mut raw.joints[*j];
-                        if joint.end_site.is_some() {
-                            warnings.push(format!(
-                                "line {l}: joint {:?} has several End Sites; the first is kept",
-                                joint.name
-                            ));
-                        } else {
-                            joint.end_site = Some(v);
-                        }
-                    }
-                    None => return err(l, "OFFSET outside a joint"),
-                }
-            }
-            "CHANNELS" => {
-                let Some(Some(j)) = stack.last().copied() else {
-                    return err(l, "CHANNELS outside a joint");
-                };
-                let Some(n) = toks.next() else { return err(l, "CHANNELS without a count") };
-                let Ok(n) = n.parse::<usize>() else {
-                    return err(l, format!("CHANNELS count {:?} is not a number", truncate(n)));
-                };
-                let list: Vec<&str> = toks.collect();
-                if list.len() != n {
-                    return err(l, format!("CHANNELS says {n} channels but lists {}", list.len()));
-                }
-                let mut parsed = Vec::with_capacity(n);
-                for c in list {
-                    let Some(ch) = Channel::parse(c) else {
-                        return err(l, format!("unknown channel {:?}", truncate(c)));
-                    };
-                    if parsed.contains(&ch) {
-                        return err(l, format!("channel {c} listed twice"));
-                    }
-                    parsed.push(ch);
-                }
-                if !channels[j].is_empty() {
-                    return err(l, "a second CHANNELS line for the same joint");
-                }
-                channels[j] = parsed;
-            }
+            "ROOT" | "JOINT" => h.joint(l, kw, toks)?,
+            "END" => h.end_site(l, line)?,
+            "{" => h.open(l)?,
+            "}" => h.close(l, toks.peek().is_some())?,
+            "OFFSET" => h.offset(l, toks, warnings)?,
+            "CHANNELS" => h.channels(l, toks)?,
             "MOTION" => {
-                if !stack.is_empty() || pending.is_some() {
+                if !h.stack.is_empty() || h.pending.is_some() {
                     return err(l, "MOTION before every joint was closed with '}'");
                 }
-                motion_line = l;
-                break;
+                break l;
             }
             other => {
                 return err(
@@ -255,18 +173,165 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
                 );
             }
         }
-    }
-    if !saw_root {
+    };
+    if !h.saw_root {
         return err(motion_line, "no ROOT joint before MOTION");
     }
-    let (skeleton, new_index) = Skeleton::from_raw(&raw).map_err(|e| BvhError { line: 0, message: e.to_string() })?;
+    Ok(h)
+}
+
+impl Hierarchy {
+    /// `ROOT name` or `JOINT name`, optionally followed by `{` on the same line.
+    fn joint<'a>(&mut self, l: usize, kw: &str, toks: impl Iterator<Item = &'a str>) -> Result<(), BvhError> {
+        if self.pending.is_some() {
+            return err(l, "expected '{' after the joint name");
+        }
+        let is_root = kw.eq_ignore_ascii_case("ROOT");
+        let mut parts: Vec<&str> = toks.collect();
+        let opens = parts.last() == Some(&"{");
+        if opens {
+            parts.pop();
+        }
+        let name = parts.join(" ");
+        if name.is_empty() {
+            return err(l, format!("{kw} without a name"));
+        }
+        let parent = if is_root {
+            if !self.stack.is_empty() {
+                return err(l, "ROOT inside another joint");
+            }
+            self.saw_root = true;
+            None
+        } else {
+            match self.stack.last() {
+                Some(Some(p)) => Some(*p),
+                Some(None) => return err(l, "JOINT inside an End Site"),
+                None => return err(l, "JOINT outside any ROOT"),
+            }
+        };
+        self.raw.joints.push(RawJoint::new(name, parent, Transform::IDENTITY));
+        self.channels.push(Vec::new());
+        let j = self.raw.joints.len() - 1;
+        if opens {
+            self.stack.push(Some(j));
+        } else {
+            self.pending = Some(Some(j));
+        }
+        Ok(())
+    }
+
+    /// `End Site`, optionally followed by `{` on the same line.
+    fn end_site(&mut self, l: usize, line: &str) -> Result<(), BvhError> {
+        if self.pending.is_some() {
+            return err(l, "expected '{' after the joint name");
+        }
+        if !matches!(self.stack.last(), Some(Some(_))) {
+            return err(l, "End Site outside a joint");
+        }
+        let opens = line.trim_end().ends_with('{');
+        if opens {
+            self.stack.push(None);
+        } else {
+            self.pending = Some(None);
+        }
+        Ok(())
+    }
+
+    /// `{` on its own line, opening the block just declared.
+    fn open(&mut self, l: usize) -> Result<(), BvhError> {
+        match self.pending.take() {
+            Some(b) => self.stack.push(b),
+            None => return err(l, "unexpected '{'"),
+        }
+        Ok(())
+    }
+
+    /// `}`; `more` says whether text follows it on the line.
+    fn close(&mut self, l: usize, more: bool) -> Result<(), BvhError> {
+        if self.pending.is_some() {
+            return err(l, "unexpected '}' (expected '{')");
+        }
+        if self.stack.pop().is_none() {
+            return err(l, "unexpected '}' (no open joint)");
+        }
+        if more {
+            return err(l, "unexpected text after '}'");
+        }
+        Ok(())
+    }
+
+    /// `OFFSET x y z`: the joint's rest translation, or its End Site (the first one is kept).
+    fn offset<'a>(
+        &mut self,
+        l: usize,
+        toks: impl Iterator<Item = &'a str>,
+        warnings: &mut Vec<String>,
+    ) -> Result<(), BvhError> {
+        if self.pending.is_some() {
+            return err(l, "expected '{' before OFFSET");
+        }
+        let v = parse_vec3(toks, l, "OFFSET")?;
+        match self.stack.last() {
+            Some(Some(j)) => self.raw.joints[*j].rest.translation = v,
+            Some(None) => {
+                let Some(Some(j)) = self.stack.iter().rev().nth(1) else {
+                    return err(l, "End Site outside a joint");
+                };
+                let joint = &mut self.raw.joints[*j];
+                if joint.end_site.is_some() {
+                    warnings.push(format!("line {l}: joint {:?} has several End Sites; the first is kept", joint.name));
+                } else {
+                    joint.end_site = Some(v);
+                }
+            }
+            None => return err(l, "OFFSET outside a joint"),
+        }
+        Ok(())
+    }
+
+    /// `CHANNELS n name...`: the open joint's channels, once per joint.
+    fn channels<'a>(&mut self, l: usize, mut toks: impl Iterator<Item = &'a str>) -> Result<(), BvhError> {
+        let Some(Some(j)) = self.stack.last().copied() else {
+            return err(l, "CHANNELS outside a joint");
+        };
+        let Some(n) = toks.next() else { return err(l, "CHANNELS without a count") };
+        let Ok(n) = n.parse::<usize>() else {
+            return err(l, format!("CHANNELS count {:?} is not a number", truncate(n)));
+        };
+        let list: Vec<&str> = toks.collect();
+        if list.len() != n {
+            return err(l, format!("CHANNELS says {n} channels but lists {}", list.len()));
+        }
+        let mut parsed = Vec::with_capacity(n);
+        for c in list {
+            let Some(ch) = Channel::parse(c) else {
+                return err(l, format!("unknown channel {:?}", truncate(c)));
+            };
+            if parsed.contains(&ch) {
+                return err(l, format!("channel {c} listed twice"));
+            }
+            parsed.push(ch);
+        }
+        if !self.channels[j].is_empty() {
+            return err(l, "a second CHANNELS line for the same joint");
+        }
+        self.channels[j] = parsed;
+        Ok(())
+    }
+}
+
+/// The validated skeleton and the channels in its joint order.
+fn order_skeleton(h: Hierarchy) -> Result<(Skeleton, Vec<Vec<Channel>>), BvhError> {
+    let (skeleton, new_index) = Skeleton::from_raw(&h.raw).map_err(|e| BvhError { line: 0, message: e.to_string() })?;
     let mut ordered_channels = vec![Vec::new(); skeleton.len()];
-    for (old, ch) in channels.into_iter().enumerate() {
+    for (old, ch) in h.channels.into_iter().enumerate() {
         ordered_channels[new_index[old]] = ch;
     }
-    let channels = ordered_channels;
+    Ok((skeleton, ordered_channels))
+}
 
-    // MOTION header.
+/// The `Frames:` and `Frame Time:` lines after MOTION (frame count capped at [`MAX_FRAMES`]).
+fn read_motion_header(lines: &mut Lines<'_>) -> Result<(usize, f32), BvhError> {
     let (l, line) = lines
         .next_nonempty()
         .ok_or(BvhError { line: lines.line, message: "the file ends after MOTION (expected Frames:)".into() })?;
@@ -284,9 +349,19 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
         Ok(v) if v.is_finite() && v > 0.0 => v,
         _ => return err(l, format!("Frame Time: {:?} is not a positive number", truncate(ft))),
     };
+    Ok((frames, frame_time))
+}
 
-    let stride: usize = channels.iter().map(Vec::len).sum();
-    let cap = frames.min(bytes.len() / 2 / stride.max(1) + 1);
+/// The frame lines: `frames` rows of `stride` finite numbers. Memory is reserved for no more rows
+/// than `byte_len` (the file size) could hold. Lines after the last frame are ignored with a warning.
+fn read_frames(
+    lines: &mut Lines<'_>,
+    frames: usize,
+    stride: usize,
+    byte_len: usize,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<f32>, BvhError> {
+    let cap = frames.min(byte_len / 2 / stride.max(1) + 1);
     let mut data: Vec<f32> = Vec::with_capacity(cap * stride);
     let mut read_frames = 0usize;
     while let Some((l, line)) = lines.next_nonempty() {
@@ -294,26 +369,7 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
             warnings.push(format!("line {l}: data after the {frames} frames that Frames: declares is ignored"));
             break;
         }
-        let before = data.len();
-        for tok in line.split_ascii_whitespace() {
-            let Ok(v) = tok.parse::<f32>() else {
-                return err(l, format!("frame {}: {:?} is not a number", read_frames + 1, truncate(tok)));
-            };
-            if !v.is_finite() {
-                return err(l, format!("frame {}: value {tok} is not finite", read_frames + 1));
-            }
-            if data.len() - before == stride {
-                return err(
-                    l,
-                    format!("frame {} has more than the {stride} numbers the channels need", read_frames + 1),
-                );
-            }
-            data.push(v);
-        }
-        let got = data.len() - before;
-        if got != stride {
-            return err(l, format!("frame {} has {got} numbers, expected {stride} (one per channel)", read_frames + 1));
-        }
+        read_frame_line(line, l, read_frames + 1, stride, &mut data)?;
         read_frames += 1;
     }
     if read_frames < frames {
@@ -322,16 +378,29 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
             format!("the file ends after {read_frames} of the {frames} frames that Frames: declares (truncated?)"),
         );
     }
+    Ok(data)
+}
 
-    let clip = if frames == 0 {
-        None
-    } else {
-        Some(
-            build_clip(&skeleton, &channels, &data, frames, frame_time, clip_name)
-                .map_err(|m| BvhError { line: 0, message: m })?,
-        )
-    };
-    Ok(BvhFile { skeleton, channels, frame_time, clip, warnings })
+/// Appends one frame line (frame number `frame`, 1-based) of exactly `stride` finite numbers to `data`.
+fn read_frame_line(line: &str, l: usize, frame: usize, stride: usize, data: &mut Vec<f32>) -> Result<(), BvhError> {
+    let before = data.len();
+    for tok in line.split_ascii_whitespace() {
+        let Ok(v) = tok.parse::<f32>() else {
+            return err(l, format!("frame {frame}: {:?} is not a number", truncate(tok)));
+        };
+        if !v.is_finite() {
+            return err(l, format!("frame {frame}: value {tok} is not finite"));
+        }
+        if data.len() - before == stride {
+            return err(l, format!("frame {frame} has more than the {stride} numbers the channels need"));
+        }
+        data.push(v);
+    }
+    let got = data.len() - before;
+    if got != stride {
+        return err(l, format!("frame {frame} has {got} numbers, expected {stride} (one per channel)"));
+    }
+    Ok(())
 }
 
 fn build_clip(
