@@ -235,49 +235,83 @@ fn slot_axis(i: usize) -> Axis {
 /// Detects (up, forward, height, quality) for one pose. Quality is how cleanly the upper body and
 /// the legs separate along the chosen up axis (about 1 for a standing pose).
 fn detect_one(p: &[Vec3], parents: &[Option<usize>]) -> (Axis, Axis, f32, f32) {
-    let n = p.len();
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-    for (j, par) in parents.iter().enumerate() {
-        if let Some(par) = par
-            && *par < j
-        {
-            children[*par].push(j);
+    let body = Branches::of(parents, p.len());
+    let origin = p[body.branch];
+    let (extent, asym) = spread(p, &body.members, origin);
+    let upper = body.children[body.branch].iter().copied().max_by_key(|&c| body.size[c]);
+    let (leg_far, far_upper) = far_points(p, &body, origin, upper);
+    let (up_i, sign, quality) = choose_up(&leg_far, far_upper, origin, extent, asym);
+    let height = extent[up_i];
+    let up = Axis::from_index(up_i, sign >= 0.0);
+    let forward = forward_axis(p, parents, &body, up_i, up, height);
+    (up, forward, height, quality)
+}
+
+/// The hierarchy seen from its branching joint (the hips for a humanoid).
+struct Branches {
+    /// Children of each joint (only those listed after their parent).
+    children: Vec<Vec<usize>>,
+    /// Joints in each joint's subtree, itself included.
+    size: Vec<usize>,
+    /// The first joint with two or more children (the root for a single chain).
+    branch: usize,
+    /// The child of `branch` whose subtree each joint is in (`usize::MAX`: none).
+    owner: Vec<usize>,
+    /// `branch` and every joint below it.
+    members: Vec<usize>,
+}
+
+impl Branches {
+    /// The branches of `n` joints with the given parents (parents precede children).
+    fn of(parents: &[Option<usize>], n: usize) -> Self {
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (j, par) in parents.iter().enumerate() {
+            if let Some(par) = par
+                && *par < j
+            {
+                children[*par].push(j);
+            }
         }
-    }
-    let mut size = vec![1usize; n];
-    for j in (1..n).rev() {
-        if let Some(par) = parents[j]
-            && par < j
-        {
-            size[par] += size[j];
+        let mut size = vec![1usize; n];
+        for j in (1..n).rev() {
+            if let Some(par) = parents[j]
+                && par < j
+            {
+                size[par] += size[j];
+            }
         }
-    }
-    // The branching joint (hips for a humanoid): the first joint with two or more children.
-    let mut branch = 0;
-    while children[branch].len() == 1 {
-        branch = children[branch][0];
-    }
-    if children[branch].is_empty() {
-        // A single chain: no branching joint, measure from the root.
-        branch = 0;
-    }
-    // Which child subtree of the branch every joint belongs to (parents precede children).
-    let mut owner = vec![usize::MAX; n];
-    for &c in &children[branch] {
-        owner[c] = c;
-    }
-    for j in branch + 1..n {
-        if owner[j] == usize::MAX
-            && let Some(q) = parents[j]
-            && q < j
-        {
-            owner[j] = owner[q];
+        // The branching joint (hips for a humanoid): the first joint with two or more children.
+        let mut branch = 0;
+        while children[branch].len() == 1 {
+            branch = children[branch][0];
         }
+        if children[branch].is_empty() {
+            // A single chain: no branching joint, measure from the root.
+            branch = 0;
+        }
+        // Which child subtree of the branch every joint belongs to (parents precede children).
+        let mut owner = vec![usize::MAX; n];
+        for &c in &children[branch] {
+            owner[c] = c;
+        }
+        for j in branch + 1..n {
+            if owner[j] == usize::MAX
+                && let Some(q) = parents[j]
+                && q < j
+            {
+                owner[j] = owner[q];
+            }
+        }
+        let members: Vec<usize> = (0..n).filter(|&j| j == branch || owner[j] != usize::MAX).collect();
+        Self { children, size, branch, owner, members }
     }
-    let members: Vec<usize> = (0..n).filter(|&j| j == branch || owner[j] != usize::MAX).collect();
-    let origin = p[branch];
+}
+
+/// The members' extent along each axis, and how far from mirror-symmetric about `origin` they
+/// lie along each (relative to the extent).
+fn spread(p: &[Vec3], members: &[usize], origin: Vec3) -> (Vec3, [f32; 3]) {
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for &j in &members {
+    for &j in members {
         lo = lo.min(p[j]);
         hi = hi.max(p[j]);
     }
@@ -290,39 +324,57 @@ fn detect_one(p: &[Vec3], parents: &[Option<usize>]) -> (Axis, Axis, f32, f32) {
         let s: f32 = (0..m).map(|i| (v[i] + v[m - 1 - i]).abs()).sum::<f32>() / m.max(1) as f32;
         *slot = s / extent[a].max(1e-9);
     }
-    let mut axes = [0usize, 1, 2];
-    axes.sort_by(|&a, &b| extent[a].total_cmp(&extent[b]));
-    let (a, b) = (axes[1], axes[2]);
-    let upper = children[branch].iter().copied().max_by_key(|&c| size[c]);
+    (extent, asym)
+}
+
+/// The far end of each leg (the branch's subtrees other than `upper`), as (distance from
+/// `origin`, position), and the farthest point of the upper body, as (distance, offset).
+fn far_points(p: &[Vec3], body: &Branches, origin: Vec3, upper: Option<usize>) -> (Vec<(f32, Vec3)>, (f32, Vec3)) {
+    let at_branch = &body.children[body.branch];
     // The legs: the other subtrees at the branching joint. From their far ends (the feet) to
     // the branching joint (the hips) points up in nearly every pose (standing, walking, T, A).
     let mut leg_far: Vec<(f32, Vec3)> = Vec::new();
-    for &c in &children[branch] {
+    for &c in at_branch {
         if Some(c) != upper {
             leg_far.push((0.0, origin));
         }
     }
-    let leg_slot = |c: usize| children[branch].iter().filter(|&&x| Some(x) != upper).position(|&x| x == c);
+    let leg_slot = |c: usize| at_branch.iter().filter(|&&x| Some(x) != upper).position(|&x| x == c);
     let mut far_upper = (0.0f32, Vec3::ZERO);
-    for &j in &members {
-        if j == branch {
+    for &j in &body.members {
+        if j == body.branch {
             continue;
         }
         let d = p[j] - origin;
-        if Some(owner[j]) == upper {
+        if Some(body.owner[j]) == upper {
             if d.length() > far_upper.0 {
                 far_upper = (d.length(), d);
             }
-        } else if let Some(k) = leg_slot(owner[j])
+        } else if let Some(k) = leg_slot(body.owner[j])
             && d.length() > leg_far[k].0
         {
             leg_far[k] = (d.length(), p[j]);
         }
     }
+    (leg_far, far_upper)
+}
+
+/// The up axis (index, sign, quality): from the feet to the hips where the legs tell; else, of
+/// the two larger extents, the less mirror-symmetric one.
+fn choose_up(
+    leg_far: &[(f32, Vec3)],
+    far_upper: (f32, Vec3),
+    origin: Vec3,
+    extent: Vec3,
+    asym: [f32; 3],
+) -> (usize, f32, f32) {
+    let mut axes = [0usize, 1, 2];
+    axes.sort_by(|&a, &b| extent[a].total_cmp(&extent[b]));
+    let (a, b) = (axes[1], axes[2]);
     let reach: f32 = leg_far.iter().map(|l| l.0).sum::<f32>() / leg_far.len().max(1) as f32;
     let feet = leg_far.iter().map(|l| l.1).sum::<Vec3>() / leg_far.len().max(1) as f32;
     let v = origin - feet;
-    let (up_i, sign, quality) = if !leg_far.is_empty() && reach > 0.0 && v.length() > 0.3 * reach {
+    if !leg_far.is_empty() && reach > 0.0 && v.length() > 0.3 * reach {
         let i = (0..3).max_by(|&x, &y| v[x].abs().total_cmp(&v[y].abs())).unwrap_or(1);
         // Quality: legs long, parallel and along one axis; the upper body on the other side.
         let along = v[i].abs() / v.length();
@@ -333,14 +385,17 @@ fn detect_one(p: &[Vec3], parents: &[Option<usize>]) -> (Axis, Axis, f32, f32) {
         let i = if asym[b] >= asym[a] || extent[b] > 1.35 * extent[a] { b } else { a };
         let s = far_upper.1[i];
         (i, s, 0.2 * (s.abs() / extent[i].max(1e-9)).min(1.0))
-    };
-    let height = extent[up_i];
-    let up = Axis::from_index(up_i, sign >= 0.0);
+    }
+}
+
+/// Forward: the horizontal direction from low leaf joints (toes, foot tips) away from their
+/// parents; the larger horizontal component wins.
+fn forward_axis(p: &[Vec3], parents: &[Option<usize>], body: &Branches, up_i: usize, up: Axis, height: f32) -> Axis {
     let upv = up.vector();
-    let lowest = members.iter().map(|&j| p[j].dot(upv)).fold(f32::INFINITY, f32::min);
+    let lowest = body.members.iter().map(|&j| p[j].dot(upv)).fold(f32::INFINITY, f32::min);
     let mut fwd = Vec3::ZERO;
-    for &j in &members {
-        if !children[j].is_empty() {
+    for &j in &body.members {
+        if !body.children[j].is_empty() {
             continue;
         }
         let Some(par) = parents[j] else { continue };
@@ -356,8 +411,7 @@ fn detect_one(p: &[Vec3], parents: &[Option<usize>]) -> (Axis, Axis, f32, f32) {
             best = i;
         }
     }
-    let forward = Axis::from_index(best, fwd[best] >= 0.0);
-    (up, forward, height, quality)
+    Axis::from_index(best, fwd[best] >= 0.0)
 }
 
 /// The unit that makes `height` closest to an adult's height; `unknown` if none is within 2x.
