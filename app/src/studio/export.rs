@@ -1,0 +1,115 @@
+//! Export jobs: clips of the source moved onto the target and written in the background, the
+//! progress window and the summary.
+
+use std::{
+    path::PathBuf,
+    sync::{
+        Arc,
+        atomic::{AtomicBool, Ordering},
+    },
+};
+
+use egui::Color32;
+
+use super::{Status, StudioApp};
+
+/// An export running in the background.
+pub(super) struct ExportJob {
+    total: usize,
+    done: Arc<std::sync::atomic::AtomicUsize>,
+    cancel: Arc<AtomicBool>,
+    handle: Option<std::thread::JoinHandle<Vec<Result<crate::behaviors::Exported, String>>>>,
+}
+
+impl StudioApp {
+    /// Starts exporting clips of the source onto the target in the background.
+    pub fn start_export(&mut self, which: Vec<usize>, format: crate::behaviors::ExportFormat, out: PathBuf) {
+        let (Some(src), Some(tgt)) = (&self.session.source, &self.session.target) else { return };
+        let source = crate::behaviors::Mapped { imported: src.imported.clone(), map: src.map.clone() };
+        let target = crate::behaviors::Mapped { imported: tgt.imported.clone(), map: tgt.map.clone() };
+        let options = self.session.options;
+        let done = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (d2, c2, total) = (done.clone(), cancel.clone(), which.len());
+        let handle = std::thread::spawn(move || {
+            crate::behaviors::export_clips(&source, &which, &target, options, format, &out, &d2, &c2)
+        });
+        self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
+        self.export_summary = None;
+    }
+
+    /// True while an export runs.
+    #[must_use]
+    pub fn exporting(&self) -> bool {
+        self.export.is_some()
+    }
+
+    /// The export progress window, and the summary when it is done.
+    pub(super) fn export_windows(&mut self, ctx: &egui::Context) {
+        if let Some(job) = &mut self.export {
+            let n = job.done.load(Ordering::SeqCst);
+            let finished = job.handle.as_ref().is_none_or(std::thread::JoinHandle::is_finished);
+            if finished {
+                let results = job.handle.take().and_then(|h| h.join().ok()).unwrap_or_default();
+                let ok = results.iter().filter(|r| r.is_ok()).count();
+                let cancelled = job.cancel.load(Ordering::SeqCst);
+                self.session.status = Some(Status {
+                    text: format!(
+                        "Exported {ok} of {} clips{}",
+                        job.total,
+                        if cancelled { " (cancelled)" } else { "" }
+                    ),
+                    is_error: ok < results.len(),
+                });
+                self.export_summary = Some(results);
+                self.export = None;
+            } else {
+                egui::Window::new("Exporting").collapsible(false).resizable(false).show(ctx, |ui| {
+                    ui.label(format!("{n} of {} clips", job.total));
+                    ui.add(egui::ProgressBar::new(n as f32 / job.total.max(1) as f32).desired_width(260.0));
+                    if ui.button("Cancel").clicked() {
+                        job.cancel.store(true, Ordering::SeqCst);
+                    }
+                });
+                ctx.request_repaint();
+            }
+        }
+        let mut close = false;
+        if let Some(results) = &self.export_summary {
+            egui::Window::new("Export summary").collapsible(false).default_width(520.0).show(ctx, |ui| {
+                egui::ScrollArea::vertical().max_height(320.0).show(ui, |ui| {
+                    egui::Grid::new("export_summary").striped(true).num_columns(4).show(ui, |ui| {
+                        for h in ["Clip", "Frames", "Foot slide", "File"] {
+                            ui.strong(h);
+                        }
+                        ui.end_row();
+                        for r in results {
+                            match r {
+                                Ok(e) => {
+                                    ui.label(&e.name);
+                                    ui.label(e.frames.to_string());
+                                    ui.label(e.metrics.map_or_else(
+                                        || "not measured (long take)".to_string(),
+                                        |m| format!("{:.3} (source {:.3})", m.foot_slide, m.source_foot_slide),
+                                    ));
+                                    ui.label(e.path.display().to_string());
+                                }
+                                Err(msg) => {
+                                    ui.colored_label(Color32::from_rgb(255, 110, 100), "failed");
+                                    ui.label("");
+                                    ui.label("");
+                                    ui.label(msg);
+                                }
+                            }
+                            ui.end_row();
+                        }
+                    });
+                });
+                close = ui.button("Close").clicked();
+            });
+        }
+        if close {
+            self.export_summary = None;
+        }
+    }
+}

@@ -1,0 +1,507 @@
+//! The session model: the two slots and their documents, the [`Command`]s the UI sends, and
+//! [`Session::apply`], the only place session state changes. No egui here: the model is driven
+//! and tested without a window. Map edits and undo live in `edit`, the retarget preview in
+//! `preview`, behavior tests and BML in `perform`.
+
+use std::{
+    path::{Path, PathBuf},
+    sync::{
+        Arc,
+        atomic::{AtomicU64, Ordering},
+    },
+};
+
+use glam::Vec3;
+use retarget_core::{
+    Imported,
+    mapping::{self, HUMANOID, JointMap, MappingReport},
+    retarget::RetargetOptions,
+};
+
+use crate::load::{self, LoadOptions};
+
+mod edit;
+mod perform;
+mod preview;
+
+pub use edit::MapEdit;
+use edit::mirrored;
+pub use perform::{DEFAULT_BML, Performance, scene_objects};
+pub use preview::{PREVIEW_FRAMES, Preview};
+
+/// Which slot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    /// The motion to transfer.
+    Source,
+    /// The character that receives it.
+    Target,
+}
+
+impl Slot {
+    pub(super) fn label(self) -> &'static str {
+        match self {
+            Self::Source => "Source",
+            Self::Target => "Target",
+        }
+    }
+}
+
+/// A loaded file and its joint map.
+pub struct Document {
+    /// Where it came from.
+    pub path: PathBuf,
+    /// What was read.
+    pub imported: Imported,
+    /// The automatic map.
+    pub report: MappingReport,
+    /// The map in use (the automatic guess, then the artist's edits).
+    pub map: JointMap,
+    /// Where edits are saved (`<file>.map.json`); `None` for built-in content, or when a sidecar
+    /// made for another skeleton is there (it is left alone).
+    pub sidecar: Option<PathBuf>,
+    /// Unique per load (keys the viewport's GPU mesh cache).
+    pub id: u64,
+}
+
+/// The sidecar mapping file of a character: `<file>.map.json`.
+#[must_use]
+pub fn sidecar_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".map.json");
+    PathBuf::from(s)
+}
+
+/// One line in the status bar.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Status {
+    /// The message.
+    pub text: String,
+    /// Shown in the error colour.
+    pub is_error: bool,
+}
+
+/// Everything the user works on. Changed only through [`Session::apply`].
+#[derive(Default)]
+pub struct Session {
+    /// The motion.
+    pub source: Option<Document>,
+    /// The character.
+    pub target: Option<Document>,
+    /// The slot the side panel shows.
+    pub active: Option<Slot>,
+    /// Selected joint.
+    pub selected: Option<(Slot, usize)>,
+    /// Last message.
+    pub status: Option<Status>,
+    /// Playing.
+    pub playing: bool,
+    /// Playback time, seconds.
+    pub time: f32,
+    /// The retarget, when both slots hold humanoids.
+    pub preview: Option<Preview>,
+    /// The source clip that plays (index into the source's clips).
+    pub clip: usize,
+    /// The canonical bone being edited in the mapping table.
+    pub selected_bone: Option<(Slot, mapping::Bone)>,
+    /// Clicking a joint in the view assigns it to the selected bone.
+    pub pick_mode: bool,
+    /// Map edits that can be undone, oldest first.
+    pub undo: Vec<MapEdit>,
+    /// Undone edits that can be redone, most recent last.
+    pub redo: Vec<MapEdit>,
+    /// Retarget options (root scaling, foot plants), applied live.
+    pub options: RetargetOptions,
+    /// Playback speed (1 = real time).
+    pub speed: f32,
+    /// Playback stops at the end instead of starting over.
+    pub no_loop: bool,
+    /// The behavior battery's results on the target, each with its pose, once run.
+    pub behavior_tests: Option<Vec<retarget_core::behavior::controllers::Trial>>,
+    /// The test whose pose the target view shows instead of the clip.
+    pub shown_trial: Option<usize>,
+    /// A performed BML script, playing on the target instead of the clip.
+    pub performance: Option<Performance>,
+    /// Scene objects BML scripts may name (set for the target when first needed; dragged in
+    /// the view).
+    pub objects: Vec<(String, Vec3)>,
+    /// The last script performed, to perform again when an object moves.
+    pub last_script: Option<String>,
+}
+
+/// A file read in the background, handed to the session.
+#[derive(Clone, Debug)]
+pub struct Loaded(pub Arc<Imported>);
+
+impl PartialEq for Loaded {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
+/// Something the UI asks for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    /// Load a file into the first empty slot (source first), else the target.
+    Open(PathBuf),
+    /// Load a file into a slot (replacing it only if it loads).
+    OpenInto(Slot, PathBuf),
+    /// Show a slot in the side panel.
+    Show(Slot),
+    /// Select a joint (or clear the selection).
+    Select(Option<(Slot, usize)>),
+    /// Start or stop playback.
+    SetPlaying(bool),
+    /// Jump to a time, seconds.
+    SetTime(f32),
+    /// Play another clip of the source (index into its clips).
+    SelectClip(usize),
+    /// Choose the canonical bone to edit (or none).
+    SelectBone(Option<(Slot, mapping::Bone)>),
+    /// Map a canonical bone to a joint, or clear it (`None`); the bone becomes hand-set.
+    Assign {
+        /// Which slot's map.
+        slot: Slot,
+        /// The canonical bone.
+        bone: mapping::Bone,
+        /// The joint, or `None` to clear.
+        joint: Option<usize>,
+    },
+    /// Run the automatic map again, keeping hand-set bones.
+    Rerun(Slot),
+    /// Set each right-side bone to the mirror image of its left-side bone.
+    MirrorLeftToRight(Slot),
+    /// Turn viewport pick mode on or off.
+    SetPickMode(bool),
+    /// Undo the last map edit.
+    Undo,
+    /// Redo the last undone map edit.
+    Redo,
+    /// Change the retarget options (retargets again).
+    SetOptions(RetargetOptions),
+    /// Step by whole frames of the source clip (pauses).
+    Step(i32),
+    /// Playback speed (clamped to 0.1..=4).
+    SetSpeed(f32),
+    /// Loop playback or stop at the end.
+    SetLoop(bool),
+    /// Put a file that was read in the background into a slot (replacing it).
+    Adopt(Slot, PathBuf, Loaded),
+    /// A file could not be read (the message names it).
+    LoadFailed(String),
+    /// Run the behavior battery on the target.
+    RunBehaviorTests,
+    /// Show a behavior test's pose on the target (or the clip again).
+    ShowTrial(Option<usize>),
+    /// Perform a BML script on the target.
+    Perform(String),
+    /// Stop the performance and play the clip again.
+    StopPerformance,
+    /// Move a scene object (index into the objects) to a world point.
+    MoveObject(usize, Vec3),
+    /// Perform the last script again (after an object moved), keeping the playback time.
+    Reperform,
+}
+
+/// Identity of a loaded document, for caches keyed by it (GPU meshes).
+static NEXT_DOC_ID: AtomicU64 = AtomicU64::new(1);
+impl Session {
+    /// The document in a slot.
+    #[must_use]
+    pub fn doc(&self, slot: Slot) -> Option<&Document> {
+        match slot {
+            Slot::Source => self.source.as_ref(),
+            Slot::Target => self.target.as_ref(),
+        }
+    }
+
+    /// The source clip that plays.
+    #[must_use]
+    pub fn current_clip(&self) -> Option<&retarget_core::Clip> {
+        self.source.as_ref().and_then(|d| d.imported.clips.get(self.clip))
+    }
+
+    /// Length of what plays, seconds.
+    #[must_use]
+    pub fn duration(&self) -> f32 {
+        if let Some(p) = &self.performance {
+            return p.poses.len().saturating_sub(1) as f32 * p.period;
+        }
+        let full = self.current_clip().map_or(0.0, retarget_core::Clip::duration);
+        match &self.preview {
+            // A long take plays (source and target together) only as far as it was baked.
+            Some(p) if p.truncated => full.min(p.poses.len().saturating_sub(1) as f32 * p.period),
+            _ => full,
+        }
+    }
+
+    /// Opens the built-in content: the canonical character with the default behavior set as
+    /// the source, the demo character as the target (what the studio shows with no file).
+    pub fn open_builtin(&mut self) {
+        match crate::behaviors::load_set(None) {
+            Ok(set) => {
+                let clips: Vec<retarget_core::Clip> = set.clips.iter().map(|c| c.clip().clone()).collect();
+                let n = clips.len();
+                let imported = Imported::from_motion(retarget_core::canonical::skeleton(), clips);
+                let _ = self.set_doc(Slot::Source, PathBuf::from("Built-in: default behavior set"), imported);
+                self.status = Some(Status {
+                    text: format!("Built-in default behavior set: {n} clips on the canonical character"),
+                    is_error: false,
+                });
+            }
+            Err(e) => self.status = Some(Status { text: e, is_error: true }),
+        }
+        match retarget_core::behavior::demo::character() {
+            Ok(imported) => {
+                let _ = self.set_doc(Slot::Target, PathBuf::from("Built-in: demo character"), imported);
+                if let Some(d) = &self.target {
+                    let amb: Vec<&str> = d.report.ambiguous().iter().map(|&b| HUMANOID[b].name).collect();
+                    self.status = Some(Status {
+                        text: format!(
+                            "Built-in default set retargeted onto the demo character — {} ambiguous bones to check: {}",
+                            amb.len(),
+                            amb.join(", ")
+                        ),
+                        is_error: false,
+                    });
+                }
+            }
+            Err(e) => self.status = Some(Status { text: format!("demo character: {e}"), is_error: true }),
+        }
+        self.active = Some(Slot::Target);
+    }
+
+    /// Puts a file that was read into a slot and says so in the status line, with what the
+    /// sidecar restore and the retarget had to say.
+    fn adopt(&mut self, slot: Slot, path: PathBuf, imported: Imported) {
+        let shown = path.display().to_string();
+        let (joints, clips) = (imported.skeleton.len(), imported.clips.len());
+        self.status = None;
+        let restored = self.set_doc(slot, path, imported);
+        // A retarget problem found while opening (set by the preview) is kept too.
+        let notes: Vec<Status> = restored.into_iter().chain(self.status.take()).collect();
+        let human = match self.doc(slot) {
+            Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
+            _ => "not a humanoid".to_string(),
+        };
+        let mut text =
+            format!("Opened {shown} as {} — {joints} joints, {clips} clips, {human}", slot.label().to_lowercase());
+        for n in &notes {
+            text = format!("{text}; {}", n.text);
+        }
+        self.status = Some(Status { text, is_error: notes.iter().any(|n| n.is_error) });
+    }
+
+    /// Puts a document in a slot; returns a note about its sidecar (restored, or left alone).
+    fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Imported) -> Option<Status> {
+        let report = mapping::auto_map_imported(&imported);
+        let mut map = JointMap::from_report(&report);
+        // Restore the artist's edits from the sidecar, if it was made for this skeleton.
+        let mut sidecar = path.is_file().then(|| sidecar_path(&path));
+        if let Some(sc) = &sidecar {
+            crate::save::remove_stale_temps(sc);
+        }
+        let mut note = None;
+        if let Some(sc) = sidecar.clone()
+            && sc.is_file()
+        {
+            let restored = std::fs::read_to_string(&sc)
+                .map_err(|e| e.to_string())
+                .and_then(|t| mapping::MapFile::from_json(&t).map_err(|e| e.to_string()))
+                .and_then(|f| {
+                    if f.matches(&imported.skeleton) {
+                        f.apply(&imported.skeleton).map_err(|e| e.to_string())
+                    } else {
+                        Err("it was made for another skeleton".to_string())
+                    }
+                });
+            match restored {
+                Ok(m) => {
+                    let hand = m.locked.iter().filter(|&&l| l).count();
+                    note =
+                        Some((format!("restored the joint map from {} ({hand} hand-set bones)", sc.display()), false));
+                    map = m;
+                }
+                Err(e) => {
+                    note = Some((format!("left {} alone: {e}; edits are not saved", sc.display()), true));
+                    sidecar = None;
+                }
+            }
+        }
+        self.undo.retain(|e| e.slot != slot);
+        self.redo.retain(|e| e.slot != slot);
+        self.selected_bone = None;
+        self.pick_mode = false;
+        let id = NEXT_DOC_ID.fetch_add(1, Ordering::Relaxed);
+        let doc = Document { path, imported, report, map, sidecar, id };
+        let note = note.map(|(text, is_error)| Status { text, is_error });
+        match slot {
+            Slot::Source => {
+                self.source = Some(doc);
+                self.clip = 0;
+            }
+            Slot::Target => self.target = Some(doc),
+        }
+        self.active = Some(slot);
+        self.selected = None;
+        self.time = 0.0;
+        self.playing = self.source.as_ref().is_some_and(|d| !d.imported.clips.is_empty());
+        self.rebuild_preview();
+        note
+    }
+
+    /// Applies a command. A file that fails to load leaves the session untouched.
+    pub fn apply(&mut self, cmd: Command) {
+        match cmd {
+            Command::Open(path) => {
+                let slot = if self.source.is_none() { Slot::Source } else { Slot::Target };
+                self.apply(Command::OpenInto(slot, path));
+            }
+            Command::OpenInto(slot, path) => match load::load_path(&path, &LoadOptions::default()) {
+                Ok(imported) => self.adopt(slot, path, imported),
+                Err(e) => self.status = Some(Status { text: format!("Could not open {e}"), is_error: true }),
+            },
+            Command::Show(slot) => self.active = Some(slot),
+            Command::Select(sel) => {
+                self.selected = sel;
+                if let Some((slot, _)) = sel {
+                    self.active = Some(slot);
+                }
+            }
+            Command::SetPlaying(p) => self.playing = p,
+            Command::SetTime(t) => self.time = t.clamp(0.0, self.duration()),
+            Command::SelectBone(b) => {
+                self.selected_bone = b;
+                if let Some((slot, bone)) = b {
+                    self.active = Some(slot);
+                    self.selected = self.doc(slot).and_then(|d| d.map.get(bone)).map(|j| (slot, j));
+                } else {
+                    self.pick_mode = false;
+                }
+            }
+            Command::SetPickMode(on) => self.pick_mode = on && self.selected_bone.is_some(),
+            Command::Assign { slot, bone, joint } => {
+                let Some(doc) = self.doc(slot) else { return };
+                if joint.is_some_and(|j| j >= doc.imported.skeleton.len()) {
+                    return;
+                }
+                let mut m = doc.map.clone();
+                // A joint stands for one bone: taking it from another bone clears that one.
+                if let Some(j) = joint {
+                    for (b, slot_j) in m.joints.iter_mut().enumerate() {
+                        if *slot_j == Some(j) && b != bone {
+                            *slot_j = None;
+                        }
+                    }
+                }
+                m.joints[bone] = joint;
+                m.locked[bone] = true;
+                let name = HUMANOID[bone].name;
+                let label = match joint {
+                    Some(j) => format!("{name} = {}", doc.imported.skeleton.name(j)),
+                    None => format!("cleared {name}"),
+                };
+                self.pick_mode = false;
+                self.selected = joint.map(|j| (slot, j));
+                self.change_map(slot, label, m);
+            }
+            Command::Rerun(slot) => {
+                let Some(doc) = self.doc(slot) else { return };
+                let auto = JointMap::from_report(&mapping::auto_map_imported(&doc.imported));
+                let mut m = doc.map.clone();
+                let kept: Vec<usize> =
+                    (0..m.joints.len()).filter(|&b| m.locked[b]).filter_map(|b| m.joints[b]).collect();
+                for b in 0..m.joints.len() {
+                    if !m.locked[b] {
+                        m.joints[b] = auto.joints[b].filter(|j| !kept.contains(j));
+                    }
+                }
+                self.change_map(slot, "re-ran the automatic map, keeping hand-set bones".into(), m);
+            }
+            Command::MirrorLeftToRight(slot) => {
+                let Some(doc) = self.doc(slot) else { return };
+                let m = mirrored(doc);
+                self.change_map(slot, "mirrored the left side to the right".into(), m);
+            }
+            Command::Undo => {
+                if let Some(e) = self.undo.pop() {
+                    let label = format!("Undid: {}", e.label);
+                    self.set_map(e.slot, e.before.clone());
+                    self.redo.push(e);
+                    self.status = Some(Status { text: label, is_error: false });
+                }
+            }
+            Command::Redo => {
+                if let Some(e) = self.redo.pop() {
+                    let label = format!("Redid: {}", e.label);
+                    self.set_map(e.slot, e.after.clone());
+                    self.undo.push(e);
+                    self.status = Some(Status { text: label, is_error: false });
+                }
+            }
+            Command::Step(n) => {
+                if let Some(c) = self.current_clip() {
+                    let period = c.frame_period();
+                    let f = (self.time / period).round() as i64 + i64::from(n);
+                    let last = c.frame_count().saturating_sub(1) as i64;
+                    self.time = (f.clamp(0, last) as f32 * period).min(c.duration());
+                    self.playing = false;
+                }
+            }
+            Command::SetSpeed(v) => self.speed = if v.is_finite() { v.clamp(0.1, 4.0) } else { 1.0 },
+            Command::SetLoop(on) => self.no_loop = !on,
+            Command::Adopt(slot, path, imported) => {
+                let imported = Arc::try_unwrap(imported.0).unwrap_or_else(|a| (*a).clone());
+                self.adopt(slot, path, imported);
+            }
+            Command::LoadFailed(msg) => {
+                self.status = Some(Status { text: format!("Could not open {msg}"), is_error: true })
+            }
+            Command::SetOptions(o) => {
+                if o != self.options {
+                    self.options = o;
+                    self.rebuild_preview();
+                }
+            }
+            Command::SelectClip(i) => {
+                if self.source.as_ref().is_some_and(|d| i < d.imported.clips.len()) && i != self.clip {
+                    self.clip = i;
+                    self.time = 0.0;
+                    self.rebuild_preview();
+                }
+            }
+            Command::RunBehaviorTests => self.run_behavior_tests(),
+            Command::ShowTrial(i) => {
+                self.shown_trial = i.filter(|&i| self.behavior_tests.as_ref().is_some_and(|t| i < t.len()));
+                if self.shown_trial.is_some() {
+                    self.playing = false;
+                }
+            }
+            Command::Perform(text) => self.perform(&text),
+            Command::StopPerformance => {
+                self.performance = None;
+                self.time = 0.0;
+            }
+            Command::MoveObject(i, p) => {
+                if let Some(o) = self.objects.get_mut(i)
+                    && p.is_finite()
+                {
+                    o.1 = p;
+                    if let Some(perf) = &mut self.performance {
+                        perf.objects.clone_from(&self.objects);
+                    }
+                }
+            }
+            Command::Reperform => {
+                if let Some(text) = self.last_script.clone()
+                    && self.performance.is_some()
+                {
+                    let (time, playing) = (self.time, self.playing);
+                    self.perform(&text);
+                    self.time = time;
+                    self.playing = playing;
+                }
+            }
+        }
+    }
+}
