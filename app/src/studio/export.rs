@@ -11,7 +11,7 @@ use std::{
 
 use egui::Color32;
 
-use super::{Status, StudioApp};
+use super::{Command, StudioApp};
 
 /// An export running in the background.
 pub(super) struct ExportJob {
@@ -53,13 +53,11 @@ impl StudioApp {
                 let results = job.handle.take().and_then(|h| h.join().ok()).unwrap_or_default();
                 let ok = results.iter().filter(|r| r.is_ok()).count();
                 let cancelled = job.cancel.load(Ordering::SeqCst);
-                self.session.status = Some(Status {
-                    text: format!(
-                        "Exported {ok} of {} clips{}",
-                        job.total,
-                        if cancelled { " (cancelled)" } else { "" }
-                    ),
-                    is_error: ok < results.len(),
+                self.session.apply(Command::ExportFinished {
+                    ok,
+                    total: job.total,
+                    failed: ok < results.len(),
+                    cancelled,
                 });
                 self.export_summary = Some(results);
                 self.export = None;

@@ -182,17 +182,7 @@ impl eframe::App for StudioApp {
             }
         }
         if self.session.playing {
-            let d = self.session.duration();
-            let speed = if self.session.speed > 0.0 { self.session.speed } else { 1.0 };
-            if d > 0.0 {
-                let t = self.session.time + ctx.input(|i| i.stable_dt).min(0.1) * speed;
-                if self.session.no_loop && t >= d {
-                    self.session.time = d;
-                    self.session.playing = false;
-                } else {
-                    self.session.time = t % d;
-                }
-            }
+            self.session.apply(Command::Advance(ctx.input(|i| i.stable_dt).min(0.1)));
             ctx.request_repaint();
         }
         self.poll_loads(&mut cmds);

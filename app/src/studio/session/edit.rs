@@ -18,6 +18,74 @@ pub struct MapEdit {
 }
 
 impl Session {
+    /// Maps a canonical bone to a joint, or clears it (`None`); the bone becomes hand-set.
+    pub(super) fn assign(&mut self, slot: Slot, bone: mapping::Bone, joint: Option<usize>) {
+        let Some(doc) = self.doc(slot) else { return };
+        if joint.is_some_and(|j| j >= doc.imported.skeleton.len()) {
+            return;
+        }
+        let mut m = doc.map.clone();
+        // A joint stands for one bone: taking it from another bone clears that one.
+        if let Some(j) = joint {
+            for (b, slot_j) in m.joints.iter_mut().enumerate() {
+                if *slot_j == Some(j) && b != bone {
+                    *slot_j = None;
+                }
+            }
+        }
+        m.joints[bone] = joint;
+        m.locked[bone] = true;
+        let name = HUMANOID[bone].name;
+        let label = match joint {
+            Some(j) => format!("{name} = {}", doc.imported.skeleton.name(j)),
+            None => format!("cleared {name}"),
+        };
+        self.pick_mode = false;
+        self.selected = joint.map(|j| (slot, j));
+        self.change_map(slot, label, m);
+    }
+
+    /// Runs the automatic map again, keeping hand-set bones (and their joints).
+    pub(super) fn rerun(&mut self, slot: Slot) {
+        let Some(doc) = self.doc(slot) else { return };
+        let auto = JointMap::from_report(&mapping::auto_map_imported(&doc.imported));
+        let mut m = doc.map.clone();
+        let kept: Vec<usize> = (0..m.joints.len()).filter(|&b| m.locked[b]).filter_map(|b| m.joints[b]).collect();
+        for b in 0..m.joints.len() {
+            if !m.locked[b] {
+                m.joints[b] = auto.joints[b].filter(|j| !kept.contains(j));
+            }
+        }
+        self.change_map(slot, "re-ran the automatic map, keeping hand-set bones".into(), m);
+    }
+
+    /// Sets each right-side bone to the mirror image of its left-side bone.
+    pub(super) fn mirror_left_to_right(&mut self, slot: Slot) {
+        let Some(doc) = self.doc(slot) else { return };
+        let m = mirrored(doc);
+        self.change_map(slot, "mirrored the left side to the right".into(), m);
+    }
+
+    /// Undoes the last map edit.
+    pub(super) fn undo(&mut self) {
+        if let Some(e) = self.undo.pop() {
+            let label = format!("Undid: {}", e.label);
+            self.set_map(e.slot, e.before.clone());
+            self.redo.push(e);
+            self.status = Some(Status { text: label, is_error: false });
+        }
+    }
+
+    /// Redoes the last undone map edit.
+    pub(super) fn redo(&mut self) {
+        if let Some(e) = self.redo.pop() {
+            let label = format!("Redid: {}", e.label);
+            self.set_map(e.slot, e.after.clone());
+            self.undo.push(e);
+            self.status = Some(Status { text: label, is_error: false });
+        }
+    }
+
     /// Records an edit (for undo) and applies it.
     pub(super) fn change_map(&mut self, slot: Slot, label: String, after: JointMap) {
         let Some(doc) = self.doc(slot) else { return };
@@ -54,7 +122,7 @@ impl Session {
 
 /// The map with every right-side bone set to the mirror image (across the character's mid
 /// plane, in the rest pose) of its left-side bone's joint.
-pub(super) fn mirrored(doc: &Document) -> JointMap {
+fn mirrored(doc: &Document) -> JointMap {
     let s = &doc.imported.skeleton;
     let p = s.rest_positions();
     let mut m = doc.map.clone();

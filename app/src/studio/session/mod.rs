@@ -1,7 +1,7 @@
 //! The session model: the two slots and their documents, the [`Command`]s the UI sends, and
-//! [`Session::apply`], the only place session state changes. No egui here: the model is driven
-//! and tested without a window. Map edits and undo live in `edit`, the retarget preview in
-//! `preview`, behavior tests and BML in `perform`.
+//! [`Session::apply`], the only place session state changes. It uses no window, widget or GPU
+//! types: it is driven and tested without a window (`tests`). Map edits and undo live in
+//! `edit`, the retarget preview in `preview`, behavior tests and BML in `perform`.
 
 use std::{
     path::{Path, PathBuf},
@@ -25,7 +25,6 @@ mod perform;
 mod preview;
 
 pub use edit::MapEdit;
-use edit::mirrored;
 pub use perform::{DEFAULT_BML, Performance, scene_objects};
 pub use preview::{PREVIEW_FRAMES, Preview};
 
@@ -201,6 +200,20 @@ pub enum Command {
     MoveObject(usize, Vec3),
     /// Perform the last script again (after an object moved), keeping the playback time.
     Reperform,
+    /// Advance playback (when playing) by this many seconds of real time, times the speed;
+    /// at the end it starts over, or stops when not looping.
+    Advance(f32),
+    /// An export finished: say how it went in the status line.
+    ExportFinished {
+        /// Clips written.
+        ok: usize,
+        /// Clips asked for.
+        total: usize,
+        /// Some clip could not be written.
+        failed: bool,
+        /// It was cancelled before the end.
+        cancelled: bool,
+    },
 }
 
 /// Identity of a loaded document, for caches keyed by it (GPU meshes).
@@ -380,65 +393,11 @@ impl Session {
                 }
             }
             Command::SetPickMode(on) => self.pick_mode = on && self.selected_bone.is_some(),
-            Command::Assign { slot, bone, joint } => {
-                let Some(doc) = self.doc(slot) else { return };
-                if joint.is_some_and(|j| j >= doc.imported.skeleton.len()) {
-                    return;
-                }
-                let mut m = doc.map.clone();
-                // A joint stands for one bone: taking it from another bone clears that one.
-                if let Some(j) = joint {
-                    for (b, slot_j) in m.joints.iter_mut().enumerate() {
-                        if *slot_j == Some(j) && b != bone {
-                            *slot_j = None;
-                        }
-                    }
-                }
-                m.joints[bone] = joint;
-                m.locked[bone] = true;
-                let name = HUMANOID[bone].name;
-                let label = match joint {
-                    Some(j) => format!("{name} = {}", doc.imported.skeleton.name(j)),
-                    None => format!("cleared {name}"),
-                };
-                self.pick_mode = false;
-                self.selected = joint.map(|j| (slot, j));
-                self.change_map(slot, label, m);
-            }
-            Command::Rerun(slot) => {
-                let Some(doc) = self.doc(slot) else { return };
-                let auto = JointMap::from_report(&mapping::auto_map_imported(&doc.imported));
-                let mut m = doc.map.clone();
-                let kept: Vec<usize> =
-                    (0..m.joints.len()).filter(|&b| m.locked[b]).filter_map(|b| m.joints[b]).collect();
-                for b in 0..m.joints.len() {
-                    if !m.locked[b] {
-                        m.joints[b] = auto.joints[b].filter(|j| !kept.contains(j));
-                    }
-                }
-                self.change_map(slot, "re-ran the automatic map, keeping hand-set bones".into(), m);
-            }
-            Command::MirrorLeftToRight(slot) => {
-                let Some(doc) = self.doc(slot) else { return };
-                let m = mirrored(doc);
-                self.change_map(slot, "mirrored the left side to the right".into(), m);
-            }
-            Command::Undo => {
-                if let Some(e) = self.undo.pop() {
-                    let label = format!("Undid: {}", e.label);
-                    self.set_map(e.slot, e.before.clone());
-                    self.redo.push(e);
-                    self.status = Some(Status { text: label, is_error: false });
-                }
-            }
-            Command::Redo => {
-                if let Some(e) = self.redo.pop() {
-                    let label = format!("Redid: {}", e.label);
-                    self.set_map(e.slot, e.after.clone());
-                    self.undo.push(e);
-                    self.status = Some(Status { text: label, is_error: false });
-                }
-            }
+            Command::Assign { slot, bone, joint } => self.assign(slot, bone, joint),
+            Command::Rerun(slot) => self.rerun(slot),
+            Command::MirrorLeftToRight(slot) => self.mirror_left_to_right(slot),
+            Command::Undo => self.undo(),
+            Command::Redo => self.redo(),
             Command::Step(n) => {
                 if let Some(c) = self.current_clip() {
                     let period = c.frame_period();
@@ -492,6 +451,13 @@ impl Session {
                     }
                 }
             }
+            Command::Advance(dt) => self.advance(dt),
+            Command::ExportFinished { ok, total, failed, cancelled } => {
+                self.status = Some(Status {
+                    text: format!("Exported {ok} of {total} clips{}", if cancelled { " (cancelled)" } else { "" }),
+                    is_error: failed,
+                });
+            }
             Command::Reperform => {
                 if let Some(text) = self.last_script.clone()
                     && self.performance.is_some()
@@ -501,6 +467,25 @@ impl Session {
                     self.time = time;
                     self.playing = playing;
                 }
+            }
+        }
+    }
+
+    /// Moves playback on by `dt` seconds of real time (times the speed), when playing: at the
+    /// end it starts over, or stops there when not looping.
+    fn advance(&mut self, dt: f32) {
+        if !self.playing {
+            return;
+        }
+        let d = self.duration();
+        let speed = if self.speed > 0.0 { self.speed } else { 1.0 };
+        if d > 0.0 {
+            let t = self.time + dt * speed;
+            if self.no_loop && t >= d {
+                self.time = d;
+                self.playing = false;
+            } else {
+                self.time = t % d;
             }
         }
     }
