@@ -23,6 +23,8 @@ use crate::load::{self, LoadOptions};
 mod edit;
 mod perform;
 mod preview;
+#[cfg(test)]
+mod tests;
 
 pub use edit::MapEdit;
 pub use perform::{DEFAULT_BML, Performance, scene_objects};
