@@ -2,7 +2,7 @@
 //! editor and the table of canonical bones with their joints.
 
 use egui::Color32;
-use retarget_core::mapping::{AMBIGUOUS, Group, HUMANOID};
+use retarget_core::mapping::{self, AMBIGUOUS, Group, HUMANOID};
 
 use super::{Command, Document, Session, Slot};
 
@@ -23,83 +23,12 @@ pub(super) fn map_table_ui(
     view: &mut MapView,
     cmds: &mut Vec<Command>,
 ) {
-    let s = &doc.imported.skeleton;
-    ui.horizontal_wrapped(|ui| {
-        let undo = session.undo.last().map(|e| e.label.clone());
-        let redo = session.redo.last().map(|e| e.label.clone());
-        if ui
-            .add_enabled(undo.is_some(), egui::Button::new("Undo"))
-            .on_hover_text(undo.map_or("Nothing to undo".into(), |l| format!("Undo {l} (Ctrl+Z)")))
-            .clicked()
-        {
-            cmds.push(Command::Undo);
-        }
-        if ui
-            .add_enabled(redo.is_some(), egui::Button::new("Redo"))
-            .on_hover_text(redo.map_or("Nothing to redo".into(), |l| format!("Redo {l} (Ctrl+Shift+Z)")))
-            .clicked()
-        {
-            cmds.push(Command::Redo);
-        }
-        if ui.button("Re-run auto map").on_hover_text("Guess again, keeping the bones you set by hand").clicked() {
-            cmds.push(Command::Rerun(slot));
-        }
-        if ui
-            .button("Mirror left to right")
-            .on_hover_text("Set each right bone to the mirror image of the left one")
-            .clicked()
-        {
-            cmds.push(Command::MirrorLeftToRight(slot));
-        }
-        ui.checkbox(&mut view.only_doubtful, "Only doubtful");
-    });
+    map_toolbar(ui, session, slot, view, cmds);
     // The selected bone's editor.
     if let Some((sl, bone)) = session.selected_bone
         && sl == slot
     {
-        let name = HUMANOID[bone].name;
-        let current = doc.map.get(bone).map_or("(none)".to_string(), |j| s.name(j).to_string());
-        ui.group(|ui| {
-            ui.horizontal(|ui| {
-                ui.strong(name);
-                ui.label("=");
-                egui::ComboBox::from_id_salt(("assign", slot.label())).selected_text(current).height(360.0).show_ui(
-                    ui,
-                    |ui| {
-                        // Typing goes straight into the search as soon as the list opens.
-                        let search = ui.add(egui::TextEdit::singleline(&mut view.search).hint_text("search joints"));
-                        if !search.has_focus() {
-                            search.request_focus();
-                        }
-                        let needle = view.search.to_lowercase();
-                        for j in 0..s.len() {
-                            if !needle.is_empty() && !s.name(j).to_lowercase().contains(&needle) {
-                                continue;
-                            }
-                            if ui.selectable_label(doc.map.get(bone) == Some(j), s.name(j)).clicked() {
-                                cmds.push(Command::Assign { slot, bone, joint: Some(j) });
-                            }
-                        }
-                    },
-                );
-            });
-            ui.horizontal(|ui| {
-                if ui.button("Clear").clicked() {
-                    cmds.push(Command::Assign { slot, bone, joint: None });
-                }
-                let picking = session.pick_mode;
-                if ui
-                    .add(egui::Button::selectable(picking, "Pick in view"))
-                    .on_hover_text("Then click a joint in the viewport")
-                    .clicked()
-                {
-                    cmds.push(Command::SetPickMode(!picking));
-                }
-                if ui.button("Done").clicked() {
-                    cmds.push(Command::SelectBone(None));
-                }
-            });
-        });
+        bone_editor(ui, session, doc, slot, bone, view, cmds);
     }
     let groups = [
         (Group::Torso, "Torso"),
@@ -176,4 +105,93 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
     ui.add(egui::ProgressBar::new(confidence).desired_width(60.0).text(format!("{:.0}%", confidence * 100.0)))
         .on_hover_text(reason);
     ui.end_row();
+}
+
+/// The map toolbar: undo, redo, re-run the automatic map, mirror, and the doubtful-only filter.
+fn map_toolbar(ui: &mut egui::Ui, session: &Session, slot: Slot, view: &mut MapView, cmds: &mut Vec<Command>) {
+    ui.horizontal_wrapped(|ui| {
+        let undo = session.undo.last().map(|e| e.label.clone());
+        let redo = session.redo.last().map(|e| e.label.clone());
+        if ui
+            .add_enabled(undo.is_some(), egui::Button::new("Undo"))
+            .on_hover_text(undo.map_or("Nothing to undo".into(), |l| format!("Undo {l} (Ctrl+Z)")))
+            .clicked()
+        {
+            cmds.push(Command::Undo);
+        }
+        if ui
+            .add_enabled(redo.is_some(), egui::Button::new("Redo"))
+            .on_hover_text(redo.map_or("Nothing to redo".into(), |l| format!("Redo {l} (Ctrl+Shift+Z)")))
+            .clicked()
+        {
+            cmds.push(Command::Redo);
+        }
+        if ui.button("Re-run auto map").on_hover_text("Guess again, keeping the bones you set by hand").clicked() {
+            cmds.push(Command::Rerun(slot));
+        }
+        if ui
+            .button("Mirror left to right")
+            .on_hover_text("Set each right bone to the mirror image of the left one")
+            .clicked()
+        {
+            cmds.push(Command::MirrorLeftToRight(slot));
+        }
+        ui.checkbox(&mut view.only_doubtful, "Only doubtful");
+    });
+}
+
+/// The selected bone's editor: its joint from a searchable list, clear, pick in view, done.
+fn bone_editor(
+    ui: &mut egui::Ui,
+    session: &Session,
+    doc: &Document,
+    slot: Slot,
+    bone: mapping::Bone,
+    view: &mut MapView,
+    cmds: &mut Vec<Command>,
+) {
+    let s = &doc.imported.skeleton;
+    let name = HUMANOID[bone].name;
+    let current = doc.map.get(bone).map_or("(none)".to_string(), |j| s.name(j).to_string());
+    ui.group(|ui| {
+        ui.horizontal(|ui| {
+            ui.strong(name);
+            ui.label("=");
+            egui::ComboBox::from_id_salt(("assign", slot.label())).selected_text(current).height(360.0).show_ui(
+                ui,
+                |ui| {
+                    // Typing goes straight into the search as soon as the list opens.
+                    let search = ui.add(egui::TextEdit::singleline(&mut view.search).hint_text("search joints"));
+                    if !search.has_focus() {
+                        search.request_focus();
+                    }
+                    let needle = view.search.to_lowercase();
+                    for j in 0..s.len() {
+                        if !needle.is_empty() && !s.name(j).to_lowercase().contains(&needle) {
+                            continue;
+                        }
+                        if ui.selectable_label(doc.map.get(bone) == Some(j), s.name(j)).clicked() {
+                            cmds.push(Command::Assign { slot, bone, joint: Some(j) });
+                        }
+                    }
+                },
+            );
+        });
+        ui.horizontal(|ui| {
+            if ui.button("Clear").clicked() {
+                cmds.push(Command::Assign { slot, bone, joint: None });
+            }
+            let picking = session.pick_mode;
+            if ui
+                .add(egui::Button::selectable(picking, "Pick in view"))
+                .on_hover_text("Then click a joint in the viewport")
+                .clicked()
+            {
+                cmds.push(Command::SetPickMode(!picking));
+            }
+            if ui.button("Done").clicked() {
+                cmds.push(Command::SelectBone(None));
+            }
+        });
+    });
 }

@@ -10,7 +10,7 @@ use retarget_core::{
 };
 use retarget_renderer::{RenderContext, Scene, SkeletonStyle, View};
 
-use super::{Command, Slot, StudioApp};
+use super::{Command, Document, Slot, StudioApp};
 use crate::render::world_positions;
 
 /// One view of the viewport: the slot, its scene, camera, world joint positions and local pose.
@@ -108,21 +108,7 @@ impl StudioApp {
                 }
             };
             let p = world_positions(im, &pose);
-            let colors: Vec<[f32; 4]> = (0..p.len())
-                .map(|j| {
-                    if self.session.selected == Some((slot, j)) {
-                        return COL_SELECTED;
-                    }
-                    match doc.map.joints.iter().position(|&x| x == Some(j)) {
-                        Some(b) if doc.map.locked[b] => COL_MAPPED,
-                        Some(b) if doc.report.bones.iter().any(|g| g.bone == b && g.confidence < AMBIGUOUS) => {
-                            COL_AMBIGUOUS
-                        }
-                        Some(_) => COL_MAPPED,
-                        None => COL_JOINT,
-                    }
-                })
-                .collect();
+            let colors = joint_colors(doc, slot, self.session.selected, p.len());
             let floor = p.iter().map(|x| x.y).fold(f32::INFINITY, f32::min);
             let center = p.iter().copied().sum::<Vec3>() / p.len().max(1) as f32;
             let mut scene = Scene::default();
@@ -206,10 +192,40 @@ impl StudioApp {
             );
             return;
         }
-        // Camera input: drag orbits, right- or shift-drag pans, scroll zooms (both views
-        // together), F frames the characters again.
-        // Dragging a scene object (while a script performs) moves it in the view's plane; the
-        // script performs again when it is let go.
+        self.camera_input(ui, &response, ppp_now, cmds);
+        let ppp = ui.ctx().pixels_per_point();
+        let scenes = self.scenes(rect, ppp);
+        self.last_views = scenes.iter().map(|(slot, _, view, p, _)| (*slot, *view, p.clone(), rect, ppp)).collect();
+        // Click: pick the joint under the cursor in the view it lands in.
+        if response.clicked()
+            && let Some(pos) = response.interact_pointer_pos()
+        {
+            let px = glam::Vec2::new((pos.x - rect.left()) * ppp, (pos.y - rect.top()) * ppp);
+            let hit = scenes.iter().find_map(|(slot, _, view, p, _)| {
+                let [x, _, w, _] = view.rect;
+                (px.x >= x as f32 && px.x < (x + w) as f32)
+                    .then(|| retarget_renderer::pick(view, p, px, 8.0 * ppp).map(|j| (*slot, j)))
+                    .flatten()
+            });
+            match (self.session.pick_mode, self.session.selected_bone, hit) {
+                (true, Some((bslot, bone)), Some((slot, j))) if bslot == slot => {
+                    cmds.push(Command::Assign { slot, bone, joint: Some(j) });
+                }
+                _ => cmds.push(Command::Select(hit)),
+            }
+        }
+        let drawn = self.draw_gpu(frame, &scenes, rect, ppp, &painter);
+        self.gpu_frames += u64::from(drawn);
+        if !drawn {
+            draw_with_painter(&painter, rect, ppp, &scenes);
+        }
+        self.view_labels(&painter, rect, ppp, &scenes);
+    }
+
+    /// Camera input: drag orbits, right- or shift-drag pans, scroll zooms (both views
+    /// together), F frames the characters again. Dragging a scene object (while a script
+    /// performs) moves it in the view's plane; the script performs again when it is let go.
+    fn camera_input(&mut self, ui: &egui::Ui, response: &egui::Response, ppp_now: f32, cmds: &mut Vec<Command>) {
         if response.drag_started_by(egui::PointerButton::Primary)
             && self.session.performance.is_some()
             && let Some(pos) = response.interact_pointer_pos()
@@ -255,32 +271,11 @@ impl StudioApp {
         if response.hovered() && scroll != 0.0 {
             self.zoom = (self.zoom * (-scroll * 0.002).exp()).clamp(0.2, 5.0);
         }
-        let ppp = ui.ctx().pixels_per_point();
-        let scenes = self.scenes(rect, ppp);
-        self.last_views = scenes.iter().map(|(slot, _, view, p, _)| (*slot, *view, p.clone(), rect, ppp)).collect();
-        // Click: pick the joint under the cursor in the view it lands in.
-        if response.clicked()
-            && let Some(pos) = response.interact_pointer_pos()
-        {
-            let px = glam::Vec2::new((pos.x - rect.left()) * ppp, (pos.y - rect.top()) * ppp);
-            let hit = scenes.iter().find_map(|(slot, _, view, p, _)| {
-                let [x, _, w, _] = view.rect;
-                (px.x >= x as f32 && px.x < (x + w) as f32)
-                    .then(|| retarget_renderer::pick(view, p, px, 8.0 * ppp).map(|j| (*slot, j)))
-                    .flatten()
-            });
-            match (self.session.pick_mode, self.session.selected_bone, hit) {
-                (true, Some((bslot, bone)), Some((slot, j))) if bslot == slot => {
-                    cmds.push(Command::Assign { slot, bone, joint: Some(j) });
-                }
-                _ => cmds.push(Command::Select(hit)),
-            }
-        }
-        let drawn = self.draw_gpu(frame, &scenes, rect, ppp, &painter);
-        self.gpu_frames += u64::from(drawn);
-        if !drawn {
-            draw_with_painter(&painter, rect, ppp, &scenes);
-        }
+    }
+
+    /// The names over the views: scene objects' while a script performs, each view's title
+    /// (and what to click in pick mode), and the selected joint's.
+    fn view_labels(&self, painter: &egui::Painter, rect: egui::Rect, ppp: f32, scenes: &[SlotScene]) {
         // Scene objects' names while a script performs.
         if self.session.performance.is_some() {
             for i in 0..self.session.objects.len() {
@@ -296,7 +291,7 @@ impl StudioApp {
             }
         }
         // Labels over the views.
-        for (slot, _, view, p, _) in &scenes {
+        for (slot, _, view, p, _) in scenes {
             let x = rect.left() + view.rect[0] as f32 / ppp + 10.0;
             let mut title = slot.label().to_string();
             if let (true, Some((bs, bone))) = (self.session.pick_mode, self.session.selected_bone)
@@ -416,6 +411,24 @@ impl StudioApp {
 pub(super) fn color32(c: [f32; 4]) -> Color32 {
     let b = c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8);
     Color32::from_rgba_unmultiplied(b[0], b[1], b[2], b[3])
+}
+
+/// Each joint's colour in a slot's view: selected, mapped (by hand or with confidence),
+/// ambiguous, or not mapped.
+fn joint_colors(doc: &Document, slot: Slot, selected: Option<(Slot, usize)>, n: usize) -> Vec<[f32; 4]> {
+    (0..n)
+        .map(|j| {
+            if selected == Some((slot, j)) {
+                return COL_SELECTED;
+            }
+            match doc.map.joints.iter().position(|&x| x == Some(j)) {
+                Some(b) if doc.map.locked[b] => COL_MAPPED,
+                Some(b) if doc.report.bones.iter().any(|g| g.bone == b && g.confidence < AMBIGUOUS) => COL_AMBIGUOUS,
+                Some(_) => COL_MAPPED,
+                None => COL_JOINT,
+            }
+        })
+        .collect()
 }
 
 /// The same scenes drawn with egui's painter (no wgpu device: UI tests, software fallbacks).

@@ -3,8 +3,8 @@
 
 use glam::Vec3;
 use retarget_core::{
-    Transform,
-    mapping::{self, HUMANOID},
+    Clip, Transform,
+    mapping::{self, HUMANOID, JointMap},
     metrics::{self, Metrics},
     retarget::{self, RetargetOptions, Retargeter},
 };
@@ -55,16 +55,7 @@ impl Session {
         if !(src.report.humanoid && tgt.report.humanoid) {
             return;
         }
-        let missing: Vec<String> = [(&src.map, "source"), (&tgt.map, "target")]
-            .iter()
-            .flat_map(|(m, which)| {
-                HUMANOID
-                    .iter()
-                    .enumerate()
-                    .filter(|(b, d)| d.required && m.get(*b).is_none())
-                    .map(move |(_, d)| format!("{which} {}", d.name))
-            })
-            .collect();
+        let missing = missing_required(&src.map, &tgt.map);
         if !missing.is_empty() {
             self.status = Some(Status {
                 text: format!("Cannot retarget until these bones are mapped: {}", missing.join(", ")),
@@ -163,19 +154,38 @@ impl Session {
             truncated,
         });
         if truncated {
-            let minutes = |f: usize| {
-                let s = (f as f32 * clip.frame_period()).round() as usize;
-                format!("{}:{:02}", s / 60, s % 60)
-            };
-            self.status = Some(Status {
-                text: format!(
-                    "{} is {} long: the preview shows its first {}; export transfers the whole take",
-                    clip.name(),
-                    minutes(clip.frame_count()),
-                    minutes(frames)
-                ),
-                is_error: false,
-            });
+            self.status = Some(long_take_note(clip, frames));
         }
+    }
+}
+
+/// The required bones either map lacks, named with their side (`source hips`, `target leftFoot`).
+fn missing_required(src: &JointMap, tgt: &JointMap) -> Vec<String> {
+    [(src, "source"), (tgt, "target")]
+        .iter()
+        .flat_map(|(m, which)| {
+            HUMANOID
+                .iter()
+                .enumerate()
+                .filter(|(b, d)| d.required && m.get(*b).is_none())
+                .map(move |(_, d)| format!("{which} {}", d.name))
+        })
+        .collect()
+}
+
+/// The status line for a take longer than the preview: how long it is and how much is shown.
+fn long_take_note(clip: &Clip, frames: usize) -> Status {
+    let minutes = |f: usize| {
+        let s = (f as f32 * clip.frame_period()).round() as usize;
+        format!("{}:{:02}", s / 60, s % 60)
+    };
+    Status {
+        text: format!(
+            "{} is {} long: the preview shows its first {}; export transfers the whole take",
+            clip.name(),
+            minutes(clip.frame_count()),
+            minutes(frames)
+        ),
+        is_error: false,
     }
 }
