@@ -10,10 +10,15 @@ use crate::load::{self, LoadOptions};
 /// A file being read in the background: the slot it goes to (`None`: by content), its path,
 /// the reader, when it started and the file's size (shown while it loads).
 pub(super) struct PendingLoad {
+    /// The slot it goes to (`None`: by content).
     pub(super) slot: Option<Slot>,
+    /// The file.
     pub(super) path: PathBuf,
+    /// The reader thread.
     pub(super) handle: std::thread::JoinHandle<Result<Imported, String>>,
+    /// When it started.
     pub(super) started: std::time::Instant,
+    /// The file's size.
     pub(super) bytes: u64,
 }
 
@@ -36,6 +41,8 @@ impl StudioApp {
         !self.loading.is_empty()
     }
 
+    /// Hands each file that has been read to the session (as a command), or says why it could not
+    /// be read; a file read into no slot in particular goes by content.
     pub(super) fn poll_loads(&mut self, cmds: &mut Vec<Command>) {
         let mut i = 0;
         while i < self.loading.len() {

@@ -6,6 +6,8 @@ use super::map_table::map_table_ui;
 use super::{Command, Slot, StudioApp};
 
 impl StudioApp {
+    /// The side panel: the slot switcher, then the shown slot's file facts, body, joint map and
+    /// joint tree.
     pub(super) fn side_panel(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         if self.session.source.is_none() && self.session.target.is_none() {
             ui.add_space(8.0);

@@ -13,14 +13,20 @@ use super::StudioApp;
 
 /// Screenshot-and-quit mode for CI (`--smoke out.png`).
 pub(super) struct Smoke {
+    /// Where the screenshot goes.
     pub(super) path: PathBuf,
+    /// Frames drawn so far.
     pub(super) frames: u32,
+    /// The screenshot was asked for.
     pub(super) requested: bool,
+    /// The screenshot arrived (written or not): close the window.
     pub(super) done: Arc<AtomicBool>,
+    /// The screenshot was written.
     pub(super) ok: Arc<AtomicBool>,
 }
 
 impl StudioApp {
+    /// Counts frames, asks for the screenshot after a few, and closes the window once it is written.
     pub(super) fn handle_smoke(&mut self, ctx: &egui::Context) {
         let Some(s) = &mut self.smoke else { return };
         s.frames += 1;

@@ -4,6 +4,8 @@
 use super::{Command, StudioApp};
 
 impl StudioApp {
+    /// The timeline: clip choice, mesh and skeleton toggles, play, step, the time slider, loop
+    /// and speed.
     pub(super) fn timeline(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         let duration = self.session.duration();
         ui.horizontal(|ui| {

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use super::{Command, Slot, StudioApp};
 
 impl StudioApp {
+    /// The top bar: open (by dialog or from the recent files), the loading state, export, the
+    /// behaviors and help toggles, and the names of the open files.
     pub(super) fn top_bar(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         let mut export_request = None;
         let mut open_request: Option<(Slot, PathBuf)> = None;
@@ -115,6 +117,7 @@ impl StudioApp {
         let _ = cmds;
     }
 
+    /// The keyboard-and-mouse help window.
     pub(super) fn help_window(&mut self, ctx: &egui::Context) {
         let mut open = self.show_help;
         egui::Window::new("Keyboard and mouse").open(&mut open).collapsible(false).resizable(false).show(ctx, |ui| {

@@ -25,8 +25,10 @@ pub(super) struct GpuView {
 }
 
 const COL_JOINT: [f32; 4] = [0.86, 0.88, 0.92, 1.0];
+/// A mapped joint (and bone, in the body view).
 pub(super) const COL_MAPPED: [f32; 4] = [0.45, 0.75, 1.0, 1.0];
 const COL_AMBIGUOUS: [f32; 4] = [1.0, 0.6, 0.2, 1.0];
+/// The selected joint (and the bone being edited, in the body view).
 pub(super) const COL_SELECTED: [f32; 4] = [1.0, 0.85, 0.25, 1.0];
 const COL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
 const COL_RAW_PATH: [f32; 4] = [0.95, 0.45, 0.35, 1.0];
@@ -177,6 +179,8 @@ impl StudioApp {
         out
     }
 
+    /// The central viewport: camera input, picking, the scenes drawn (wgpu, else the painter)
+    /// and the labels over them.
     pub(super) fn viewport(&mut self, ui: &mut egui::Ui, frame: &eframe::Frame, cmds: &mut Vec<Command>) {
         let (rect, response) = ui.allocate_exact_size(ui.available_size(), egui::Sense::click_and_drag());
         let ppp_now = ui.ctx().pixels_per_point();
@@ -408,6 +412,7 @@ impl StudioApp {
     }
 }
 
+/// An RGBA colour in 0..=1 as egui's 8-bit colour.
 pub(super) fn color32(c: [f32; 4]) -> Color32 {
     let b = c.map(|x| (x.clamp(0.0, 1.0) * 255.0).round() as u8);
     Color32::from_rgba_unmultiplied(b[0], b[1], b[2], b[3])

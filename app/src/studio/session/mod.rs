@@ -40,6 +40,7 @@ pub enum Slot {
 }
 
 impl Slot {
+    /// The slot's name as the UI shows it.
     pub(super) fn label(self) -> &'static str {
         match self {
             Self::Source => "Source",

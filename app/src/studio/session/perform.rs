@@ -71,6 +71,7 @@ impl Session {
         )
     }
 
+    /// Runs the behavior battery on the target (and walks, with the source's walking clips).
     pub(super) fn run_behavior_tests(&mut self) {
         match self.target_body() {
             Ok((tgt, body)) => {
