@@ -1,0 +1,151 @@
+//! Joint-map edits (assign, clear, re-run the automatic map, mirror) and their undo and redo.
+
+use retarget_core::mapping::{self, HUMANOID, JointMap};
+
+use super::{Document, Session, Slot, Status};
+
+/// One change to a slot's joint map, as kept for undo and redo.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapEdit {
+    /// Which slot.
+    pub slot: Slot,
+    /// What it does, for the status line (`assign leftToes = Bip01 L Toe1`).
+    pub label: String,
+    /// The map before.
+    pub before: JointMap,
+    /// The map after.
+    pub after: JointMap,
+}
+
+impl Session {
+    /// Maps a canonical bone to a joint, or clears it (`None`); the bone becomes hand-set.
+    pub(super) fn assign(&mut self, slot: Slot, bone: mapping::Bone, joint: Option<usize>) {
+        let Some(doc) = self.doc(slot) else { return };
+        if joint.is_some_and(|j| j >= doc.imported.skeleton.len()) {
+            return;
+        }
+        let mut m = doc.map.clone();
+        // A joint stands for one bone: taking it from another bone clears that one.
+        if let Some(j) = joint {
+            for (b, slot_j) in m.joints.iter_mut().enumerate() {
+                if *slot_j == Some(j) && b != bone {
+                    *slot_j = None;
+                }
+            }
+        }
+        m.joints[bone] = joint;
+        m.locked[bone] = true;
+        let name = HUMANOID[bone].name;
+        let label = match joint {
+            Some(j) => format!("{name} = {}", doc.imported.skeleton.name(j)),
+            None => format!("cleared {name}"),
+        };
+        self.pick_mode = false;
+        self.selected = joint.map(|j| (slot, j));
+        self.change_map(slot, label, m);
+    }
+
+    /// Runs the automatic map again, keeping hand-set bones (and their joints).
+    pub(super) fn rerun(&mut self, slot: Slot) {
+        let Some(doc) = self.doc(slot) else { return };
+        let auto = JointMap::from_report(&mapping::auto_map_imported(&doc.imported));
+        let mut m = doc.map.clone();
+        let kept: Vec<usize> = (0..m.joints.len()).filter(|&b| m.locked[b]).filter_map(|b| m.joints[b]).collect();
+        for b in 0..m.joints.len() {
+            if !m.locked[b] {
+                m.joints[b] = auto.joints[b].filter(|j| !kept.contains(j));
+            }
+        }
+        self.change_map(slot, "re-ran the automatic map, keeping hand-set bones".into(), m);
+    }
+
+    /// Sets each right-side bone to the mirror image of its left-side bone.
+    pub(super) fn mirror_left_to_right(&mut self, slot: Slot) {
+        let Some(doc) = self.doc(slot) else { return };
+        let m = mirrored(doc);
+        self.change_map(slot, "mirrored the left side to the right".into(), m);
+    }
+
+    /// Undoes the last map edit.
+    pub(super) fn undo(&mut self) {
+        if let Some(e) = self.undo.pop() {
+            let label = format!("Undid: {}", e.label);
+            self.set_map(e.slot, e.before.clone());
+            self.redo.push(e);
+            self.status = Some(Status { text: label, is_error: false });
+        }
+    }
+
+    /// Redoes the last undone map edit.
+    pub(super) fn redo(&mut self) {
+        if let Some(e) = self.redo.pop() {
+            let label = format!("Redid: {}", e.label);
+            self.set_map(e.slot, e.after.clone());
+            self.undo.push(e);
+            self.status = Some(Status { text: label, is_error: false });
+        }
+    }
+
+    /// Records an edit (for undo) and applies it.
+    pub(super) fn change_map(&mut self, slot: Slot, label: String, after: JointMap) {
+        let Some(doc) = self.doc(slot) else { return };
+        if doc.map == after {
+            return;
+        }
+        let before = doc.map.clone();
+        self.undo.push(MapEdit { slot, label: label.clone(), before, after: after.clone() });
+        self.redo.clear();
+        self.set_map(slot, after);
+        if !self.status.as_ref().is_some_and(|s| s.is_error) {
+            self.status = Some(Status { text: format!("Map: {label}"), is_error: false });
+        }
+    }
+
+    /// Puts a map in use: retargets again and saves the sidecar (atomically).
+    pub(super) fn set_map(&mut self, slot: Slot, map: JointMap) {
+        let doc = match slot {
+            Slot::Source => self.source.as_mut(),
+            Slot::Target => self.target.as_mut(),
+        };
+        let Some(doc) = doc else { return };
+        doc.map = map;
+        if let Some(sc) = &doc.sidecar {
+            let text = mapping::MapFile::new(&doc.imported.skeleton, &doc.map).to_json();
+            if let Err(e) = crate::save::write_atomic(sc, text.as_bytes()) {
+                self.status =
+                    Some(Status { text: format!("{}: cannot save the map: {e}", sc.display()), is_error: true });
+            }
+        }
+        self.rebuild_preview();
+    }
+}
+
+/// The map with every right-side bone set to the mirror image (across the character's mid
+/// plane, in the rest pose) of its left-side bone's joint.
+fn mirrored(doc: &Document) -> JointMap {
+    let s = &doc.imported.skeleton;
+    let p = s.rest_positions();
+    let mut m = doc.map.clone();
+    // The mid plane: through the hips, across the character's left-right axis.
+    let (Some(l), Some(r)) =
+        (mapping::bone("leftUpperLeg").and_then(|b| m.get(b)), mapping::bone("rightUpperLeg").and_then(|b| m.get(b)))
+    else {
+        return m;
+    };
+    let axis = (p[l] - p[r]).normalize_or_zero();
+    let mid = (p[l] + p[r]) * 0.5;
+    for (b, def) in HUMANOID.iter().enumerate() {
+        let Some(rest) = def.name.strip_prefix("left") else { continue };
+        let Some(rb) = mapping::bone(&format!("right{rest}")) else { continue };
+        let Some(j) = m.get(b) else { continue };
+        let q = p[j] - axis * (2.0 * (p[j] - mid).dot(axis));
+        let best = (0..s.len())
+            .filter(|&k| k != j)
+            .min_by(|&a, &c| p[a].distance_squared(q).total_cmp(&p[c].distance_squared(q)));
+        if let Some(k) = best {
+            m.joints[rb] = Some(k);
+            m.locked[rb] = true;
+        }
+    }
+    m
+}
