@@ -246,6 +246,25 @@ fn mirror_copies_the_left_side_to_the_right() {
 }
 
 #[test]
+fn swap_left_and_right_is_one_undoable_edit() {
+    let (_d, source, demo) = demo_files();
+    let mut h = harness(&[source, demo]);
+    h.run_steps(3);
+    h.get_by_label("Target").click();
+    h.run_steps(2);
+    h.get_by_label("Swap left and right").click();
+    h.run_steps(2);
+    assert_eq!(joint_of(&h, Slot::Target, "leftLowerArm").as_deref(), Some("Bip01 R Forearm"));
+    assert_eq!(joint_of(&h, Slot::Target, "rightUpperLeg").as_deref(), Some("Bip01 L Thigh"));
+    assert_eq!(joint_of(&h, Slot::Target, "hips").as_deref(), Some("Bip01 Pelvis"));
+    // One undo takes the whole swap back.
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(joint_of(&h, Slot::Target, "leftLowerArm").as_deref(), Some("Bip01 L Forearm"));
+    assert_eq!(joint_of(&h, Slot::Target, "rightUpperLeg").as_deref(), Some("Bip01 R Thigh"));
+}
+
+#[test]
 fn export_all_clips_in_the_background_with_a_summary() {
     let mut h = harness(&[]);
     h.run_steps(3);

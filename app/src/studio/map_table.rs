@@ -107,7 +107,8 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
     ui.end_row();
 }
 
-/// The map toolbar: undo, redo, re-run the automatic map, mirror, and the doubtful-only filter.
+/// The map toolbar: undo, redo, re-run the automatic map, mirror, swap sides, and the
+/// doubtful-only filter.
 fn map_toolbar(ui: &mut egui::Ui, session: &Session, slot: Slot, view: &mut MapView, cmds: &mut Vec<Command>) {
     ui.horizontal_wrapped(|ui| {
         let undo = session.undo.last().map(|e| e.label.clone());
@@ -135,6 +136,13 @@ fn map_toolbar(ui: &mut egui::Ui, session: &Session, slot: Slot, view: &mut MapV
             .clicked()
         {
             cmds.push(Command::MirrorLeftToRight(slot));
+        }
+        if ui
+            .button("Swap left and right")
+            .on_hover_text("Exchange every left bone's joint with its right twin's (for a map whose sides are swapped)")
+            .clicked()
+        {
+            cmds.push(Command::SwapSides(slot));
         }
         ui.checkbox(&mut view.only_doubtful, "Only doubtful");
     });

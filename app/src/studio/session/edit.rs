@@ -1,4 +1,5 @@
-//! Joint-map edits (assign, clear, re-run the automatic map, mirror) and their undo and redo.
+//! Joint-map edits (assign, clear, re-run the automatic map, mirror, swap sides) and their undo
+//! and redo.
 
 use retarget_core::mapping::{self, HUMANOID, JointMap};
 
@@ -66,6 +67,14 @@ impl Session {
         self.change_map(slot, "mirrored the left side to the right".into(), m);
     }
 
+    /// Exchanges every left-side bone's joint with its right-side twin's. Both bones of a pair that
+    /// moves become hand-set, so a re-run of the automatic map keeps the artist's sides.
+    pub(super) fn swap_sides(&mut self, slot: Slot) {
+        let Some(doc) = self.doc(slot) else { return };
+        let m = swapped(&doc.map);
+        self.change_map(slot, "swapped left and right".into(), m);
+    }
+
     /// Undoes the last map edit.
     pub(super) fn undo(&mut self) {
         if let Some(e) = self.undo.pop() {
@@ -118,6 +127,23 @@ impl Session {
         }
         self.rebuild_preview();
     }
+}
+
+/// The map with each left-side bone's joint exchanged with its right-side twin's; a pair where
+/// either side has a joint becomes hand-set.
+fn swapped(map: &JointMap) -> JointMap {
+    let mut m = map.clone();
+    for (b, def) in HUMANOID.iter().enumerate() {
+        let Some(rest) = def.name.strip_prefix("left") else { continue };
+        let Some(rb) = mapping::bone(&format!("right{rest}")) else { continue };
+        if m.joints[b].is_none() && m.joints[rb].is_none() {
+            continue;
+        }
+        m.joints.swap(b, rb);
+        m.locked[b] = true;
+        m.locked[rb] = true;
+    }
+    m
 }
 
 /// The map with every right-side bone set to the mirror image (across the character's mid

@@ -173,6 +173,9 @@ pub enum Command {
     Rerun(Slot),
     /// Set each right-side bone to the mirror image of its left-side bone.
     MirrorLeftToRight(Slot),
+    /// Exchange every left-side bone's joint with its right-side twin's (a map whose sides came
+    /// out swapped is fixed in one edit).
+    SwapSides(Slot),
     /// Turn viewport pick mode on or off.
     SetPickMode(bool),
     /// Undo the last map edit.
@@ -399,6 +402,7 @@ impl Session {
             Command::Assign { slot, bone, joint } => self.assign(slot, bone, joint),
             Command::Rerun(slot) => self.rerun(slot),
             Command::MirrorLeftToRight(slot) => self.mirror_left_to_right(slot),
+            Command::SwapSides(slot) => self.swap_sides(slot),
             Command::Undo => self.undo(),
             Command::Redo => self.redo(),
             Command::Step(n) => {

@@ -412,3 +412,43 @@ fn export_finished_says_how_it_went() {
     let st = s.status.clone().expect("status");
     assert_eq!((st.text.as_str(), st.is_error), ("Exported 1 of 4 clips (cancelled)", true));
 }
+
+#[test]
+fn swap_exchanges_every_left_bone_with_its_right_twin() {
+    let (_d, path) = demo_file();
+    let mut s = session_with_demo(&path);
+    let auto = map(&s);
+    s.apply(Command::SwapSides(Slot::Target));
+    let m = map(&s);
+    let mut pairs = 0;
+    for (b, def) in HUMANOID.iter().enumerate() {
+        let Some(rest) = def.name.strip_prefix("left") else {
+            if !def.name.starts_with("right") {
+                assert_eq!(m.joints[b], auto.joints[b], "{} has no side and stays", def.name);
+            }
+            continue;
+        };
+        let rb = bone(&format!("right{rest}"));
+        assert_eq!(m.joints[b], auto.joints[rb], "{} takes right{rest}'s joint", def.name);
+        assert_eq!(m.joints[rb], auto.joints[b], "right{rest} takes {}'s joint", def.name);
+        if auto.joints[b].is_some() {
+            assert!(m.locked[b] && m.locked[rb], "{} and right{rest} are set by hand", def.name);
+            pairs += 1;
+        }
+    }
+    assert!(pairs >= 20, "{pairs} pairs swapped");
+    assert_eq!(mapped_name(&s, "leftLowerArm").as_deref(), Some("Bip01 R Forearm"));
+    assert_eq!(s.undo.last().map(|e| e.label.as_str()), Some("swapped left and right"));
+    assert_eq!(sidecar(&path).map.get("leftLowerArm").map(String::as_str), Some("Bip01 R Forearm"));
+    // The artist's sides survive a re-run of the automatic map.
+    s.apply(Command::Rerun(Slot::Target));
+    assert_eq!(map(&s), m);
+    // Swapping again gives the joints back; one undo takes the whole swap back.
+    s.apply(Command::SwapSides(Slot::Target));
+    assert_eq!(map(&s).joints, auto.joints);
+    s.apply(Command::Undo);
+    assert_eq!(map(&s), m);
+    s.apply(Command::Undo);
+    assert_eq!(map(&s), auto);
+    assert_eq!(mapped_name(&s, "leftLowerArm").as_deref(), Some("Bip01 L Forearm"));
+}
