@@ -45,11 +45,36 @@ const FINAL_PATH: [f32; 4] = [0.35, 0.85, 0.5, 1.0];
 const CONTACT: [f32; 4] = [1.0, 0.85, 0.3, 1.0];
 const MARKER: [f32; 4] = [1.0, 0.3, 0.55, 1.0];
 
+/// The inverse bind matrix of every skeleton joint for one mesh (identity for joints outside its
+/// skin), and for a rigid mesh the one joint it follows (its placement is that joint's bind
+/// matrix). `None` for a mesh that follows no joint of the skeleton.
+pub(crate) fn bind_matrices(im: &Imported, mesh: &retarget_core::io::Mesh) -> Option<(Vec<glam::Mat4>, Option<usize>)> {
+    use retarget_core::io::MeshKind;
+    let n = im.skeleton.len();
+    let mut ibm = vec![glam::Mat4::IDENTITY; n];
+    let rigid = match mesh.kind {
+        MeshKind::Skinned { skin } => {
+            let skin = im.skins.get(skin)?;
+            for (slot, &j) in skin.joints.iter().enumerate() {
+                if let (Some(m), Some(dst)) = (skin.inverse_bind.get(slot), ibm.get_mut(j)) {
+                    *dst = *m;
+                }
+            }
+            None
+        }
+        MeshKind::Rigid { joint, joint_from_mesh } if joint < n => {
+            ibm[joint] = joint_from_mesh;
+            Some(joint)
+        }
+        _ => return None,
+    };
+    Some((ibm, rigid))
+}
+
 /// The skinned and rigid meshes of a character as renderer data (one per primitive), each with
 /// the inverse bind matrix of every skeleton joint (identity for joints outside its skin).
 #[must_use]
 pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<glam::Mat4>)> {
-    use retarget_core::io::MeshKind;
     let n = im.skeleton.len();
     let mut out = Vec::new();
     // Decode each texture once (a character often shares one atlas between meshes).
@@ -63,24 +88,7 @@ pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<gl
         })
         .collect();
     for mesh in &im.meshes {
-        let mut ibm = vec![glam::Mat4::IDENTITY; n];
-        // A rigid mesh is a mesh skinned to one joint with its placement as the bind matrix.
-        let rigid = match mesh.kind {
-            MeshKind::Skinned { skin } => {
-                let Some(skin) = im.skins.get(skin) else { continue };
-                for (slot, &j) in skin.joints.iter().enumerate() {
-                    if let (Some(m), Some(dst)) = (skin.inverse_bind.get(slot), ibm.get_mut(j)) {
-                        *dst = *m;
-                    }
-                }
-                None
-            }
-            MeshKind::Rigid { joint, joint_from_mesh } if joint < n => {
-                ibm[joint] = joint_from_mesh;
-                Some(joint)
-            }
-            _ => continue,
-        };
+        let Some((ibm, rigid)) = bind_matrices(im, mesh) else { continue };
         for prim in &mesh.primitives {
             let count = prim.positions.len();
             let influences: Vec<([u32; 4], [f32; 4])> = match (rigid, &prim.joints, &prim.weights) {
@@ -263,6 +271,9 @@ pub fn render_pose(
     }
     let mut framed_points = p.clone();
     framed_points.extend_from_slice(markers);
+    if !req.skeleton_only {
+        crate::framing::MeshBoxes::of(im).add_corners(im, pose, &mut framed_points);
+    }
     let view = framed(req.view, &framed_points, [0, 0, req.size.0, req.size.1]);
     let img = ctx.render_to_image(&[(&scene, view)], req.size.0, req.size.1, BACKGROUND).map_err(|e| e.to_string())?;
     write_png(req.out, &img)
@@ -342,6 +353,11 @@ pub fn render_pair(
     left_pts.extend(sf.iter().flat_map(|&f| src_world.iter().map(move |p| p[f])));
     let mut right_pts: Vec<Vec3> = tp.clone();
     right_pts.extend(tf.iter().flat_map(|&f| final_world.iter().map(move |p| p[f])));
+    if !req.skeleton_only {
+        use crate::framing::MeshBoxes;
+        MeshBoxes::of(src).add_corners(src, &pose_at(src, Some(clip), frame), &mut left_pts);
+        MeshBoxes::of(tgt).add_corners(tgt, &final_poses[frame], &mut right_pts);
+    }
     let lv = framed(req.view, &left_pts, [0, 0, half, h]);
     let rv = framed(req.view, &right_pts, [half, 0, w - half, h]);
     let img = ctx.render_to_image(&[(&left, lv), (&right, rv)], w, h, BACKGROUND).map_err(|e| e.to_string())?;

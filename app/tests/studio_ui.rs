@@ -2,7 +2,7 @@
 //! query the accessibility tree, click widgets by label and joints where they are drawn. Without
 //! an adapter (outside CI) the viewport falls back to egui's painter.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use egui_kittest::{Harness, kittest::Queryable as _};
 use retarget_app::studio::{Command, Slot, StudioApp};
@@ -262,6 +262,45 @@ fn swap_left_and_right_is_one_undoable_edit() {
     h.run_steps(2);
     assert_eq!(joint_of(&h, Slot::Target, "leftLowerArm").as_deref(), Some("Bip01 L Forearm"));
     assert_eq!(joint_of(&h, Slot::Target, "rightUpperLeg").as_deref(), Some("Bip01 R Thigh"));
+}
+
+/// A corpus file, or `None` (after saying so) when `RETARGET_CORPUS` is unset.
+fn corpus_file(rel: &str) -> Option<PathBuf> {
+    let Some(dir) = std::env::var_os("RETARGET_CORPUS") else {
+        eprintln!("skipped: RETARGET_CORPUS is not set");
+        return None;
+    };
+    let dir = PathBuf::from(dir);
+    // Relative to the repository root (CI sets ../shared/corpus), as the end-to-end tests read it.
+    let dir = if dir.is_absolute() { dir } else { Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(dir) };
+    let f = dir.join(rel);
+    assert!(f.is_file(), "{} is in the corpus", f.display());
+    Some(f)
+}
+
+#[test]
+fn the_view_frames_the_whole_mesh_of_a_big_headed_character() {
+    // KayKit's chibi knight: the helmet reaches far above the head joint.
+    let Some(knight) = corpus_file("characters/kaykit-adventurers__Knight.glb") else { return };
+    let mut h = harness(&[]);
+    h.state_mut().session = retarget_app::studio::Session::default();
+    h.state_mut().session.apply(Command::OpenInto(Slot::Target, knight));
+    h.run_steps(3);
+    let doc = h.state().session.target.as_ref().expect("the knight opens");
+    let im = &doc.imported;
+    let rest = im.skeleton.rest_local().to_vec();
+    let mesh = retarget_app::framing::skinned_vertices(im, &rest);
+    let joints = retarget_app::render::world_positions(im, &rest);
+    let top = |ps: &[glam::Vec3]| ps.iter().map(|p| p.y).fold(f32::NEG_INFINITY, f32::max);
+    let bottom = mesh.iter().map(|p| p.y).fold(f32::INFINITY, f32::min);
+    let height = top(&mesh) - bottom;
+    assert!(top(&mesh) > top(&joints) + 0.1 * height, "the test needs a mesh well above the joints");
+    let rect = h.state().slot_rect(Slot::Target).expect("the target is drawn");
+    let outside = mesh
+        .iter()
+        .filter(|p| !h.state().world_screen_pos(Slot::Target, **p).is_some_and(|q| rect.contains(q)))
+        .count();
+    assert_eq!(outside, 0, "{outside} of {} vertices outside the view", mesh.len());
 }
 
 #[test]

@@ -72,6 +72,23 @@ impl StudioApp {
         Some(Pos2::new(rect.left() + q.x / ppp, rect.top() + q.y / ppp))
     }
 
+    /// Where a world (Y-up metres) point lands in a slot's view as drawn last frame, in egui
+    /// points; `None` behind the camera or for a slot not drawn.
+    #[must_use]
+    pub fn world_screen_pos(&self, slot: Slot, p: Vec3) -> Option<egui::Pos2> {
+        let (_, view, _, rect, ppp) = self.last_views.iter().find(|v| v.0 == slot)?;
+        let q = view.project(p)?;
+        Some(Pos2::new(rect.left() + q.x / ppp, rect.top() + q.y / ppp))
+    }
+
+    /// The part of the viewport a slot's view took last frame, in egui points.
+    #[must_use]
+    pub fn slot_rect(&self, slot: Slot) -> Option<egui::Rect> {
+        let (_, view, _, rect, ppp) = self.last_views.iter().find(|v| v.0 == slot)?;
+        let [x, y, w, h] = view.rect.map(|v| v as f32 / ppp);
+        Some(egui::Rect::from_min_size(rect.min + egui::vec2(x, y), egui::vec2(w, h)))
+    }
+
     /// The scenes (one per filled slot) at the current time, with views fitted into `rect`.
     fn scenes(&self, rect: egui::Rect, ppp: f32) -> Vec<SlotScene> {
         let mut slots: Vec<Slot> = Vec::new();
@@ -167,8 +184,13 @@ impl StudioApp {
             {
                 scene.add_disc(*q, 5.0, COL_SELECTED);
             }
+            // The view fits what is drawn: the whole mesh where it shows, else the skeleton.
             let mut camera = self.camera;
-            camera.frame_all(&p);
+            let mut framed = p.clone();
+            if self.show_mesh {
+                doc.mesh_boxes.add_corners(im, &pose, &mut framed);
+            }
+            camera.frame_all(&framed);
             camera.distance *= self.zoom;
             camera.target += self.pan;
             let x0 = (w as f32 * i as f32 / n) as u32;

@@ -64,6 +64,8 @@ pub struct Document {
     pub sidecar: Option<PathBuf>,
     /// Unique per load (keys the viewport's GPU mesh cache).
     pub id: u64,
+    /// The mesh's extent around each joint, so views frame the whole mesh.
+    pub mesh_boxes: crate::framing::MeshBoxes,
 }
 
 /// The sidecar mapping file of a character: `<file>.map.json`.
@@ -352,7 +354,8 @@ impl Session {
         self.selected_bone = None;
         self.pick_mode = false;
         let id = NEXT_DOC_ID.fetch_add(1, Ordering::Relaxed);
-        let doc = Document { path, imported, report, map, sidecar, id };
+        let mesh_boxes = crate::framing::MeshBoxes::of(&imported);
+        let doc = Document { path, imported, report, map, sidecar, id, mesh_boxes };
         let note = note.map(|(text, is_error)| Status { text, is_error });
         match slot {
             Slot::Source => {
