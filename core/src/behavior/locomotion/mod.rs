@@ -1,4 +1,4 @@
-//! Locomotion controller (issue [8]): walk a character to a point by blending its walking clips
+//! Locomotion controller (paper §5): walk a character to a point by blending its walking clips
 //! by speed and turn rate, steering toward the point and stopping there, with the feet planted.
 //!
 //! 1. Each walking clip (already on the character's skeleton, e.g. retargeted from the behavior
