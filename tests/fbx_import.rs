@@ -59,6 +59,29 @@ fn every_fbx_loads_with_labelled_joints_and_bind_pose() {
 }
 
 #[test]
+fn every_character_fbx_opens_with_its_labelled_joints() {
+    // Low-poly packs export bone trees side by side under the scene (a body and a prop, or two
+    // rig parts): the scene becomes their common root rather than the file being refused.
+    let Some(c) = corpus("every_character_fbx_opens_with_its_labelled_joints") else { return };
+    let files = files_with(&c.join("characters"), &["fbx"]);
+    assert!(files.len() >= 5, "{files:?}");
+    let mut scene_rooted = 0;
+    for f in &files {
+        let im = load(f);
+        for name in labelled_names(&labels(f)) {
+            assert!(im.skeleton.find(&name).is_some(), "{}: labelled joint {name:?} missing", f.display());
+        }
+        if im.warnings.iter().any(|w| w.contains("the scene root was added")) {
+            // One tree: every joint hangs below the added root, which is the skeleton's root.
+            assert_eq!(im.skeleton.name(0), "Scene", "{}", f.display());
+            assert!((1..im.skeleton.len()).all(|j| im.skeleton.parent(j).is_some()), "{}", f.display());
+            scene_rooted += 1;
+        }
+    }
+    eprintln!("{} character FBX files open, {scene_rooted} under an added scene root", files.len());
+}
+
+#[test]
 fn broken_fbx_is_an_input_error() {
     let Some(c) = corpus("broken_fbx_is_an_input_error") else { return };
     let d = tempfile::tempdir().expect("tempdir");

@@ -220,8 +220,12 @@ fn find_joints(scene: &ufbx::Scene) -> Result<Joints<'_>, ImportError> {
     Ok(Joints { nodes, is_joint, joint_nodes, bind })
 }
 
-/// Several joint roots: their nearest common ancestor (not the scene root) becomes the skeleton
-/// root, with a warning; roots with none are an error.
+/// The name of the scene root when it becomes the skeleton root and has no name of its own.
+const SCENE_ROOT: &str = "Scene";
+
+/// Several joint roots: their nearest common ancestor becomes the skeleton root, with a warning.
+/// The scene root is that ancestor only where no other node is (two bone trees side by side, as
+/// low-poly packs export a body and a prop or a second rig part): the scene is their common root.
 fn add_common_root(joints: &mut Joints, roots: &[usize], warnings: &mut Vec<String>) -> Result<(), ImportError> {
     let ancestors = |n: usize| {
         let mut v = Vec::new();
@@ -233,19 +237,29 @@ fn add_common_root(joints: &mut Joints, roots: &[usize], warnings: &mut Vec<Stri
         v
     };
     let first = ancestors(roots[0]);
-    let lca =
-        first.into_iter().find(|a| !joints.nodes[*a].is_root && roots[1..].iter().all(|&r| ancestors(r).contains(a)));
+    let common: Vec<usize> =
+        first.into_iter().filter(|a| roots[1..].iter().all(|&r| ancestors(r).contains(a))).collect();
+    let lca = common.iter().copied().find(|&a| !joints.nodes[a].is_root).or_else(|| common.first().copied());
     let Some(lca) = lca else {
         let names: Vec<&str> = roots.iter().map(|&r| &*joints.nodes[r].element.name).collect();
         return Err(err("FBX", format!("the skeleton has {} separate roots ({})", roots.len(), names.join(", "))));
     };
     joints.is_joint[lca] = true;
     joints.joint_nodes.push(lca);
-    warnings.push(format!(
-        "the joints have {} roots; their common parent {:?} was added as the root",
-        roots.len(),
-        &*joints.nodes[lca].element.name
-    ));
+    let names: Vec<&str> = roots.iter().map(|&r| &*joints.nodes[r].element.name).collect();
+    warnings.push(if joints.nodes[lca].is_root {
+        format!(
+            "the joints form {} separate trees ({}); the scene root was added as the skeleton root ({SCENE_ROOT:?})",
+            roots.len(),
+            names.join(", ")
+        )
+    } else {
+        format!(
+            "the joints have {} roots; their common parent {:?} was added as the root",
+            roots.len(),
+            &*joints.nodes[lca].element.name
+        )
+    });
     Ok(())
 }
 
@@ -288,7 +302,7 @@ fn raw_skeleton(
         let local = parent_world.inverse() * rest_world(n);
         let mut name = joints.nodes[n].element.name.to_string();
         if name.is_empty() {
-            name = format!("node{n}");
+            name = if joints.nodes[n].is_root { SCENE_ROOT.to_string() } else { format!("node{n}") };
         }
         let count = seen.entry(name.clone()).or_insert(0);
         *count += 1;
