@@ -150,3 +150,106 @@ fn detected_units_and_axes_follow_the_index() {
         assert!((1.0..2.7).contains(&h), "{}: height {h:.2} m", f.display());
     }
 }
+
+/// The JSON and binary chunks of a GLB.
+fn glb_chunks(bytes: &[u8]) -> (Value, Vec<u8>) {
+    let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes")) as usize;
+    let json_len = word(12);
+    let json: Value = serde_json::from_slice(&bytes[20..20 + json_len]).expect("GLB JSON");
+    let bin_at = 20 + json_len;
+    let bin = bytes[bin_at + 8..bin_at + 8 + word(bin_at)].to_vec();
+    (json, bin)
+}
+
+/// A GLB from a JSON document and a binary chunk (both padded to four bytes).
+fn glb_bytes(json: &Value, mut bin: Vec<u8>) -> Vec<u8> {
+    let mut j = serde_json::to_vec(json).expect("JSON");
+    while j.len() % 4 != 0 {
+        j.push(b' ');
+    }
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let mut out = b"glTF".to_vec();
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&((12 + 8 + j.len() + 8 + bin.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&j);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+#[test]
+fn an_avatar_with_zero_filled_arkit_morph_targets_opens() {
+    // Ready Player Me's ARKit avatars keep blendshapes the template does not use as accessors
+    // without a bufferView: valid glTF (zero-filled), which must open. Built here from a corpus
+    // avatar: every primitive of every skinned mesh gets ARKit-named morph targets whose
+    // accessors have no bufferView, one of them sparse (a single vertex moved).
+    let Some(c) = corpus("an_avatar_with_zero_filled_arkit_morph_targets_opens") else { return };
+    let src = c.join("models/mixamo-xbot__Xbot.glb");
+    let original = load(&src);
+    let (mut json, mut bin) = glb_chunks(&std::fs::read(&src).expect("read"));
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    // One sparse index (u32 0) and its value, in a new buffer view each.
+    let (index_at, value_at) = (bin.len(), bin.len() + 4);
+    bin.extend_from_slice(&0u32.to_le_bytes());
+    for v in [0.0f32, 0.01, 0.0] {
+        bin.extend_from_slice(&v.to_le_bytes());
+    }
+    json["buffers"][0]["byteLength"] = bin.len().into();
+    let views = json["bufferViews"].as_array_mut().expect("bufferViews");
+    views.push(serde_json::json!({"buffer": 0, "byteOffset": index_at, "byteLength": 4}));
+    views.push(serde_json::json!({"buffer": 0, "byteOffset": value_at, "byteLength": 12}));
+    let (index_view, value_view) = (views.len() - 2, views.len() - 1);
+    let names = ["browInnerUp", "jawOpen", "mouthSmileLeft"];
+    let mut morphed = 0;
+    let meshes = json["meshes"].as_array().expect("meshes").len();
+    for m in 0..meshes {
+        let prims = json["meshes"][m]["primitives"].as_array().map_or(0, Vec::len);
+        for p in 0..prims {
+            let pos = json["meshes"][m]["primitives"][p]["attributes"]["POSITION"].as_u64().expect("POSITION");
+            let count = json["accessors"][pos as usize]["count"].clone();
+            let accessors = json["accessors"].as_array_mut().expect("accessors");
+            let mut targets = Vec::new();
+            for (k, _) in names.iter().enumerate() {
+                let mut a = serde_json::json!({"componentType": 5126, "count": count, "type": "VEC3"});
+                if k == 1 {
+                    a["sparse"] = serde_json::json!({"count": 1,
+                        "indices": {"bufferView": index_view, "componentType": 5125},
+                        "values": {"bufferView": value_view}});
+                    a["min"] = serde_json::json!([0.0, 0.0, 0.0]);
+                    a["max"] = serde_json::json!([0.0, 0.01, 0.0]);
+                } else {
+                    a["min"] = serde_json::json!([0.0, 0.0, 0.0]);
+                    a["max"] = serde_json::json!([0.0, 0.0, 0.0]);
+                }
+                accessors.push(a);
+                targets.push(serde_json::json!({"POSITION": accessors.len() - 1}));
+            }
+            json["meshes"][m]["primitives"][p]["targets"] = targets.into();
+            morphed += 1;
+        }
+        json["meshes"][m]["weights"] = serde_json::json!([0.0, 0.0, 0.0]);
+        json["meshes"][m]["extras"] = serde_json::json!({"targetNames": names});
+    }
+    assert!(morphed > 0);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = retarget_tests::write_file(dir.path(), "arkit_avatar.glb", &glb_bytes(&json, bin));
+    // The Khronos validator agrees the file is valid glTF ...
+    if let retarget_tests::Validation::Report(errors, report) = retarget_tests::validate_gltf(&file) {
+        assert_eq!(errors, 0, "{report}");
+    }
+    // ... and it opens as the avatar it was made from, skinned meshes and all.
+    let im = load(&file);
+    assert_eq!(im.skeleton.len(), original.skeleton.len());
+    assert_eq!(im.meshes.len(), original.meshes.len());
+    let tris = |im: &retarget_core::Imported| im.meshes.iter().map(|m| m.triangle_count()).sum::<usize>();
+    assert_eq!(tris(&im), tris(&original));
+    let (code, out, err) = retarget_tests::run_cli(&["inspect".as_ref(), file.as_os_str()]);
+    assert_eq!(code, 0, "inspect: {out}{err}");
+}

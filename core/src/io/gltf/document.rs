@@ -82,7 +82,17 @@ pub(super) fn validate(doc: &gltf::Document) -> Result<(), ImportError> {
             }
         }
     }
-    root.validate(root, gltf::json::Path::new, &mut |path, err| errors.push((path(), err)));
+    root.validate(root, gltf::json::Path::new, &mut |path, err| {
+        let path = path();
+        // The specification lets an accessor leave out its bufferView: it is zero-filled, unless
+        // sparse values or an extension (Draco's, meshopt's) give its data. The gltf crate's
+        // check is stricter than the specification; the readers treat such an accessor as the
+        // zeros it stands for, or leave out what they cannot decode, with a warning.
+        if matches!(err, gltf::json::validation::Error::Missing) && is_accessor_buffer_view(path.as_str()) {
+            return;
+        }
+        errors.push((path, err));
+    });
     // The gltf crate leaves animation channel targets unchecked (and panics on them later).
     for (a, anim) in root.animations.iter().enumerate() {
         for (c, ch) in anim.channels.iter().enumerate() {
@@ -112,6 +122,13 @@ pub(super) fn validate(doc: &gltf::Document) -> Result<(), ImportError> {
         return Err(ImportError::gltf(path.as_str(), format!("{msg}{more}")));
     }
     Ok(())
+}
+
+/// Whether a validation path is `accessors[N].bufferView`.
+fn is_accessor_buffer_view(path: &str) -> bool {
+    path.strip_prefix("accessors[")
+        .and_then(|rest| rest.strip_suffix("].bufferView"))
+        .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
 }
 
 /// Refuses an accessor (or its sparse part) whose elements do not fit in its buffer view.
