@@ -164,10 +164,10 @@ fn glb_chunks(bytes: &[u8]) -> (Value, Vec<u8>) {
 /// A GLB from a JSON document and a binary chunk (both padded to four bytes).
 fn glb_bytes(json: &Value, mut bin: Vec<u8>) -> Vec<u8> {
     let mut j = serde_json::to_vec(json).expect("JSON");
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let mut out = b"glTF".to_vec();
@@ -192,7 +192,7 @@ fn an_avatar_with_zero_filled_arkit_morph_targets_opens() {
     let src = c.join("models/mixamo-xbot__Xbot.glb");
     let original = load(&src);
     let (mut json, mut bin) = glb_chunks(&std::fs::read(&src).expect("read"));
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     // One sparse index (u32 0) and its value, in a new buffer view each.
