@@ -44,78 +44,10 @@ fn read(rel: &Path) -> String {
 fn code_only(src: &str) -> String {
     let c: Vec<char> = src.chars().collect();
     let mut out = String::with_capacity(src.len());
-    let blank = |out: &mut String, ch: char| out.push(if ch == '\n' { '\n' } else { ' ' });
-    let ident = |ch: char| ch.is_alphanumeric() || ch == '_';
     let mut i = 0;
     while i < c.len() {
-        let prev_ident = i > 0 && ident(c[i - 1]);
-        if c[i] == '/' && c.get(i + 1) == Some(&'/') {
-            while i < c.len() && c[i] != '\n' {
-                blank(&mut out, c[i]);
-                i += 1;
-            }
-        } else if c[i] == '/' && c.get(i + 1) == Some(&'*') {
-            let mut depth = 0;
-            while i < c.len() {
-                if c[i] == '/' && c.get(i + 1) == Some(&'*') {
-                    depth += 1;
-                    out.push_str("  ");
-                    i += 2;
-                } else if c[i] == '*' && c.get(i + 1) == Some(&'/') {
-                    depth -= 1;
-                    out.push_str("  ");
-                    i += 2;
-                    if depth == 0 {
-                        break;
-                    }
-                } else {
-                    blank(&mut out, c[i]);
-                    i += 1;
-                }
-            }
-        } else if !prev_ident && (c[i] == 'r' || (c[i] == 'b' && c.get(i + 1) == Some(&'r'))) && {
-            // A raw string: r"..", r#".."#, br"..".
-            let mut j = i + if c[i] == 'b' { 2 } else { 1 };
-            while c.get(j) == Some(&'#') {
-                j += 1;
-            }
-            c.get(j) == Some(&'"')
-        } {
-            let mut j = i + if c[i] == 'b' { 2 } else { 1 };
-            let mut hashes = 0;
-            while c[j] == '#' {
-                hashes += 1;
-                j += 1;
-            }
-            j += 1;
-            while j < c.len() && !(c[j] == '"' && (1..=hashes).all(|k| c.get(j + k) == Some(&'#'))) {
-                j += 1;
-            }
-            let end = (j + 1 + hashes).min(c.len());
-            for &ch in &c[i..end] {
-                blank(&mut out, ch);
-            }
-            i = end;
-        } else if c[i] == '"' {
-            let mut j = i + 1;
-            while j < c.len() && c[j] != '"' {
-                j += if c[j] == '\\' { 2 } else { 1 };
-            }
-            let end = (j + 1).min(c.len());
-            for &ch in &c[i..end] {
-                blank(&mut out, ch);
-            }
-            i = end;
-        } else if c[i] == '\'' && (c.get(i + 1) == Some(&'\\') || c.get(i + 2) == Some(&'\'')) {
-            // A character literal ('x', '\n', '\u{1F600}'); a lifetime ('a) has no closing quote.
-            let mut j = i + 1;
-            while j < c.len() && c[j] != '\'' {
-                j += if c[j] == '\\' { 2 } else { 1 };
-            }
-            let end = (j + 1).min(c.len());
-            for &ch in &c[i..end] {
-                blank(&mut out, ch);
-            }
+        if let Some(end) = literal_or_comment_end(&c, i) {
+            out.extend(c[i..end].iter().map(|&ch| if ch == '\n' { '\n' } else { ' ' }));
             i = end;
         } else {
             out.push(c[i]);
@@ -123,6 +55,64 @@ fn code_only(src: &str) -> String {
         }
     }
     out
+}
+
+/// Where the comment or the string or character literal that starts at `i` ends (exclusive);
+/// `None` when none starts there.
+fn literal_or_comment_end(c: &[char], i: usize) -> Option<usize> {
+    let at = |k: usize| c.get(k).copied();
+    // Past the closing `quote`, skipping escaped characters.
+    let closed = |quote: char| {
+        let mut j = i + 1;
+        while j < c.len() && c[j] != quote {
+            j += if c[j] == '\\' { 2 } else { 1 };
+        }
+        (j + 1).min(c.len())
+    };
+    match (c[i], at(i + 1)) {
+        ('/', Some('/')) => Some(c[i..].iter().position(|&x| x == '\n').map_or(c.len(), |n| i + n)),
+        ('/', Some('*')) => {
+            // Block comments nest.
+            let (mut depth, mut j) = (0, i);
+            while j < c.len() {
+                match (c[j], at(j + 1)) {
+                    ('/', Some('*')) => (depth, j) = (depth + 1, j + 2),
+                    ('*', Some('/')) => {
+                        (depth, j) = (depth - 1, j + 2);
+                        if depth == 0 {
+                            break;
+                        }
+                    }
+                    _ => j += 1,
+                }
+            }
+            Some(j.min(c.len()))
+        }
+        ('"', _) => Some(closed('"')),
+        // A character literal ('x', '\n', '\u{1F600}'); a lifetime ('a) has no closing quote.
+        ('\'', Some(next)) if next == '\\' || at(i + 2) == Some('\'') => Some(closed('\'')),
+        ('r' | 'b', _) if i == 0 || !(c[i - 1].is_alphanumeric() || c[i - 1] == '_') => raw_string_end(c, i),
+        _ => None,
+    }
+}
+
+/// The end of a raw string (`r".."`, `r#".."#`, `br".."`) that starts at `i`, if one does.
+fn raw_string_end(c: &[char], i: usize) -> Option<usize> {
+    let mut j = i + usize::from(c[i] == 'b');
+    if c.get(j) != Some(&'r') {
+        return None;
+    }
+    j += 1;
+    let hashes = c[j..].iter().take_while(|&&x| x == '#').count();
+    j += hashes;
+    if c.get(j) != Some(&'"') {
+        return None;
+    }
+    j += 1;
+    while j < c.len() && !(c[j] == '"' && (1..=hashes).all(|k| c.get(j + k) == Some(&'#'))) {
+        j += 1;
+    }
+    Some((j + 1 + hashes).min(c.len()))
 }
 
 /// Every function with a body: (name, line of its `fn`, lines from there to its closing brace).
@@ -282,18 +272,19 @@ fn dependencies_of(package: &str) -> Vec<String> {
         .collect()
 }
 
-/// Files under `dir` whose code (comments and strings aside) contains one of `tokens`.
-fn uses_of(dir: &str, tokens: &[&str]) -> Vec<String> {
+/// `file: token` for each of `files` whose code (comments and strings aside) contains a token.
+fn tokens_in(files: &[PathBuf], tokens: &[&str]) -> Vec<String> {
     let mut found = Vec::new();
-    for f in rust_files(dir) {
-        let code = code_only(&read(&f));
-        for t in tokens {
-            if code.contains(t) {
-                found.push(format!("{}: {t}", f.display()));
-            }
-        }
+    for f in files {
+        let code = code_only(&read(f));
+        found.extend(tokens.iter().filter(|t| code.contains(**t)).map(|t| format!("{}: {t}", f.display())));
     }
     found
+}
+
+/// `file: token` for each file under `dir` whose code contains one of `tokens`.
+fn uses_of(dir: &str, tokens: &[&str]) -> Vec<String> {
+    tokens_in(&rust_files(dir), tokens)
 }
 
 #[test]
@@ -330,15 +321,7 @@ fn the_session_model_knows_no_egui() {
         files.extend(rust_files("app/src/studio/session"));
     }
     assert!(!files.is_empty(), "app/src/studio/session.rs (or session/) holds the session model");
-    let mut found = Vec::new();
-    for f in &files {
-        let code = code_only(&read(f));
-        for t in ["egui", "eframe", "retarget_renderer", "wgpu"] {
-            if code.contains(t) {
-                found.push(format!("{}: {t}", f.display()));
-            }
-        }
-    }
+    let found = tokens_in(&files, &["egui", "eframe", "retarget_renderer", "wgpu"]);
     assert!(found.is_empty(), "the session model is tested without a window: {found:?}");
 }
 

@@ -317,6 +317,7 @@ pub fn render_pair(
     // Left: the source with its foot paths and contacts.
     let mut left = Scene::default();
     let sp = &src_world[frame.min(frames.saturating_sub(1))];
+    let src_pose = pose_at(src, Some(clip), frame);
     let s_floor = floor_of(sp);
     let sc = centroid(sp);
     left.add_grid(Vec3::new(sc.x, s_floor, sc.z), 2.0, 0.25, s_floor, GRID);
@@ -344,7 +345,7 @@ pub fn render_pair(
     }
     if !req.skeleton_only {
         add_meshes(&mut right, tgt, &final_poses[frame], &upload(ctx, tgt));
-        add_meshes(&mut left, src, &pose_at(src, Some(clip), frame), &upload(ctx, src));
+        add_meshes(&mut left, src, &src_pose, &upload(ctx, src));
     }
     add_foot_shadows(&mut right, tp, tm, t_floor);
     add_foot_shadows(&mut left, sp, sm, s_floor);
@@ -355,7 +356,7 @@ pub fn render_pair(
     right_pts.extend(tf.iter().flat_map(|&f| final_world.iter().map(move |p| p[f])));
     if !req.skeleton_only {
         use crate::framing::MeshBoxes;
-        MeshBoxes::of(src).add_corners(src, &pose_at(src, Some(clip), frame), &mut left_pts);
+        MeshBoxes::of(src).add_corners(src, &src_pose, &mut left_pts);
         MeshBoxes::of(tgt).add_corners(tgt, &final_poses[frame], &mut right_pts);
     }
     let lv = framed(req.view, &left_pts, [0, 0, half, h]);

@@ -129,13 +129,19 @@ impl Session {
     }
 }
 
+/// Every left-side bone with its right-side twin, in profile order.
+fn left_right_pairs() -> impl Iterator<Item = (mapping::Bone, mapping::Bone)> {
+    (0..HUMANOID.len())
+        .filter(|&b| HUMANOID[b].name.starts_with("left"))
+        .map(|b| (b, mapping::profile::mirror(b)))
+        .filter(|(b, rb)| b != rb)
+}
+
 /// The map with each left-side bone's joint exchanged with its right-side twin's; a pair where
 /// either side has a joint becomes hand-set.
 fn swapped(map: &JointMap) -> JointMap {
     let mut m = map.clone();
-    for (b, def) in HUMANOID.iter().enumerate() {
-        let Some(rest) = def.name.strip_prefix("left") else { continue };
-        let Some(rb) = mapping::bone(&format!("right{rest}")) else { continue };
+    for (b, rb) in left_right_pairs() {
         if m.joints[b].is_none() && m.joints[rb].is_none() {
             continue;
         }
@@ -160,9 +166,7 @@ fn mirrored(doc: &Document) -> JointMap {
     };
     let axis = (p[l] - p[r]).normalize_or_zero();
     let mid = (p[l] + p[r]) * 0.5;
-    for (b, def) in HUMANOID.iter().enumerate() {
-        let Some(rest) = def.name.strip_prefix("left") else { continue };
-        let Some(rb) = mapping::bone(&format!("right{rest}")) else { continue };
+    for (b, rb) in left_right_pairs() {
         let Some(j) = m.get(b) else { continue };
         let q = p[j] - axis * (2.0 * (p[j] - mid).dot(axis));
         let best = (0..s.len())
