@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 use retarget_core::Imported;
 use serde_json::Value;
 
+pub mod variants;
+
 /// Repository root.
 #[must_use]
 pub fn repo_root() -> PathBuf {
@@ -156,6 +158,11 @@ pub const CORE_BONES: &[&str] = &[
     "rightToes",
 ];
 
+/// The joint name of a label entry: `"ENDSITE (node 0, the head end site)"` names `ENDSITE`.
+fn label_name(entry: &str) -> String {
+    entry.split_once(" (").map_or(entry, |(name, _)| name).to_string()
+}
+
 /// Whether `predicted` (a joint name) is an accepted answer for `bone` under the labels
 /// (`map`, `alternatives`, `acceptAlso`; a bone absent from `map` may be left unmapped).
 #[must_use]
@@ -164,8 +171,8 @@ pub fn accepted(l: &Value, bone: &str, predicted: Option<&str>) -> bool {
     let mut alts: Vec<Option<String>> = Vec::new();
     for key in ["alternatives", "acceptAlso"] {
         match l.get(key).and_then(|o| o.get(bone)) {
-            Some(Value::Array(a)) => alts.extend(a.iter().map(|v| v.as_str().map(str::to_string))),
-            Some(Value::String(s)) => alts.push(Some(s.clone())),
+            Some(Value::Array(a)) => alts.extend(a.iter().map(|v| v.as_str().map(label_name))),
+            Some(Value::String(s)) => alts.push(Some(label_name(s))),
             Some(Value::Null) => alts.push(None),
             _ => {}
         }
@@ -177,11 +184,20 @@ pub fn accepted(l: &Value, bone: &str, predicted: Option<&str>) -> bool {
     expected.map(str::to_string) == pred || alts.contains(&pred)
 }
 
+/// Every character file of `models/` and `characters/` (glTF/GLB/VRM/VRMA and FBX), sorted by folder.
+#[must_use]
+pub fn character_files(c: &Path) -> Vec<PathBuf> {
+    let exts = ["gltf", "glb", "vrm", "vrma", "fbx"];
+    let mut v = files_with(&c.join("models"), &exts);
+    v.extend(files_with(&c.join("characters"), &exts));
+    v
+}
+
 /// The humanoid corpus files the mapping acceptance covers (BVH, glTF/GLB/VRM/VRMA and FBX).
 #[must_use]
 pub fn humanoid_files(c: &Path) -> Vec<PathBuf> {
     let mut v = files_with(&c.join("bvh"), &["bvh"]);
-    v.extend(files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma", "fbx"]));
+    v.extend(character_files(c));
     v.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool) == Some(true));
     v
 }
@@ -190,7 +206,7 @@ pub fn humanoid_files(c: &Path) -> Vec<PathBuf> {
 #[must_use]
 pub fn non_humanoid_files(c: &Path) -> Vec<PathBuf> {
     let mut v = files_with(&c.join("bvh"), &["bvh"]);
-    v.extend(files_with(&c.join("models"), &["gltf", "glb", "vrm", "vrma", "fbx"]));
+    v.extend(character_files(c));
     v.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool) == Some(false));
     v
 }
@@ -272,6 +288,25 @@ pub fn shuffled(im: &Imported, seed: u64) -> Imported {
 /// `L `/`R `): names now contradict the geometry.
 #[must_use]
 pub fn sides_swapped(im: &Imported) -> Imported {
+    let mut raw = im.skeleton.to_raw();
+    for j in &mut raw.joints {
+        j.name = swap_side_name(&j.name);
+    }
+    // Swapping can collide with an existing name; keep those unique.
+    let mut seen = std::collections::HashSet::new();
+    for j in &mut raw.joints {
+        while !seen.insert(j.name.clone()) {
+            j.name.push('_');
+        }
+    }
+    let ids: Vec<usize> = (0..raw.joints.len()).collect();
+    rebuilt(im, &raw, &ids)
+}
+
+/// Left and right exchanged in one joint name (`Left`/`Right`, `.L`/`.R`, `_l`/`_r`, `l_`/`r_`,
+/// `L `/`R `, `lShldr`/`rShldr`).
+#[must_use]
+pub fn swap_side_name(name: &str) -> String {
     let swap = |name: &str| -> String {
         let pairs = [
             ("Left", "Right"),
@@ -309,19 +344,7 @@ pub fn sides_swapped(im: &Imported) -> Imported {
         }
         s
     };
-    let mut raw = im.skeleton.to_raw();
-    for j in &mut raw.joints {
-        j.name = swap(&j.name);
-    }
-    // Swapping can collide with an existing name; keep those unique.
-    let mut seen = std::collections::HashSet::new();
-    for j in &mut raw.joints {
-        while !seen.insert(j.name.clone()) {
-            j.name.push('_');
-        }
-    }
-    let ids: Vec<usize> = (0..raw.joints.len()).collect();
-    rebuilt(im, &raw, &ids)
+    swap(name)
 }
 
 /// Runs the `retarget` CLI in-process (the real code path); returns (exit code, stdout, stderr).

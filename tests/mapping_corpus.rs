@@ -1,7 +1,11 @@
-//! Acceptance (issue 2, mapping): the automatic map against the corpus labels.
+//! Acceptance (issues 2 and 25, mapping): the automatic map against the corpus labels. Over the
+//! character folders (models/, characters/) every core bone (hips, spine, chest, neck, head,
+//! clavicles, arms, legs, feet, toes) is right and at least 95 % of the fingers; over the BVH
+//! folder 98 % of the core bones and 90 % of the fingers; no twist or helper joint is mapped; and
+//! every non-humanoid is refused, by `retarget map` with exit code 3.
 
 use retarget_core::mapping::{self, HUMANOID, MappingReport};
-use retarget_tests::{CORE_BONES, accepted, corpus, humanoid_files, labels, load, non_humanoid_files};
+use retarget_tests::{CORE_BONES, accepted, corpus, humanoid_files, labels, load, non_humanoid_files, run_cli};
 use serde_json::Value;
 
 fn name_of(im: &retarget_core::Imported, r: &MappingReport, bone: &str) -> Option<String> {
@@ -12,7 +16,8 @@ fn name_of(im: &retarget_core::Imported, r: &MappingReport, bone: &str) -> Optio
 #[test]
 fn auto_map_matches_the_labels() {
     let Some(c) = corpus("auto_map_matches_the_labels") else { return };
-    let (mut core_ok, mut core_n, mut fing_ok, mut fing_n) = (0, 0, 0, 0);
+    // Counts per folder kind: [BVH, characters].
+    let (mut core_ok, mut core_n, mut fing_ok, mut fing_n) = ([0; 2], [0; 2], [0; 2], [0; 2]);
     let mut wrong_conf = Vec::new();
     let mut right_conf = Vec::new();
     let mut spine_failures = Vec::new();
@@ -23,14 +28,15 @@ fn auto_map_matches_the_labels() {
         let l = labels(&f);
         let r = mapping::auto_map_imported(&im);
         let file = f.file_name().and_then(|n| n.to_str()).unwrap_or("?").to_string();
+        let k = usize::from(im.format != retarget_core::Format::Bvh);
         let mut misses = Vec::new();
-        for bone in CORE_BONES {
+        for bone in CORE_BONES.iter().chain(&["spine", "chest"]) {
             let pred = name_of(&im, &r, bone);
             let ok = accepted(&l, bone, pred.as_deref());
-            core_n += 1;
+            core_n[k] += 1;
             let conf = mapping::bone(bone).map_or(0.0, |b| r.bones[b].confidence);
             if ok {
-                core_ok += 1;
+                core_ok[k] += 1;
                 if pred.is_some() {
                     right_conf.push(conf);
                 }
@@ -46,9 +52,9 @@ fn auto_map_matches_the_labels() {
             if !expected && pred.is_none() {
                 continue;
             }
-            fing_n += 1;
+            fing_n[k] += 1;
             if accepted(&l, b.name, pred.as_deref()) {
-                fing_ok += 1;
+                fing_ok[k] += 1;
             } else {
                 misses.push(format!("{}: {}", b.name, pred.as_deref().unwrap_or("-")));
             }
@@ -89,16 +95,23 @@ fn auto_map_matches_the_labels() {
             if misses.is_empty() { "ok".to_string() } else { misses.join("; ") }
         ));
     }
-    let core = core_ok as f32 / core_n as f32;
-    let fingers = fing_ok as f32 / fing_n.max(1) as f32;
+    let rate = |ok: usize, n: usize| ok as f32 / n.max(1) as f32;
+    println!("{table}");
+    for (k, what) in ["BVH files", "character files (models/, characters/)"].iter().enumerate() {
+        println!(
+            "{what}: core bones {}/{} = {:.1}%   fingers {}/{} = {:.1}%",
+            core_ok[k],
+            core_n[k],
+            rate(core_ok[k], core_n[k]) * 100.0,
+            fing_ok[k],
+            fing_n[k],
+            rate(fing_ok[k], fing_n[k]) * 100.0
+        );
+    }
+    let core = rate(core_ok[0], core_n[0]);
+    let fingers = rate(fing_ok[0], fing_n[0]);
     let flagged = wrong_conf.iter().filter(|&&c| c < mapping::AMBIGUOUS).count();
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
-    println!("{table}");
-    println!(
-        "core bones: {core_ok}/{core_n} = {:.1}%   fingers: {fing_ok}/{fing_n} = {:.1}%",
-        core * 100.0,
-        fingers * 100.0
-    );
     println!(
         "confidence: right guesses mean {:.2}, wrong guesses mean {:.2}; {flagged}/{} wrong core guesses flagged ambiguous",
         mean(&right_conf),
@@ -108,8 +121,11 @@ fn auto_map_matches_the_labels() {
     for s in spine_failures.iter().chain(&twist_failures) {
         println!("{s}");
     }
-    assert!(core >= 0.98, "core bones {:.1}% < 98%", core * 100.0);
-    assert!(fingers >= 0.90, "fingers {:.1}% < 90%", fingers * 100.0);
+    assert!(core >= 0.98, "BVH core bones {:.1}% < 98%", core * 100.0);
+    assert!(fingers >= 0.90, "BVH fingers {:.1}% < 90%", fingers * 100.0);
+    assert_eq!(core_ok[1], core_n[1], "every core bone of every character file");
+    let char_fingers = rate(fing_ok[1], fing_n[1]);
+    assert!(char_fingers >= 0.95, "character fingers {:.1}% < 95%", char_fingers * 100.0);
     assert!(spine_failures.is_empty(), "spine chain: {spine_failures:?}");
     assert!(twist_failures.is_empty(), "twist joints mapped: {twist_failures:?}");
     if !wrong_conf.is_empty() {
@@ -133,5 +149,7 @@ fn non_humanoids_are_reported() {
         println!("{}: {:?}", f.display(), r.reason);
         assert!(!r.humanoid, "{} reported humanoid", f.display());
         assert!(r.reason.is_some());
+        let (code, _, err) = run_cli(&["map".as_ref(), f.as_os_str()]);
+        assert_eq!(code, retarget_app::cli::EXIT_NOT_HUMANOID, "{}: {err}", f.display());
     }
 }

@@ -72,5 +72,6 @@ pub fn load_path(path: &Path, options: &LoadOptions) -> Result<Imported, LoadErr
     if let Some((name, s)) = &options.unit {
         imported.set_unit(name, *s);
     }
+    retarget_core::mapping::settle_facing(&mut imported);
     Ok(imported)
 }

@@ -40,7 +40,25 @@ pub fn auto_map_imported(imported: &crate::io::Imported) -> MappingReport {
     report
 }
 
-/// Reports where the file's own humanoid table (VRM/VRMA) disagrees with the guess.
+/// Sets the file's forward axis from its automatic map, when the map is a humanoid's: left =
+/// up × forward, so the mapped legs' (else arms') sides in the rest pose say which way the
+/// character faces, whatever a clip's first frame or a few leaf joints suggest. Returns whether
+/// the axis changed.
+pub fn settle_facing(imported: &mut crate::io::Imported) -> bool {
+    let report = auto_map_imported(imported);
+    if !report.humanoid {
+        return false;
+    }
+    let map = JointMap::from_report(&report);
+    let frame = crate::retarget::facing_from_map(&imported.skeleton, &imported.frame, &map);
+    let changed = frame.forward != imported.frame.forward;
+    imported.frame = frame;
+    changed
+}
+
+/// The file's own humanoid table (VRM/VRMA) is the truth for that file: where the guess
+/// disagrees, the table's joint is taken and a warning says what the geometry guessed. A file
+/// whose table gives every required bone is a humanoid, whatever the geometry test found.
 fn compare_with_file_table(imported: &crate::io::Imported, report: &mut MappingReport) {
     let Some(table) = &imported.humanoid else { return };
     let s = &imported.skeleton;
@@ -50,13 +68,45 @@ fn compare_with_file_table(imported: &crate::io::Imported, report: &mut MappingR
             continue;
         };
         let guess = report.joint(b).map(|j| s.name(j));
-        if guess != Some(joint.as_str()) {
-            report.warnings.push(format!(
-                "the file's {} table maps {bone_name} to {joint:?}, the guess is {}",
-                table.source,
-                guess.map_or_else(|| "nothing".to_string(), |g| format!("{g:?}"))
-            ));
+        if guess == Some(joint.as_str()) {
+            continue;
         }
+        let guessed = guess.map_or_else(|| "nothing".to_string(), |g| format!("{g:?}"));
+        let Some(j) = s.find(joint) else {
+            report.warnings.push(format!(
+                "the file's {} table maps {bone_name} to {joint:?}, which is not a joint; the guess ({guessed}) is kept",
+                table.source
+            ));
+            continue;
+        };
+        report.warnings.push(format!(
+            "the file's {} table maps {bone_name} to {joint:?}, the geometry guessed {guessed}; the table is followed",
+            table.source
+        ));
+        for g in &mut report.bones {
+            if g.joint == Some(j) {
+                g.joint = None;
+                g.confidence = 0.0;
+                g.reason = format!("its joint {joint:?} is {bone_name} in the file's {} table", table.source);
+            }
+        }
+        let previous = report.bones[b].joint;
+        report.bones[b] = BoneGuess {
+            bone: b,
+            joint: Some(j),
+            confidence: 1.0,
+            runner_up: previous,
+            reason: format!("the file's own {} humanoid table", table.source),
+        };
+    }
+    if !report.humanoid && report.missing_required().is_empty() {
+        report.warnings.push(format!(
+            "the file's {} table gives every required bone: mapped as a humanoid although {}",
+            table.source,
+            report.reason.as_deref().unwrap_or("the geometry test failed")
+        ));
+        report.humanoid = true;
+        report.reason = None;
     }
 }
 

@@ -155,8 +155,41 @@ pub fn world_fk(
     }
 }
 
+/// The file's frame with forward taken from the map: left = up × forward, so the mapped left and
+/// right legs (else arms) in the rest pose say which way the character faces. A detected forward
+/// (from a few leaf joints) can point backward; a forward the user gave is kept, and so is the
+/// frame when the map's sides do not part along one horizontal axis.
+#[must_use]
+pub fn facing_from_map(s: &Skeleton, frame: &CoordinateFrame, map: &JointMap) -> CoordinateFrame {
+    let mut out = frame.clone();
+    if frame.forward_source == crate::frame::Provenance::User {
+        return out;
+    }
+    let up = frame.up.vector();
+    let p = s.rest_positions();
+    let at = |name: &str| bone(name).and_then(|b| map.get(b)).and_then(|j| p.get(j).copied());
+    let pairs =
+        [("leftUpperLeg", "rightUpperLeg"), ("leftUpperArm", "rightUpperArm"), ("leftShoulder", "rightShoulder")];
+    let Some(left) = pairs.iter().find_map(|(l, r)| {
+        let d = at(l)? - at(r)?;
+        let d = d - up * d.dot(up);
+        (d.length() > 1e-6).then_some(d)
+    }) else {
+        return out;
+    };
+    let fwd = left.cross(up).normalize_or_zero();
+    let axis = (0..3).filter(|&i| i != frame.up.index()).max_by(|&a, &b| fwd[a].abs().total_cmp(&fwd[b].abs()));
+    if let Some(i) = axis
+        && fwd[i].abs() > 0.7
+    {
+        out.forward = crate::frame::Axis::from_index(i, fwd[i] > 0.0);
+    }
+    out
+}
+
 impl Side {
     fn new(s: &Skeleton, frame: &CoordinateFrame, map: &JointMap) -> Self {
+        let frame = &facing_from_map(s, frame, map);
         let rot = world_from_model(frame);
         let scale = frame.metres_per_unit;
         let n = s.len();

@@ -100,9 +100,8 @@ pub fn import(
     let raw_index: HashMap<usize, usize> = joints.joint_nodes.iter().enumerate().map(|(i, &n)| (n, i)).collect();
     // The bind pose is the rest where the node pose differs from it.
     let use_bind = rest.source == RestSource::InverseBindMatrices;
-    let raw = raw_skeleton(&joints, &raw_index, |n: usize| {
-        if use_bind { joints.bind.get(&n).copied().unwrap_or(node_world[n]) } else { node_world[n] }
-    })?;
+    let bind_world = if use_bind { bind_rest_world(&joints, &node_world) } else { HashMap::new() };
+    let raw = raw_skeleton(&joints, &raw_index, |n: usize| bind_world.get(&n).copied().unwrap_or(node_world[n]))?;
     let (skeleton, raw_to_joint) = Skeleton::from_raw(&raw).map_err(|e| err("FBX skeleton", e.to_string()))?;
     let clips = read_clips(&scene, &joints, &raw_to_joint, &skeleton, clip_name, &mut warnings)?;
 
@@ -261,6 +260,32 @@ fn add_common_root(joints: &mut Joints, roots: &[usize], warnings: &mut Vec<Stri
         )
     });
     Ok(())
+}
+
+/// The bind pose of every joint: the skin clusters' bind where they give one; elsewhere (end
+/// markers, IK targets and other nodes no cluster binds) the parent's bind pose times the joint's
+/// own node-pose local, so such a joint stays where it sits relative to its parent.
+fn bind_rest_world(joints: &Joints, node_world: &[Mat4]) -> HashMap<usize, Mat4> {
+    fn place(n: usize, joints: &Joints, node_world: &[Mat4], out: &mut HashMap<usize, Mat4>, depth: usize) -> Mat4 {
+        if let Some(&m) = out.get(&n) {
+            return m;
+        }
+        let m = match (joints.bind.get(&n), joints.joint_parent(n)) {
+            (Some(&b), _) => b,
+            (None, Some(p)) if depth < 10_000 => {
+                let parent = place(p, joints, node_world, out, depth + 1);
+                parent * node_world[p].inverse() * node_world[n]
+            }
+            (None, _) => node_world[n],
+        };
+        out.insert(n, m);
+        m
+    }
+    let mut out = HashMap::new();
+    for &n in &joints.joint_nodes {
+        place(n, joints, node_world, &mut out, 0);
+    }
+    out
 }
 
 /// How far the node pose lies from the skin clusters' bind pose, and which of them is the rest:

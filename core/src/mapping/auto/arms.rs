@@ -114,7 +114,13 @@ impl Mapper<'_> {
         let branches =
             |j: usize| self.children[j].iter().filter(|&&c| !self.helper(c) || !self.children[c].is_empty()).count();
         let mut finger_root = w;
-        if branches(e) >= 3 && branches(w) < 2 {
+        // A joint named as the hand keeps the hand where the other fingers branch beside it
+        // (a mitten palm with the thumb and index finger on the forearm).
+        let named_hand = |j: usize| self.name_agrees(j, Part::Hand) == Some(true);
+        let lone_hand = named_hand(w) && !self.children[e].iter().any(|&c| c != w && named_hand(c));
+        if branches(e) >= 3 && branches(w) < 2 && lone_hand {
+            finger_root = e;
+        } else if branches(e) >= 3 && branches(w) < 2 {
             self.set(
                 &format!("{prefix}Hand"),
                 None,

@@ -62,15 +62,17 @@ impl Mapper<'_> {
     }
 
     /// Main path from `j`: follow the child with the largest subtree (ties: farther reach),
-    /// preferring non-helper children.
+    /// preferring non-helper children; a helper that carries joints of its own (a twist joint
+    /// mid-limb) counts as one.
     pub(super) fn main_path(&self, j: usize) -> Vec<usize> {
         let mut path = vec![j];
         let mut cur = j;
         while !self.children[cur].is_empty() {
             let from = self.p[cur];
             let next = self.children[cur].iter().copied().max_by(|&a, &b| {
-                let ka = (!self.helper(a), self.size(a));
-                let kb = (!self.helper(b), self.size(b));
+                let carries = |c: usize| !self.helper(c) || !self.children[c].is_empty();
+                let ka = (carries(a), self.size(a));
+                let kb = (carries(b), self.size(b));
                 ka.cmp(&kb).then(self.reach(a, from).total_cmp(&self.reach(b, from)))
             });
             let Some(nx) = next else { break };

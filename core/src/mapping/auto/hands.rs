@@ -5,7 +5,10 @@
 use glam::Vec3;
 
 use super::Mapper;
-use crate::mapping::{names::Part, profile::Side};
+use crate::mapping::{
+    names::Part,
+    profile::{Side, bone},
+};
 
 impl Mapper<'_> {
     /// Fingers: chains from the hand; the thumb is the chain set apart; the others ordered
@@ -64,13 +67,19 @@ impl Mapper<'_> {
                 let Some(&last) = ch.last() else { break };
                 let prev = ch[ch.len() - 2];
                 let short = self.p[last].distance(self.p[prev]) < 0.002 * self.h;
-                if self.helper(last)
-                    && !self.names[last]
+                let finger_parts = |j: usize| {
+                    self.names[j]
                         .parts
                         .iter()
-                        .any(|p| matches!(p, Part::Thumb | Part::Index | Part::Middle | Part::Ring | Part::Little))
-                    || short
-                {
+                        .copied()
+                        .filter(|p| matches!(p, Part::Thumb | Part::Index | Part::Middle | Part::Ring | Part::Little))
+                        .collect::<Vec<_>>()
+                };
+                // An end marker: a helper at the tip that names no finger, or only the finger
+                // the joint before it names ("Thumb2.L_end" after "Thumb2.L").
+                let end_marker =
+                    self.helper(last) && (finger_parts(last).is_empty() || finger_parts(last) == finger_parts(prev));
+                if end_marker || short {
                     ch.pop();
                 } else {
                     break;
@@ -80,7 +89,11 @@ impl Mapper<'_> {
         // Joints at the wrist itself (zero-length helpers) and helper joints leading a chain are
         // not finger joints.
         for ch in &mut chains {
-            while ch.len() > 1 && (self.p[ch[0]].distance(self.p[hand]) < 0.004 * self.h || self.helper(ch[0])) {
+            while ch.len() > 1
+                && (self.p[ch[0]].distance(self.p[hand]) < 0.004 * self.h
+                    || self.helper(ch[0])
+                    || self.is_mapped_hand(ch[0]))
+            {
                 ch.remove(0);
             }
         }
@@ -88,14 +101,26 @@ impl Mapper<'_> {
         chains
     }
 
+    /// Whether `j` is mapped as a hand (a wrist joint, not a forearm the fingers branch from).
+    fn is_mapped_hand(&self, j: usize) -> bool {
+        ["leftHand", "rightHand"].iter().any(|b| bone(b).is_some_and(|b| self.guesses[b].joint == Some(j)))
+    }
+
     /// Drops the metacarpal that starts chains whose first joints coincide.
     fn skip_shared_metacarpals(&self, chains: &mut [Vec<usize>], hand: usize) {
         // Metacarpals: chains whose first joints coincide (they all start at the wrist) begin
         // with a metacarpal; the finger proper starts after it.
         let starts: Vec<Vec3> = chains.iter().map(|c| self.p[c[0]]).collect();
+        let is_wrist = self.is_mapped_hand(hand);
         for (i, ch) in chains.iter_mut().enumerate() {
             let shared = starts.iter().enumerate().any(|(k, s)| k != i && s.distance(starts[i]) < 0.01 * self.h);
-            if shared && ch.len() >= 2 && self.p[ch[0]].distance(self.p[hand]) > 0.01 * self.h {
+            // A shared start well out on the hand (at the knuckles, as far from the wrist as
+            // the next joint is from it) is the fingers' first joint, not a metacarpal.
+            // (Where the fingers branch from the forearm, there is no wrist to measure from: a
+            // shared start there is the wrist's place, and the metacarpals start at it.)
+            let d0 = self.p[ch[0]].distance(self.p[hand]);
+            let near_wrist = !is_wrist || ch.get(1).is_some_and(|&k| d0 < 0.45 * self.p[k].distance(self.p[hand]));
+            if shared && ch.len() >= 2 && d0 > 0.01 * self.h && near_wrist {
                 ch.remove(0);
             }
         }

@@ -12,11 +12,21 @@ impl Mapper<'_> {
     /// Algorithm 3 for legs: (upper leg, knee, ankle) on the main path, then toes.
     pub(super) fn leg_pick(&self, root: usize) -> Option<Pick> {
         let mut path = self.main_path(root);
-        // IK-style rigs: the leg chain stops above the floor and the foot is parented elsewhere
-        // (to the root). Take the joint near the floor right below the chain's end as the foot.
-        if let Some(&last) = path.last()
+        // IK-style rigs: the leg chain stops at the ankle (an end marker there) and the foot is
+        // parented elsewhere (to the root), starting where the shin ends. That joint is the foot.
+        if let Some(foot) = self.detached_foot(root, &path) {
+            if path
+                .last()
+                .is_some_and(|&l| self.children[l].is_empty() && self.p[l].distance(self.p[foot]) < 0.02 * self.h)
+            {
+                path.pop();
+            }
+            path.extend(self.main_path(foot));
+        } else if let Some(&last) = path.last()
             && self.lowest(root) > 0.2 * self.h
         {
+            // The leg chain stops above the floor: the joint near the floor right below the
+            // chain's end is the foot.
             let end = self.p[last];
             let foot = (0..self.s.len())
                 .filter(|&j| !self.subtree(root).contains(&j))
@@ -38,6 +48,10 @@ impl Mapper<'_> {
                         continue;
                     }
                     let mut c = ratio_cost(thigh / shin, 1.0) + 0.4 * iu.saturating_sub(1) as f32;
+                    // The joints skipped before the thigh are a hip or pelvis link: one that drops
+                    // as far as a thigh would is the thigh itself (a short-legged character).
+                    let drop = up_of(self.p[path[0]] - self.p[u], self.up);
+                    c += 3.0 * (drop / thigh - 0.5).max(0.0);
                     c += 0.5 * ((thigh + shin) / (0.47 * self.h)).ln().abs();
                     if self.lateral_dist(u) < 0.025 * self.h {
                         c += 1.0;
@@ -66,6 +80,30 @@ impl Mapper<'_> {
         }
         let best = best_of(&hyps)?;
         Some(Pick { path, hyps, best })
+    }
+
+    /// The foot of an IK-style leg whose chain ends in a leaf at the ankle: a joint outside the
+    /// leg, not an ancestor of it, that starts where the chain ends and carries a bone of its own
+    /// (the foot bone towards the toes).
+    fn detached_foot(&self, root: usize, path: &[usize]) -> Option<usize> {
+        let &last = path.last()?;
+        // The leaf is the ankle's end marker: named so, or the third joint of a chain that has
+        // no foot of its own (thigh, shin, end).
+        let end_marker = self.helper(last) && !self.names[last].says(Part::Toes);
+        if !self.children[last].is_empty() || path.len() < 3 || (path.len() > 3 && !end_marker) {
+            return None;
+        }
+        let end = self.p[last];
+        let leg = self.subtree(root);
+        let near = 0.02 * self.h;
+        (0..self.s.len())
+            .filter(|&j| !leg.contains(&j) && !self.subtree(j).contains(&root))
+            .filter(|&j| self.p[j].distance(end) < near)
+            .filter(|&j| {
+                self.children[j].iter().any(|&c| self.p[c].distance(self.p[j]) >= 0.02 * self.h)
+                    || self.tip[j].is_some_and(|t| t.distance(self.p[j]) >= 0.02 * self.h)
+            })
+            .min_by(|&a, &b| self.p[a].distance(end).total_cmp(&self.p[b].distance(end)))
     }
 
     /// Sets the upper leg, lower leg, foot and toe bones of one side from its chosen hypothesis.

@@ -59,7 +59,6 @@ use super::{
 };
 use crate::skeleton::{JointIndex, Skeleton};
 use geometry::up_of;
-use scoring::symmetric_choice;
 
 /// Geometry the mapper works on.
 #[derive(Clone, Debug)]
@@ -149,6 +148,22 @@ pub fn auto_map(skeleton: &Skeleton) -> MappingReport {
 pub fn auto_map_with(skeleton: &Skeleton, input: &MapInput<'_>) -> MappingReport {
     let mut m = Mapper::new(skeleton, input);
     m.run();
+    if m.humanoid {
+        return m.finish();
+    }
+    // A skeleton that does not stand along the given up may be a whole figure turned in its
+    // file (an armature transform baked into the joints): try the up its own legs give.
+    for up in m.body_ups() {
+        let mut tilted = Mapper::new(skeleton, &MapInput { up, ..input.clone() });
+        tilted.run();
+        if tilted.humanoid {
+            let deg = up.angle_between(input.up.normalize_or(Vec3::Y)).to_degrees();
+            tilted.warnings.push(format!(
+                "the skeleton does not stand along the file's up axis; its legs stand {deg:.0}° from it, and that up is used"
+            ));
+            return tilted.finish();
+        }
+    }
     m.finish()
 }
 
@@ -244,6 +259,39 @@ impl<'a> Mapper<'a> {
         }
     }
 
+    /// Up directions the skeleton's own leg candidates give, beyond the one tried: for every
+    /// joint with two mirror-symmetric child chains that both run the same way from their roots
+    /// (legs; arms part sideways and cancel), from their ends towards their roots. At most four,
+    /// each more than 25° from the given up.
+    fn body_ups(&self) -> Vec<Vec3> {
+        let mut ups: Vec<(f32, Vec3)> = Vec::new();
+        for j in 0..self.s.len() {
+            let kids = &self.children[j];
+            for (x, &a) in kids.iter().enumerate() {
+                for &b in &kids[x + 1..] {
+                    if self.size(a) < 3 || self.size(b) < 3 || self.symmetry(a, b, j) < 0.6 {
+                        continue;
+                    }
+                    let end = |c: usize| self.main_path(c).last().map_or(self.p[c], |&e| self.p[e]);
+                    let (ea, eb) = (end(a) - self.p[a], end(b) - self.p[b]);
+                    let along = (ea + eb) * 0.5;
+                    let reach = ea.length().max(eb.length()).max(1e-6);
+                    if along.length() < 0.7 * reach {
+                        continue;
+                    }
+                    let up = -along.normalize();
+                    if up.angle_between(self.up) > 25f32.to_radians()
+                        && ups.iter().all(|(_, u)| u.angle_between(up) > 10f32.to_radians())
+                    {
+                        ups.push((reach, up));
+                    }
+                }
+            }
+        }
+        ups.sort_by(|a, b| b.0.total_cmp(&a.0));
+        ups.into_iter().take(4).map(|(_, u)| u).collect()
+    }
+
     /// The report of what the steps found.
     fn finish(self) -> MappingReport {
         MappingReport { humanoid: self.humanoid, reason: self.reason, bones: self.guesses, warnings: self.warnings }
@@ -302,11 +350,11 @@ impl<'a> Mapper<'a> {
         };
         let (mut pla, mut plb, mut paa, mut pab) = (pla, plb, paa, pab);
         // Mirror-symmetric limbs take the same joints along their chains.
-        if hips.leg_q > 0.9 {
-            symmetric_choice(&mut pla, &mut plb);
+        if hips.leg_q > 0.6 {
+            self.symmetric_choice(&mut pla, &mut plb);
         }
-        if arm_q > 0.9 {
-            symmetric_choice(&mut paa, &mut pab);
+        if arm_q > 0.6 {
+            self.symmetric_choice(&mut paa, &mut pab);
         }
         let (legs_swapped, arms_swapped, side_conf) =
             self.sides([&pla, &plb], [&paa, &pab], [leg_a, leg_b], [arm_a, arm_b]);

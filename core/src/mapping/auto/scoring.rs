@@ -94,32 +94,45 @@ pub(super) fn ratio_cost(ratio: f32, ideal: f32) -> f32 {
     if x <= 0.4 { 2.0 * x } else { 0.8 + 0.5 * (x - 0.4) }
 }
 
-/// For two mirror-image limb chains of the same length, makes both choose the same positions
-/// along their chains (thigh, knee, ankle at the same steps): the pattern with the lowest summed
-/// cost of the two sides. A rig whose left and right differ slightly in geometry then does not
-/// map its ankle one joint lower on one side.
-pub(super) fn symmetric_choice(a: &mut Pick, b: &mut Pick) {
-    if a.path.len() != b.path.len() {
-        return;
-    }
-    let pattern = |p: &Pick, h: &Hyp| -> Option<Vec<usize>> {
-        h.joints.iter().map(|j| p.path.iter().position(|x| x == j)).collect()
-    };
-    let mut best: Option<(f32, usize, usize)> = None;
-    for (i, ha) in a.hyps.iter().enumerate() {
-        let Some(pa) = pattern(a, ha) else { continue };
-        for (k, hb) in b.hyps.iter().enumerate() {
-            if pattern(b, hb).as_ref() == Some(&pa) {
+impl Mapper<'_> {
+    /// For two mirror-image limb chains, makes both choose the same places along their chains
+    /// (thigh, knee, ankle at the same distances from the limb's root): the pair of hypotheses
+    /// with the lowest summed cost among those whose joints are each other's nearest by distance
+    /// along the chain. A rig whose left and right differ slightly (one more joint where the
+    /// thumb branches, one side a little longer) then does not map its wrist or ankle one joint
+    /// further on one side. Pose independent: distances are measured along the bones.
+    pub(super) fn symmetric_choice(&self, a: &mut Pick, b: &mut Pick) {
+        let arc = |p: &Pick| -> Vec<f32> {
+            let from = p.path.first().map_or(glam::Vec3::ZERO, |&r| self.p[r]);
+            self.profile(&p.path, from)
+        };
+        let (arc_a, arc_b) = (arc(a), arc(b));
+        // The joint of `other` nearest along its chain to arc length `at`.
+        let nearest = |path: &[usize], arcs: &[f32], at: f32| -> Option<usize> {
+            (0..path.len()).min_by(|&x, &y| (arcs[x] - at).abs().total_cmp(&(arcs[y] - at).abs())).map(|i| path[i])
+        };
+        let arc_of = |path: &[usize], arcs: &[f32], j: usize| path.iter().position(|&x| x == j).map(|i| arcs[i]);
+        let matches = |ha: &Hyp, hb: &Hyp| -> bool {
+            ha.joints.iter().zip(&hb.joints).all(|(&ja, &jb)| {
+                let (Some(sa), Some(sb)) = (arc_of(&a.path, &arc_a, ja), arc_of(&b.path, &arc_b, jb)) else {
+                    return false;
+                };
+                nearest(&b.path, &arc_b, sa) == Some(jb) || nearest(&a.path, &arc_a, sb) == Some(ja)
+            })
+        };
+        let mut best: Option<(f32, usize, usize)> = None;
+        for (i, ha) in a.hyps.iter().enumerate() {
+            for (k, hb) in b.hyps.iter().enumerate() {
                 let c = ha.cost + hb.cost;
-                if best.is_none_or(|(bc, ..)| c < bc) {
+                if best.is_none_or(|(bc, ..)| c < bc) && matches(ha, hb) {
                     best = Some((c, i, k));
                 }
             }
         }
-    }
-    if let Some((_, i, k)) = best {
-        a.best = i;
-        b.best = k;
+        if let Some((_, i, k)) = best {
+            a.best = i;
+            b.best = k;
+        }
     }
 }
 

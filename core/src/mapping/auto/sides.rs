@@ -80,8 +80,11 @@ impl Mapper<'_> {
         let nl = name_vote(leg_roots[0], leg_roots[1], self);
         let na = name_vote(arm_roots[0], arm_roots[1], self);
         let geo_ok = left_axis != Vec3::ZERO && strength > 0.0;
+        // The file's axes alone are weaker evidence than the names: a figure turned in its file
+        // faces wherever it was turned.
+        let body_evidence = strength > 0.5;
         let decide = |geo: f32, name: f32| -> (bool, f32) {
-            if geo_ok && geo.abs() > 0.01 {
+            if geo_ok && geo.abs() > 0.01 && (body_evidence || name == 0.0) {
                 let agree = name == 0.0 || (name > 0.0) == (geo > 0.0);
                 (geo > 0.0, if agree { strength.max(if name != 0.0 { 0.95 } else { 0.0 }) } else { strength * 0.8 })
             } else if name != 0.0 {
@@ -93,7 +96,7 @@ impl Mapper<'_> {
         let (leg_a_left, leg_conf) = decide(geo_leg, nl);
         let (arm_a_left, arm_conf) = decide(geo_arm, na);
         for (what, geo, name, a_left) in [("legs", geo_leg, nl, leg_a_left), ("arms", geo_arm, na, arm_a_left)] {
-            if geo_ok && geo.abs() > 0.01 && name != 0.0 && (name > 0.0) != a_left {
+            if geo_ok && body_evidence && geo.abs() > 0.01 && name != 0.0 && (name > 0.0) != a_left {
                 self.warnings.push(format!(
                     "the names of the {what} say left and right the other way round than the geometry (forward from {source}); the geometry is followed"
                 ));

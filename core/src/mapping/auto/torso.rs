@@ -87,8 +87,14 @@ impl Mapper<'_> {
             let from = self.p[j];
             // Measured against the joint's own height above the floor, not the whole figure's,
             // so short-legged characters with big heads still have legs.
-            let above = up_of(from, self.up) - self.floor;
+            let mut above = up_of(from, self.up) - self.floor;
+            // A hips bone whose head sits at the floor (its tail at the pelvis, where the legs
+            // start): measured from where its children start.
             if above < 0.15 * self.h {
+                let starts = self.children[j].iter().map(|&c| up_of(self.p[c], self.up) - self.floor);
+                above = starts.fold(f32::INFINITY, f32::min);
+            }
+            if !above.is_finite() || above < 0.15 * self.h {
                 continue;
             }
             let kids: Vec<usize> = self.children[j]
