@@ -140,3 +140,42 @@ fn missing_file_is_an_input_error() {
     assert_eq!(code, cli::EXIT_INPUT);
     assert!(err.contains("/nonexistent/dir/nothing.bvh") && err.contains("cannot read"), "{err}");
 }
+
+/// A model with no skeleton at all (no skin; its one node holds a mesh, as a morph-animated bird
+/// or a static prop): the file opens and is described, and `map` refuses it as a target with
+/// exit code 3 and the reason.
+#[test]
+fn a_model_without_a_skeleton_opens_and_is_refused_as_a_target() {
+    // One triangle: 3 VEC3 float positions (36 bytes) and 3 u16 indices (6 bytes, padded to 8).
+    let mut bin = Vec::new();
+    for v in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        for x in v {
+            bin.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    for i in [0u16, 1, 2, 0] {
+        bin.extend_from_slice(&i.to_le_bytes());
+    }
+    use base64::Engine as _;
+    let data = base64::engine::general_purpose::STANDARD.encode(&bin);
+    let doc = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+        "nodes":[{{"name":"Prop","mesh":0}}],
+        "meshes":[{{"name":"PropMesh","primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+        "buffers":[{{"byteLength":{},"uri":"data:application/octet-stream;base64,{data}"}}],
+        "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":6}}],
+        "accessors":[
+          {{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+          {{"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}}]}}"#,
+        bin.len()
+    );
+    let d = tempfile::tempdir().expect("tempdir");
+    let p = write(d.path(), "prop.gltf", doc.as_bytes());
+    let (code, out, err) = run(&["inspect".as_ref(), p.as_os_str()]);
+    assert_eq!(code, 0, "inspect opens it: {err}");
+    assert!(out.contains("1 triangles"), "the mesh is described: {out}");
+    assert!(out.contains("no skeleton"), "the warning says there is no skeleton: {out}");
+    let (code, out, err) = run(&["map".as_ref(), p.as_os_str()]);
+    assert_eq!(code, cli::EXIT_NOT_HUMANOID, "map refuses it: {out} {err}");
+    assert!(format!("{out}{err}").contains("no skeleton"), "and says why: {out} {err}");
+}

@@ -124,7 +124,18 @@ pub(super) fn choose_joints(
         }
     }
     if joint_nodes.is_empty() {
-        return Err(ImportError::gltf("nodes", "no skin and no plain nodes: the file has no skeleton"));
+        // No skeleton at all (a morph-animated or static model): its first root node stands in
+        // as a one-joint skeleton, so the file opens and its meshes, morph targets and clips
+        // can be shown and described.
+        let Some(root) = tree.nodes.iter().find(|n| tree.parent[n.index()].is_none()) else {
+            return Err(ImportError::gltf("nodes", "no skin and no plain nodes: the file has no skeleton"));
+        };
+        warnings.push(format!(
+            "the file has no skeleton (no skin, every node holds a mesh); node {:?} stands in as its only joint",
+            node_name(root)
+        ));
+        is_joint[root.index()] = true;
+        joint_nodes.push(root.index());
     }
     // Nearest joint ancestor of each joint; roots have none. Several roots: add their common ancestor.
     let roots: Vec<usize> =

@@ -319,6 +319,10 @@ impl<'a> Mapper<'a> {
     /// The steps, in order (see the module documentation).
     fn run(&mut self) {
         let n = self.s.len();
+        if n <= 1 {
+            self.not_humanoid("no skeleton: the file has no joints to map (a static or morph-animated model)");
+            return;
+        }
         if n < 8 {
             self.not_humanoid(format!(
                 "only {n} joints: a humanoid needs at least hips, spine, head, two arms and two legs"
