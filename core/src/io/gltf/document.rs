@@ -6,6 +6,7 @@
 
 use base64::Engine as _;
 
+use super::compressed;
 use crate::io::ImportError;
 
 /// The JSON chunk and the binary chunk (GLB only) of a glTF or GLB file.
@@ -25,8 +26,15 @@ pub(super) fn read_buffers(
     resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
 ) -> Result<Vec<Vec<u8>>, ImportError> {
     let mut buffers: Vec<Vec<u8>> = Vec::new();
+    let mut fallbacks = Vec::new();
     for b in doc.buffers() {
         let place = format!("buffers[{}]", b.index());
+        if compressed::is_fallback(&b) {
+            // Filled by the decoded views (compressed/meshopt.rs): its bytes need not be in the file.
+            fallbacks.push(b.index());
+            buffers.push(Vec::new());
+            continue;
+        }
         let data = match b.source() {
             gltf::buffer::Source::Bin => blob
                 .clone()
@@ -40,6 +48,19 @@ pub(super) fn read_buffers(
             ));
         }
         buffers.push(data);
+    }
+    // Decoded data is a bounded multiple of the compressed data, so a fallback buffer that
+    // claims more is refused before it is allocated.
+    let present: usize = buffers.iter().map(Vec::len).sum();
+    for i in fallbacks {
+        let len = doc.buffers().nth(i).map_or(0, |b| b.length());
+        if len > present.saturating_mul(1024).saturating_add(1 << 20) {
+            return Err(ImportError::gltf(
+                format!("buffers[{i}]"),
+                format!("a fallback buffer of {len} bytes is more than {present} bytes of compressed data can fill"),
+            ));
+        }
+        buffers[i] = vec![0; len];
     }
     Ok(buffers)
 }
@@ -91,6 +112,14 @@ pub(super) fn validate(doc: &gltf::Document) -> Result<(), ImportError> {
         if matches!(err, gltf::json::validation::Error::Missing) && is_accessor_buffer_view(path.as_str()) {
             return;
         }
+        // Extensions the importer reads itself (compressed/mod.rs), and textures whose image is
+        // given by such an extension, are not refused.
+        if matches!(err, gltf::json::validation::Error::Unsupported) && is_read_here(root, path.as_str()) {
+            return;
+        }
+        if matches!(err, gltf::json::validation::Error::Missing) && has_extension_source(root, path.as_str()) {
+            return;
+        }
         errors.push((path, err));
     });
     // The gltf crate leaves animation channel targets unchecked (and panics on them later).
@@ -122,6 +151,28 @@ pub(super) fn validate(doc: &gltf::Document) -> Result<(), ImportError> {
         return Err(ImportError::gltf(path.as_str(), format!("{msg}{more}")));
     }
     Ok(())
+}
+
+/// Whether a validation path is `extensionsRequired[N] = ...` for an extension read here.
+fn is_read_here(root: &gltf::json::Root, path: &str) -> bool {
+    path.strip_prefix("extensionsRequired[")
+        .and_then(|rest| rest.split_once(']'))
+        .and_then(|(n, _)| n.parse::<usize>().ok())
+        .and_then(|n| root.extensions_required.get(n))
+        .is_some_and(|ext| compressed::READ_HERE.contains(&ext.as_str()))
+}
+
+/// Whether a validation path is `textures[N].source` of a texture whose image an extension
+/// gives (`EXT_texture_webp`, `KHR_texture_basisu`).
+fn has_extension_source(root: &gltf::json::Root, path: &str) -> bool {
+    path.strip_prefix("textures[")
+        .and_then(|rest| rest.strip_suffix("].source"))
+        .and_then(|n| n.parse::<usize>().ok())
+        .and_then(|n| root.textures.get(n))
+        .and_then(|t| t.extensions.as_ref())
+        .is_some_and(|e| {
+            e.others.iter().any(|(name, v)| compressed::READ_HERE.contains(&name.as_str()) && v.get("source").is_some())
+        })
 }
 
 /// Whether a validation path is `accessors[N].bufferView`.

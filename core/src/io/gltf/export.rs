@@ -82,6 +82,7 @@ pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, Expor
                     }
                 }
             }
+            drop_empty_meshes(obj);
             (root, doc.joint_nodes.clone(), doc.joint_pre.clone())
         }
         None => {
@@ -227,6 +228,38 @@ fn push_accessor(
         a.push(acc);
     }
     index
+}
+
+/// Removes meshes without primitives (the import left out every primitive, say for data it could
+/// not decode; glTF wants at least one): the nodes that held one lose it with their skin and
+/// morph weights, the other nodes' mesh indices follow.
+fn drop_empty_meshes(obj: &mut serde_json::Map<String, Value>) {
+    let Some(meshes) = obj.get_mut("meshes").and_then(Value::as_array_mut) else { return };
+    let empty: Vec<usize> = meshes
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.get("primitives").and_then(Value::as_array).is_none_or(Vec::is_empty))
+        .map(|(i, _)| i)
+        .collect();
+    if empty.is_empty() {
+        return;
+    }
+    let mut i = 0;
+    meshes.retain(|_| {
+        i += 1;
+        !empty.contains(&(i - 1))
+    });
+    for node in obj.get_mut("nodes").and_then(Value::as_array_mut).into_iter().flatten() {
+        let Some(old) = node.get("mesh").and_then(Value::as_u64).map(|m| m as usize) else { continue };
+        let Some(n) = node.as_object_mut() else { continue };
+        if empty.contains(&old) {
+            for key in ["mesh", "skin", "weights"] {
+                n.remove(key);
+            }
+        } else {
+            n.insert("mesh".into(), json!(old - empty.iter().filter(|&&e| e < old).count()));
+        }
+    }
 }
 
 fn align4(v: &mut Vec<u8>) {

@@ -3,14 +3,15 @@
 //!
 //! ```text
 //! bytes -> document.rs (container, JSON, validation, buffers, views, accessors)
+//!       -> compressed/ (Draco and meshopt data decoded: plain glTF from here on)
 //!       -> nodes.rs    (node tree, joint set, raw skeleton)
 //!       -> skins.rs    (inverse bind matrices, bind pose vs node transforms as rest)
-//!       -> meshes.rs   (images, meshes, primitives)
+//!       -> meshes.rs   (images, meshes, primitives; attributes.rs: any component type)
 //!       -> animation.rs (clips)
 //!       -> vrm.rs      (humanoid table), then the coordinate frame here
 //! ```
 
-use super::{GltfDocument, animation, document, meshes, nodes, skins, vrm};
+use super::{GltfDocument, animation, compressed, document, meshes, nodes, skins, vrm};
 use crate::{
     frame::{self, Axis, CoordinateFrame, Provenance},
     io::{Format, ImportError, Imported},
@@ -36,15 +37,24 @@ fn import_inner(
     resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
 ) -> Result<Imported, ImportError> {
     let (json_bytes, blob) = document::split_container(bytes)?;
-    let json: serde_json::Value =
+    let mut json: serde_json::Value =
         serde_json::from_slice(&json_bytes).map_err(|e| ImportError::gltf("JSON", e.to_string()))?;
-    let doc = gltf::Gltf::from_slice_without_validation(&json_bytes)
+    let mut doc = gltf::Gltf::from_slice_without_validation(&json_bytes)
         .map_err(|e| ImportError::gltf("JSON", e.to_string()))?
         .document;
     document::validate(&doc)?;
     let mut warnings = Vec::new();
-    let buffers = document::read_buffers(&doc, &blob, resolve)?;
+    let mut buffers = document::read_buffers(&doc, &blob, resolve)?;
     document::check_views_and_accessors(&doc, &buffers)?;
+    if compressed::decode(&mut json, &mut buffers, &mut warnings)? {
+        // The decoded document is plain glTF: read (and checked) again.
+        let decoded = serde_json::to_vec(&json).map_err(|e| ImportError::gltf("JSON", e.to_string()))?;
+        doc = gltf::Gltf::from_slice_without_validation(&decoded)
+            .map_err(|e| ImportError::gltf("decoded document", e.to_string()))?
+            .document;
+        document::validate(&doc)?;
+        document::check_views_and_accessors(&doc, &buffers)?;
+    }
 
     let tree = nodes::read_tree(&doc)?;
     let skins_doc: Vec<gltf::Skin> = doc.skins().collect();
@@ -57,9 +67,16 @@ fn import_inner(
     let order = nodes::joint_order(&joints.joint_nodes, &raw_to_joint, &rig.pre_of_raw, skeleton.len());
     let skins = skins::skeleton_skins(bind.skins, &skeleton, &order.node_to_joint);
 
-    let (textures, uri_images) = meshes::read_textures(&doc, &buffers, resolve, &mut warnings);
-    let meshes =
-        meshes::read_meshes(&tree, &joints.is_joint, &order.node_to_joint, &skins, &buffers, &textures, &mut warnings);
+    let (textures, uri_images, texture_image) = meshes::read_textures(&doc, &buffers, resolve, &mut warnings);
+    let meshes = meshes::read_meshes(
+        &tree,
+        &joints.is_joint,
+        &order.node_to_joint,
+        &skins,
+        &buffers,
+        (&textures, &texture_image),
+        &mut warnings,
+    );
     let clips = animation::read_animations(
         &doc,
         &buffers,

@@ -5,6 +5,7 @@ use std::collections::HashMap;
 
 use super::{
     Mesh, MeshKind, Primitive, Skin, Texture,
+    attributes::{read_f32, transform_uvs},
     document::load_uri,
     nodes::{NodeTree, nearest_joint},
 };
@@ -12,14 +13,21 @@ use super::{
 /// The bytes and MIME type of an image given by URI (`None`: embedded, or not read).
 type UriImage = Option<(Vec<u8>, String)>;
 
+/// What [`read_textures`] reads: every image, the URI images again, and the image of each glTF
+/// texture (`None` where it has none that can be decoded).
+pub(super) type Images = (Vec<Texture>, Vec<UriImage>, Vec<Option<usize>>);
+
 /// Every image's encoded bytes, and for the images given by URI their bytes and MIME type again
 /// (for writing the document back). An image that cannot be loaded is left empty, with a warning.
+/// A texture's image is its `source`, else the one `EXT_texture_webp` gives (WebP, which the app
+/// decodes); a KTX2 image (`KHR_texture_basisu`) is not decoded: that texture is left out, with a
+/// warning.
 pub(super) fn read_textures(
     doc: &gltf::Document,
     buffers: &[Vec<u8>],
     resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
     warnings: &mut Vec<String>,
-) -> (Vec<Texture>, Vec<UriImage>) {
+) -> Images {
     let mut textures = Vec::new();
     let mut uri_images = Vec::new();
     for img in doc.images() {
@@ -44,7 +52,27 @@ pub(super) fn read_textures(
         let name = img.name().map_or_else(|| format!("image{}", img.index()), str::to_string);
         textures.push(Texture { name, mime, bytes });
     }
-    (textures, uri_images)
+    let of_texture = doc.as_json().textures.iter().enumerate().map(|(i, t)| texture_image(i, t, warnings)).collect();
+    (textures, uri_images, of_texture)
+}
+
+/// The image a texture shows: its `source`, else its `EXT_texture_webp` source.
+fn texture_image(i: usize, t: &gltf::json::Texture, warnings: &mut Vec<String>) -> Option<usize> {
+    if t.source.value() != u32::MAX as usize {
+        return Some(t.source.value());
+    }
+    let ext = |name: &str| t.extensions.as_ref().and_then(|e| e.others.get(name));
+    if let Some(source) = ext("EXT_texture_webp").and_then(|w| w.get("source")).and_then(serde_json::Value::as_u64) {
+        return usize::try_from(source).ok();
+    }
+    if ext("KHR_texture_basisu").is_some() {
+        warnings.push(format!(
+            "textures[{i}]: its image is KTX2 (KHR_texture_basisu), which is not decoded; the texture is left out"
+        ));
+    } else {
+        warnings.push(format!("textures[{i}]: no image this importer can read; the texture is left out"));
+    }
+    None
 }
 
 /// The mesh on every node that holds one. A primitive that is not a triangle list or cannot be
@@ -55,7 +83,7 @@ pub(super) fn read_meshes(
     node_to_joint: &HashMap<usize, usize>,
     skins: &[Skin],
     buffers: &[Vec<u8>],
-    textures: &[Texture],
+    (textures, texture_image): (&[Texture], &[Option<usize>]),
     warnings: &mut Vec<String>,
 ) -> Vec<Mesh> {
     let mut meshes = Vec::new();
@@ -73,7 +101,7 @@ pub(super) fn read_meshes(
                 warnings.push(format!("{place}: mode {:?} is not drawn (only triangles are)", p.mode()));
                 continue;
             }
-            match read_primitive(&p, buffers, skin_joints.as_deref(), textures) {
+            match read_primitive(&p, buffers, skin_joints.as_deref(), (textures, texture_image)) {
                 Ok(prim) => primitives.push(prim),
                 Err(m) => warnings.push(format!("{place}: {m}; the primitive is left out")),
             }
@@ -98,24 +126,37 @@ fn mesh_kind(n: &gltf::Node, tree: &NodeTree, is_joint: &[bool], node_to_joint: 
     }
 }
 
-/// One triangle primitive: attributes checked against the vertex count, joints remapped from skin slots to
-/// skeleton joints, indices checked, the base colour (and its texture, where that image was read).
+/// One triangle primitive: attributes of any component type (`attributes.rs`) checked against
+/// the vertex count, joints remapped from skin slots to skeleton joints, indices checked, the
+/// base colour (and its texture, where that image was read, with its texture transform applied
+/// to the UVs).
 fn read_primitive(
     p: &gltf::Primitive,
     buffers: &[Vec<u8>],
     skin_joints: Option<&[usize]>,
-    textures: &[Texture],
+    (textures, texture_image): (&[Texture], &[Option<usize>]),
 ) -> Result<Primitive, String> {
     let reader = p.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
-    let positions: Vec<[f32; 3]> = reader.read_positions().ok_or("no POSITION attribute")?.collect();
+    let attribute = |s: gltf::Semantic| p.get(&s);
+    let what = |name: &'static str| move |e: String| format!("{name}: {e}");
+    let positions: Vec<[f32; 3]> =
+        read_f32(&attribute(gltf::Semantic::Positions).ok_or("no POSITION attribute")?, buffers)
+            .map_err(what("POSITION"))?;
     let n = positions.len();
     if positions.iter().any(|v| !v.iter().all(|x| x.is_finite())) {
         return Err("POSITION holds NaN or infinity".into());
     }
-    let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(Iterator::collect);
-    let uvs: Option<Vec<[f32; 2]>> = reader.read_tex_coords(0).map(|t| t.into_f32().collect());
+    let normals =
+        attribute(gltf::Semantic::Normals).map(|a| read_f32::<3>(&a, buffers)).transpose().map_err(what("NORMAL"))?;
+    let mut uvs = attribute(gltf::Semantic::TexCoords(0))
+        .map(|a| read_f32::<2>(&a, buffers))
+        .transpose()
+        .map_err(what("TEXCOORD_0"))?;
     let mut joints: Option<Vec<[u16; 4]>> = reader.read_joints(0).map(|j| j.into_u16().collect());
-    let weights: Option<Vec<[f32; 4]>> = reader.read_weights(0).map(|w| w.into_f32().collect());
+    let weights = attribute(gltf::Semantic::Weights(0))
+        .map(|a| read_f32::<4>(&a, buffers))
+        .transpose()
+        .map_err(what("WEIGHTS_0"))?;
     for (what, len) in [
         ("NORMAL", normals.as_ref().map(Vec::len)),
         ("TEXCOORD_0", uvs.as_ref().map(Vec::len)),
@@ -150,10 +191,14 @@ fn read_primitive(
     indices.truncate(indices.len() / 3 * 3);
     let mat = p.material();
     let pbr = mat.pbr_metallic_roughness();
-    let base_color_texture = pbr
-        .base_color_texture()
-        .and_then(|t| t.texture().source().index().into())
+    let info = pbr.base_color_texture();
+    let base_color_texture = info
+        .as_ref()
+        .and_then(|t| texture_image.get(t.texture().index()).copied().flatten())
         .filter(|&i: &usize| textures.get(i).is_some_and(|t| !t.bytes.is_empty()));
+    if let (Some(uvs), Some(info)) = (uvs.as_mut(), info.as_ref()) {
+        transform_uvs(uvs, info);
+    }
     Ok(Primitive {
         positions,
         normals,
@@ -172,6 +217,10 @@ fn guess_mime(b: &[u8]) -> &'static str {
         "image/png"
     } else if b.starts_with(b"\xFF\xD8") {
         "image/jpeg"
+    } else if b.len() >= 12 && b.starts_with(b"RIFF") && &b[8..12] == b"WEBP" {
+        "image/webp"
+    } else if b.starts_with(b"\xABKTX 20\xBB") {
+        "image/ktx2"
     } else {
         "application/octet-stream"
     }

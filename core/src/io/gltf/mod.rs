@@ -1,6 +1,8 @@
 //! glTF 2.0 (`.gltf`, `.glb`), VRM 0.x/1.0 and VRMA: import and GLB export.
 
 mod animation;
+mod attributes;
+mod compressed;
 mod document;
 mod export;
 mod import;
@@ -16,12 +18,12 @@ pub use export::{ExportError, export_glb};
 pub use import::import;
 pub use vrm::HumanoidTable;
 
-/// An encoded image (PNG or JPEG) as stored in the file.
+/// An encoded image (PNG, JPEG or WebP; KTX2 is kept but not shown) as stored in the file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
     /// Image name, or `image{i}`.
     pub name: String,
-    /// MIME type (`image/png`, `image/jpeg`), guessed from the bytes when absent.
+    /// MIME type (`image/png`, `image/jpeg`, `image/webp`), guessed from the bytes when absent.
     pub mime: String,
     /// Encoded bytes.
     pub bytes: Vec<u8>,
