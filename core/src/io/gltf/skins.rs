@@ -36,7 +36,8 @@ pub(super) struct BindPose {
 /// Reads every skin's inverse bind matrices and places the bind pose in the world.
 ///
 /// At bind time `joint_world * ibm = M` for every joint, where M places the mesh data in the
-/// world; the spec says M = identity, exporters differ (mesh node or armature space). M cancels
+/// world; the spec says M = identity, exporters differ (mesh node or armature space; gltfpack's
+/// quantized meshes: the mesh node's own transform, which dequantizes). M cancels
 /// between parent and child, so only the root's placement depends on it; the candidate that best
 /// matches the node transforms is used. `roots` are the joint roots (their parents are candidates).
 pub(super) fn read_bind_pose(
@@ -54,6 +55,9 @@ pub(super) fn read_bind_pose(
         keep_invertible(s.index(), &skin, tree, &mut ibm_of, warnings);
         for mesh_node in tree.nodes.iter().filter(|n| n.skin().is_some_and(|k| k.index() == s.index())) {
             m_candidates.push(tree.world[mesh_node.index()]);
+            // gltfpack quantizes positions and folds their dequantization, which it also writes
+            // as the mesh node's own transform, into the inverse bind matrices.
+            m_candidates.push(Mat4::from_cols_array_2d(&mesh_node.transform().matrix()));
         }
         skins.push(skin);
     }
