@@ -132,7 +132,8 @@ pub struct Imported {
     pub bvh_channels: Option<Vec<Vec<bvh::Channel>>>,
     /// The glTF document, kept for writing the character back with new animations.
     pub gltf: Option<GltfDocument>,
-    /// The common parent node added as root because the skin's joints had several roots.
+    /// The node added as root that is no bone: the common parent of a skin's several roots, or
+    /// the node that stands in as the only joint of a file without a skeleton.
     pub added_root: Option<String>,
     /// Non-fatal problems.
     pub warnings: Vec<String>,

@@ -116,7 +116,8 @@ fn import_inner(
 fn gltf_frame(skeleton: &Skeleton, warnings: &mut Vec<String>) -> CoordinateFrame {
     let positions = skeleton.rest_positions();
     let mut fr = frame::detect(&[&positions], skeleton.parents());
-    if fr.up != Axis::PosY {
+    // One joint (a file without a skeleton) has no geometry to tell.
+    if fr.up != Axis::PosY && skeleton.len() > 1 {
         warnings.push(format!(
             "the skeleton's geometry suggests {} is up, but glTF is Y-up; Y-up is used (override with --up)",
             fr.up.label()

@@ -99,7 +99,8 @@ pub(super) struct Joints {
 }
 
 /// The joint set: the union of all skins' joints; without skins, every node that holds no mesh
-/// (and no camera). Joints with several roots get their common ancestor added as the root.
+/// (and no camera); without those, the first root node (as an added root). Joints with several
+/// roots get their common ancestor added as the root.
 pub(super) fn choose_joints(
     skins: &[gltf::Skin],
     tree: &NodeTree,
@@ -123,13 +124,25 @@ pub(super) fn choose_joints(
             }
         }
     }
+    let mut added_root = None;
     if joint_nodes.is_empty() {
-        return Err(ImportError::gltf("nodes", "no skin and no plain nodes: the file has no skeleton"));
+        // No skeleton at all (a static or morph-only model, every node a mesh): the first root
+        // node stands in as a one-joint skeleton, so the file opens with its meshes (static).
+        let root = (0..tree.nodes.len())
+            .find(|&n| tree.parent[n].is_none())
+            .ok_or_else(|| ImportError::gltf("nodes", "no skin and no root node: the file has no skeleton"))?;
+        let name = node_name(&tree.nodes[root]);
+        warnings.push(format!(
+            "the file has no skeleton (no skin, and every node holds a mesh); node {name:?} stands in as its only joint"
+        ));
+        is_joint[root] = true;
+        joint_nodes.push(root);
+        added_root = Some(name);
     }
     // Nearest joint ancestor of each joint; roots have none. Several roots: add their common ancestor.
     let roots: Vec<usize> =
         joint_nodes.iter().copied().filter(|&n| nearest_joint(&tree.parent, &is_joint, n).is_none()).collect();
-    let mut joints = Joints { is_joint, joint_nodes, roots, added_root: None };
+    let mut joints = Joints { is_joint, joint_nodes, roots, added_root };
     if joints.roots.len() > 1 {
         add_common_root(tree, &mut joints, warnings)?;
     }
