@@ -211,10 +211,12 @@ pub fn z_up(im: &Imported) -> Variant {
     turned(im, "turned to Z-up", Quat::from_rotation_arc(up, Vec3::Z), true)
 }
 
-/// Turned half round about up, so it faces the other way (its file's axes unchanged).
+/// Turned half round about up, so it faces the other way, as a file whose convention faces the
+/// other way says (VRM 0.x faces -Z): a stick figure without toes or bent knees has nothing else
+/// to say which way it faces.
 #[must_use]
 pub fn facing_back(im: &Imported) -> Variant {
-    turned(im, "turned to face the other way", Quat::from_axis_angle(im.frame.up.vector(), std::f32::consts::PI), false)
+    turned(im, "turned to face the other way", Quat::from_axis_angle(im.frame.up.vector(), std::f32::consts::PI), true)
 }
 
 /// Every length times `s`.

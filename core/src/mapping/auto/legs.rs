@@ -135,7 +135,8 @@ impl Mapper<'_> {
             let plausible = len >= 0.02 * self.h && (!is_leaf || self.tip[t].is_some() || !self.names[t].is_helper());
             if !end_marker && plausible {
                 let named = self.name_agrees(t, Part::Toes);
-                let mut conf = adjust(if is_leaf && self.tip[t].is_none() { 0.55 } else { 0.8 }, named) * side_conf;
+                // A leaf without an end site may be the foot's end marker: doubtful.
+                let mut conf = adjust(if is_leaf && self.tip[t].is_none() { 0.45 } else { 0.8 }, named) * side_conf;
                 let mut runner_up = path.get(fi + 2).copied();
                 let mut reason = format!("the joint after the ankle{}", suffix(named));
                 // A second toe link pointing the same way (big toe and the others) leaves the

@@ -155,6 +155,7 @@ pub fn auto_map_with(skeleton: &Skeleton, input: &MapInput<'_>) -> MappingReport
     // file (an armature transform baked into the joints): try the up its own legs give.
     for up in m.body_ups() {
         let mut tilted = Mapper::new(skeleton, &MapInput { up, ..input.clone() });
+        tilted.axes_trusted = false;
         tilted.run();
         if tilted.humanoid {
             let deg = up.angle_between(input.up.normalize_or(Vec3::Y)).to_degrees();
@@ -200,6 +201,9 @@ struct Mapper<'a> {
     humanoid: bool,
     /// Why it is not a humanoid (the first reason found).
     reason: Option<String>,
+    /// Whether the file's axes describe this figure (false once it is mapped along the up its
+    /// own legs give, turned in its file).
+    axes_trusted: bool,
     /// Sagittal-plane normal (points to one side) and a point on it.
     lateral: Vec3,
     midpoint: Vec3,
@@ -254,6 +258,7 @@ impl<'a> Mapper<'a> {
             warnings: Vec::new(),
             humanoid: true,
             reason: None,
+            axes_trusted: true,
             lateral: Vec3::X,
             midpoint: Vec3::ZERO,
         }

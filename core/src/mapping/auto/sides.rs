@@ -80,15 +80,17 @@ impl Mapper<'_> {
         let nl = name_vote(leg_roots[0], leg_roots[1], self);
         let na = name_vote(arm_roots[0], arm_roots[1], self);
         let geo_ok = left_axis != Vec3::ZERO && strength > 0.0;
-        // The file's axes alone are weaker evidence than the names: a figure turned in its file
-        // faces wherever it was turned.
-        let body_evidence = strength > 0.5;
+        // The file's axes (its format's convention) count as geometry, unless the figure does
+        // not stand along them (turned in its file): then it faces wherever it was turned, and
+        // the names decide.
+        let body_evidence = strength > 0.5 || (strength > 0.0 && self.axes_trusted);
         let decide = |geo: f32, name: f32| -> (bool, f32) {
             if geo_ok && geo.abs() > 0.01 && (body_evidence || name == 0.0) {
                 let agree = name == 0.0 || (name > 0.0) == (geo > 0.0);
                 (geo > 0.0, if agree { strength.max(if name != 0.0 { 0.95 } else { 0.0 }) } else { strength * 0.8 })
             } else if name != 0.0 {
-                (name > 0.0, 0.75)
+                // Only the names say which side is which: right in practice, but doubtful.
+                (name > 0.0, 0.45)
             } else {
                 (true, 0.3)
             }
