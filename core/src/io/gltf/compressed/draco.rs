@@ -69,9 +69,15 @@ pub(super) fn decode_primitive(json: &Value, buffers: &[Vec<u8>], m: usize, p: u
     }
     let mut buffer = DecoderBuffer::new(bytes).with_limits(limits);
     let mut mesh = draco_core::Mesh::new();
-    MeshDecoder::new()
-        .decode(&mut buffer, &mut mesh)
-        .map_err(|e| format!("the Draco data could not be decoded ({e})"))?;
+    // draco-core refuses bad data with errors; should some input still make it panic, that
+    // leaves this primitive out rather than the whole file.
+    let decoded =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| MeshDecoder::new().decode(&mut buffer, &mut mesh)));
+    match decoded {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => return Err(format!("the Draco data could not be decoded ({e})")),
+        Err(_) => return Err("the Draco decoder failed on this data".into()),
+    }
     let points = mesh.num_points();
     if mesh.num_faces() == 0 {
         return Err("the Draco data holds no triangles".into());

@@ -278,3 +278,26 @@ fn garbage_for_draco_data_leaves_the_primitive_out() {
     assert_eq!(triangles(&im), 0);
     assert!(im.warnings.iter().any(|w| w.starts_with("meshes[0].primitives[0]: KHR_draco")), "{:?}", im.warnings);
 }
+
+#[test]
+fn every_corrupted_byte_of_compressed_data_opens_or_leaves_the_primitive_out() {
+    // Each byte of the Draco bitstream, then of the meshopt-compressed data, flipped in turn:
+    // the file always opens with its skeleton; the primitive decodes (to something) or is left
+    // out with a warning.
+    let draco = draco_bitstream();
+    for i in 0..draco.len() {
+        let mut bad = draco.clone();
+        bad[i] ^= 0xFF;
+        let im = open(&draco_quad(bad));
+        assert_eq!(im.skeleton.len(), 1);
+        assert!(triangles(&im) == 2 || im.warnings.iter().any(|w| w.contains("meshes[0].primitives[0]")), "byte {i}");
+    }
+    let bytes = meshopt_quad(false);
+    let (doc, bin) = split(&bytes);
+    for i in 0..bin.len() {
+        let mut bad = bin.clone();
+        bad[i] ^= 0xFF;
+        let im = open(&glb(&doc, bad));
+        assert_eq!(im.skeleton.len(), 1);
+    }
+}
