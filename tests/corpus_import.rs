@@ -253,3 +253,219 @@ fn an_avatar_with_zero_filled_arkit_morph_targets_opens() {
     let (code, out, err) = retarget_tests::run_cli(&["inspect".as_ref(), file.as_os_str()]);
     assert_eq!(code, 0, "inspect: {out}{err}");
 }
+
+/// Model-space bounding box `(min, max)` of points.
+fn bbox(points: impl IntoIterator<Item = glam::Vec3>) -> (glam::Vec3, glam::Vec3) {
+    points.into_iter().fold((glam::Vec3::splat(f32::INFINITY), glam::Vec3::splat(f32::NEG_INFINITY)), |(lo, hi), p| {
+        (lo.min(p), hi.max(p))
+    })
+}
+
+/// Every skinned vertex placed by linear blend skinning in the rest pose (the skeleton's rest
+/// model matrices times each joint's inverse bind matrix), as the renderer draws it.
+fn skinned_rest_positions(im: &retarget_core::Imported) -> Vec<glam::Vec3> {
+    use retarget_core::io::gltf::MeshKind;
+    let rest = im.skeleton.rest_model();
+    let mut out = Vec::new();
+    for mesh in &im.meshes {
+        let MeshKind::Skinned { skin } = mesh.kind else { continue };
+        let skin = &im.skins[skin];
+        let mut ibm = vec![glam::Mat4::IDENTITY; im.skeleton.len()];
+        for (slot, &j) in skin.joints.iter().enumerate() {
+            ibm[j] = skin.inverse_bind[slot];
+        }
+        for p in &mesh.primitives {
+            let (Some(js), Some(ws)) = (&p.joints, &p.weights) else { continue };
+            for ((v, j), w) in p.positions.iter().zip(js).zip(ws) {
+                let m: glam::Mat4 = (0..4).map(|k| (rest[j[k] as usize] * ibm[j[k] as usize]) * w[k]).sum();
+                out.push(m.transform_point3(glam::Vec3::from(*v)));
+            }
+        }
+    }
+    out
+}
+
+fn triangles(im: &retarget_core::Imported) -> u64 {
+    im.meshes.iter().map(|m| m.triangle_count() as u64).sum()
+}
+
+/// The GLB's JSON names `ext` among the extensions it uses.
+fn uses_extension(file: &std::path::Path, ext: &str) -> bool {
+    let (json, _) = glb_chunks(&std::fs::read(file).expect("read"));
+    json["extensionsUsed"].as_array().is_some_and(|a| a.iter().any(|e| e.as_str() == Some(ext)))
+}
+
+/// Union of the `min`/`max` the file declares for its POSITION accessors (mesh space).
+fn declared_position_bounds(file: &std::path::Path) -> (glam::Vec3, glam::Vec3) {
+    let (json, _) = glb_chunks(&std::fs::read(file).expect("read"));
+    let v3 = |v: &Value| {
+        glam::Vec3::from_slice(
+            &v.as_array().expect("min/max").iter().map(|x| x.as_f64().expect("number") as f32).collect::<Vec<_>>(),
+        )
+    };
+    let mut corners = Vec::new();
+    for mesh in json["meshes"].as_array().expect("meshes") {
+        for prim in mesh["primitives"].as_array().expect("primitives") {
+            let acc = &json["accessors"][prim["attributes"]["POSITION"].as_u64().expect("POSITION") as usize];
+            corners.push(v3(&acc["min"]));
+            corners.push(v3(&acc["max"]));
+        }
+    }
+    bbox(corners)
+}
+
+#[test]
+fn draco_characters_open_with_labelled_triangles_joints_and_mesh() {
+    // Draco-compressed characters (glTF-Transform's Ready Player Me avatars, two with WebP
+    // textures, and Blender's morph-only Flamingo without a skeleton) open with the triangles
+    // and joints their labels count, and vertices where the file says they are.
+    let Some(c) = corpus("draco_characters_open_with_labelled_triangles_joints_and_mesh") else { return };
+    let files: Vec<_> = files_with(&c.join("characters"), &["glb"])
+        .into_iter()
+        .filter(|f| uses_extension(f, "KHR_draco_mesh_compression"))
+        .collect();
+    assert!(files.len() >= 4, "expected the Draco characters, found {}", files.len());
+    for f in &files {
+        let im = load(f);
+        let l = labels(f);
+        let name = f.display();
+        assert_eq!(Some(triangles(&im)), l.pointer("/verify/triangles").and_then(Value::as_u64), "{name}: triangles");
+        let joints = l.pointer("/verify/jointCount").and_then(Value::as_u64).expect("jointCount");
+        assert_eq!(im.skeleton.len() as u64, joints + u64::from(im.added_root.is_some()), "{name}: joints");
+        for j in labelled_names(&l) {
+            assert!(im.skeleton.find(&j).is_some(), "{name}: labelled joint {j:?} missing");
+        }
+        // Decoded positions fill the box the file declares for them (Draco quantizes: 1%).
+        let positions: Vec<glam::Vec3> = im
+            .meshes
+            .iter()
+            .flat_map(|m| &m.primitives)
+            .flat_map(|p| &p.positions)
+            .map(|v| glam::Vec3::from(*v))
+            .collect();
+        assert!(positions.iter().all(|p| p.is_finite()), "{name}: finite positions");
+        let (lo, hi) = bbox(positions.iter().copied());
+        let (want_lo, want_hi) = declared_position_bounds(f);
+        let tol = 0.01 * (want_hi - want_lo).max_element();
+        assert!(
+            lo.abs_diff_eq(want_lo, tol) && hi.abs_diff_eq(want_hi, tol),
+            "{name}: {lo}..{hi} vs {want_lo}..{want_hi}"
+        );
+        // A skinned character's mesh stands around its skeleton: as tall within 20%, and its
+        // joints inside (with a margin) the mesh's box.
+        let skinned = skinned_rest_positions(&im);
+        if joints > 0 {
+            assert!(!skinned.is_empty(), "{name}: skinned vertices");
+            let (mlo, mhi) = bbox(skinned);
+            let (jlo, jhi) = bbox(im.skeleton.rest_positions());
+            let (mesh_h, skel_h) = (mhi.y - mlo.y, jhi.y - jlo.y);
+            assert!((mesh_h - skel_h).abs() <= 0.2 * skel_h, "{name}: mesh height {mesh_h} vs skeleton {skel_h}");
+            let margin = glam::Vec3::splat(0.1 * skel_h);
+            assert!(
+                jlo.cmpge(mlo - margin).all() && jhi.cmple(mhi + margin).all(),
+                "{name}: joints {jlo}..{jhi} outside mesh {mlo}..{mhi}"
+            );
+        }
+        // Written back (as `retarget transfer` does), it is valid, uncompressed glTF.
+        let glb = retarget_core::io::gltf::export_glb(&im, &[]).expect("export");
+        let (json, _) = glb_chunks(&glb);
+        assert!(!json.to_string().contains("KHR_draco_mesh_compression"), "{name}: exported GLB still compressed");
+        let dir = tempfile::tempdir().expect("tempdir");
+        let written = retarget_tests::write_file(dir.path(), "written.glb", &glb);
+        if let retarget_tests::Validation::Report(errors, report) = retarget_tests::validate_gltf(&written) {
+            assert_eq!(errors, 0, "{name}: {report}");
+        }
+        // WebP textures are kept and decode (the app draws them).
+        if uses_extension(f, "EXT_texture_webp") {
+            let used: Vec<usize> =
+                im.meshes.iter().flat_map(|m| &m.primitives).filter_map(|p| p.base_color_texture).collect();
+            assert!(!used.is_empty(), "{name}: no textured primitive");
+            for t in used {
+                let tex = &im.textures[t];
+                assert_eq!(tex.mime, "image/webp", "{name}: {}", tex.name);
+                assert!(image::load_from_memory(&tex.bytes).is_ok(), "{name}: {} does not decode", tex.name);
+            }
+        }
+        println!("{name}: {} joints, {} triangles, {} meshes", im.skeleton.len(), triangles(&im), im.meshes.len());
+    }
+}
+
+/// gltfpack from the validator's npm folder; `None` (after printing "skipped") when it is not
+/// installed outside CI.
+///
+/// # Panics
+/// In CI (`CI` set) when gltfpack is missing.
+fn gltfpack(test: &str) -> Option<std::path::PathBuf> {
+    let bin = retarget_tests::repo_root().join("tools/gltf-validator/node_modules/.bin/gltfpack");
+    if bin.is_file() {
+        return Some(bin);
+    }
+    let why = "gltfpack is not installed (run `npm ci --prefix tools/gltf-validator`)";
+    assert!(std::env::var_os("CI").is_none(), "{test}: {why}");
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr(), "skipped {test}: {why}");
+    None
+}
+
+#[test]
+fn gltfpack_output_opens_like_its_source() {
+    // gltfpack (meshoptimizer's glTF packer) writes KHR_mesh_quantization (16-bit positions,
+    // 8-bit normals, dequantized through the node and the inverse bind matrices) by default,
+    // and EXT_meshopt_compression on top with -c and -cc. Each output opens as its source:
+    // the same joints at the same rest positions, the same triangles, the same skinned mesh.
+    let Some(c) = corpus("gltfpack_output_opens_like_its_source") else { return };
+    let Some(gltfpack) = gltfpack("gltfpack_output_opens_like_its_source") else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    for model in ["mixamo-xbot__Xbot.glb", "threejs-soldier__Soldier.glb"] {
+        let src = c.join("models").join(model);
+        let original = load(&src);
+        let (slo, shi) = bbox(skinned_rest_positions(&original));
+        let height = (shi - slo).max_element();
+        for (flags, compressed) in [(&[][..], false), (&["-c"][..], true), (&["-cc"][..], true)] {
+            let out = dir.path().join(format!("{model}{}.glb", flags.join("")));
+            // Keep named nodes and materials and extras: the skeleton must survive as it is.
+            let status = std::process::Command::new(&gltfpack)
+                .args(["-i".as_ref(), src.as_os_str(), "-o".as_ref(), out.as_os_str()])
+                .args(["-kn", "-km", "-ke"])
+                .args(flags)
+                .output()
+                .expect("run gltfpack");
+            assert!(status.status.success(), "gltfpack {flags:?}: {}", String::from_utf8_lossy(&status.stderr));
+            let what = format!("{model} {flags:?}");
+            assert!(uses_extension(&out, "KHR_mesh_quantization"), "{what}: not quantized");
+            assert_eq!(uses_extension(&out, "EXT_meshopt_compression"), compressed, "{what}: meshopt");
+            let im = load(&out);
+            let sorted = |im: &retarget_core::Imported| {
+                let mut n = im.skeleton.names().to_vec();
+                n.sort();
+                n
+            };
+            assert_eq!(sorted(&im), sorted(&original), "{what}: joint names");
+            let (ours, theirs) = (im.skeleton.rest_positions(), original.skeleton.rest_positions());
+            for (j, name) in original.skeleton.names().iter().enumerate() {
+                let k = im.skeleton.find(name).expect("names compared above");
+                let (a, b) = (ours[k], theirs[j]);
+                assert!(a.abs_diff_eq(b, 1e-3 * height), "{what}: {name} at {a} instead of {b}");
+            }
+            assert_eq!(triangles(&im), triangles(&original), "{what}: triangles");
+            let (lo, hi) = bbox(skinned_rest_positions(&im));
+            let tol = 0.01 * height;
+            assert!(lo.abs_diff_eq(slo, tol) && hi.abs_diff_eq(shi, tol), "{what}: skinned {lo}..{hi} vs {slo}..{shi}");
+            // Written back, it is valid glTF without the compression.
+            let glb = retarget_core::io::gltf::export_glb(&im, &[]).expect("export");
+            let (json, _) = glb_chunks(&glb);
+            assert!(!json.to_string().contains("EXT_meshopt_compression"), "{what}: exported GLB still compressed");
+            let written = retarget_tests::write_file(dir.path(), "written.glb", &glb);
+            if let retarget_tests::Validation::Report(errors, report) = retarget_tests::validate_gltf(&written) {
+                assert_eq!(errors, 0, "{what}: {report}");
+            }
+            let off = (lo - slo).abs().max((hi - shi).abs()).max_element() / height;
+            println!(
+                "{what}: {} joints, {} triangles, skinned box {lo}..{hi} ({:.4}% of the height off the source's)",
+                im.skeleton.len(),
+                triangles(&im),
+                off * 100.0
+            );
+        }
+    }
+}
