@@ -153,33 +153,13 @@ fn detected_units_and_axes_follow_the_index() {
 
 /// The JSON and binary chunks of a GLB.
 fn glb_chunks(bytes: &[u8]) -> (Value, Vec<u8>) {
-    let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes")) as usize;
-    let json_len = word(12);
-    let json: Value = serde_json::from_slice(&bytes[20..20 + json_len]).expect("GLB JSON");
-    let bin_at = 20 + json_len;
-    let bin = bytes[bin_at + 8..bin_at + 8 + word(bin_at)].to_vec();
-    (json, bin)
+    let (json, bin) = retarget_core::io::gltf::glb_chunks(bytes).expect("a GLB");
+    (serde_json::from_slice(&json).expect("GLB JSON"), bin.unwrap_or_default())
 }
 
-/// A GLB from a JSON document and a binary chunk (both padded to four bytes).
-fn glb_bytes(json: &Value, mut bin: Vec<u8>) -> Vec<u8> {
-    let mut j = serde_json::to_vec(json).expect("JSON");
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let mut out = b"glTF".to_vec();
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&((12 + 8 + j.len() + 8 + bin.len()) as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+/// A GLB from a JSON document and a binary chunk.
+fn glb_bytes(json: &Value, bin: Vec<u8>) -> Vec<u8> {
+    retarget_core::io::gltf::glb(serde_json::to_vec(json).expect("JSON"), bin).expect("GLB")
 }
 
 #[test]

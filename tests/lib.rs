@@ -211,56 +211,17 @@ pub fn non_humanoid_files(c: &Path) -> Vec<PathBuf> {
     v
 }
 
-/// A copy of `im` whose skeleton is rebuilt from `raw` (joints in any order); clip tracks are
-/// re-pointed with `old_to_raw` (old joint index -> index in `raw.joints`).
-///
-/// # Panics
-/// When the rebuilt skeleton or clip is invalid (a bug in the caller).
-#[must_use]
-pub fn rebuilt(im: &Imported, raw: &retarget_core::RawSkeleton, old_to_raw: &[usize]) -> Imported {
-    let (skeleton, raw_to_new) = retarget_core::Skeleton::from_raw(raw).expect("valid skeleton");
-    let clips = im
-        .clips
-        .iter()
-        .map(|c| {
-            let tracks = c
-                .tracks()
-                .iter()
-                .map(|t| {
-                    let mut t = t.clone();
-                    t.joint = raw_to_new[old_to_raw[t.joint]];
-                    t
-                })
-                .collect();
-            retarget_core::Clip::with_frame_period(c.name(), c.frame_period(), tracks, skeleton.len())
-                .expect("valid clip")
-        })
-        .collect();
-    let mut out = im.clone();
-    out.skeleton = skeleton;
-    out.clips = clips;
-    out.gltf = None;
-    out.humanoid = None;
-    out
-}
-
 /// Every joint renamed `j0..jN` (names carry nothing).
 #[must_use]
 pub fn renamed(im: &Imported) -> Imported {
-    let mut raw = im.skeleton.to_raw();
-    for (i, j) in raw.joints.iter_mut().enumerate() {
-        j.name = format!("j{i}");
-    }
-    let ids: Vec<usize> = (0..raw.joints.len()).collect();
-    rebuilt(im, &raw, &ids)
+    variants::renamed(im).imported
 }
 
 /// Sibling order shuffled (deterministically from `seed`): joints are listed in a scrambled order
 /// so the depth-first rebuild visits children in another order.
 #[must_use]
 pub fn shuffled(im: &Imported, seed: u64) -> Imported {
-    let old = im.skeleton.to_raw();
-    let n = old.joints.len();
+    let n = im.skeleton.len();
     let mut order: Vec<usize> = (0..n).collect();
     let mut x = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
     for i in (1..n).rev() {
@@ -268,39 +229,14 @@ pub fn shuffled(im: &Imported, seed: u64) -> Imported {
         let k = (x >> 33) as usize % (i + 1);
         order.swap(i, k);
     }
-    // order[new_raw] = old index.
-    let mut old_to_raw = vec![0; n];
-    for (r, &o) in order.iter().enumerate() {
-        old_to_raw[o] = r;
-    }
-    let joints = order
-        .iter()
-        .map(|&o| {
-            let mut j = old.joints[o].clone();
-            j.parent = j.parent.map(|p| old_to_raw[p]);
-            j
-        })
-        .collect();
-    rebuilt(im, &retarget_core::RawSkeleton { joints }, &old_to_raw)
+    variants::reordered(im, "shuffled", &order).imported
 }
 
 /// Left and right swapped in every joint name (`Left`/`Right`, `.L`/`.R`, `_l`/`_r`, `l_`/`r_`,
 /// `L `/`R `): names now contradict the geometry.
 #[must_use]
 pub fn sides_swapped(im: &Imported) -> Imported {
-    let mut raw = im.skeleton.to_raw();
-    for j in &mut raw.joints {
-        j.name = swap_side_name(&j.name);
-    }
-    // Swapping can collide with an existing name; keep those unique.
-    let mut seen = std::collections::HashSet::new();
-    for j in &mut raw.joints {
-        while !seen.insert(j.name.clone()) {
-            j.name.push('_');
-        }
-    }
-    let ids: Vec<usize> = (0..raw.joints.len()).collect();
-    rebuilt(im, &raw, &ids)
+    variants::names_changed(im, "sides swapped", &|_, name| swap_side_name(name)).imported
 }
 
 /// Left and right exchanged in one joint name (`Left`/`Right`, `.L`/`.R`, `_l`/`_r`, `l_`/`r_`,

@@ -13,31 +13,14 @@ use std::sync::{
 };
 
 use retarget_core::mapping::{self, HUMANOID, JointMap};
-use retarget_tests::{character_files, corpus, files_with, labels, load, variants};
+use retarget_tests::{CORE_BONES, character_files, corpus, files_with, labels, load, variants};
 use serde_json::Value;
 
-/// The bones every variant must agree on, names or not.
-const CORE: &[&str] = &[
-    "hips",
-    "spine",
-    "chest",
-    "neck",
-    "head",
-    "leftShoulder",
-    "leftUpperArm",
-    "leftLowerArm",
-    "leftHand",
-    "leftUpperLeg",
-    "leftLowerLeg",
-    "leftFoot",
-    "rightShoulder",
-    "rightUpperArm",
-    "rightLowerArm",
-    "rightHand",
-    "rightUpperLeg",
-    "rightLowerLeg",
-    "rightFoot",
-];
+/// Whether every variant must agree on `bone`, names or not: the acceptance's core bones with the
+/// spine and chest, without the toes (a leaf after the ankle may be a toe or an end marker).
+fn core(bone: &str) -> bool {
+    (CORE_BONES.contains(&bone) && !bone.ends_with("Toes")) || bone == "spine" || bone == "chest"
+}
 
 /// What one file's variants gave.
 #[derive(Default)]
@@ -67,7 +50,7 @@ fn check(path: &std::path::Path) -> Outcome {
             // Without names, which finger, eye or jaw a symmetric chain is stays open: the
             // renamed variant answers for the core bones (counted on their own).
             for (b, def) in HUMANOID.iter().enumerate() {
-                if core_only && !CORE.contains(&def.name) {
+                if core_only && !core(def.name) {
                     continue;
                 }
                 let vb = if v.mirrored { mapping::profile::mirror(b) } else { b };
@@ -83,8 +66,9 @@ fn check(path: &std::path::Path) -> Outcome {
         }
         if core_only {
             if base.humanoid {
-                out.renamed_core.0 += CORE.len() - diffs.len();
-                out.renamed_core.1 += CORE.len();
+                let n = HUMANOID.iter().filter(|d| core(d.name)).count();
+                out.renamed_core.0 += n - diffs.len();
+                out.renamed_core.1 += n;
             }
         } else {
             out.total += 1;

@@ -132,39 +132,35 @@ fn edited(im: &Imported, name: &'static str, edit: JointEdit<'_>, end_site: &dyn
     Variant { name, imported, origin, mirrored: false }
 }
 
-/// Every joint renamed `j0..jN`.
+/// Every joint renamed by `name_of(index, name)` (same joints, same order; a name the renaming
+/// repeats gets `_` appended until it is unique).
 #[must_use]
-pub fn renamed(im: &Imported) -> Variant {
+pub fn names_changed(im: &Imported, what: &'static str, name_of: &dyn Fn(usize, &str) -> String) -> Variant {
     let mut raw = im.skeleton.to_raw();
+    let mut seen = std::collections::HashSet::new();
     for (i, j) in raw.joints.iter_mut().enumerate() {
-        j.name = format!("j{i}");
+        j.name = name_of(i, &j.name);
+        while !seen.insert(j.name.clone()) {
+            j.name.push('_');
+        }
     }
     let ids: Vec<Option<usize>> = (0..raw.joints.len()).map(Some).collect();
     let (imported, origin) = rebuild(im, &raw, &ids, &|_, _, _| {});
-    Variant { name: "renamed j0..jN", imported, origin, mirrored: false }
+    Variant { name: what, imported, origin, mirrored: false }
 }
 
-/// Every joint's children listed in reverse order.
+/// Every joint renamed `j0..jN`.
 #[must_use]
-pub fn siblings_reversed(im: &Imported) -> Variant {
+pub fn renamed(im: &Imported) -> Variant {
+    names_changed(im, "renamed j0..jN", &|i, _| format!("j{i}"))
+}
+
+/// The joints listed in `order` (`order[k]` is the original joint listed k-th), so the
+/// depth-first rebuild visits children in another order; names and transforms unchanged.
+#[must_use]
+pub fn reordered(im: &Imported, what: &'static str, order: &[usize]) -> Variant {
     let old = im.skeleton.to_raw();
-    let n = old.joints.len();
-    let mut children = vec![Vec::new(); n];
-    let mut roots = Vec::new();
-    for (j, r) in old.joints.iter().enumerate() {
-        match r.parent {
-            Some(p) => children[p].push(j),
-            None => roots.push(j),
-        }
-    }
-    // Depth first, children in reverse.
-    let mut order = Vec::with_capacity(n);
-    let mut stack: Vec<usize> = roots;
-    while let Some(j) = stack.pop() {
-        order.push(j);
-        stack.extend(children[j].iter().copied());
-    }
-    let mut old_to_raw = vec![0; n];
+    let mut old_to_raw = vec![0; order.len()];
     for (r, &o) in order.iter().enumerate() {
         old_to_raw[o] = r;
     }
@@ -178,7 +174,29 @@ pub fn siblings_reversed(im: &Imported) -> Variant {
         .collect();
     let raw_origin: Vec<Option<usize>> = order.iter().map(|&o| Some(o)).collect();
     let (imported, origin) = rebuild(im, &RawSkeleton { joints }, &raw_origin, &|_, _, _| {});
-    Variant { name: "siblings reversed", imported, origin, mirrored: false }
+    Variant { name: what, imported, origin, mirrored: false }
+}
+
+/// Every joint's children listed in reverse order.
+#[must_use]
+pub fn siblings_reversed(im: &Imported) -> Variant {
+    let n = im.skeleton.len();
+    let mut children = vec![Vec::new(); n];
+    let mut roots = Vec::new();
+    for j in 0..n {
+        match im.skeleton.parent(j) {
+            Some(p) => children[p].push(j),
+            None => roots.push(j),
+        }
+    }
+    // Depth first, children in reverse.
+    let mut order = Vec::with_capacity(n);
+    let mut stack: Vec<usize> = roots;
+    while let Some(j) = stack.pop() {
+        order.push(j);
+        stack.extend(children[j].iter().copied());
+    }
+    reordered(im, "siblings reversed", &order)
 }
 
 /// The whole character turned by `r` about the origin (the root's rest and keys), its declared
@@ -222,7 +240,11 @@ pub fn facing_back(im: &Imported) -> Variant {
 /// Every length times `s`.
 #[must_use]
 pub fn scaled(im: &Imported, s: f32, name: &'static str) -> Variant {
-    edited(im, name, &|_, t: &mut Transform| t.translation *= s, &|_, e| e * s)
+    let mut v = edited(im, name, &|_, t: &mut Transform| t.translation *= s, &|_, e| e * s);
+    // Its height in its own units, and the same body in metres.
+    v.imported.frame.height *= s;
+    v.imported.frame.metres_per_unit /= s;
+    v
 }
 
 /// X negated (a mirror image) with left and right exchanged in every name.
@@ -236,17 +258,7 @@ pub fn mirrored(im: &Imported) -> Variant {
     let mut v = edited(im, "mirrored (X negated, sides renamed)", &|_, t: &mut Transform| m(t), &|_, e| {
         Vec3::new(-e.x, e.y, e.z)
     });
-    let mut raw = v.imported.skeleton.to_raw();
-    let mut seen = std::collections::HashSet::new();
-    for j in &mut raw.joints {
-        j.name = crate::swap_side_name(&j.name);
-        while !seen.insert(j.name.clone()) {
-            j.name.push('_');
-        }
-    }
-    let ids: Vec<Option<usize>> = (0..raw.joints.len()).map(Some).collect();
-    let (imported, _) = rebuild(&v.imported, &raw, &ids, &|_, _, _| {});
-    v.imported = imported;
+    v.imported = names_changed(&v.imported, v.name, &|_, name| crate::swap_side_name(name)).imported;
     let flip = |a: Axis| if a.index() == 0 { Axis::from_index(0, a.vector().x < 0.0) } else { a };
     v.imported.frame.up = flip(im.frame.up);
     v.imported.frame.forward = flip(im.frame.forward);

@@ -10,7 +10,10 @@ use super::compressed;
 use crate::io::ImportError;
 
 /// The JSON chunk and the binary chunk (GLB only) of a glTF or GLB file.
-pub(super) fn split_container(bytes: &[u8]) -> Result<(Vec<u8>, Option<Vec<u8>>), ImportError> {
+///
+/// # Errors
+/// When a GLB container is malformed.
+pub fn split_container(bytes: &[u8]) -> Result<(Vec<u8>, Option<Vec<u8>>), ImportError> {
     Ok(if bytes.starts_with(b"glTF") {
         let glb = gltf::Glb::from_slice(bytes).map_err(|e| ImportError::gltf("GLB container", e.to_string()))?;
         (glb.json.into_owned(), glb.bin.map(|b| b.into_owned()))

@@ -268,10 +268,13 @@ fn align4(v: &mut Vec<u8>) {
     }
 }
 
-fn glb(mut json: Vec<u8>, bin: Vec<u8>) -> Result<Vec<u8>, ExportError> {
+/// A GLB container from a JSON document and a binary chunk (left out when empty), each padded
+/// to four bytes.
+pub fn glb(mut json: Vec<u8>, mut bin: Vec<u8>) -> Result<Vec<u8>, ExportError> {
     while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
+    align4(&mut bin);
     let total = 12 + 8 + json.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
     let total32 = u32::try_from(total).map_err(|_| ExportError::TooLarge)?;
     let mut out = Vec::with_capacity(total);

@@ -14,7 +14,8 @@ mod vrm;
 use crate::skeleton::JointIndex;
 use glam::Mat4;
 
-pub use export::{ExportError, export_glb};
+pub use document::split_container as glb_chunks;
+pub use export::{ExportError, export_glb, glb};
 pub use import::import;
 pub use vrm::HumanoidTable;
 

@@ -12,24 +12,8 @@ const QUAD: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.5, 0.25, 0.0],
 const TRIANGLES: [u16; 6] = [0, 1, 2, 0, 2, 3];
 
 /// A GLB from a JSON document and its binary chunk.
-fn glb(json: &Value, mut bin: Vec<u8>) -> Vec<u8> {
-    let mut j = serde_json::to_vec(json).unwrap();
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let mut out = b"glTF".to_vec();
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&((12 + 8 + j.len() + 8 + bin.len()) as u32).to_le_bytes());
-    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&j);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+fn glb(json: &Value, bin: Vec<u8>) -> Vec<u8> {
+    crate::io::gltf::glb(serde_json::to_vec(json).unwrap(), bin).unwrap()
 }
 
 /// A document with one joint ("root") and the quad's mesh node under it; `primitive`,
