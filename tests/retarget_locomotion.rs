@@ -1,6 +1,6 @@
 //! Acceptance (issue 3, retargeting): every full walk of the corpus onto every humanoid corpus
-//! skeleton: the transfer succeeds, limb lengths stay exact, foot-plant enforcement always
-//! reduces sliding, and the feet slide at most 1.2x as much as the source's (relative to leg
+//! skeleton: the transfer succeeds, limb lengths stay exact, the feet travel (without plants at
+//! least a tenth of the source's slide), foot-plant enforcement always reduces sliding, and the feet slide at most 1.2x as much as the source's (relative to leg
 //! length). The last point does not hold for every pair yet (cartoon proportions whose legs
 //! cannot follow the source's stride): the test requires it for at least 95 % of the pairs and
 //! prints the rest, so a regression fails and the gap stays visible.
@@ -67,6 +67,14 @@ fn walks_onto_every_humanoid() {
                 over.push(format!(
                     "{name}: foot slide {:.3} > 1.2 x source {:.3}",
                     on.foot_slide, on.source_foot_slide
+                ));
+            }
+            // The feet travel: without plants they slide at least a tenth of what the source's
+            // do (a frozen or collapsed leg would not; IK-style feet under the root must follow).
+            if off.foot_slide < 0.1 * off.source_foot_slide {
+                failures.push(format!(
+                    "{name}: the feet barely move ({:.3} without plants, source {:.3})",
+                    off.foot_slide, off.source_foot_slide
                 ));
             }
             if off.foot_slide > 0.0 && on.foot_slide >= off.foot_slide {

@@ -534,14 +534,15 @@ fn apply_plants(
         world_fk(target, pose, t_rot, t_scale, &mut fk.rot, &mut fk.pos, &mut fk.scale);
         for (k, leg) in legs.iter().enumerate() {
             if let Some(goal) = goals[k][f] {
-                apply_ik(target, pose, leg, goal, t_rot, &fk.rot, &fk.pos);
+                apply_ik(target, pose, leg, goal, t_rot, fk);
             }
         }
     }
 }
 
 /// Solves one leg toward `goal`; `rot` and `pos` are the pose's world rotations and positions.
-fn apply_ik(target: &Skeleton, pose: &mut [Transform], leg: &Leg, goal: Vec3, t_rot: Quat, rot: &[Quat], pos: &[Vec3]) {
+fn apply_ik(target: &Skeleton, pose: &mut [Transform], leg: &Leg, goal: Vec3, t_rot: Quat, fk: &WorldPose) {
+    let (rot, pos) = (&fk.rot, &fk.pos);
     let (hip, knee, ankle) = (leg.hip, leg.knee, leg.ankle);
     let (parent_rot, parent_pos) = match target.parent(hip) {
         Some(p) => (rot[p], pos[p]),
@@ -570,6 +571,15 @@ fn apply_ik(target: &Skeleton, pose: &mut [Transform], leg: &Leg, goal: Vec3, t_
     let knee_parent_world = new_hip_world * (rot[hip].inverse() * rot[knee_parent]);
     pose[knee].rotation = (knee_parent_world.inverse() * new_knee_world).normalize();
     let ankle_parent = target.parent(ankle).unwrap_or(knee);
+    if !std::iter::successors(Some(ankle), |&j| target.parent(j)).any(|j| j == knee) {
+        // An IK-style foot hangs elsewhere (under the root): the legs' solve does not carry it,
+        // so it moves to where the solved shin ends, its world orientation unchanged.
+        let knee_pos = pos[hip] + new_hip_world * chain.translations[1];
+        let ankle_pos = knee_pos + new_knee_world * chain.translations[2];
+        let scale = fk.scale[ankle_parent].max(1e-12);
+        pose[ankle].translation = rot[ankle_parent].inverse() * (ankle_pos - pos[ankle_parent]) / scale;
+        return;
+    }
     let ankle_parent_world = new_knee_world * (rot[knee].inverse() * rot[ankle_parent]);
     // The foot keeps its world orientation.
     pose[ankle].rotation = (ankle_parent_world.inverse() * rot[ankle]).normalize();

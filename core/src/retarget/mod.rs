@@ -264,6 +264,52 @@ pub struct Retargeter {
     src_parents: Vec<Option<usize>>,
     /// The source hips and its ancestors, root first.
     src_hips_chain: Vec<JointIndex>,
+    /// Mapped target joints that hang elsewhere than under their bone's parent (an IK-style
+    /// rig's feet under the root): placed each frame where their bone's parent carries them.
+    detached: Vec<Detached>,
+}
+
+/// A mapped target joint outside the subtree of its canonical parent's joint (the `anchor`),
+/// with where it sits in the anchor's world frame in the rest pose (metres).
+#[derive(Clone, Copy, Debug)]
+struct Detached {
+    joint: JointIndex,
+    anchor: JointIndex,
+    offset: Vec3,
+}
+
+/// The mapped target joints that do not hang under their canonical parent's joint, each with its
+/// rest offset in that joint's frame, so a frame can put it where the parent carries it.
+fn detached_joints(ts: &Skeleton, tm: &JointMap, rot: Quat, scale: f32) -> Vec<Detached> {
+    let n = ts.len();
+    let (mut w_rot, mut w_pos, mut w_scale) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
+    world_fk(ts, ts.rest_local(), rot, scale, &mut w_rot, &mut w_pos, &mut w_scale);
+    let is_ancestor = |a: usize, j: usize| std::iter::successors(ts.parent(j), |&x| ts.parent(x)).any(|x| x == a);
+    // Limb links only: a rig may hang its clavicles or neck from another spine joint than the
+    // map's, and those keep their own place.
+    const LINKS: [(&str, &str); 10] = [
+        ("leftLowerLeg", "leftUpperLeg"),
+        ("leftFoot", "leftLowerLeg"),
+        ("leftToes", "leftFoot"),
+        ("rightLowerLeg", "rightUpperLeg"),
+        ("rightFoot", "rightLowerLeg"),
+        ("rightToes", "rightFoot"),
+        ("leftLowerArm", "leftUpperArm"),
+        ("leftHand", "leftLowerArm"),
+        ("rightLowerArm", "rightUpperArm"),
+        ("rightHand", "rightLowerArm"),
+    ];
+    let mut out = Vec::new();
+    for (child, parent) in LINKS {
+        let (Some(joint), Some(anchor)) = (bone(child).and_then(|b| tm.get(b)), bone(parent).and_then(|b| tm.get(b)))
+        else {
+            continue;
+        };
+        if joint != anchor && !is_ancestor(anchor, joint) {
+            out.push(Detached { joint, anchor, offset: w_rot[anchor].inverse() * (w_pos[joint] - w_pos[anchor]) });
+        }
+    }
+    out
 }
 
 /// Per-frame scratch buffers, sized once for a retargeter (no allocation per frame).
@@ -273,6 +319,9 @@ pub struct Scratch {
     src_pos: Vec<Vec3>,
     src_scale: Vec<f32>,
     tgt_world: Vec<Quat>,
+    /// Target world positions and scales (only where a joint hangs detached, see `Detached`).
+    tgt_pos: Vec<Vec3>,
+    tgt_scale: Vec<f32>,
 }
 
 /// The bones both skeletons must map.
@@ -350,6 +399,7 @@ impl Retargeter {
         let stride_scale = root_scale.min(leg_ratio);
         let pair_offset =
             pairs.iter().map(|&(sj, tj)| (src.rest_world[sj].inverse() * aligned_world[tj]).normalize()).collect();
+        let detached = detached_joints(ts, tm, tgt.rot, tgt.scale);
         Ok(Self {
             pair_offset,
             src_len: ss.len(),
@@ -373,6 +423,7 @@ impl Retargeter {
                 chain.reverse();
                 chain
             },
+            detached,
         })
     }
 
@@ -384,6 +435,8 @@ impl Retargeter {
             src_pos: vec![Vec3::ZERO; self.src_len],
             src_scale: vec![1.0; self.src_len],
             tgt_world: vec![Quat::IDENTITY; self.tgt_len],
+            tgt_pos: vec![Vec3::ZERO; self.tgt_len],
+            tgt_scale: vec![1.0; self.tgt_len],
         }
     }
 
@@ -441,10 +494,19 @@ impl Retargeter {
             };
             scale *= (t.scale.x + t.scale.y + t.scale.z) / 3.0;
         }
-        let n = self.tgt_len.min(out.len());
+        // Root translation: the hips follow the source hips, scaled, over the floor.
+        let rel = self.scale_travel(Vec3::new(hips_pos.x, hips_pos.y - self.src.floor, hips_pos.z));
+        let world = Vec3::new(rel.x, rel.y + self.tgt.floor, rel.z);
+        let model = (self.tgt.rot.inverse() * world) / self.tgt.scale;
+        let hips_translation = self.hips_parent_inv.transform_point3(model);
+        let positions = !self.detached.is_empty();
+        let n = self.tgt_len.min(out.len()).min(scratch.tgt_pos.len());
         for (j, slot) in out.iter_mut().enumerate().take(n) {
             let parent_world = self.tgt_parents[j].map_or(self.tgt.rot, |p| scratch.tgt_world[p]);
             let mut t = self.target_rest[j];
+            if j == self.tgt_hips {
+                t.translation = hips_translation;
+            }
             let world = match self.rules[j] {
                 JointRule::Mapped(k) => self.desired(k, scratch),
                 JointRule::Rest => parent_world * self.aligned_local[j],
@@ -475,18 +537,30 @@ impl Retargeter {
                 }
             };
             scratch.tgt_world[j] = world;
+            if positions {
+                let (pos, scale) = match self.tgt_parents[j] {
+                    Some(p) => (scratch.tgt_pos[p], scratch.tgt_scale[p]),
+                    None => (Vec3::ZERO, self.tgt.scale),
+                };
+                scratch.tgt_pos[j] = pos + parent_world * (t.translation * scale);
+                scratch.tgt_scale[j] = scale * (t.scale.x + t.scale.y + t.scale.z) / 3.0;
+            }
             // Unit within rounding: every factor is (tracks store unit rotations, the offsets
             // are normalised once), so no per-joint normalisation on this path.
             t.rotation = parent_world.inverse() * world;
             *slot = t;
         }
-        // Root translation: the hips follow the source hips, scaled, over the floor.
-        let sp = hips_pos;
-        let rel = self.scale_travel(Vec3::new(sp.x, sp.y - self.src.floor, sp.z));
-        let world = Vec3::new(rel.x, rel.y + self.tgt.floor, rel.z);
-        let model = (self.tgt.rot.inverse() * world) / self.tgt.scale;
-        if let Some(h) = out.get_mut(self.tgt_hips) {
-            h.translation = self.hips_parent_inv.transform_point3(model);
+        // Detached joints go where their bone's parent carries them.
+        for d in &self.detached {
+            if d.joint >= n || d.anchor >= n {
+                continue;
+            }
+            let want = scratch.tgt_pos[d.anchor] + scratch.tgt_world[d.anchor] * d.offset;
+            let (pos, rot, scale) = match self.tgt_parents[d.joint] {
+                Some(p) => (scratch.tgt_pos[p], scratch.tgt_world[p], scratch.tgt_scale[p]),
+                None => (Vec3::ZERO, self.tgt.rot, self.tgt.scale),
+            };
+            out[d.joint].translation = rot.inverse() * (want - pos) / scale.max(1e-12);
         }
     }
 
