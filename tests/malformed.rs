@@ -50,7 +50,8 @@ fn nan_values() {
     let nan_offset = BVH.replace("OFFSET 0 10 0\n    CHANNELS", "OFFSET 0 NaN 0\n    CHANNELS");
     rejects(&write(d.path(), "nan_offset.bvh", nan_offset.as_bytes()), &["line 8", "OFFSET value NaN is not finite"]);
     let inf = gltf_doc(r#"[{"name":"a","children":[1],"translation":[0,1e39,0]},{"name":"b"}]"#, "");
-    rejects(&write(d.path(), "inf.gltf", inf.as_bytes()), &["nodes[0]"]);
+    // 1e39 does not fit a glTF float: refused where the JSON holds it (line and column).
+    rejects(&write(d.path(), "inf.gltf", inf.as_bytes()), &["out of range", "line 1 column"]);
 }
 
 /// A minimal glTF with the given nodes and optional skins, scene with node 0.

@@ -28,7 +28,8 @@ pub enum ExportError {
 
 /// Writes a `.glb` with the character of `imported` and `clips` (on its skeleton) as new
 /// animations, after any animations the file already had. A character without a glTF source
-/// (a BVH skeleton) is written as a node hierarchy.
+/// (a BVH skeleton, an FBX character) is written as a node hierarchy with its meshes, skins and
+/// base-colour materials.
 pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, ExportError> {
     let skeleton = &imported.skeleton;
     let mut bin: Vec<u8> = Vec::new();
@@ -103,12 +104,16 @@ pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, Expor
                 }
                 nodes.push(n);
             }
-            let root = json!({
+            let mut root = json!({
                 "asset": {"version": "2.0", "generator": "Retarget Studio"},
                 "scene": 0,
                 "scenes": [{"nodes": [0]}],
                 "nodes": nodes,
             });
+            // The character's meshes (an FBX character's, say), skinned to the joint nodes.
+            if let Some(obj) = root.as_object_mut() {
+                super::export_meshes::add_meshes(obj, &mut bin, imported);
+            }
             (root, (0..skeleton.len()).collect(), vec![Mat4::IDENTITY; skeleton.len()])
         }
     };
@@ -207,17 +212,35 @@ fn push_accessor(
     ty: &str,
     min_max: Option<(Value, Value)>,
 ) -> usize {
+    let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
+    push_data(obj, bin, &bytes, FLOAT, count, ty, min_max)
+}
+
+/// glTF component types.
+pub(super) const FLOAT: u32 = 5126;
+pub(super) const UNSIGNED_SHORT: u32 = 5123;
+pub(super) const UNSIGNED_INT: u32 = 5125;
+
+/// Appends little-endian `bytes` as a new bufferView and an accessor of `count` elements of
+/// `ty` (`SCALAR`, `VEC3`, ...) and `component`; returns the accessor index.
+pub(super) fn push_data(
+    obj: &mut serde_json::Map<String, Value>,
+    bin: &mut Vec<u8>,
+    bytes: &[u8],
+    component: u32,
+    count: usize,
+    ty: &str,
+    min_max: Option<(Value, Value)>,
+) -> usize {
     align4(bin);
     let offset = bin.len();
-    for v in data {
-        bin.extend_from_slice(&v.to_le_bytes());
-    }
+    bin.extend_from_slice(bytes);
     let views = obj.entry("bufferViews").or_insert_with(|| json!([]));
     let view_index = views.as_array().map_or(0, Vec::len);
     if let Some(v) = views.as_array_mut() {
-        v.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": data.len() * 4}));
+        v.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
     }
-    let mut acc = json!({"bufferView": view_index, "componentType": 5126, "count": count, "type": ty});
+    let mut acc = json!({"bufferView": view_index, "componentType": component, "count": count, "type": ty});
     if let Some((min, max)) = min_max {
         acc["min"] = min;
         acc["max"] = max;
@@ -262,7 +285,7 @@ fn drop_empty_meshes(obj: &mut serde_json::Map<String, Value>) {
     }
 }
 
-fn align4(v: &mut Vec<u8>) {
+pub(super) fn align4(v: &mut Vec<u8>) {
     while !v.len().is_multiple_of(4) {
         v.push(0);
     }

@@ -5,6 +5,7 @@ mod attributes;
 mod compressed;
 mod document;
 mod export;
+mod export_meshes;
 mod import;
 mod meshes;
 mod nodes;
