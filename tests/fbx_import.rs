@@ -317,3 +317,63 @@ fn fbx_textures_next_to_the_file_are_read_with_their_uvs() {
     sorted.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
     assert_eq!(sorted, vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]]);
 }
+
+/// An ASCII FBX 7.4 with two limb nodes and three takes: Mixamo's "Take 001" over 4 s whose
+/// curve holds one value, "Short" over 0.5 s and "mixamo.com" over 1 s, both turning the spine.
+fn takes_fbx() -> String {
+    const SECOND: u64 = 46_186_158_000;
+    let stack = |id: u32, name: &str, seconds: f64| {
+        format!(
+            "\tAnimationStack: {id}, \"AnimStack::{name}\", \"\" {{\n\t\tProperties70:  {{\n\t\t\tP: \"LocalStart\", \"KTime\", \"Time\", \"\",0\n\t\t\tP: \"LocalStop\", \"KTime\", \"Time\", \"\",{stop}\n\t\t}}\n\t}}\n\tAnimationLayer: {l}, \"AnimLayer::BaseLayer\", \"\" {{\n\t}}\n\tAnimationCurveNode: {n}, \"AnimCurveNode::R\", \"\" {{\n\t\tProperties70:  {{\n\t\t\tP: \"d|X\", \"Number\", \"\", \"A\",0\n\t\t\tP: \"d|Y\", \"Number\", \"\", \"A\",0\n\t\t\tP: \"d|Z\", \"Number\", \"\", \"A\",0\n\t\t}}\n\t}}\n",
+            l = id + 1,
+            n = id + 2,
+            stop = (seconds * SECOND as f64) as u64
+        )
+    };
+    let curve = |id: u32, seconds: f64, to: f64| {
+        format!(
+            "\tAnimationCurve: {id}, \"AnimCurve::\", \"\" {{\n\t\tDefault: 0\n\t\tKeyVer: 4008\n\t\tKeyTime: *2 {{\n\t\t\ta: 0,{stop}\n\t\t}}\n\t\tKeyValueFloat: *2 {{\n\t\t\ta: 0,{to}\n\t\t}}\n\t\tKeyAttrFlags: *1 {{\n\t\t\ta: 24840\n\t\t}}\n\t\tKeyAttrDataFloat: *4 {{\n\t\t\ta: 0,0,255790911,0\n\t\t}}\n\t\tKeyAttrRefCount: *1 {{\n\t\t\ta: 2\n\t\t}}\n\t}}\n",
+            stop = (seconds * SECOND as f64) as u64
+        )
+    };
+    let takes = [(100, "Take 001", 4.0, 0.0), (200, "Short", 0.5, 40.0), (300, "mixamo.com", 1.0, 90.0)];
+    let (mut objects, mut connections) = (String::new(), String::new());
+    for (id, name, seconds, to) in takes {
+        objects += &stack(id, name, seconds);
+        objects += &curve(id + 3, seconds, to);
+        connections += &format!(
+            "\tC: \"OO\",{l},{id}\n\tC: \"OO\",{n},{l}\n\tC: \"OP\",{n},21, \"Lcl Rotation\"\n\tC: \"OP\",{c},{n}, \"d|X\"\n",
+            l = id + 1,
+            n = id + 2,
+            c = id + 3
+        );
+    }
+    let head = TEXTURED_FBX.split("\tMaterial: 50").next().expect("template");
+    let head = head.split("\tModel: 30").next().expect("template");
+    format!(
+        "{head}{objects}}}\nConnections:  {{\n\tC: \"OO\",20,0\n\tC: \"OO\",10,20\n\tC: \"OO\",21,20\n\tC: \"OO\",11,21\n{connections}}}\n"
+    )
+}
+
+/// An FBX with several takes defaults to the longest one that moves a joint (Mixamo's empty
+/// "Take 001" is not the clip), keeps every take, and `inspect` lists them with the default and
+/// the still one marked.
+#[test]
+fn fbx_takes_default_to_the_longest_that_moves() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let fbx = d.path().join("takes.fbx");
+    std::fs::write(&fbx, takes_fbx()).expect("write");
+    let im = load(&fbx);
+    let names: Vec<&str> = im.clips.iter().map(|c| c.name()).collect();
+    assert_eq!(names, ["mixamo.com", "Take 001", "Short"], "{:?}", im.warnings);
+    assert!(!im.clips[0].is_still() && im.clips[1].is_still() && !im.clips[2].is_still());
+    assert!((im.clips[0].duration() - 1.0).abs() < 0.02, "{}", im.clips[0].duration());
+    let text = retarget_app::report::inspect_text(&fbx, &im);
+    let json = retarget_app::report::inspect_json(&fbx, &im);
+    assert_eq!(json.pointer("/clips/0/default"), Some(&Value::Bool(true)));
+    assert_eq!(json.pointer("/clips/1/still"), Some(&Value::Bool(true)));
+    let line = |n: &str| text.lines().find(|l| l.trim_start().starts_with(n)).unwrap_or_default().to_string();
+    assert!(line("mixamo.com").ends_with("default"), "{text}");
+    assert!(line("Take 001").contains("still"), "{text}");
+    assert!(text.contains("Clips:     3 (takes"), "{text}");
+}

@@ -2,7 +2,11 @@
 //! skins, meshes, clips, warnings) and how its joints map to the canonical humanoid, each as a
 //! JSON object (the contract other tools rely on) or as the text the CLI prints.
 
-use retarget_core::{Imported, io::MeshKind, mapping};
+use retarget_core::{
+    Imported,
+    io::{Format, MeshKind},
+    mapping,
+};
 use serde_json::json;
 
 /// `map --json` object (the contract other tools rely on).
@@ -159,8 +163,10 @@ pub fn inspect_json(path: &std::path::Path, im: &Imported) -> serde_json::Value 
         "skins": im.skins.iter().map(|k| json!({"name": k.name, "joints": k.joints.len()})).collect::<Vec<_>>(),
         "meshes": meshes,
         "textures": im.textures.len(),
-        "clips": im.clips.iter().map(|c| json!({
+        "clips": im.clips.iter().enumerate().map(|(k, c)| json!({
             "name": c.name(),
+            "default": k == 0,
+            "still": c.is_still(),
             "frames": c.frame_count(),
             "frameRate": c.frame_rate(),
             "duration": c.duration(),
@@ -223,11 +229,17 @@ pub fn inspect_text(path: &std::path::Path, im: &Imported) -> String {
     }
     let tris: usize = im.meshes.iter().map(|m| m.triangle_count()).sum();
     let _ = writeln!(o, "Meshes:    {} ({} triangles, {} textures)", im.meshes.len(), tris, im.textures.len());
-    let _ = writeln!(o, "Clips:     {}", im.clips.len());
-    for c in &im.clips {
+    let what = if im.format == Format::Fbx { " (takes; the first is the default: the longest that moves)" } else { "" };
+    let _ = writeln!(o, "Clips:     {}{what}", im.clips.len());
+    for (k, c) in im.clips.iter().enumerate() {
+        let note = match (k, c.is_still()) {
+            (_, true) => "  still (animates nothing)",
+            (0, false) if im.clips.len() > 1 => "  default",
+            _ => "",
+        };
         let _ = writeln!(
             o,
-            "  {:<32} {:>6} frames  {:>7.2} fps  {:>8.3} s",
+            "  {:<32} {:>6} frames  {:>7.2} fps  {:>8.3} s{note}",
             c.name(),
             c.frame_count(),
             c.frame_rate(),

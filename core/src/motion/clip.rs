@@ -148,6 +148,28 @@ impl Clip {
         &self.tracks
     }
 
+    /// True when no track changes its value: a take that holds one pose (Mixamo's empty
+    /// "Take 001", a bind-pose export), however long.
+    #[must_use]
+    pub fn is_still(&self) -> bool {
+        fn still_vec(t: Option<&Track<Vec3>>) -> bool {
+            t.is_none_or(|t| {
+                let (a, n) = (t.key_value(0), t.times().len());
+                let tol = 1e-5 * a.length().max(1.0);
+                (1..n).all(|k| (t.key_value(k) - a).abs().max_element() <= tol)
+            })
+        }
+        fn still_quat(t: Option<&Track<Quat>>) -> bool {
+            t.is_none_or(|t| {
+                let a = t.key_value(0);
+                (1..t.times().len()).all(|k| t.key_value(k).dot(a).abs() >= 1.0 - 1e-9)
+            })
+        }
+        self.tracks.iter().all(|t| {
+            still_vec(t.translation.as_ref()) && still_quat(t.rotation.as_ref()) && still_vec(t.scale.as_ref())
+        })
+    }
+
     /// Time of frame `f` at the nominal rate.
     #[must_use]
     pub fn frame_time(&self, f: usize) -> f32 {

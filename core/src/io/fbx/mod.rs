@@ -343,8 +343,10 @@ fn raw_skeleton(
     Ok(raw)
 }
 
-/// Every animation stack of two or more frames, sampled at the file's rate (30 fps when it has
-/// none). A stack that does not make a clip is left out with a warning.
+/// Every animation stack (take) of two or more frames, sampled at the file's rate (30 fps when it
+/// has none). The first clip is the default: the longest take that moves a joint (Mixamo's
+/// "Take 001" beside the real take keys nothing, and a Blender export's takes share one span);
+/// the others follow in file order. A stack that does not make a clip is left out with a warning.
 fn read_clips(
     scene: &ufbx::Scene,
     joints: &Joints,
@@ -354,7 +356,10 @@ fn read_clips(
     warnings: &mut Vec<String>,
 ) -> Result<Vec<Clip>, ImportError> {
     let fps = if scene.settings.frames_per_second > 0.0 { scene.settings.frames_per_second } else { 30.0 };
+    let joint_elements: std::collections::HashSet<u32> =
+        joints.joint_nodes.iter().map(|&n| joints.nodes[n].element.element_id).collect();
     let mut clips = Vec::new();
+    let mut default: Option<(usize, usize)> = None;
     for (k, stack) in scene.anim_stacks.iter().enumerate() {
         let span = (stack.time_end - stack.time_begin).max(0.0);
         let frames = ((span * fps).round() as usize + 1).min(MAX_FRAMES);
@@ -365,11 +370,30 @@ fn read_clips(
         let name =
             if stack.element.name.is_empty() { format!("{clip_name}{k}") } else { stack.element.name.to_string() };
         match Clip::with_frame_period(name, (1.0 / fps) as f32, tracks, skeleton.len()) {
-            Ok(c) => clips.push(c),
+            Ok(c) => {
+                if moves_a_joint(stack, &joint_elements) && default.is_none_or(|(_, f)| frames > f) {
+                    default = Some((clips.len(), frames));
+                }
+                clips.push(c);
+            }
             Err(e) => warnings.push(format!("animation stack {k}: {e}; left out")),
         }
     }
+    if let Some((d, _)) = default {
+        let c = clips.remove(d);
+        clips.insert(0, c);
+    }
     Ok(clips)
+}
+
+/// Whether any layer of the stack holds a curve on a joint whose value changes.
+fn moves_a_joint(stack: &ufbx::AnimStack, joint_elements: &std::collections::HashSet<u32>) -> bool {
+    stack.layers.iter().any(|layer| {
+        layer.anim_props.iter().any(|p| {
+            joint_elements.contains(&p.element.element_id)
+                && p.anim_value.curves.iter().flatten().any(|c| c.max_value - c.min_value > 1e-6)
+        })
+    })
 }
 
 /// One track per joint: the stack's local translation and rotation at every frame, and scale
