@@ -220,6 +220,7 @@ fn an_avatar_with_zero_filled_arkit_morph_targets_opens() {
     assert!(morphed > 0);
     let dir = tempfile::tempdir().expect("tempdir");
     let file = retarget_tests::write_file(dir.path(), "arkit_avatar.glb", &glb_bytes(&json, bin));
+    retarget_tests::keep(&file);
     // The Khronos validator agrees the file is valid glTF ...
     if let retarget_tests::Validation::Report(errors, report) = retarget_tests::validate_gltf(&file) {
         assert_eq!(errors, 0, "{report}");
@@ -411,6 +412,7 @@ fn gltfpack_output_opens_like_its_source() {
                 .output()
                 .expect("run gltfpack");
             assert!(status.status.success(), "gltfpack {flags:?}: {}", String::from_utf8_lossy(&status.stderr));
+            retarget_tests::keep(&out);
             let what = format!("{model} {flags:?}");
             assert!(uses_extension(&out, "KHR_mesh_quantization"), "{what}: not quantized");
             assert_eq!(uses_extension(&out, "EXT_meshopt_compression"), compressed, "{what}: meshopt");

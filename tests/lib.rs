@@ -304,6 +304,17 @@ pub fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     p
 }
 
+/// Copies a file a test built into `$RETARGET_KEEP` when that names a folder, so a person can
+/// open it in the studio or another tool (the ARKit-morph avatar, the gltfpack outputs).
+pub fn keep(file: &Path) {
+    if let (Some(dir), Some(name)) = (std::env::var_os("RETARGET_KEEP"), file.file_name()) {
+        let to = Path::new(&dir).join(name);
+        if let Err(e) = std::fs::create_dir_all(&dir).and_then(|()| std::fs::copy(file, &to)) {
+            println!("could not keep {}: {e}", to.display());
+        }
+    }
+}
+
 /// `retarget inspect FILE` exits 2 with nothing on stdout and a message that names the file
 /// and contains every `needle`.
 pub fn rejects(path: &Path, needles: &[&str]) {
