@@ -81,12 +81,9 @@ fn check(path: &std::path::Path) -> Outcome {
     out
 }
 
-#[test]
-fn variants_map_like_their_originals() {
-    let Some(c) = corpus("variants_map_like_their_originals") else { return };
-    let mut files = files_with(&c.join("bvh"), &["bvh"]);
-    files.extend(character_files(&c));
-    files.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool).is_some());
+/// `f` of every file, in the files' order, on a few threads (the sweeps are thousands of
+/// mappings).
+fn in_parallel<T: Send>(files: &[std::path::PathBuf], f: fn(&std::path::Path) -> T) -> Vec<(usize, T)> {
     let next = AtomicUsize::new(0);
     let results = Mutex::new(Vec::new());
     let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(8);
@@ -95,8 +92,8 @@ fn variants_map_like_their_originals() {
             s.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(f) = files.get(i) else { break };
-                    let r = check(f);
+                    let Some(file) = files.get(i) else { break };
+                    let r = f(file);
                     results.lock().expect("results").push((i, r));
                 }
             });
@@ -104,6 +101,16 @@ fn variants_map_like_their_originals() {
     });
     let mut results = results.into_inner().expect("results");
     results.sort_by_key(|r| r.0);
+    results
+}
+
+#[test]
+fn variants_map_like_their_originals() {
+    let Some(c) = corpus("variants_map_like_their_originals") else { return };
+    let mut files = files_with(&c.join("bvh"), &["bvh"]);
+    files.extend(character_files(&c));
+    files.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool).is_some());
+    let results = in_parallel(&files, check);
     let (mut same, mut total, mut core_same, mut core_total) = (0, 0, 0, 0);
     for (i, o) in &results {
         same += o.same;
@@ -125,4 +132,75 @@ fn variants_map_like_their_originals() {
     // Names are evidence: without them a few chibi and robot proportions still shift a limb
     // by one joint (listed above); the bar keeps that from growing.
     assert!(core_rate >= 0.96, "renamed variants keep only {:.1}% of the core bones", core_rate * 100.0);
+}
+
+/// Limbs cut off for the partial-map test: the bone whose subtree goes (the clavicle where the
+/// original has one, else the upper arm; the thigh), and the bones that go with it.
+const LIMBS: [(&str, &[&str]); 4] = [
+    ("left arm", &["leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand"]),
+    ("right arm", &["rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand"]),
+    ("left leg", &["leftUpperLeg", "leftLowerLeg", "leftFoot", "leftToes"]),
+    ("right leg", &["rightUpperLeg", "rightLowerLeg", "rightFoot", "rightToes"]),
+];
+
+/// One file with each limb cut off: (variants that give the right partial map, how many ran,
+/// a line per one that does not).
+fn check_partial(path: &std::path::Path) -> (usize, usize, Vec<String>) {
+    let im = variants::bare(&load(path));
+    let base = mapping::auto_map_imported(&im);
+    let mut out = (0, 0, Vec::new());
+    if !base.humanoid {
+        return out;
+    }
+    let name = |j: Option<usize>| j.map_or("-".to_string(), |j| im.skeleton.name(j).to_string());
+    for (limb, bones) in LIMBS {
+        let Some(root) = bones.iter().find_map(|b| mapping::bone(b).and_then(|b| base.joint(b))) else { continue };
+        let v = variants::without(&im, root, "limb removed");
+        let r = mapping::auto_map_imported(&v.imported);
+        let mut diffs = Vec::new();
+        if r.humanoid || !r.reason.as_deref().is_some_and(|w| w.contains("partial map")) {
+            diffs.push(format!("humanoid {} ({:?})", r.humanoid, r.reason));
+        }
+        for (b, def) in HUMANOID.iter().enumerate() {
+            if !core(def.name) {
+                continue;
+            }
+            let want = if bones.contains(&def.name) { None } else { base.joint(b) };
+            let got = r.joint(b).and_then(|j| v.origin[j]);
+            if want != got {
+                diffs.push(format!("{}: {} -> {}", def.name, name(want), name(got)));
+            }
+        }
+        out.1 += 1;
+        if diffs.is_empty() {
+            out.0 += 1;
+        } else {
+            out.2.push(format!("  without the {limb}: {}", diffs.join(", ")));
+        }
+    }
+    out
+}
+
+/// Acceptance 7 (issue 25): a humanoid with one arm or one leg cut off is refused as a full
+/// humanoid, yet gets its best partial map (every remaining core bone as the whole body's map
+/// has it, nothing for the missing limb) and the reason.
+#[test]
+fn a_body_missing_a_limb_gets_a_partial_map() {
+    let Some(c) = corpus("a_body_missing_a_limb_gets_a_partial_map") else { return };
+    let mut files = files_with(&c.join("bvh"), &["bvh"]);
+    files.extend(character_files(&c));
+    files.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool) == Some(true));
+    let results = in_parallel(&files, check_partial);
+    let (mut right, mut total) = (0, 0);
+    for (i, (r, t, lines)) in &results {
+        right += r;
+        total += t;
+        if !lines.is_empty() {
+            let name = files[*i].file_name().and_then(|n| n.to_str()).unwrap_or("?");
+            println!("{name}:\n{}", lines.join("\n"));
+        }
+    }
+    println!("over {} files: {right}/{total} bodies without a limb get the right partial map", files.len());
+    assert!(total >= 4 * 50, "expected the labelled humanoids, ran {total}");
+    assert_eq!(right, total, "partial maps that differ are listed above");
 }

@@ -54,6 +54,7 @@ fn rebuild(
             let tracks = c
                 .tracks()
                 .iter()
+                .filter(|t| old_to_new[t.joint] != usize::MAX)
                 .map(|t| {
                     let old = t.joint;
                     JointTrack {
@@ -331,6 +332,43 @@ pub fn under_armature(im: &Imported) -> Variant {
     raw_origin.push(None);
     let (imported, origin) = rebuild(im, &raw, &raw_origin, &|_, _, _| {});
     Variant { name: "an armature node above the root", imported, origin, mirrored: false }
+}
+
+/// The subtree of joint `root` removed (an arm or a leg cut off at `root`); skins and meshes
+/// are left out, since they bind the removed joints.
+#[must_use]
+pub fn without(im: &Imported, root: usize, name: &'static str) -> Variant {
+    let old = im.skeleton.to_raw();
+    let gone: Vec<bool> = (0..old.joints.len())
+        .map(|j| {
+            let mut k = Some(j);
+            while let Some(x) = k {
+                if x == root {
+                    return true;
+                }
+                k = im.skeleton.parent(x);
+            }
+            false
+        })
+        .collect();
+    let kept: Vec<usize> = (0..old.joints.len()).filter(|&j| !gone[j]).collect();
+    let mut new_index = vec![usize::MAX; old.joints.len()];
+    for (r, &o) in kept.iter().enumerate() {
+        new_index[o] = r;
+    }
+    let joints = kept
+        .iter()
+        .map(|&o| {
+            let mut j = old.joints[o].clone();
+            j.parent = j.parent.map(|p| new_index[p]);
+            j
+        })
+        .collect();
+    let raw_origin: Vec<Option<usize>> = kept.iter().map(|&o| Some(o)).collect();
+    let (mut imported, origin) = rebuild(im, &RawSkeleton { joints }, &raw_origin, &|_, _, _| {});
+    imported.skins.clear();
+    imported.meshes.clear();
+    Variant { name, imported, origin, mirrored: false }
 }
 
 /// Every variant the metamorphic test runs (twists need the original's map).

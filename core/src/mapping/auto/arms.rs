@@ -4,12 +4,14 @@
 
 use super::{
     Mapper,
+    geometry::up_of,
     scoring::{Hyp, Pick, adjust, best_of, ratio_cost, suffix},
 };
 use crate::mapping::{names::Part, profile::Side};
 
 impl Mapper<'_> {
-    /// Algorithm 2: the mirror-symmetric pair of long chains nearest the hips in the upper body.
+    /// Algorithm 2: the mirror-symmetric pair of long chains nearest the hips in the upper body,
+    /// branching near the sagittal plane (set from the legs before).
     pub(super) fn find_arms(&self, upper: usize) -> Option<(usize, usize, usize, f32)> {
         let depths = self.s.depths();
         let mut best: Option<(usize, f32, usize, usize, usize, f32)> = None;
@@ -18,6 +20,10 @@ impl Mapper<'_> {
                 let from = self.p[j];
                 let kids: Vec<usize> =
                     self.children[j].iter().copied().filter(|&c| self.reach(c, from) >= min_reach * self.h).collect();
+                // Arms branch from the body's midline (not two fingers of one hand).
+                if kids.len() < 2 || self.lateral_dist(j) > 0.12 * self.h {
+                    continue;
+                }
                 for x in 0..kids.len() {
                     for y in x + 1..kids.len() {
                         let (a, b) = (kids[x], kids[y]);
@@ -38,6 +44,30 @@ impl Mapper<'_> {
             }
         }
         best.map(|(_, _, j, a, b, q)| (j, a, b, q))
+    }
+
+    /// A partial map's single arm: the long chain of the upper body nearest the hips whose end
+    /// lies farthest off the sagittal plane (the plane from the legs). Returns (chest, arm root).
+    pub(super) fn single_arm(&self, upper: usize) -> Option<(usize, usize)> {
+        let depths = self.s.depths();
+        // The arm does not carry the head: the top of the upper body stays outside it.
+        let top =
+            self.subtree(upper).max_by(|&a, &b| up_of(self.p[a], self.up).total_cmp(&up_of(self.p[b], self.up)))?;
+        let mut best: Option<((usize, f32), usize, usize)> = None;
+        for j in self.subtree(upper) {
+            for &c in &self.children[j] {
+                if self.reach(c, self.p[j]) < 0.2 * self.h || self.subtree(c).contains(&top) {
+                    continue;
+                }
+                let end = self.main_path(c).last().copied().unwrap_or(c);
+                let off = self.lateral_dist(end);
+                let key = (depths[j], -off);
+                if off >= 0.03 * self.h && best.is_none_or(|b| key.0 < b.0.0 || (key.0 == b.0.0 && key.1 < b.0.1)) {
+                    best = Some((key, j, c));
+                }
+            }
+        }
+        best.map(|(_, j, c)| (j, c))
     }
 
     /// Algorithm 3 for arms: (upper arm, elbow, wrist) on the main path; the clavicle before.

@@ -165,6 +165,25 @@ pub fn auto_map_with(skeleton: &Skeleton, input: &MapInput<'_>) -> MappingReport
             return tilted.finish();
         }
     }
+    // Not a humanoid: a second pass gives the best partial map (the most bones, along the file's
+    // up or one the legs or the neck give), flagged, with the reason.
+    if m.partial_allowed() {
+        let mut best: Option<(usize, Mapper<'_>)> = None;
+        m.partial = true;
+        for (k, up) in std::iter::once(input.up).chain(m.body_ups()).enumerate() {
+            let mut partial = Mapper::new(skeleton, &MapInput { up, ..input.clone() });
+            partial.partial = true;
+            partial.axes_trusted = k == 0;
+            partial.run();
+            let found = partial.guesses.iter().filter(|g| g.joint.is_some()).count();
+            if partial.partial && found > 0 && best.as_ref().is_none_or(|b| found > b.0) {
+                best = Some((found, partial));
+            }
+        }
+        if let Some((_, p)) = best {
+            return p.finish();
+        }
+    }
     m.finish()
 }
 
@@ -207,6 +226,11 @@ struct Mapper<'a> {
     /// Sagittal-plane normal (points to one side) and a point on it.
     lateral: Vec3,
     midpoint: Vec3,
+    /// A second pass after the humanoid test failed: a missing limb or head does not stop the
+    /// steps, so the artist gets the best partial map (flagged not humanoid, with the reason).
+    partial: bool,
+    /// What a partial map found missing, for the reason.
+    missing: Vec<String>,
 }
 
 impl<'a> Mapper<'a> {
@@ -261,12 +285,15 @@ impl<'a> Mapper<'a> {
             axes_trusted: true,
             lateral: Vec3::X,
             midpoint: Vec3::ZERO,
+            partial: false,
+            missing: Vec::new(),
         }
     }
 
     /// Up directions the skeleton's own leg candidates give, beyond the one tried: for every
     /// joint with two mirror-symmetric child chains that both run the same way from their roots
-    /// (legs; arms part sideways and cancel), from their ends towards their roots. At most four,
+    /// (legs), from their ends towards their roots; in a partial pass also, for two that part
+    /// sideways (arms), along the farthest-reaching chain between them (a neck). At most four,
     /// each more than 25° from the given up.
     fn body_ups(&self) -> Vec<Vec3> {
         let mut ups: Vec<(f32, Vec3)> = Vec::new();
@@ -281,11 +308,24 @@ impl<'a> Mapper<'a> {
                     let (ea, eb) = (end(a) - self.p[a], end(b) - self.p[b]);
                     let along = (ea + eb) * 0.5;
                     let reach = ea.length().max(eb.length()).max(1e-6);
-                    if along.length() < 0.7 * reach {
-                        continue;
-                    }
                     let up = -along.normalize();
-                    if up.angle_between(self.up) > 25f32.to_radians()
+                    let up = if along.length() < 0.7 * reach {
+                        // Parting sideways (arms): in a partial pass, up runs along the chain
+                        // between them that reaches farthest (the neck and head).
+                        let third = kids
+                            .iter()
+                            .copied()
+                            .filter(|&c| c != a && c != b)
+                            .max_by(|&x, &y| self.reach(x, self.p[j]).total_cmp(&self.reach(y, self.p[j])));
+                        match third.filter(|_| self.partial) {
+                            Some(c) => (end(c) - self.p[j]).normalize_or_zero(),
+                            None => continue,
+                        }
+                    } else {
+                        up
+                    };
+                    if up != Vec3::ZERO
+                        && up.angle_between(self.up) > 25f32.to_radians()
                         && ups.iter().all(|(_, u)| u.angle_between(up) > 10f32.to_radians())
                     {
                         ups.push((reach, up));
@@ -297,9 +337,26 @@ impl<'a> Mapper<'a> {
         ups.into_iter().take(4).map(|(_, u)| u).collect()
     }
 
-    /// The report of what the steps found.
+    /// The report of what the steps found. A partial map's reason says what the humanoid test
+    /// found and what is missing.
     fn finish(self) -> MappingReport {
-        MappingReport { humanoid: self.humanoid, reason: self.reason, bones: self.guesses, warnings: self.warnings }
+        let mut reason = self.reason;
+        if self.partial && self.guesses.iter().any(|g| g.joint.is_some()) {
+            let missing =
+                if self.missing.is_empty() { String::new() } else { format!("; missing: {}", self.missing.join(", ")) };
+            reason = Some(format!(
+                "{}{missing}; a partial map of the bones found is given",
+                reason.as_deref().unwrap_or("the humanoid test failed")
+            ));
+        }
+        MappingReport { humanoid: self.humanoid, reason, bones: self.guesses, warnings: self.warnings }
+    }
+
+    /// Whether a failed full pass may be followed by a partial one: not for a skeleton too small
+    /// to be a body, nor for a many-legged animal (whose front legs would be mapped as arms).
+    fn partial_allowed(&self) -> bool {
+        let r = self.reason.as_deref().unwrap_or("");
+        !self.humanoid && !r.starts_with("no skeleton") && !r.starts_with("only ") && !r.contains("not a biped")
     }
 
     /// Marks the skeleton as not a humanoid; the first reason given is kept.
@@ -321,76 +378,136 @@ impl<'a> Mapper<'a> {
         g.reason = reason;
     }
 
-    /// The steps, in order (see the module documentation).
+    /// The steps, in order (see the module documentation). In a partial pass a missing leg, arm
+    /// or head is noted and the steps go on with what exists.
     fn run(&mut self) {
         let n = self.s.len();
         if n <= 1 {
             self.not_humanoid("no skeleton: the file has no joints to map (a static or morph-animated model)");
+            self.partial = false;
             return;
         }
         if n < 8 {
             self.not_humanoid(format!(
                 "only {n} joints: a humanoid needs at least hips, spine, head, two arms and two legs"
             ));
+            self.partial = false;
             return;
         }
         let Some(hips) = self.find_hips() else {
             return;
         };
-        let [leg_a, leg_b] = hips.legs;
-        let Some((chest, arm_a, arm_b, arm_q)) = self.find_arms(hips.upper) else {
-            self.not_humanoid("no pair of arms branches from the spine");
+        self.set_sagittal_plane(hips.joint, &hips.legs, &[]);
+        let Some((chest, arm_roots, arm_q)) = self.find_arm_roots(&hips) else {
             return;
         };
-        self.set_sagittal_plane(hips.joint, [leg_a, leg_b], [arm_a, arm_b]);
-        let Some(head_chain) = self.head_chain(chest, arm_a, arm_b) else {
+        self.set_sagittal_plane(hips.joint, &hips.legs, &arm_roots);
+        let head_chain = self.head_chain(chest, &arm_roots);
+        if head_chain.is_none() {
             self.not_humanoid("no head above the shoulders");
-            return;
-        };
+            if !self.partial {
+                return;
+            }
+            self.missing.push("the head".into());
+        }
 
         // Limb chains (side-agnostic), then left / right from their geometry.
-        let (Some(pla), Some(plb)) = (self.leg_pick(leg_a), self.leg_pick(leg_b)) else {
-            self.not_humanoid("the legs have no thigh, knee and ankle");
+        let Some(mut legs) = self.limb_picks(&hips.legs, Self::leg_pick, "the legs have no thigh, knee and ankle")
+        else {
             return;
         };
-        let (Some(paa), Some(pab)) = (self.arm_pick(arm_a), self.arm_pick(arm_b)) else {
-            self.not_humanoid("the arms have no upper arm, elbow and wrist");
+        let Some(mut arms) = self.limb_picks(&arm_roots, Self::arm_pick, "the arms have no upper arm, elbow and wrist")
+        else {
             return;
         };
-        let (mut pla, mut plb, mut paa, mut pab) = (pla, plb, paa, pab);
         // Mirror-symmetric limbs take the same joints along their chains.
-        if hips.leg_q > 0.6 {
-            self.symmetric_choice(&mut pla, &mut plb);
+        for (picks, q) in [(&mut legs, hips.leg_q), (&mut arms, arm_q)] {
+            if let [(_, a), (_, b)] = picks.as_mut_slice()
+                && q > 0.6
+            {
+                self.symmetric_choice(a, b);
+            }
         }
-        if arm_q > 0.6 {
-            self.symmetric_choice(&mut paa, &mut pab);
-        }
-        let (legs_swapped, arms_swapped, side_conf) =
-            self.sides([&pla, &plb], [&paa, &pab], [leg_a, leg_b], [arm_a, arm_b]);
-        let (left_leg, right_leg) = if legs_swapped { (plb, pla) } else { (pla, plb) };
-        let (left_arm, right_arm) = if arms_swapped { (pab, paa) } else { (paa, pab) };
+        let refs = |v: &[(usize, scoring::Pick)]| -> (Vec<usize>, Vec<scoring::Pick>) { v.iter().cloned().unzip() };
+        let ((leg_roots, leg_picks), (arm_roots, arm_picks)) = (refs(&legs), refs(&arms));
+        let (legs_swapped, arms_swapped, side_conf) = self.sides(
+            &leg_picks.iter().collect::<Vec<_>>(),
+            &arm_picks.iter().collect::<Vec<_>>(),
+            &leg_roots,
+            &arm_roots,
+        );
 
         // Hips.
         self.assign_hips(&hips);
 
         // Neck, head, spine chain.
-        let (neck, head) = self.neck_and_head(chest, &head_chain);
-        self.spine_chain(hips.joint, neck.or(head));
+        if let Some(chain) = &head_chain {
+            let (neck, head) = self.neck_and_head(chest, chain);
+            self.spine_chain(hips.joint, neck.or(head));
+            if let Some(h) = head {
+                self.map_face(h);
+            }
+        }
 
-        // Limbs.
+        // Limbs: the first chain is the left one unless swapped.
         let arm_conf = (0.5 + 0.5 * arm_q).min(1.0) * side_conf;
-        self.assign_leg(Side::Left, &left_leg, side_conf);
-        self.assign_leg(Side::Right, &right_leg, side_conf);
-        let lh = self.assign_arm(Side::Left, &left_arm, arm_conf);
-        let rh = self.assign_arm(Side::Right, &right_arm, arm_conf);
-        if let Some(h) = lh {
-            self.map_fingers(Side::Left, h);
+        for (k, pick) in leg_picks.iter().enumerate() {
+            self.assign_leg(limb_side(k, legs_swapped), pick, side_conf);
         }
-        if let Some(h) = rh {
-            self.map_fingers(Side::Right, h);
-        }
-        if let Some(h) = head {
-            self.map_face(h);
+        for (k, pick) in arm_picks.iter().enumerate() {
+            let side = limb_side(k, arms_swapped);
+            if let Some(h) = self.assign_arm(side, pick, arm_conf) {
+                self.map_fingers(side, h);
+            }
         }
     }
+
+    /// The chest and the arm roots: the mirror-symmetric pair ([`Self::find_arms`]); in a
+    /// partial pass without one, the single arm off the legs' sagittal plane.
+    fn find_arm_roots(&mut self, hips: &torso::Hips) -> Option<(usize, Vec<usize>, f32)> {
+        let pair = self.find_arms(hips.upper);
+        // A partial pass takes a pair only where both are arms (not two breasts or locks of hair
+        // beside the one arm left).
+        let arms =
+            |&(_, a, b, _): &(usize, usize, usize, f32)| self.arm_pick(a).is_some() && self.arm_pick(b).is_some();
+        match pair {
+            Some(p) if !self.partial || arms(&p) => return Some((p.0, vec![p.1, p.2], p.3)),
+            _ => {}
+        }
+        self.not_humanoid("no pair of arms branches from the spine");
+        if !self.partial {
+            return None;
+        }
+        let Some((chest, arm)) = self.single_arm(hips.upper) else {
+            return pair.map(|(chest, a, b, q)| (chest, vec![a, b], q));
+        };
+        self.missing.push("one arm (no mirror-symmetric pair of arms branches from the spine)".into());
+        Some((chest, vec![arm], 0.0))
+    }
+
+    /// The limb hypotheses of every root. A root without one stops the steps, or in a partial
+    /// pass is noted missing and left out.
+    fn limb_picks(
+        &mut self,
+        roots: &[usize],
+        pick: fn(&Self, usize) -> Option<scoring::Pick>,
+        why: &str,
+    ) -> Option<Vec<(usize, scoring::Pick)>> {
+        let picks: Vec<(usize, scoring::Pick)> = roots.iter().filter_map(|&r| pick(self, r).map(|p| (r, p))).collect();
+        if picks.len() < roots.len() {
+            self.not_humanoid(why);
+            if !self.partial {
+                return None;
+            }
+            for &r in roots.iter().filter(|r| !picks.iter().any(|(p, _)| p == *r)) {
+                self.missing.push(format!("the chain at {:?} ({why})", self.s.name(r)));
+            }
+        }
+        Some(picks)
+    }
+}
+
+/// The side of the `k`-th chain of a limb pair (the first is the left one unless swapped).
+fn limb_side(k: usize, swapped: bool) -> Side {
+    if (k == 0) != swapped { Side::Left } else { Side::Right }
 }

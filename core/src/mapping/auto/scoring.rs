@@ -42,7 +42,12 @@ impl Mapper<'_> {
                 || (p == Part::UpperLeg && n.says(Part::Hips) && n.side.is_some())
                 || (p == Part::Hand && n.says(Part::Hand))
         };
-        if says(part) {
+        // A finger's name ("MiddleHand", "LeftHandIndex1") does not support the hand itself.
+        let finger =
+            n.parts.iter().any(|p| matches!(p, Part::Thumb | Part::Index | Part::Middle | Part::Ring | Part::Little));
+        if part == Part::Hand && finger {
+            c += 0.35;
+        } else if says(part) {
             c -= 0.45;
             // "LeftShoulder" may be a clavicle or an upper arm: weaker.
             if n.parts.len() > 1 && n.parts.first() != Some(&part) {

@@ -9,15 +9,23 @@ use crate::mapping::profile::{Side, bone};
 
 impl Mapper<'_> {
     /// Sets the sagittal plane: through the hips, its normal from the leg roots (from the arm
-    /// roots when the legs do not part sideways).
-    pub(super) fn set_sagittal_plane(&mut self, hips: usize, legs: [usize; 2], arms: [usize; 2]) {
-        let [leg_a, leg_b] = legs;
-        let [arm_a, arm_b] = arms;
-        // Sagittal plane from the arm roots' second joints and the leg roots (pose independent).
+    /// roots when the legs do not part sideways; from the one leg's or arm's side of the hips in
+    /// a partial map).
+    pub(super) fn set_sagittal_plane(&mut self, hips: usize, legs: &[usize], arms: &[usize]) {
         self.midpoint = self.p[hips];
-        let la = self.horizontal(self.centroid(leg_a) - self.centroid(leg_b));
-        let aa = self.horizontal(self.centroid(arm_a) - self.centroid(arm_b));
-        let lat = if la.length() > 1e-6 { la.normalize() } else { aa.normalize_or(Vec3::X) };
+        let parting = |roots: &[usize], me: &Self| match roots {
+            [a, b] => me.horizontal(me.centroid(*a) - me.centroid(*b)),
+            [a] => me.horizontal(me.centroid(*a) - me.p[hips]),
+            _ => glam::Vec3::ZERO,
+        };
+        let (la, aa) = (parting(legs, self), parting(arms, self));
+        let lat = if legs.len() == 2 && la.length() > 1e-6 {
+            la.normalize()
+        } else if arms.len() == 2 && aa.length() > 1e-6 {
+            aa.normalize()
+        } else {
+            (la + aa).normalize_or(Vec3::X)
+        };
         self.lateral = lat;
     }
 
@@ -29,10 +37,10 @@ impl Mapper<'_> {
     /// the left one.
     pub(super) fn sides(
         &mut self,
-        legs: [&Pick; 2],
-        arms: [&Pick; 2],
-        leg_roots: [usize; 2],
-        arm_roots: [usize; 2],
+        legs: &[&Pick],
+        arms: &[&Pick],
+        leg_roots: &[usize],
+        arm_roots: &[usize],
     ) -> (bool, bool, f32) {
         let mut toes = Vec3::ZERO;
         let mut bend = Vec3::ZERO;
@@ -65,20 +73,28 @@ impl Mapper<'_> {
             (Vec3::ZERO, 0.0, "nothing")
         };
         let left_axis = self.up.cross(fwd).normalize_or_zero();
-        let lat_of =
-            |a: usize, b: usize, me: &Self| me.horizontal(me.centroid(a) - me.centroid(b)).dot(left_axis) / me.h;
-        let geo_leg = lat_of(leg_roots[0], leg_roots[1], self);
-        let geo_arm = lat_of(arm_roots[0], arm_roots[1], self);
+        // How far chain a lies to the left of chain b; a single chain's upper arm or thigh (off
+        // the midline in any pose) from the joint it branches from (the chest or the hips).
+        let lat_of = |roots: &[usize], picks: &[&Pick], me: &Self| {
+            let v = match (roots, picks) {
+                ([a, b], _) => me.centroid(*a) - me.centroid(*b),
+                ([a], [pick]) => me.p[pick.joint(0)] - me.s.parent(*a).map_or(me.midpoint, |p| me.p[p]),
+                _ => Vec3::ZERO,
+            };
+            me.horizontal(v).dot(left_axis) / me.h
+        };
+        let geo_leg = lat_of(leg_roots, legs, self);
+        let geo_arm = lat_of(arm_roots, arms, self);
         // Names: +1 when chain a is named left (or b right).
-        let name_vote = |a: usize, b: usize, me: &Self| -> f32 {
-            match (me.side_name(a), me.side_name(b)) {
+        let name_vote = |roots: &[usize], me: &Self| -> f32 {
+            match (roots.first().and_then(|&a| me.side_name(a)), roots.get(1).and_then(|&b| me.side_name(b))) {
                 (Some(Side::Left), _) | (_, Some(Side::Right)) => 1.0,
                 (Some(Side::Right), _) | (_, Some(Side::Left)) => -1.0,
                 _ => 0.0,
             }
         };
-        let nl = name_vote(leg_roots[0], leg_roots[1], self);
-        let na = name_vote(arm_roots[0], arm_roots[1], self);
+        let nl = name_vote(leg_roots, self);
+        let na = name_vote(arm_roots, self);
         let geo_ok = left_axis != Vec3::ZERO && strength > 0.0;
         // The file's axes (its format's convention) count as geometry, unless the figure does
         // not stand along them (turned in its file): then it faces wherever it was turned, and
@@ -104,7 +120,12 @@ impl Mapper<'_> {
                 ));
             }
         }
-        (!leg_a_left, !arm_a_left, leg_conf.min(arm_conf))
+        let conf = match (leg_roots.is_empty(), arm_roots.is_empty()) {
+            (false, false) => leg_conf.min(arm_conf),
+            (false, true) => leg_conf,
+            _ => arm_conf,
+        };
+        (!leg_a_left, !arm_a_left, conf)
     }
 
     /// The side named anywhere along a subtree's main path (first that says one).

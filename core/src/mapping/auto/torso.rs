@@ -10,14 +10,14 @@ use super::{
 use crate::mapping::names::Part;
 
 /// What [`Mapper::find_hips`] found.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub(super) struct Hips {
     /// The hips joint.
     pub(super) joint: usize,
     /// The hips child that carries the upper body.
     pub(super) upper: usize,
-    /// The roots of the two leg chains.
-    pub(super) legs: [usize; 2],
+    /// The roots of the leg chains: two, or one in a partial map (a leg missing).
+    pub(super) legs: Vec<usize>,
     /// How mirror-symmetric the legs are, 0..1.
     pub(super) leg_q: f32,
     /// The spine joint the legs hang from, when a Biped pelvis above it became the hips.
@@ -31,11 +31,11 @@ impl Mapper<'_> {
     /// that also carries the upper body, and moved up to a Biped pelvis. `None` (the skeleton
     /// marked not humanoid) without legs or without a spine above them.
     pub(super) fn find_hips(&mut self) -> Option<Hips> {
-        let (hips, leg_a, leg_b, leg_q) = self.find_legs()?;
+        let (hips, legs, leg_q) = self.find_legs()?;
         // When the legs hang from a joint that carries nothing else (a pelvis helper beside the
         // spine), the hips is the nearest ancestor that also carries the upper body.
         let mut hips = hips;
-        let mut upper = self.upper_body(hips, leg_a, leg_b);
+        let mut upper = self.upper_body(hips, legs[0], legs[legs.len() - 1]);
         while upper.is_none() {
             let Some(par) = self.s.parent(hips) else { break };
             let from_child = hips;
@@ -62,41 +62,51 @@ impl Mapper<'_> {
             hips = q;
             hips_note = "; the pelvis above the spine joint the legs hang from (Biped)";
         }
-        Some(Hips { joint: hips, upper, legs: [leg_a, leg_b], leg_q, runner: hips_runner, note: hips_note })
+        Some(Hips { joint: hips, upper, legs, leg_q, runner: hips_runner, note: hips_note })
     }
 
     /// Sets the hips bone.
     pub(super) fn assign_hips(&mut self, found: &Hips) {
         let Hips { joint: hips, upper, leg_q, runner: hips_runner, note: hips_note, .. } = *found;
         let hips_name = if self.names[hips].says(Part::Hips) { "; name agrees" } else { "" };
+        let why = if found.legs.len() == 2 {
+            format!("parent of the two mirror-symmetric leg chains (symmetry {leg_q:.2})")
+        } else {
+            "parent of the only leg chain and the spine".to_string()
+        };
         self.set(
             "hips",
             Some(hips),
             0.55 + 0.4 * leg_q + if hips_name.is_empty() { 0.0 } else { 0.05 },
             hips_runner.or(self.s.parent(hips)).or(Some(upper)),
-            format!("parent of the two mirror-symmetric leg chains (symmetry {leg_q:.2}){hips_name}{hips_note}"),
+            format!("{why}{hips_name}{hips_note}"),
         );
     }
 
-    /// Algorithm 1: the joint with two mirror-symmetric children that reach the floor.
-    fn find_legs(&mut self) -> Option<(usize, usize, usize, f32)> {
+    /// Height of `j` above the floor as a leg root sees it: a hips bone whose head sits at the
+    /// floor (its tail at the pelvis, where the legs start) is measured from where its children
+    /// start. `None` below 15 % of the height.
+    fn above_floor(&self, j: usize) -> Option<f32> {
+        // Measured against the joint's own height above the floor, not the whole figure's, so
+        // short-legged characters with big heads still have legs.
+        let mut above = up_of(self.p[j], self.up) - self.floor;
+        if above < 0.15 * self.h {
+            let starts = self.children[j].iter().map(|&c| up_of(self.p[c], self.up) - self.floor);
+            above = starts.fold(f32::INFINITY, f32::min);
+        }
+        (above.is_finite() && above >= 0.15 * self.h).then_some(above)
+    }
+
+    /// Algorithm 1: the joint with two mirror-symmetric children that reach the floor. In a
+    /// partial map, without such a pair, the joint with one child that reaches the floor and
+    /// one that carries the upper body (a leg is missing).
+    fn find_legs(&mut self) -> Option<(usize, Vec<usize>, f32)> {
         let n = self.s.len();
         let mut best: Option<(f32, usize, usize, usize)> = None;
         let mut most_legs = (0usize, 0usize);
         for j in 0..n {
             let from = self.p[j];
-            // Measured against the joint's own height above the floor, not the whole figure's,
-            // so short-legged characters with big heads still have legs.
-            let mut above = up_of(from, self.up) - self.floor;
-            // A hips bone whose head sits at the floor (its tail at the pelvis, where the legs
-            // start): measured from where its children start.
-            if above < 0.15 * self.h {
-                let starts = self.children[j].iter().map(|&c| up_of(self.p[c], self.up) - self.floor);
-                above = starts.fold(f32::INFINITY, f32::min);
-            }
-            if !above.is_finite() || above < 0.15 * self.h {
-                continue;
-            }
+            let Some(above) = self.above_floor(j) else { continue };
             let kids: Vec<usize> = self.children[j]
                 .iter()
                 .copied()
@@ -122,10 +132,6 @@ impl Mapper<'_> {
                 }
             }
         }
-        let Some((_, hips, a, b)) = best else {
-            self.not_humanoid("no pair of mirror-symmetric legs reaching the floor");
-            return None;
-        };
         // Four or more floor-reaching limbs under one joint: a quadruped, crab or spider.
         if most_legs.0 >= 4 {
             self.not_humanoid(format!(
@@ -133,10 +139,48 @@ impl Mapper<'_> {
                 most_legs.0,
                 self.s.name(most_legs.1)
             ));
+            self.partial = false;
             return None;
         }
-        let q = self.symmetry(a, b, hips);
-        Some((hips, a, b, q))
+        // A pair that a single chain elsewhere reaches far below is not the legs (arms hanging
+        // beside a body that lost a leg): that chain is.
+        let single = self.single_leg();
+        let below_pair = |&(_, _, a, b): &(f32, usize, usize, usize)| {
+            single.is_some_and(|(_, c)| self.lowest(c) < self.lowest(a).max(self.lowest(b)) - 0.15 * self.h)
+        };
+        match best.filter(|b| !below_pair(b)) {
+            Some((_, hips, a, b)) => Some((hips, vec![a, b], self.symmetry(a, b, hips))),
+            None => {
+                self.not_humanoid("no pair of mirror-symmetric legs reaching the floor");
+                let (hips, leg) = single.filter(|_| self.partial)?;
+                self.missing.push("one leg (only one leg chain reaches the floor from the hips)".into());
+                Some((hips, vec![leg], 0.0))
+            }
+        }
+    }
+
+    /// The joint with one child chain that reaches down towards the floor (the lowest of them)
+    /// and another that carries the upper body (the most of it): the hips of a figure with one
+    /// leg.
+    fn single_leg(&self) -> Option<(usize, usize)> {
+        let mut best: Option<(f32, usize, usize, usize)> = None;
+        for j in 0..self.s.len() {
+            let Some(above) = self.above_floor(j) else { continue };
+            for &c in &self.children[j] {
+                if self.reach(c, self.p[j]) < 0.45 * above || self.lowest(c) > 0.7 * above {
+                    continue;
+                }
+                let Some(up) = self.upper_body(j, c, c) else { continue };
+                let low = self.lowest(c);
+                let better = best.is_none_or(|(bl, bs, _, _)| {
+                    low < bl - 0.02 * self.h || (low <= bl + 0.02 * self.h && self.size(up) > bs)
+                });
+                if better {
+                    best = Some((low, self.size(up), j, c));
+                }
+            }
+        }
+        best.map(|(_, _, j, c)| (j, c))
     }
 
     /// The hips child that carries the upper body (largest subtree that is not a leg).
@@ -150,11 +194,11 @@ impl Mapper<'_> {
     }
 
     /// The chain from the chest that rises highest (neck and head), excluding the arms.
-    pub(super) fn head_chain(&self, chest: usize, arm_a: usize, arm_b: usize) -> Option<Vec<usize>> {
+    pub(super) fn head_chain(&self, chest: usize, arms: &[usize]) -> Option<Vec<usize>> {
         let top = self.children[chest]
             .iter()
             .copied()
-            .filter(|&c| c != arm_a && c != arm_b)
+            .filter(|c| !arms.contains(c))
             .max_by(|&x, &y| self.highest(x).total_cmp(&self.highest(y)))?;
         // Above the chest; or, for a hunched character whose head hangs forward at shoulder
         // height, a chain named neck or head that does not drop below the chest by much.
