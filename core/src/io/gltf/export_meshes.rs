@@ -33,25 +33,35 @@ pub(super) fn add_meshes(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, import
             continue;
         }
         let skinned = matches!(mesh.kind, MeshKind::Skinned { .. });
+        let given = match &mesh.kind {
+            MeshKind::Skinned { skin } => imported.skins.get(*skin),
+            _ => None,
+        };
+        // Where the skin's vertices are not in model space (an FBX mesh in centimetres under a
+        // skeleton in metres), they are written in model space, which glTF readers take the
+        // inverse bind matrices' inverses to be (Blender builds its bind pose from them).
+        let model_from_mesh = given
+            .and_then(|s| Some(rest_model[*s.joints.first()?] * *s.inverse_bind.first()?))
+            .filter(|m| !m.abs_diff_eq(Mat4::IDENTITY, 1e-5));
+        let mesh_from_model = model_from_mesh.map_or(Mat4::IDENTITY, |m| m.inverse());
         let prims: Vec<Value> = mesh
             .primitives
             .iter()
             .map(|p| {
                 materials.push(material(p, &images));
-                primitive(obj, bin, p, skinned, materials.len() - 1)
+                primitive(obj, bin, p, skinned, model_from_mesh, materials.len() - 1)
             })
             .collect();
         meshes.push(json!({"name": mesh.name, "primitives": prims}));
         let mut node = json!({"name": mesh.name, "mesh": meshes.len() - 1});
         let parent = match &mesh.kind {
-            MeshKind::Skinned { skin } => {
-                let given = imported.skins.get(*skin);
+            MeshKind::Skinned { .. } => {
                 let ibm: Vec<f32> = (0..skeleton.len())
                     .flat_map(|j| {
                         let bound = given
                             .and_then(|s| s.joints.iter().position(|&x| x == j))
                             .and_then(|slot| given.and_then(|s| s.inverse_bind.get(slot)).copied());
-                        let mut m = bound.unwrap_or_else(|| rest_model[j].inverse());
+                        let mut m = bound.map_or_else(|| rest_model[j].inverse(), |b| b * mesh_from_model);
                         // Affine exactly, as glTF requires (inversion leaves 0.99999994).
                         m.x_axis.w = 0.0;
                         m.y_axis.w = 0.0;
@@ -159,20 +169,34 @@ fn material(p: &Primitive, images: &[Option<usize>]) -> Value {
 }
 
 /// One primitive's attributes and indices as accessors.
-fn primitive(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, p: &Primitive, skinned: bool, material: usize) -> Value {
+fn primitive(
+    obj: &mut Map<String, Value>,
+    bin: &mut Vec<u8>,
+    p: &Primitive,
+    skinned: bool,
+    model_from_mesh: Option<Mat4>,
+    material: usize,
+) -> Value {
     let n = p.positions.len();
     let floats = |v: &mut dyn Iterator<Item = f32>| -> Vec<u8> { v.flat_map(f32::to_le_bytes).collect() };
+    let positions: Vec<Vec3> = match model_from_mesh {
+        Some(m) => p.positions.iter().map(|q| m.transform_point3(Vec3::from(*q))).collect(),
+        None => p.positions.iter().map(|q| Vec3::from(*q)).collect(),
+    };
     let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for q in &p.positions {
-        lo = lo.min(Vec3::from(*q));
-        hi = hi.max(Vec3::from(*q));
+    for q in &positions {
+        lo = lo.min(*q);
+        hi = hi.max(*q);
     }
-    let bytes = floats(&mut p.positions.iter().flatten().copied());
+    let bytes = floats(&mut positions.iter().flat_map(|q| q.to_array()));
     let pos = push_data(obj, bin, &bytes, FLOAT, n, "VEC3", Some((json!(lo.to_array()), json!(hi.to_array()))));
     let mut attributes = json!({"POSITION": pos});
     if let Some(normals) = p.normals.as_ref().filter(|v| v.len() == n) {
         // Unit length, as glTF requires (a zero normal becomes +Y).
-        let unit = normals.iter().flat_map(|v| Vec3::from(*v).try_normalize().unwrap_or(Vec3::Y).to_array());
+        let normal_matrix =
+            model_from_mesh.map_or(glam::Mat3::IDENTITY, |m| glam::Mat3::from_mat4(m).inverse().transpose());
+        let unit =
+            normals.iter().flat_map(|v| (normal_matrix * Vec3::from(*v)).try_normalize().unwrap_or(Vec3::Y).to_array());
         let bytes = floats(&mut unit.into_iter());
         attributes["NORMAL"] = json!(push_data(obj, bin, &bytes, FLOAT, n, "VEC3", None));
     }
