@@ -5,7 +5,7 @@
 use retarget_core::{
     Imported,
     io::{Format, MeshKind},
-    mapping,
+    mapping, retarget,
 };
 use serde_json::json;
 
@@ -45,6 +45,10 @@ pub fn map_json(path: &std::path::Path, im: &Imported, r: &mapping::MappingRepor
         "bones": bones,
         "ambiguous": r.ambiguous().iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>(),
         "missingRequired": r.missing_required().iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>(),
+        "missingCosts": missing(r).iter().map(|&b| json!({
+            "bone": mapping::HUMANOID[b].name,
+            "cost": retarget::missing_bone_cost(mapping::HUMANOID[b].name),
+        })).collect::<Vec<_>>(),
         "warnings": warnings,
     })
 }
@@ -99,10 +103,25 @@ pub fn map_text(path: &std::path::Path, im: &Imported, r: &mapping::MappingRepor
         miss.len(),
         miss.iter().map(|&b| mapping::HUMANOID[b].name).collect::<Vec<_>>().join(", ")
     );
+    for b in missing(r) {
+        let name = mapping::HUMANOID[b].name;
+        let _ = writeln!(o, "  {name}: {}", retarget::missing_bone_cost(name));
+    }
     for w in &r.warnings {
         let _ = writeln!(o, "warning: {w}");
     }
     o
+}
+
+/// The unmapped bones whose absence an artist should know about: the required ones, those
+/// retargeting needs and the neck, in profile order.
+fn missing(r: &mapping::MappingReport) -> Vec<usize> {
+    let worth = |name: &str| retarget::needs(name) || name == "neck";
+    r.bones
+        .iter()
+        .filter(|g| g.joint.is_none() && (mapping::HUMANOID[g.bone].required || worth(mapping::HUMANOID[g.bone].name)))
+        .map(|g| g.bone)
+        .collect()
 }
 
 /// `inspect --json` object.

@@ -738,3 +738,63 @@ fn dragging_a_scene_object_moves_it_and_the_script_follows() {
     let p = s.performance.as_ref().expect("still performing");
     assert_eq!(p.objects[visitor].1, after);
 }
+
+/// A body that lost its left arm opens with its partial map: not a humanoid, the reason and the
+/// bones still to map in the side panel, no preview. Once the artist maps the required bones by
+/// hand, the target plays.
+#[test]
+fn a_partial_map_is_shown_and_completed_by_hand() {
+    let (d, source, _, _) = files();
+    let s = retarget_core::canonical::skeleton();
+    let cut = s.find("leftShoulder").expect("joint");
+    let mut raw = s.to_raw();
+    let gone: Vec<bool> =
+        (0..s.len()).map(|j| std::iter::successors(Some(j), |&k| s.parent(k)).any(|k| k == cut)).collect();
+    let mut index = vec![usize::MAX; s.len()];
+    let mut kept = Vec::new();
+    for (j, joint) in raw.joints.drain(..).enumerate() {
+        if !gone[j] {
+            index[j] = kept.len();
+            kept.push(joint);
+        }
+    }
+    for j in &mut kept {
+        j.parent = j.parent.map(|p| index[p]);
+    }
+    // A strap hanging behind the chest, which no guess takes for an arm: joints for the artist.
+    let chest = index[s.find("chest").expect("joint")];
+    for (k, name) in ["Strap1", "Strap2", "Strap3"].into_iter().enumerate() {
+        let parent = if k == 0 { chest } else { kept.len() - 1 };
+        let rest = retarget_core::Transform { translation: glam::vec3(0.0, -0.1, -0.12), ..Default::default() };
+        kept.push(retarget_core::skeleton::RawJoint::new(name.to_string(), Some(parent), rest));
+    }
+    raw.joints = kept;
+    let one_arm = retarget_core::Skeleton::from_raw(&raw).expect("valid").0;
+    let target = d.path().join("one_arm.bvh");
+    std::fs::write(&target, retarget_core::io::bvh::write(&one_arm, None, None)).expect("write");
+    let mut h = harness(&[source, target]);
+    h.run_steps(3);
+    let status = h.state().session.status.as_ref().map(|s| s.text.clone()).unwrap_or_default();
+    assert!(status.contains("partial map"), "{status}");
+    {
+        let tgt = h.state().session.target.as_ref().expect("the one-armed body opens");
+        assert!(!tgt.report.humanoid && !tgt.is_humanoid());
+        assert!(tgt.report.reason.as_deref().is_some_and(|r| r.contains("one arm")), "{:?}", tgt.report.reason);
+        assert_eq!(tgt.map.get(bone("rightLowerArm")), one_arm.find("rightLowerArm"));
+        assert_eq!(tgt.map.get(bone("leftLowerArm")), None);
+    }
+    assert!(h.state().session.preview.is_none());
+    h.get_by_label("Target").click();
+    h.run_steps(2);
+    h.get_by_label("no: partial map");
+    h.get_by_label("Still to map (click a red bone in the joint map):");
+    // The artist maps what the guess left out (here onto the strap, for the test's sake).
+    for (b, j) in [("leftUpperArm", "Strap1"), ("leftLowerArm", "Strap2"), ("leftHand", "Strap3")] {
+        let joint = one_arm.find(j);
+        h.state_mut().session.apply(Command::Assign { slot: Slot::Target, bone: bone(b), joint });
+    }
+    h.run_steps(2);
+    assert!(h.state().session.target.as_ref().is_some_and(|t| t.is_humanoid()));
+    assert!(h.state().session.preview.is_some(), "{:?}", h.state().session.status.as_ref().map(|s| &s.text));
+    h.get_by_label("yes, completed by hand");
+}

@@ -81,7 +81,7 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
         Some(j) if !hand && confidence < AMBIGUOUS => (s.name(j).to_string(), Color32::from_rgb(255, 170, 80)),
         Some(j) => (s.name(j).to_string(), ui.visuals().text_color()),
     };
-    let reason = if hand {
+    let mut reason = if hand {
         "set by hand".to_string()
     } else {
         guess.map_or(String::new(), |g| {
@@ -89,6 +89,9 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
             format!("{}{runner}", g.reason)
         })
     };
+    if mapped.is_none() {
+        reason = format!("{reason}\nUnmapped: {}", retarget_core::retarget::missing_bone_cost(def.name));
+    }
     let editing = session.selected_bone == Some((slot, b));
     let label = if hand { format!("{} (hand)", def.name) } else { def.name.to_string() };
     if ui

@@ -33,6 +33,7 @@ impl StudioApp {
         let Some(doc) = self.session.doc(slot) else { return };
         let im = &doc.imported;
         let f = &im.frame;
+        let partial = doc.report.bones.iter().any(|g| g.joint.is_some());
         egui::ScrollArea::vertical().id_salt("side_scroll").auto_shrink([false, false]).show(ui, |ui| {
             egui::CollapsingHeader::new("File").id_salt(("file", slot.label())).default_open(true).show(ui, |ui| {
                 egui::Grid::new("file_facts").num_columns(2).striped(true).show(ui, |ui| {
@@ -47,8 +48,12 @@ impl StudioApp {
                             "Humanoid",
                             if doc.report.humanoid {
                                 format!("yes, {} ambiguous", doc.report.ambiguous().len())
+                            } else if doc.is_humanoid() {
+                                "yes, completed by hand".into()
+                            } else if partial {
+                                "no: partial map".into()
                             } else {
-                                doc.report.reason.clone().unwrap_or_else(|| "no".into())
+                                "no".into()
                             },
                         ),
                     ];
@@ -58,8 +63,11 @@ impl StudioApp {
                         ui.end_row();
                     }
                 });
+                if !doc.report.humanoid {
+                    not_humanoid_ui(ui, doc);
+                }
             });
-            if doc.report.humanoid {
+            if doc.report.humanoid || partial {
                 egui::CollapsingHeader::new("Body").id_salt(("body", slot.label())).default_open(true).show(ui, |ui| {
                     silhouette_ui(ui, &self.session, doc, slot, cmds);
                 });
@@ -125,5 +133,21 @@ fn joint_tree_ui(
         });
     if clicked {
         cmds.push(Command::Select(Some((slot, j))));
+    }
+}
+
+/// Why the automatic map found no humanoid, and for a partial map which required bones are still
+/// missing and what each costs: the artist maps those by hand.
+fn not_humanoid_ui(ui: &mut egui::Ui, doc: &crate::studio::session::Document) {
+    let why = doc.report.reason.as_deref().unwrap_or("the humanoid test failed");
+    ui.add(egui::Label::new(egui::RichText::new(why).small()).wrap());
+    let missing = doc.map.missing_required();
+    if doc.report.bones.iter().any(|g| g.joint.is_some()) && !missing.is_empty() {
+        ui.label(egui::RichText::new("Still to map (click a red bone in the joint map):").small().strong());
+        for b in missing {
+            let name = retarget_core::mapping::HUMANOID[b].name;
+            let cost = retarget_core::retarget::missing_bone_cost(name);
+            ui.add(egui::Label::new(egui::RichText::new(format!("{name}: {cost}")).small()).wrap());
+        }
     }
 }

@@ -34,6 +34,12 @@ impl Default for JointMap {
 }
 
 impl JointMap {
+    /// The bones a humanoid must have (VRM 1.0's required bones) that this map leaves out.
+    #[must_use]
+    pub fn missing_required(&self) -> Vec<Bone> {
+        (0..HUMANOID.len()).filter(|&b| HUMANOID[b].required && self.get(b).is_none()).collect()
+    }
+
     /// The automatic guess, nothing locked.
     #[must_use]
     pub fn from_report(r: &MappingReport) -> Self {

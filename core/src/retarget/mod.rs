@@ -339,6 +339,28 @@ const REQUIRED: &[&str] = &[
     "rightLowerArm",
 ];
 
+/// Whether retargeting needs `bone` mapped on both skeletons.
+#[must_use]
+pub fn needs(bone_name: &str) -> bool {
+    REQUIRED.contains(&bone_name)
+}
+
+/// What a transfer loses when the target (or source) leaves `bone_name` unmapped, in a line for
+/// the artist.
+#[must_use]
+pub fn missing_bone_cost(bone_name: &str) -> &'static str {
+    match bone_name {
+        b if needs(b) => "needed to transfer motion: transfer is refused until it is mapped",
+        "leftHand" | "rightHand" => "the hand keeps its pose on the forearm and the fingers are not driven",
+        "spine" | "chest" | "upperChest" => "the back bends only at the spine joints that are mapped",
+        "neck" => "the head still turns as the source's, but the neck does not bend",
+        "head" => "the head keeps its pose on the neck",
+        "leftShoulder" | "rightShoulder" => "the clavicle keeps its pose; the arm still follows",
+        "leftToes" | "rightToes" => "the toes keep their pose on the foot; foot plants use the heel",
+        _ => "keeps its pose relative to its parent",
+    }
+}
+
 /// Checks that a map refers only to joints the skeleton has and maps every [`REQUIRED`] bone.
 fn check_map(which: &'static str, s: &Skeleton, m: &JointMap) -> Result<(), RetargetError> {
     if m.joints.iter().flatten().any(|&j| j >= s.len()) {

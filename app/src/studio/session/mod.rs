@@ -68,6 +68,15 @@ pub struct Document {
     pub mesh_boxes: crate::framing::MeshBoxes,
 }
 
+impl Document {
+    /// Whether it can take part in a transfer: the automatic map found a humanoid, or the
+    /// artist has since mapped every required bone of a partial guess.
+    #[must_use]
+    pub fn is_humanoid(&self) -> bool {
+        self.report.humanoid || self.map.missing_required().is_empty()
+    }
+}
+
 /// The sidecar mapping file of a character: `<file>.map.json`.
 #[must_use]
 pub fn sidecar_path(path: &Path) -> PathBuf {
@@ -303,6 +312,9 @@ impl Session {
         let notes: Vec<Status> = restored.into_iter().chain(self.status.take()).collect();
         let human = match self.doc(slot) {
             Some(d) if d.report.humanoid => format!("{} ambiguous bones", d.report.ambiguous().len()),
+            Some(d) if d.report.bones.iter().any(|g| g.joint.is_some()) => {
+                "not a humanoid: a partial map is shown, the missing bones in red".to_string()
+            }
             _ => "not a humanoid".to_string(),
         };
         let mut text =

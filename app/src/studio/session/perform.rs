@@ -33,7 +33,7 @@ impl Session {
     /// The target's body for the controllers, or why there is none.
     fn target_body(&self) -> Result<(&Document, retarget_core::behavior::controllers::Body), String> {
         let tgt = self.target.as_ref().ok_or("Open a target character first")?;
-        if !tgt.report.humanoid {
+        if !tgt.is_humanoid() {
             return Err(format!("{} is not a humanoid", tgt.path.display()));
         }
         let body =
@@ -45,7 +45,7 @@ impl Session {
     /// The target's walker: the source's walking clips moved onto it and cut to step cycles.
     fn walker(&self, tgt: &Document) -> Option<retarget_core::behavior::locomotion::Walker> {
         let t = &tgt.imported.skeleton;
-        let src = self.source.as_ref().filter(|src| src.report.humanoid)?;
+        let src = self.source.as_ref().filter(|src| src.is_humanoid())?;
         let rt = Retargeter::new(
             (&src.imported.skeleton, &src.imported.frame, &src.map),
             (t, &tgt.imported.frame, &tgt.map),
@@ -121,7 +121,7 @@ impl Session {
             names.push("idle".into());
             let mut clips: Vec<(String, Vec<Vec<Transform>>, f32)> = Vec::new();
             if let Some(src) = &self.source
-                && src.report.humanoid
+                && src.is_humanoid()
             {
                 for c in src.imported.clips.iter().filter(|c| names.iter().any(|n| n == c.name())) {
                     let rt = Retargeter::new(

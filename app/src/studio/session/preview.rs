@@ -52,7 +52,7 @@ impl Session {
         self.objects.clear();
         let (Some(src), Some(tgt)) = (&self.source, &self.target) else { return };
         let Some(clip) = src.imported.clips.get(self.clip) else { return };
-        if !(src.report.humanoid && tgt.report.humanoid) {
+        if !(src.is_humanoid() && tgt.is_humanoid()) {
             return;
         }
         let missing = missing_required(&src.map, &tgt.map);
