@@ -233,6 +233,8 @@ fn an_avatar_with_zero_filled_arkit_morph_targets_opens() {
     assert_eq!(tris(&im), tris(&original));
     let (code, out, err) = retarget_tests::run_cli(&["inspect".as_ref(), file.as_os_str()]);
     assert_eq!(code, 0, "inspect: {out}{err}");
+    // inspect describes the blend shapes it read.
+    assert!(out.contains("Morphs:") && out.contains("jawOpen") && out.contains("mouthSmileLeft"), "{out}");
 }
 
 /// Model-space bounding box `(min, max)` of points.

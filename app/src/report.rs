@@ -128,6 +128,7 @@ fn missing(r: &mapping::MappingReport) -> Vec<usize> {
 #[must_use]
 pub fn inspect_json(path: &std::path::Path, im: &Imported) -> serde_json::Value {
     let s = &im.skeleton;
+    let morphs = im.gltf.as_ref().map(|g| retarget_core::io::gltf::morphs(&g.json)).unwrap_or_default();
     let depths = s.depths();
     let joints: Vec<serde_json::Value> = (0..s.len())
         .map(|j| {
@@ -191,6 +192,8 @@ pub fn inspect_json(path: &std::path::Path, im: &Imported) -> serde_json::Value 
             "duration": c.duration(),
             "animatedJoints": c.tracks().len(),
         })).collect::<Vec<_>>(),
+        "morphTargets": morphs.sets.iter().map(|m| json!({"mesh": m.mesh, "targets": m.targets, "names": m.names})).collect::<Vec<_>>(),
+        "morphAnimations": morphs.animations,
         "humanoid": im.humanoid.as_ref().map(|h| json!({
             "source": h.source,
             "bones": h.bones.iter().map(|(b, j)| (b.clone(), json!(j))).collect::<serde_json::Map<_, _>>(),
@@ -264,6 +267,18 @@ pub fn inspect_text(path: &std::path::Path, im: &Imported) -> String {
             c.frame_rate(),
             c.duration()
         );
+    }
+    let morphs = im.gltf.as_ref().map(|g| retarget_core::io::gltf::morphs(&g.json)).unwrap_or_default();
+    if !morphs.sets.is_empty() {
+        let (total, meshes) = (morphs.sets.iter().map(|m| m.targets).sum::<usize>(), morphs.sets.len());
+        let _ = writeln!(o, "Morphs:    {total} targets on {meshes} mesh{}", if meshes == 1 { "" } else { "es" });
+        for m in &morphs.sets {
+            let names = if m.names.is_empty() { String::new() } else { format!(": {}", m.names.join(", ")) };
+            let _ = writeln!(o, "  {} ({} targets){names}", m.mesh, m.targets);
+        }
+    }
+    if !morphs.animations.is_empty() {
+        let _ = writeln!(o, "Morph animations (weights only, not transferred): {}", morphs.animations.join(", "));
     }
     if let Some(h) = &im.humanoid {
         let _ = writeln!(o, "Humanoid:  {} table with {} bones", h.source, h.bones.len());

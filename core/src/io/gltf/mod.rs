@@ -8,6 +8,7 @@ mod export;
 mod export_meshes;
 mod import;
 mod meshes;
+mod morphs;
 mod nodes;
 mod skins;
 mod vrm;
@@ -18,6 +19,7 @@ use glam::Mat4;
 pub use document::split_container as glb_chunks;
 pub use export::{ExportError, export_glb, glb};
 pub use import::import;
+pub use morphs::{MorphSet, Morphs, morphs};
 pub use vrm::HumanoidTable;
 
 /// An encoded image (PNG, JPEG or WebP; KTX2 is kept but not shown) as stored in the file.
