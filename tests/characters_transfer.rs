@@ -1,6 +1,6 @@
 //! Acceptance (issue 25, point 5 of the list): `retarget transfer` of a CMU walk onto every
 //! labelled humanoid character of models/ and characters/ writes a GLB that the Khronos validator
-//! passes (no error the character's own file does not already have), that holds the character's
+//! passes (no error, even where the character's own file has some), that holds the character's
 //! meshes (as many triangles as the character has), and in which, re-imported and read at the
 //! labelled joints, both feet travel (no frozen or collapsed legs) and, with foot plants, slide
 //! at most 1.2x the source's (without them at least a tenth of it). The slide is measured on the
@@ -118,16 +118,9 @@ fn check(c: &std::path::Path, target: &std::path::Path, dir: &std::path::Path) -
         Validation::Report(n, _) => n,
         Validation::Unavailable(_) => 0,
     };
-    let gltf_family = !matches!(
-        retarget_core::Format::from_extension(target.extension().and_then(|e| e.to_str()).unwrap_or("")),
-        Some(retarget_core::Format::Fbx) | None
-    );
-    let own = if gltf_family { errors(target) } else { 0 };
     let written_errors = errors(&out);
-    if written_errors > own {
-        problems.push(format!(
-            "{name}: {written_errors} validator errors in the written GLB, {own} in the character's file"
-        ));
+    if written_errors > 0 {
+        problems.push(format!("{name}: {written_errors} validator errors in the written GLB"));
     }
     let original = load(target);
     let written = load(&out);

@@ -84,6 +84,7 @@ pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, Expor
                 }
             }
             drop_empty_meshes(obj);
+            normalize_weights(obj, &mut bin);
             (root, doc.joint_nodes.clone(), doc.joint_pre.clone())
         }
         None => {
@@ -251,6 +252,74 @@ pub(super) fn push_data(
         a.push(acc);
     }
     index
+}
+
+/// Rewrites float `WEIGHTS_0` accessors whose vertex weights do not sum to one (as some exporters
+/// write them and glTF forbids) as normalised copies, so the written file is valid where the
+/// character's was not. Primitives with more weight sets, or normalised or sparse weights, are
+/// left as they are.
+fn normalize_weights(obj: &mut serde_json::Map<String, Value>, bin: &mut Vec<u8>) {
+    let mut attrs: Vec<(usize, usize, usize)> = Vec::new();
+    for (m, mesh) in obj.get("meshes").and_then(Value::as_array).into_iter().flatten().enumerate() {
+        for (p, prim) in mesh.get("primitives").and_then(Value::as_array).into_iter().flatten().enumerate() {
+            let a = prim.get("attributes");
+            if let Some(w) = a.and_then(|a| a.get("WEIGHTS_0")).and_then(Value::as_u64)
+                && a.and_then(|a| a.get("WEIGHTS_1")).is_none()
+            {
+                attrs.push((m, p, w as usize));
+            }
+        }
+    }
+    let mut rewritten: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
+    for (m, p, acc) in attrs {
+        let new = match rewritten.get(&acc) {
+            Some(&n) => Some(n),
+            None => normalized_copy(obj, bin, acc).inspect(|&n| {
+                rewritten.insert(acc, n);
+            }),
+        };
+        if let Some(n) = new {
+            obj["meshes"][m]["primitives"][p]["attributes"]["WEIGHTS_0"] = json!(n);
+        }
+    }
+}
+
+/// A normalised copy of float VEC4 accessor `acc` when some element's weights do not sum to one
+/// (an element weighing nothing follows its first joint).
+fn normalized_copy(obj: &mut serde_json::Map<String, Value>, bin: &mut Vec<u8>, acc: usize) -> Option<usize> {
+    let a = obj.get("accessors")?.get(acc)?;
+    if a.get("componentType")?.as_u64()? != u64::from(FLOAT)
+        || a.get("type")?.as_str()? != "VEC4"
+        || a.get("sparse").is_some()
+    {
+        return None;
+    }
+    let count = a.get("count")?.as_u64()? as usize;
+    let view = obj.get("bufferViews")?.get(a.get("bufferView")?.as_u64()? as usize)?;
+    let start = view.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize
+        + a.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
+    let stride = view.get("byteStride").and_then(Value::as_u64).map_or(16, |s| s as usize);
+    let mut weights = Vec::with_capacity(count);
+    for i in 0..count {
+        let at = start + i * stride;
+        let bytes = bin.get(at..at + 16)?;
+        let w: [f32; 4] = std::array::from_fn(|k| {
+            f32::from_le_bytes([bytes[4 * k], bytes[4 * k + 1], bytes[4 * k + 2], bytes[4 * k + 3]])
+        });
+        weights.push(w);
+    }
+    if weights.iter().all(|w| (w.iter().sum::<f32>() - 1.0).abs() <= 1e-6) {
+        return None;
+    }
+    let bytes: Vec<u8> = weights
+        .iter()
+        .flat_map(|w| {
+            let sum: f32 = w.iter().sum();
+            let unit = if sum > 0.0 { w.map(|x| x / sum) } else { [1.0, 0.0, 0.0, 0.0] };
+            unit.into_iter().flat_map(f32::to_le_bytes)
+        })
+        .collect();
+    Some(push_data(obj, bin, &bytes, FLOAT, count, "VEC4", None))
 }
 
 /// Removes meshes without primitives (the import left out every primitive, say for data it could
