@@ -21,7 +21,9 @@
 //!
 //! [`auto_map_with`] builds a `Mapper` (this file: the skeleton's positions, children, height and
 //! the name evidence of every joint) and runs its steps in this order; the first step that fails
-//! marks the skeleton as not a humanoid and stops.
+//! marks the skeleton as not a humanoid and stops. A second, partial pass then runs the same
+//! steps past a missing leg, arm or head (one leg reaching the floor, one arm off the midline)
+//! and reports what it found, still not a humanoid, with the reason and what is missing.
 //!
 //! 1. The hips ([`torso`], Algorithm 1): the joint whose two mirror-symmetric children reach the
 //!    floor (the legs); climbed past a pelvis helper to the joint that also carries the upper
