@@ -129,9 +129,10 @@ fn variants_map_like_their_originals() {
         core_rate * 100.0
     );
     assert_eq!(same, total, "variants that map differently are listed above");
-    // Names are evidence: without them a few chibi and robot proportions still shift a limb
-    // by one joint (listed above); the bar keeps that from growing.
-    assert!(core_rate >= 0.96, "renamed variants keep only {:.1}% of the core bones", core_rate * 100.0);
+    // Names are evidence: without them a Biped pelvis beside its spine, a lone neck-or-head
+    // joint, a helper beside a clavicle and a robot's arm proportions stay open (listed above);
+    // the bar keeps that from growing.
+    assert!(core_rate >= 0.97, "renamed variants keep only {:.1}% of the core bones", core_rate * 100.0);
 }
 
 /// Limbs cut off for the partial-map test: the bone whose subtree goes (the clavicle where the

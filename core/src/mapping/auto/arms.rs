@@ -102,9 +102,9 @@ impl Mapper<'_> {
                     // A clavicle may precede the upper arm; more skipped joints are unlikely.
                     let mut c = hand_bonus + ratio_cost(upper / fore, 1.15) + 0.4 * iu.saturating_sub(1) as f32;
                     c += 0.5 * ((upper + fore) / (0.33 * self.h)).ln().abs();
-                    if self.lateral_dist(u) < 0.045 * self.h {
-                        c += 1.0;
-                    }
+                    // The upper arm starts off the mid-line: fully doubtful within 4 % of the
+                    // height of it, not at all beyond 7 %.
+                    c += ((0.07 * self.h - self.lateral_dist(u)) / (0.03 * self.h)).clamp(0.0, 1.0);
                     for &x in &path[iu + 1..ie] {
                         c += 0.1 + 15.0 * self.off_segment(x, u, e) / self.h;
                     }
