@@ -383,3 +383,53 @@ pub fn glb(mut json: Vec<u8>, mut bin: Vec<u8>) -> Result<Vec<u8>, ExportError> 
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn floats(v: &[f32]) -> Vec<u8> {
+        v.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    fn read(obj: &serde_json::Map<String, Value>, bin: &[u8], acc: usize) -> Vec<f32> {
+        let a = &obj["accessors"][acc];
+        let view = &obj["bufferViews"][a["bufferView"].as_u64().unwrap_or(0) as usize];
+        let start = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+        let n = a["count"].as_u64().unwrap_or(0) as usize * 4;
+        bin[start..start + 4 * n].chunks(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+    }
+
+    /// Weights that do not sum to one are written as a normalised copy (shared accessors once);
+    /// normalised ones, and primitives with a second weight set, are left alone.
+    #[test]
+    fn vertex_weights_are_normalised_where_the_file_has_them_off() {
+        let off = floats(&[0.6, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let fine = floats(&[0.25, 0.75, 0.0, 0.0]);
+        let mut bin = off.clone();
+        bin.extend_from_slice(&fine);
+        let doc = json!({
+            "bufferViews": [
+                {"buffer": 0, "byteOffset": 0, "byteLength": off.len()},
+                {"buffer": 0, "byteOffset": off.len(), "byteLength": fine.len()}
+            ],
+            "accessors": [
+                {"bufferView": 0, "componentType": FLOAT, "count": 2, "type": "VEC4"},
+                {"bufferView": 1, "componentType": FLOAT, "count": 1, "type": "VEC4"}
+            ],
+            "meshes": [
+                {"primitives": [{"attributes": {"WEIGHTS_0": 0}}, {"attributes": {"WEIGHTS_0": 0}}]},
+                {"primitives": [{"attributes": {"WEIGHTS_0": 1}}, {"attributes": {"WEIGHTS_0": 0, "WEIGHTS_1": 1}}]}
+            ]
+        });
+        let Value::Object(mut obj) = doc else { unreachable!("an object") };
+        normalize_weights(&mut obj, &mut bin);
+        let attr = |m: usize, p: usize| obj["meshes"][m]["primitives"][p]["attributes"]["WEIGHTS_0"].as_u64();
+        assert_eq!(obj["accessors"].as_array().map(Vec::len), Some(3), "one copy for the shared accessor");
+        assert_eq!((attr(0, 0), attr(0, 1), attr(1, 0), attr(1, 1)), (Some(2), Some(2), Some(1), Some(0)));
+        let w = read(&obj, &bin, 2);
+        assert!((w[0] - 0.6 / 1.1).abs() < 1e-6 && (w[1] - 0.5 / 1.1).abs() < 1e-6, "{w:?}");
+        assert_eq!(&w[4..], &[1.0, 0.0, 0.0, 0.0], "a vertex weighing nothing follows its first joint");
+        assert_eq!(read(&obj, &bin, 0), [0.6, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], "the original is left as it was");
+    }
+}
