@@ -7,13 +7,10 @@
 //! written file, re-imported: each foot's heel or toe speed (the slower where both are down) on
 //! the frames where the source foot is down, in each character's own leg lengths per second.
 
-use std::sync::{
-    Mutex,
-    atomic::{AtomicUsize, Ordering},
-};
-
 use glam::Vec3;
-use retarget_tests::{Validation, character_files, corpus, labels, load, positions_at, run_cli, validate_gltf};
+use retarget_tests::{
+    Validation, character_files, corpus, in_parallel, labels, load, positions_at, run_cli, validate_gltf,
+};
 use serde_json::Value;
 
 const WALK: &str = "bvh/cmu_cgspeed_12_03_walk.bvh";
@@ -104,14 +101,13 @@ fn transfer(
     if code == 0 { Ok(()) } else { Err(format!("transfer exit {code}: {err}")) }
 }
 
-/// What is wrong with one target's transfer (empty: nothing), and its slide ratio with foot
-/// plants.
-fn check(c: &std::path::Path, target: &std::path::Path, dir: &std::path::Path) -> (Vec<String>, f32) {
+/// What is wrong with one target's transfer (empty: nothing).
+fn check(c: &std::path::Path, target: &std::path::Path, dir: &std::path::Path) -> Vec<String> {
     let name = target.file_name().and_then(|n| n.to_str()).unwrap_or("?").to_string();
     let out = dir.join(format!("{name}.glb"));
     let free = dir.join(format!("{name}.free.glb"));
     if let Err(e) = transfer(c, target, &out, &[]).and_then(|()| transfer(c, target, &free, &["--no-footplant"])) {
-        return (vec![format!("{name}: {e}")], 0.0);
+        return vec![format!("{name}: {e}")];
     }
     let mut problems = Vec::new();
     let errors = |f: &std::path::Path| match validate_gltf(f) {
@@ -131,12 +127,12 @@ fn check(c: &std::path::Path, target: &std::path::Path, dir: &std::path::Path) -
     // The walk, read at the labelled joints of the re-imported file.
     let (Some(tf), Some(clip)) = (feet(&written, target), written.clips.last()) else {
         problems.push(format!("{name}: the written file lacks a labelled leg joint or its clip"));
-        return (problems, 0.0);
+        return problems;
     };
     let src_file = c.join(WALK);
     let src = load(&src_file);
     let (Some(sf), Some(src_clip)) = (feet(&src, &src_file), src.clips.first()) else {
-        return (vec![format!("{name}: the walk lacks its labelled feet")], 0.0);
+        return vec![format!("{name}: the walk lacks its labelled feet")];
     };
     let (frames, period) = (src_clip.frame_count(), src_clip.frame_period());
     let sp = frames_of(&src, src_clip, frames, period);
@@ -168,7 +164,7 @@ fn check(c: &std::path::Path, target: &std::path::Path, dir: &std::path::Path) -
         }
     }
     println!("{name}: slide {t:.4} leg lengths/s with foot plants, source {s:.4} ({:.2}x)", t / s.max(1e-6));
-    (problems, t / s.max(1e-6))
+    problems
 }
 
 #[test]
@@ -177,20 +173,8 @@ fn a_walk_onto_every_humanoid_character_writes_a_valid_walking_glb() {
     let mut targets = character_files(&c);
     targets.retain(|f| labels(f).get("humanoid").and_then(Value::as_bool) == Some(true));
     let dir = tempfile::tempdir().expect("tempdir");
-    let next = AtomicUsize::new(0);
-    let problems = Mutex::new(Vec::new());
-    let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(8);
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| {
-                while let Some(t) = targets.get(next.fetch_add(1, Ordering::Relaxed)) {
-                    let (p, _) = check(&c, t, dir.path());
-                    problems.lock().expect("problems").extend(p);
-                }
-            });
-        }
-    });
-    let problems = problems.into_inner().expect("problems");
+    let problems: Vec<String> =
+        in_parallel(&targets, |t| check(&c, t, dir.path())).into_iter().flat_map(|(_, p)| p).collect();
     println!("{} humanoid characters, {} problems", targets.len(), problems.len());
     assert!(targets.len() >= 25, "expected the character corpus, found {}", targets.len());
     assert!(problems.is_empty(), "{}", problems.join("\n"));

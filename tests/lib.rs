@@ -296,6 +296,37 @@ pub fn run_cli(args: &[&std::ffi::OsStr]) -> (i32, String, String) {
     (code, String::from_utf8_lossy(&out).into_owned(), String::from_utf8_lossy(&err).into_owned())
 }
 
+/// `f` of every file, in the files' order, on a few threads (the corpus sweeps are thousands of
+/// mappings or dozens of transfers).
+///
+/// # Panics
+/// When a worker panics.
+#[allow(clippy::expect_used)]
+pub fn in_parallel<T: Send>(files: &[PathBuf], f: impl Fn(&Path) -> T + Sync) -> Vec<(usize, T)> {
+    use std::sync::{
+        Mutex,
+        atomic::{AtomicUsize, Ordering},
+    };
+    let next = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::new());
+    let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(8);
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(file) = files.get(i) else { break };
+                    let r = f(file);
+                    results.lock().expect("results").push((i, r));
+                }
+            });
+        }
+    });
+    let mut results = results.into_inner().expect("results");
+    results.sort_by_key(|r| r.0);
+    results
+}
+
 /// Writes a test file and returns its path.
 #[allow(clippy::expect_used)]
 pub fn write_file(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {

@@ -7,13 +7,8 @@
 //! stays refused. The geometry is what is tested: the files' own humanoid tables are left out on
 //! both sides. Files run in parallel (the sweep is a few thousand mappings).
 
-use std::sync::{
-    Mutex,
-    atomic::{AtomicUsize, Ordering},
-};
-
 use retarget_core::mapping::{self, HUMANOID, JointMap};
-use retarget_tests::{CORE_BONES, character_files, corpus, files_with, labels, load, variants};
+use retarget_tests::{CORE_BONES, character_files, corpus, files_with, in_parallel, labels, load, variants};
 use serde_json::Value;
 
 /// Whether every variant must agree on `bone`, names or not: the acceptance's core bones with the
@@ -79,29 +74,6 @@ fn check(path: &std::path::Path) -> Outcome {
         }
     }
     out
-}
-
-/// `f` of every file, in the files' order, on a few threads (the sweeps are thousands of
-/// mappings).
-fn in_parallel<T: Send>(files: &[std::path::PathBuf], f: fn(&std::path::Path) -> T) -> Vec<(usize, T)> {
-    let next = AtomicUsize::new(0);
-    let results = Mutex::new(Vec::new());
-    let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).min(8);
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(file) = files.get(i) else { break };
-                    let r = f(file);
-                    results.lock().expect("results").push((i, r));
-                }
-            });
-        }
-    });
-    let mut results = results.into_inner().expect("results");
-    results.sort_by_key(|r| r.0);
-    results
 }
 
 #[test]

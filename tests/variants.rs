@@ -157,11 +157,12 @@ pub fn renamed(im: &Imported) -> Variant {
 }
 
 /// The joints listed in `order` (`order[k]` is the original joint listed k-th), so the
-/// depth-first rebuild visits children in another order; names and transforms unchanged.
+/// depth-first rebuild visits children in another order; names and transforms unchanged. Joints
+/// left out of `order` (with their subtrees) are dropped.
 #[must_use]
 pub fn reordered(im: &Imported, what: &'static str, order: &[usize]) -> Variant {
     let old = im.skeleton.to_raw();
-    let mut old_to_raw = vec![0; order.len()];
+    let mut old_to_raw = vec![0; old.joints.len()];
     for (r, &o) in order.iter().enumerate() {
         old_to_raw[o] = r;
     }
@@ -338,37 +339,13 @@ pub fn under_armature(im: &Imported) -> Variant {
 /// are left out, since they bind the removed joints.
 #[must_use]
 pub fn without(im: &Imported, root: usize, name: &'static str) -> Variant {
-    let old = im.skeleton.to_raw();
-    let gone: Vec<bool> = (0..old.joints.len())
-        .map(|j| {
-            let mut k = Some(j);
-            while let Some(x) = k {
-                if x == root {
-                    return true;
-                }
-                k = im.skeleton.parent(x);
-            }
-            false
-        })
-        .collect();
-    let kept: Vec<usize> = (0..old.joints.len()).filter(|&j| !gone[j]).collect();
-    let mut new_index = vec![usize::MAX; old.joints.len()];
-    for (r, &o) in kept.iter().enumerate() {
-        new_index[o] = r;
-    }
-    let joints = kept
-        .iter()
-        .map(|&o| {
-            let mut j = old.joints[o].clone();
-            j.parent = j.parent.map(|p| new_index[p]);
-            j
-        })
-        .collect();
-    let raw_origin: Vec<Option<usize>> = kept.iter().map(|&o| Some(o)).collect();
-    let (mut imported, origin) = rebuild(im, &RawSkeleton { joints }, &raw_origin, &|_, _, _| {});
-    imported.skins.clear();
-    imported.meshes.clear();
-    Variant { name, imported, origin, mirrored: false }
+    let s = &im.skeleton;
+    let kept: Vec<usize> =
+        (0..s.len()).filter(|&j| !std::iter::successors(Some(j), |&k| s.parent(k)).any(|k| k == root)).collect();
+    let mut v = reordered(im, name, &kept);
+    v.imported.skins.clear();
+    v.imported.meshes.clear();
+    v
 }
 
 /// Every variant the metamorphic test runs (twists need the original's map).
