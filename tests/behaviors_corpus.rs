@@ -85,8 +85,8 @@ fn default_set_onto_every_corpus_character() {
     }
     println!("{met} of {total} locomotion transfers slide at most 1.2x the source's");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
-    // RobotExpressive's feet hang from the root beside its legs: until they were placed where
-    // the shins carry them they stood still (slide 0, a false pass). Placed, its turning walks
-    // slide 1.7-2.3x the source's; that gap is open (issue 25's note) and the bar allows it alone.
-    assert!(total >= 100 && met + 2 >= total, "only {met} of {total} locomotion transfers meet 1.2x");
+    // RobotExpressive's feet hang from the root beside its legs: the foot-plant IK takes their
+    // shin from the rest pose (lowering the hips must not stretch it), so its turning walks too
+    // slide no more than the source's.
+    assert!(total >= 100 && met == total, "only {met} of {total} locomotion transfers meet 1.2x");
 }

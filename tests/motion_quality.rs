@@ -5,8 +5,8 @@
 //! 99.9th percentile at most 1.5x, and the feet should slide at most 1.2x the source's. The test
 //! prints the worst pair for each figure and every pair over a bar.
 //!
-//! The bars do not hold yet (foot-plant pops: the knee snaps where a leg nears full extension and
-//! where a plant starts or ends). Until they do, the test holds the count of pairs over each bar
+//! The bars do not hold yet for every pair (the worst are a child's meandering walk and
+//! turning walks onto rigs far from the source's proportions). Until they do, the test holds the count of pairs over each bar
 //! to what it was when the test was written, so a regression fails and the gap stays visible.
 
 use std::path::{Path, PathBuf};
@@ -196,7 +196,8 @@ fn foot_plants_add_no_pops() {
     );
     assert!(failures.is_empty(), "{failures:#?}");
     assert!(pairs.len() >= 500, "{} pairs", pairs.len());
-    // Pairs over each bar (jerk, p99.9, slide) when the test was written: 222, 585 and 13 of 901.
-    let known = [222, 585, 13];
+    // Pairs over each bar (jerk, p99.9, slide): 222, 585 and 13 of 901 when the test was written,
+    // 50, 134 and 1 with continuous foot plants (closed-form IK with a soft reach, C¹ plant edges).
+    let known = [50, 134, 1];
     assert!(over.iter().zip(known).all(|(o, k)| *o <= k), "pairs over the bars {over:?}, were at most {known:?}");
 }

@@ -10,15 +10,27 @@
 //!    each touch-down; a planted point is pinned at its touch-down position exactly.
 //! 3. Where heel and ball are both down the heel carries the plant until the ball takes over,
 //!    then the ball alone (the foot pivots about it). Between plants the foot follows the
-//!    transferred swing plus an offset that moves smoothly (smoothstep) from where the last plant
-//!    left the foot to where the next one takes it, so it never races to catch up; before the
-//!    first and after the last plant the offset eases out over a swing's length. No pops.
-//! 4. Per frame, a Jacobian pseudo-inverse IK ([`super::ik`]) with a null-space pull toward the
-//!    transferred pose moves hip and knee; the foot keeps its world orientation, and neither
-//!    heel nor toes go below the floor.
+//!    transferred swing plus an offset that moves smoothly (smootherstep) from where the last
+//!    plant left the foot to where the next one takes it, so it never races to catch up; at each
+//!    edge of a plant the plant's own rate carries on for a moment, fading, so the foot leaves and
+//!    reaches a plant from rest (its path has no corner there); before the first and after the
+//!    last plant the offset eases out over a swing's length. The pelvis drop (where a planted leg
+//!    cannot reach) is smoothed with a Gaussian over time; the floor lift starts softly.
+//! 4. Every frame, planted or not, a closed-form two-bone IK ([`super::ik::solve_analytic`])
+//!    moves hip and knee: the knee bends about its own hinge (learned from the transferred clip,
+//!    carried by the thigh) and the reach is soft near full extension, so the knee never snaps
+//!    straight or flips and the leg never switches between a solved and an unsolved pose. The
+//!    foot keeps its world orientation, and neither heel nor toes go below the floor. A foot
+//!    that hangs beside the leg (an IK-style rig's foot under the root) is first put where its
+//!    shin carries it, and its shin is that rest offset.
+//!
+//! The damped, iterative Jacobian solve ([`super::ik::solve`]) that this step used before made
+//! the knee jump from frame to frame where a leg nears full extension (its result depends on
+//! where it starts and when it stops); the closed form is a continuous function of the goal and
+//! the transferred pose.
 //!
 //! [`enforce_from`] runs these as named steps, in this order: `foot_tracks` (source and target
-//! foot positions), per leg `leg_goals` (contacts, `warped_pins`, `toe_preference`, `hand_over`,
+//! foot positions, after `place_detached`), per leg `leg_goals` (contacts, `warped_pins`, `toe_preference`, `hand_over`,
 //! `plant_offsets`, `fill_swing`, `ankle_goals`), `pelvis_drop`, and `apply_plants` (the IK).
 
 use glam::{Quat, Vec3};
@@ -26,7 +38,7 @@ use glam::{Quat, Vec3};
 pub use super::contacts::{detect_contacts, foot_contacts};
 use super::{
     Retargeter,
-    ik::{self, TwoBoneChain, TwoBoneIk},
+    ik::{self, TwoBoneChain},
     world_fk,
 };
 use crate::{
@@ -43,6 +55,15 @@ const BLEND_FRAMES: usize = 4;
 /// transferred path after the last plant of a clip (and into the first).
 const SWING_SECONDS: f32 = 0.3;
 
+/// How long a foot keeps its plant's rate as it lifts off (and takes on the next plant's before
+/// it touches down), seconds.
+const RATE_SECONDS: f32 = 0.05;
+
+/// The standard deviation of the Gaussian that smooths the ankle offsets and the pelvis drop over
+/// time, seconds: long enough to round the corners where plants start and end, short beside a
+/// step.
+const SMOOTH_SECONDS: f32 = 0.05;
+
 /// One leg of the target (and the matching source joints).
 struct Leg {
     src_ankle: usize,
@@ -51,9 +72,13 @@ struct Leg {
     knee: usize,
     ankle: usize,
     toe: Option<usize>,
+    /// Where the ankle sits in the knee's frame (metres) when it hangs elsewhere than under the
+    /// knee (an IK-style foot under the root): the shin, which lowering the hips would otherwise
+    /// stretch or shrink.
+    shin: Option<Vec3>,
 }
 
-fn legs(src_map: &JointMap, tgt_map: &JointMap) -> Vec<Leg> {
+fn legs(rt: &Retargeter, src_map: &JointMap, tgt_map: &JointMap) -> Vec<Leg> {
     let mut out = Vec::new();
     for side in ["left", "right"] {
         let s = |b: &str| bone(&format!("{side}{b}")).and_then(|b| src_map.get(b));
@@ -61,7 +86,8 @@ fn legs(src_map: &JointMap, tgt_map: &JointMap) -> Vec<Leg> {
         if let (Some(src_ankle), Some(hip), Some(knee), Some(ankle)) =
             (s("Foot"), t("UpperLeg"), t("LowerLeg"), t("Foot"))
         {
-            out.push(Leg { src_ankle, src_toe: s("Toes"), hip, knee, ankle, toe: t("Toes") });
+            let shin = rt.detached.iter().find(|d| d.joint == ankle && d.anchor == knee).map(|d| d.offset);
+            out.push(Leg { src_ankle, src_toe: s("Toes"), hip, knee, ankle, toe: t("Toes"), shin });
         }
     }
     out
@@ -117,27 +143,56 @@ pub fn enforce_from(
     poses: &mut [Vec<Transform>],
 ) {
     let frames = poses.len();
-    let legs = legs(src_map, tgt_map);
+    let legs = legs(rt, src_map, tgt_map);
     if frames == 0 || legs.is_empty() {
         return;
     }
     let (floor, _, _) = rt.target_world();
     let mut fk = WorldPose::new(target.len());
+    place_detached(rt, target, poses);
     let tracks = foot_tracks(rt, source, clip, first, target, &legs, poses, &mut fk);
     // Rest heights of the target ankle and toes above the floor: the lowest they may go.
     let rest_ankle_h: Vec<f32> = legs.iter().map(|l| rt.tgt.rest_pos[l.ankle].y - floor).collect();
     let rest_toe_h: Vec<f32> = legs.iter().map(|l| l.toe.map_or(0.0, |t| rt.tgt.rest_pos[t].y - floor)).collect();
 
     // Per leg and frame: the ankle goal, where it differs from the transferred pose.
-    let mut goals: Vec<Vec<Option<Vec3>>> = Vec::with_capacity(legs.len());
+    let mut goals: Vec<Vec<Vec3>> = Vec::with_capacity(legs.len());
     let mut planted: Vec<Vec<bool>> = Vec::with_capacity(legs.len());
     for (k, track) in tracks.iter().enumerate() {
         let (g, p) = leg_goals(rt, clip.frame_period(), track, floor, rest_ankle_h[k], rest_toe_h[k]);
         goals.push(g);
         planted.push(p);
     }
-    let smooth = pelvis_drop(rt, &legs, &tracks, &goals, &planted, frames);
-    apply_plants(rt, target, &legs, &goals, &smooth, poses, &mut fk);
+    let smooth = pelvis_drop(&legs, &tracks, &goals, &planted, frames, clip.frame_period());
+    let hinges: Vec<Vec3> = tracks.iter().map(|t| t.hinge.normalize_or_zero()).collect();
+    apply_plants(rt, target, &legs, &goals, &hinges, &smooth, poses, &mut fk);
+}
+
+/// Puts every joint that hangs elsewhere than under its bone's parent (an IK-style rig's feet
+/// under the root) where that parent carries it, as the retargeter's transfer does: poses made
+/// otherwise (a walk blended from clips, whose hips travel while the root stays) would leave such
+/// a foot behind, and the leg's IK would reach for it.
+pub(crate) fn place_detached(rt: &Retargeter, target: &Skeleton, poses: &mut [Vec<Transform>]) {
+    let mut fk = WorldPose::new(target.len());
+    let fk = &mut fk;
+    if rt.detached.is_empty() {
+        return;
+    }
+    let (_, t_rot, t_scale) = rt.target_world();
+    for pose in poses.iter_mut() {
+        world_fk(target, pose, t_rot, t_scale, &mut fk.rot, &mut fk.pos, &mut fk.scale);
+        for d in &rt.detached {
+            if d.joint >= pose.len() || d.anchor >= pose.len() {
+                continue;
+            }
+            let want = fk.pos[d.anchor] + fk.rot[d.anchor] * d.offset;
+            let (pos, rot, scale) = match target.parent(d.joint) {
+                Some(p) => (fk.pos[p], fk.rot[p], fk.scale[p]),
+                None => (Vec3::ZERO, t_rot, t_scale),
+            };
+            pose[d.joint].translation = rot.inverse() * (want - pos) / scale.max(1e-12);
+        }
+    }
 }
 
 /// World rotations, positions and scales of one pose (the outputs of [`world_fk`]), one entry
@@ -160,6 +215,12 @@ struct LegTrack {
     src: [Vec<Vec3>; 2],
     tgt: [Vec<Vec3>; 2],
     hip: Vec<Vec3>,
+    /// The knee's bend axis in the thigh's frame, from the transferred clip: the sum over frames
+    /// of thigh × shin, so the frames that bend most decide it (zero if the knee never bends).
+    hinge: Vec3,
+    /// The leg's reach (thigh + shin) per frame in the transferred pose (a foot that hangs beside
+    /// the leg is placed where the shin carries it, not at its rest).
+    reach: Vec<f32>,
 }
 
 /// The source and target tracks of every leg over the window: the source sampled at frames
@@ -186,6 +247,8 @@ fn foot_tracks(
             src: [Vec::with_capacity(frames), Vec::with_capacity(frames)],
             tgt: [Vec::with_capacity(frames), Vec::with_capacity(frames)],
             hip: Vec::with_capacity(frames),
+            hinge: Vec3::ZERO,
+            reach: Vec::with_capacity(frames),
         })
         .collect();
     for (f, pose) in poses.iter().enumerate() {
@@ -199,6 +262,10 @@ fn foot_tracks(
             track.tgt[0].push(tpos[leg.ankle]);
             track.tgt[1].push(leg.toe.map_or(tpos[leg.ankle], |t| tpos[t]));
             track.hip.push(tpos[leg.hip]);
+            let bend = (tpos[leg.knee] - tpos[leg.hip]).cross(tpos[leg.ankle] - tpos[leg.knee]);
+            track.hinge += fk.rot[leg.hip].inverse() * bend;
+            let reach = tpos[leg.knee].distance(tpos[leg.hip]) + tpos[leg.ankle].distance(tpos[leg.knee]);
+            track.reach.push(reach);
         }
     }
     tracks
@@ -215,7 +282,7 @@ fn leg_goals(
     floor: f32,
     rest_ankle_h: f32,
     rest_toe_h: f32,
-) -> (Vec<Option<Vec3>>, Vec<bool>) {
+) -> (Vec<Vec3>, Vec<bool>) {
     let src_size = rt.src.leg_length;
     let [heel, toes] = foot_contacts(&track.src[0], &track.src[1], src_size, period);
     // Pins: the warped trajectory from each touch-down, held exactly while planted.
@@ -223,14 +290,14 @@ fn leg_goals(
     let mut toe_pin = warped_pins(rt, &toes, &track.src[1], &track.tgt[1], floor, rest_toe_h.min(0.0));
     let toe_pref = toe_preference(&track.src[0], &track.src[1], src_size, &toe_pin);
     let toe_carries = hand_over(&mut heel_pin, &mut toe_pin, &toe_pref, &track.tgt);
-    let mut offset = plant_offsets(&heel_pin, &toe_pin, &toe_pref, &toe_carries, &track.tgt);
+    let offset = plant_offsets(&heel_pin, &toe_pin, &toe_pref, &toe_carries, &track.tgt);
     let planted: Vec<bool> = offset.iter().map(Option::is_some).collect();
     // Before the first and after the last plant the offset eases out over about a swing's
     // length, so the clip's last lift-off moves like the others instead of hurrying back to
     // the transferred path.
     let span = ((SWING_SECONDS / period).round() as usize).max(BLEND_FRAMES + 1);
-    fill_swing(&mut offset, span);
-    (ankle_goals(&offset, &track.tgt, floor, rest_ankle_h, src_size), planted)
+    let offset = fill_swing(&offset, span, RATE_SECONDS / period);
+    (ankle_goals(&offset, &track.tgt, floor, rest_ankle_h, rt.tgt.leg_length), planted)
 }
 
 /// Pins of one point (heel or toes) per frame from its contact `flags`: over each plant the
@@ -404,15 +471,37 @@ fn plant_offsets(
     offset
 }
 
-/// Fills the swing frames (those without an offset) so the foot follows the transferred
-/// trajectory warped by an offset that moves smoothly from one plant to the next, and eases out
-/// over `span` frames before the first and after the last plant.
-fn fill_swing(offset: &mut [Option<Vec3>], span: usize) {
+/// The offset of every frame: the planted ones as they are, the swing frames between (those
+/// without an offset) filled so the foot follows the transferred trajectory warped by an offset
+/// that moves from where the last plant left the foot to where the next one takes it
+/// (smootherstep: no jump in rate or acceleration of its own), and eases out over `span` frames
+/// before the first and after the last plant.
+///
+/// While planted, the offset cancels the transferred ankle's motion (the goal stands still); at
+/// each edge of a plant the fill also carries the plant's rate on for about `rate_len` frames,
+/// fading, so the foot leaves a plant from rest and comes to rest as it touches down: its path
+/// has no corner at lift-off or touch-down.
+fn fill_swing(offset: &[Option<Vec3>], span: usize, rate_len: f32) -> Vec<Vec3> {
     let frames = offset.len();
-    // Swing: the foot follows the transferred trajectory, warped by an offset that moves
-    // smoothly from where the last plant left the foot to where the next one takes it, so
-    // the foot never races to catch up at lift-off or touch-down.
-    let ease = crate::math::smoothstep;
+    let at = |f: Option<usize>| f.and_then(|f| offset.get(f).copied().flatten());
+    // Value and rate (per frame) of the planted offsets at frame `f`, looking back (`dir` = -1,
+    // the end of a plant) or ahead (+1, the start of one).
+    let state = |f: usize, dir: isize| {
+        let p0 = at(Some(f)).unwrap_or_default();
+        let rate = at(f.checked_add_signed(dir)).map_or(Vec3::ZERO, |p1| (p1 - p0) * dir as f32);
+        (p0, rate)
+    };
+    let mut out: Vec<Vec3> = offset.iter().map(|o| o.unwrap_or_default()).collect();
+    let mut fill = |a: f32, sa: (Vec3, Vec3), b: f32, sb: (Vec3, Vec3), from: usize, to: usize| {
+        let len = (b - a).max(1.0);
+        let tau = rate_len.min(len * 0.5).max(1.0);
+        for (g, o) in out.iter_mut().enumerate().take(to.min(frames)).skip(from) {
+            let t = g as f32;
+            *o = sa.0.lerp(sb.0, smootherstep((t - a) / len)) + sa.1 * (tau * rate_ease((t - a) / tau))
+                - sb.1 * (tau * rate_ease((b - t) / tau));
+        }
+    };
+    let rest = (Vec3::ZERO, Vec3::ZERO);
     let mut prev: Option<usize> = None;
     let mut f = 0;
     while f < frames {
@@ -423,43 +512,45 @@ fn fill_swing(offset: &mut [Option<Vec3>], span: usize) {
         }
         let next = (f..frames).find(|&g| offset[g].is_some());
         let end = next.unwrap_or(frames);
-        for g in f..end {
-            let o = match (prev, next) {
-                (Some(a), Some(b)) => {
-                    let (oa, ob) = (offset[a].unwrap_or_default(), offset[b].unwrap_or_default());
-                    oa.lerp(ob, ease((g - a) as f32 / (b - a) as f32))
-                }
-                (Some(a), None) => offset[a].unwrap_or_default() * (1.0 - ease((g - a) as f32 / span as f32)),
-                (None, Some(b)) => offset[b].unwrap_or_default() * (1.0 - ease((b - g) as f32 / span as f32)),
-                (None, None) => Vec3::ZERO,
-            };
-            offset[g] = Some(o);
+        match (prev, next) {
+            (Some(a), Some(b)) => fill(a as f32, state(a, -1), b as f32, state(b, 1), f, end),
+            // After the last plant and before the first: to and from rest, a span away.
+            (Some(a), None) => fill(a as f32, state(a, -1), (a + span) as f32, rest, f, end),
+            (None, Some(b)) => fill(b as f32 - span as f32, rest, b as f32, state(b, 1), f, end),
+            (None, None) => {}
         }
         f = end;
     }
+    out
+}
+
+/// The smootherstep ease 0..1 (zero rate and acceleration at both ends).
+fn smootherstep(s: f32) -> f32 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * s * (s * (6.0 * s - 15.0) + 10.0)
+}
+
+/// A bump that starts at 0 with slope 1 and has faded out, flat, by `x` = 1: added at a plant's
+/// edge with the plant's rate, it carries the plant's motion into the swing for a moment.
+fn rate_ease(x: f32) -> f32 {
+    if (0.0..1.0).contains(&x) { x * (1.0 - x).powi(3) } else { 0.0 }
 }
 
 /// The ankle goal per frame: the transferred ankle plus its offset, lifted so neither heel nor
 /// toes go below the floor; `None` where it does not move the ankle.
-fn ankle_goals(
-    offset: &[Option<Vec3>],
-    tgt: &[Vec<Vec3>; 2],
-    floor: f32,
-    rest_ankle_h: f32,
-    src_size: f32,
-) -> Vec<Option<Vec3>> {
-    let mut goals = vec![None; offset.len()];
+fn ankle_goals(offset: &[Vec3], tgt: &[Vec<Vec3>; 2], floor: f32, rest_ankle_h: f32, size: f32) -> Vec<Vec3> {
+    let mut goals = vec![Vec3::ZERO; offset.len()];
     for (f, off) in offset.iter().enumerate() {
         let ankle = tgt[0][f];
         let toe = tgt[1][f];
-        let mut goal = ankle + off.unwrap_or_default();
-        // Never below the floor: neither heel nor toes.
+        let mut goal = ankle + *off;
+        // Never below the floor: neither heel nor toes; the lift starts softly (over a hundredth
+        // of the leg), so the foot does not jerk where it begins.
         let toe_goal = goal + (toe - ankle);
-        let lift = (floor + rest_ankle_h * 0.5 - goal.y).max(floor - toe_goal.y).max(0.0);
+        let need = (floor + rest_ankle_h * 0.5 - goal.y).max(floor - toe_goal.y);
+        let lift = crate::math::soft_ramp(need, size * 0.01);
         goal.y += lift;
-        if goal.distance(ankle) >= 1e-5 * src_size.max(1e-3) {
-            goals[f] = Some(goal);
-        }
+        goals[f] = goal;
     }
     goals
 }
@@ -467,53 +558,53 @@ fn ankle_goals(
 /// The pelvis drop per frame (world metres, smoothed over time so it never pops) where a
 /// planted leg cannot reach its goal, as an animator would bend the other knee.
 fn pelvis_drop(
-    rt: &Retargeter,
     legs: &[Leg],
     tracks: &[LegTrack],
-    goals: &[Vec<Option<Vec3>>],
+    goals: &[Vec<Vec3>],
     planted: &[Vec<bool>],
     frames: usize,
+    period: f32,
 ) -> Vec<f32> {
     // Reach: where a planted leg cannot reach its goal, the pelvis comes down just enough
     // (smoothed over time so it never pops), as an animator would bend the other knee.
-    let reach: Vec<f32> = legs
-        .iter()
-        .map(|l| {
-            let r = &rt.tgt.rest_pos;
-            (r[l.hip].distance(r[l.knee]) + r[l.knee].distance(r[l.ankle])) * 0.995
-        })
-        .collect();
+    // The IK places the ankle exactly within the soft reach; the pelvis keeps planted goals there.
+
     let mut drop = vec![0.0f32; frames];
+
     for (f, d) in drop.iter_mut().enumerate() {
         for k in 0..legs.len() {
-            let Some(g) = goals[k][f].filter(|_| planted[k][f]) else { continue };
+            if !planted[k][f] {
+                continue;
+            }
+            let g = goals[k][f];
             let h = tracks[k].hip[f];
             let flat = Vec3::new(h.x - g.x, 0.0, h.z - g.z).length();
             let v = h.y - g.y;
-            if flat < reach[k] && (flat * flat + v * v).sqrt() > reach[k] {
-                *d = d.max(v - (reach[k] * reach[k] - flat * flat).sqrt());
+            let reach = tracks[k].reach[f] * ik::SOFT_REACH;
+            if flat < reach && (flat * flat + v * v).sqrt() > reach {
+                *d = d.max(v - (reach * reach - flat * flat).sqrt());
             }
         }
     }
-    let window = BLEND_FRAMES * 2;
+    // Each frame's need held over the Gaussian's reach on either side, then smoothed: the result
+    // is never below what a frame needs, and has no corner.
+    let sigma = (SMOOTH_SECONDS / period).max(BLEND_FRAMES as f32);
+    let window = (sigma * 3.0).ceil() as usize;
     let peak: Vec<f32> = (0..frames)
         .map(|f| drop[f.saturating_sub(window)..(f + window + 1).min(frames)].iter().copied().fold(0.0, f32::max))
         .collect();
-    (0..frames)
-        .map(|f| {
-            let w = &peak[f.saturating_sub(window)..(f + window + 1).min(frames)];
-            w.iter().sum::<f32>() / w.len() as f32
-        })
-        .collect()
+    crate::math::gaussian_smooth(&peak, sigma)
 }
 
 /// Lowers the hips by the pelvis drop and solves each leg toward its goal, frame by frame; `fk`
-/// holds the target's world pose buffers.
+/// holds the target's world pose buffers, `hinges` each knee's bend axis in its thigh's frame.
+#[allow(clippy::too_many_arguments)]
 fn apply_plants(
     rt: &Retargeter,
     target: &Skeleton,
     legs: &[Leg],
-    goals: &[Vec<Option<Vec3>>],
+    goals: &[Vec<Vec3>],
+    hinges: &[Vec3],
     smooth: &[f32],
     poses: &mut [Vec<Transform>],
     fk: &mut WorldPose,
@@ -527,27 +618,36 @@ fn apply_plants(
             let down_local = rt.hips_parent_inv.transform_vector3(down_model);
             pose[hips].translation += down_local;
         }
-        if goals.iter().all(|g| g[f].is_none()) {
-            continue;
-        }
-        // One forward pass serves both legs: each leg's IK changes only its own subtree.
+        // Every frame is solved, planted or not, so the leg never switches between the
+        // transferred pose and a solved one. One forward pass serves both legs: each leg's IK
+        // changes only its own subtree.
         world_fk(target, pose, t_rot, t_scale, &mut fk.rot, &mut fk.pos, &mut fk.scale);
         for (k, leg) in legs.iter().enumerate() {
-            if let Some(goal) = goals[k][f] {
-                apply_ik(target, pose, leg, goal, t_rot, fk);
-            }
+            apply_ik(rt, target, pose, leg, goals[k][f], hinges[k], t_rot, fk);
         }
     }
 }
 
-/// Solves one leg toward `goal`; `rot` and `pos` are the pose's world rotations and positions.
-fn apply_ik(target: &Skeleton, pose: &mut [Transform], leg: &Leg, goal: Vec3, t_rot: Quat, fk: &WorldPose) {
+/// Solves one leg toward `goal`; `fk` holds the pose's world rotations and positions.
+#[allow(clippy::too_many_arguments)]
+fn apply_ik(
+    rt: &Retargeter,
+    target: &Skeleton,
+    pose: &mut [Transform],
+    leg: &Leg,
+    goal: Vec3,
+    hinge: Vec3,
+    t_rot: Quat,
+    fk: &WorldPose,
+) {
     let (rot, pos) = (&fk.rot, &fk.pos);
     let (hip, knee, ankle) = (leg.hip, leg.knee, leg.ankle);
-    let (parent_rot, parent_pos) = match target.parent(hip) {
-        Some(p) => (rot[p], pos[p]),
-        None => (t_rot, Vec3::ZERO),
+    let (parent_rot, parent_pos, pelvis_left) = match target.parent(hip) {
+        Some(p) => (rot[p], pos[p], rot[p] * (rt.tgt.rest_world[p].inverse() * Vec3::X)),
+        None => (t_rot, Vec3::ZERO, Vec3::X),
     };
+    // The knee's hinge as the transferred thigh carries it (else the pelvis's left).
+    let hinge = if hinge == Vec3::ZERO { pelvis_left } else { rot[hip] * hinge };
     // Fold any joints between hip, knee and ankle (twist joints) into rigid offsets, in world units.
     let chain = TwoBoneChain {
         parent_rot,
@@ -556,13 +656,12 @@ fn apply_ik(target: &Skeleton, pose: &mut [Transform], leg: &Leg, goal: Vec3, t_
         translations: [
             parent_rot.inverse() * (pos[hip] - parent_pos),
             rot[hip].inverse() * (pos[knee] - pos[hip]),
-            rot[knee].inverse() * (pos[ankle] - pos[knee]),
+            leg.shin.unwrap_or_else(|| rot[knee].inverse() * (pos[ankle] - pos[knee])),
         ],
         scales: [1.0, 1.0],
     };
     let start = [(parent_rot.inverse() * rot[hip]).normalize(), (rot[hip].inverse() * rot[knee]).normalize()];
-    let size = chain.translations[1].length() + chain.translations[2].length();
-    let sol = ik::solve(&TwoBoneIk { chain, start, reference: start, goal, iterations: 16, tolerance: size * 1e-5 });
+    let sol = ik::solve_analytic(&chain, start, goal, hinge);
     let new_hip_world = (parent_rot * sol.rotations[0]).normalize();
     let new_knee_world = (new_hip_world * sol.rotations[1]).normalize();
     // Write back: joints between keep their locals (rigid relative to the hip / knee).

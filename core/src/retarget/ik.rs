@@ -1,5 +1,14 @@
-//! Jacobian pseudo-inverse IK for a two-bone chain (hip, knee, ankle) with a null-space term
-//! toward a reference pose (paper §4.2):
+//! Two-bone IK (hip, knee, ankle), in two forms.
+//!
+//! [`solve_analytic`], what foot plants use: closed form, a continuous function of the goal and
+//! the reference pose. The knee bends about its hinge (the reference's bend axis, or a given
+//! hinge where the reference leg is nearly straight) to the angle the law of cosines gives for a
+//! [`soft_distance`] to the goal, then the hip swings the leg onto the goal by the smallest
+//! rotation. Near full extension the distance is compressed smoothly rather than clamped, so the
+//! knee never snaps straight.
+//!
+//! [`solve`]: Jacobian pseudo-inverse IK with a null-space term toward a reference pose (paper
+//! §4.2), used by the reach controllers:
 //!
 //! ```text
 //! Δθ = J⁺ Δx + (I − J⁺ J) Δz,   J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹   (damped near singularities)
@@ -9,8 +18,8 @@
 //! transferred pose), so the solution stays as close to the transferred pose as the constraint
 //! allows and the knee keeps bending the way it did.
 //!
-//! Works in world space on the chain alone; returns corrected local rotations for the hip and
-//! the knee. The ankle's local rotation is recomputed so the foot keeps its world orientation.
+//! Both work in world space on the chain alone and return local rotations for the hip and the
+//! knee; the caller recomputes the ankle's so the foot keeps its world orientation.
 
 use glam::{Mat3, Quat, Vec3};
 
@@ -81,6 +90,72 @@ fn log(q: Quat) -> Vec3 {
 fn exp(v: Vec3) -> Quat {
     let a = v.length();
     if a < 1e-12 { Quat::IDENTITY } else { Quat::from_axis_angle(v / a, a) }
+}
+
+/// Where a soft reach starts, as a share of the chain's length: beyond it the distance to the
+/// goal is compressed smoothly toward full extension instead of being clamped.
+pub const SOFT_REACH: f32 = 0.97;
+
+/// The distance the ankle is placed at for a goal `d` from the hip: `d` up to the soft reach,
+/// then an exponential approach to the full `reach` (C¹ where it starts), so the knee never
+/// snaps straight as the goal nears the end of the leg's reach; never closer than the chain can
+/// fold (`fold`, |upper − lower|).
+#[must_use]
+pub fn soft_distance(d: f32, reach: f32, fold: f32) -> f32 {
+    let s = reach * SOFT_REACH;
+    let d = if d > s {
+        let span = reach - s;
+        s + span * (1.0 - (-(d - s) / span).exp())
+    } else {
+        d
+    };
+    d.max(fold + reach * 1e-3)
+}
+
+/// Two-bone IK in closed form, a continuous function of the goal and the reference pose: the
+/// knee bends about the reference's own bend axis to the angle that puts the ankle at the
+/// [`soft_distance`] of the goal, then the hip swings the leg onto the goal by the smallest
+/// rotation. Where the reference leg is nearly straight its bend axis is undefined; `lateral`
+/// (a world axis to the character's left, as the pelvis carries it) takes over gradually, so the
+/// knee keeps bending forward and never flips. Returns local rotations of hip and knee.
+#[must_use]
+pub fn solve_analytic(c: &TwoBoneChain, reference: [Quat; 2], goal: Vec3, lateral: Vec3) -> TwoBoneSolution {
+    let (p, wr) = chain_fk(c, reference);
+    let (hip, knee, ankle) = (p[0], p[1], p[2]);
+    let (u, w) = (knee - hip, ankle - knee);
+    let (a, b) = (u.length(), w.length());
+    let to_goal = goal - hip;
+    let d = to_goal.length();
+    if a < 1e-9 || b < 1e-9 || d < 1e-9 {
+        return TwoBoneSolution { rotations: reference, error: ankle.distance(goal), reached: false };
+    }
+    let reach = a + b;
+    let target = soft_distance(d, reach, (a - b).abs());
+    // Bend axis: the reference's (|u × w| / ab is the sine of the bend), with the lateral axis
+    // as a weak prior that only matters where the leg is nearly straight.
+    let e1 = u / a;
+    // A reference bent the other way (a knee a little hyperextended) or sideways is taken by
+    // its forward share only, so the axis never passes through zero and the knee never flips.
+    let prior = (lateral - e1 * lateral.dot(e1)).normalize_or_zero();
+    let bend = u.cross(w) / (a * b);
+    let agree = (bend.normalize_or_zero().dot(prior) / 0.2).clamp(-1.0, 1.0);
+    let mut n = bend * agree + prior * 0.2;
+    n -= e1 * n.dot(e1);
+    let n = if n.length_squared() > 1e-12 { n.normalize() } else { e1.any_orthonormal_vector() };
+    // Knee flexion for the wanted hip-to-ankle distance (law of cosines), shin rotated from the
+    // thigh's direction about the bend axis.
+    let cos_inner = ((a * a + b * b - target * target) / (2.0 * a * b)).clamp(-1.0, 1.0);
+    let flexion = std::f32::consts::PI - cos_inner.acos();
+    let shin = Quat::from_axis_angle(n, flexion) * e1;
+    let knee_turn = Quat::from_rotation_arc(w / b, shin);
+    let new_ankle = knee + shin * b;
+    let swing = Quat::from_rotation_arc((new_ankle - hip).normalize(), to_goal / d);
+    let hip_world = (swing * wr[0]).normalize();
+    let knee_world = (swing * knee_turn * wr[1]).normalize();
+    let rotations = [(c.parent_rot.inverse() * hip_world).normalize(), (hip_world.inverse() * knee_world).normalize()];
+    let (q, _) = chain_fk(c, rotations);
+    let error = q[2].distance(goal);
+    TwoBoneSolution { rotations, error, reached: d <= reach * SOFT_REACH && error <= reach * 1e-4 }
 }
 
 /// Solves the chain. Never fails: an unreachable goal gives the closest pose and `reached: false`.
@@ -178,6 +253,73 @@ mod tests {
         let (p, _) = chain_fk(c, r);
         // Knee ahead (+Z) of the hip-ankle line.
         (p[1] - (p[0] + p[2]) * 0.5).z
+    }
+
+    /// The knee joint's world position of a solution.
+    fn knee(c: &TwoBoneChain, r: [Quat; 2]) -> Vec3 {
+        chain_fk(c, r).0[1]
+    }
+
+    #[test]
+    fn analytic_reaches_goals_within_the_soft_reach_exactly() {
+        let c = leg();
+        let bent = [Quat::from_rotation_x(-0.3), Quat::from_rotation_x(0.6)];
+        for goal in [Vec3::new(0.15, 0.25, 0.2), Vec3::new(0.0, 0.4, -0.1), Vec3::new(0.3, 0.3, 0.0)] {
+            let s = solve_analytic(&c, bent, goal, Vec3::X);
+            assert!(s.error < 1e-5, "goal {goal}: error {}", s.error);
+            assert!(knee_forward(&c, s.rotations) > 0.0, "goal {goal}: the knee bends backward");
+            // Limb lengths are those of the chain.
+            let (p, _) = chain_fk(&c, s.rotations);
+            assert!((p[0].distance(p[1]) - 0.45).abs() < 1e-5 && (p[1].distance(p[2]) - 0.45).abs() < 1e-5);
+        }
+        // The goal already met: nothing moves.
+        let (p, _) = chain_fk(&c, bent);
+        let s = solve_analytic(&c, bent, p[2], Vec3::X);
+        assert!(crate::math::quat_angle(s.rotations[0], bent[0]) < 1e-3);
+        assert!(crate::math::quat_angle(s.rotations[1], bent[1]) < 1e-3);
+    }
+
+    #[test]
+    fn analytic_is_continuous_through_full_extension() {
+        // A goal that moves steadily down past the leg's reach and back, from a straight (and a
+        // slightly hyperextended) reference: the knee moves by small steps, always forward, and
+        // its speed changes by small steps too (no snap where the leg straightens).
+        let c = leg();
+        for reference in [[Quat::IDENTITY, Quat::IDENTITY], [Quat::from_rotation_x(0.02), Quat::from_rotation_x(-0.04)]]
+        {
+            let mut knees = Vec::new();
+            for k in 0..=400 {
+                let t = k as f32 / 400.0;
+                let y = 0.2 - 0.2 * (t * std::f32::consts::TAU).cos();
+                let goal = Vec3::new(0.1, y - 0.05, 0.02);
+                let s = solve_analytic(&c, reference, goal, Vec3::X);
+                assert!(knee_forward(&c, s.rotations) > 0.0, "step {k}: the knee flipped");
+                knees.push(knee(&c, s.rotations));
+            }
+            let steps: Vec<f32> = knees.windows(2).map(|w| w[0].distance(w[1])).collect();
+            let accel: Vec<f32> = knees.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).length()).collect();
+            let max_step = steps.iter().copied().fold(0.0, f32::max);
+            let max_accel = accel.iter().copied().fold(0.0, f32::max);
+            assert!(max_step < 0.01, "a knee step of {max_step}");
+            assert!(max_accel < 2e-3, "a knee acceleration of {max_accel} per step²");
+        }
+    }
+
+    #[test]
+    fn soft_distance_is_smooth_and_bounded() {
+        let (reach, fold) = (1.0, 0.1);
+        let mut last = soft_distance(0.5, reach, fold);
+        let mut last_slope = 1.0;
+        for k in 1..=2000 {
+            let d = 0.5 + k as f32 * 0.001;
+            let v = soft_distance(d, reach, fold);
+            assert!(v <= reach && v >= last, "d {d}: {v}");
+            let slope = (v - last) / 0.001;
+            assert!((slope - last_slope).abs() < 0.1, "d {d}: slope {last_slope} -> {slope}");
+            (last, last_slope) = (v, slope);
+        }
+        assert!((soft_distance(0.8, reach, fold) - 0.8).abs() < 1e-6, "identity below the soft reach");
+        assert!(soft_distance(0.0, reach, fold) > fold, "never folds flat");
     }
 
     #[test]

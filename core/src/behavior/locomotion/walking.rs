@@ -441,6 +441,9 @@ fn plant_feet(
     period: f32,
     mut poses: Vec<Vec<Transform>>,
 ) -> (Vec<Vec<Transform>>, f32) {
+    // A foot that hangs beside the leg (under the root) is blended from the clips where the
+    // root left it; it goes where its shin carries it before the walk is measured and pinned.
+    footplant::place_detached(&rig.identity, skeleton, &mut poses);
     let mut foot_slide = f32::INFINITY;
     let mut best = poses.clone();
     for _ in 0..PLANT_PASSES {
