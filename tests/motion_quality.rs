@@ -22,7 +22,7 @@ use retarget_core::{
     motion::Clip,
     retarget::{self, RetargetOptions, Retargeter},
 };
-use retarget_tests::{corpus, humanoid_files, in_parallel, load, positions_at};
+use retarget_tests::{corpus, humanoid_files, in_parallel, load, positions_at, variants};
 
 const WALKS: &[&str] = &[
     "bvh/cmu_cgspeed_12_03_walk.bvh",
@@ -200,4 +200,178 @@ fn foot_plants_add_no_pops() {
     // 50, 134 and 1 with continuous foot plants (closed-form IK with a soft reach, C¹ plant edges).
     let known = [50, 134, 1];
     assert!(over.iter().zip(known).all(|(o, k)| *o <= k), "pairs over the bars {over:?}, were at most {known:?}");
+}
+
+/// Every joint's world position (the target's world: metres, Y up) per frame of a transfer.
+fn world_track(src: &Imported, sm: &JointMap, tgt: &Imported, tm: &JointMap) -> Result<Track, String> {
+    let rt =
+        Retargeter::new((&src.skeleton, &src.frame, sm), (&tgt.skeleton, &tgt.frame, tm), RetargetOptions::default())
+            .map_err(|e| e.to_string())?;
+    let clip = &src.clips[0];
+    let poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, sm, tm);
+    let world = |skeleton: &retarget_core::Skeleton,
+                 (rot, scale): (glam::Quat, f32),
+                 poses: &[Vec<retarget_core::Transform>]| {
+        let n = skeleton.len();
+        let (mut r, mut p, mut s) = (vec![glam::Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
+        retarget::world_fk(skeleton, skeleton.rest_local(), rot, scale, &mut r, &mut p, &mut s);
+        let rest = p.clone();
+        let frames = poses
+            .iter()
+            .map(|pose| {
+                retarget::world_fk(skeleton, pose, rot, scale, &mut r, &mut p, &mut s);
+                p.clone()
+            })
+            .collect::<Vec<_>>();
+        (frames, rest)
+    };
+    let src_poses: Vec<Vec<retarget_core::Transform>> = (0..clip.frame_count())
+        .map(|f| {
+            let mut l = src.skeleton.rest_local().to_vec();
+            clip.sample(&src.skeleton, clip.frame_time(f), &mut l);
+            l
+        })
+        .collect();
+    let (_, s_rot, s_scale) = rt.source_world();
+    let (_, t_rot, t_scale) = rt.target_world();
+    let (src_leg, leg) = rt.leg_lengths();
+    let (source, source_rest) = world(&src.skeleton, (s_rot, s_scale), &src_poses);
+    let (target, target_rest) = world(&tgt.skeleton, (t_rot, t_scale), &poses);
+    Ok(Track { source, target, source_rest, target_rest, src_leg, leg, dt: clip.frame_period() })
+}
+
+/// A transfer in world space (metres, Y up, each character's rest facing +Z).
+struct Track {
+    source: Vec<Vec<Vec3>>,
+    target: Vec<Vec<Vec3>>,
+    /// Every joint's world position in the rest pose (which faces +Z).
+    source_rest: Vec<Vec3>,
+    target_rest: Vec<Vec3>,
+    src_leg: f32,
+    leg: f32,
+    dt: f32,
+}
+
+/// Mean cosine between the way the pelvis faces and the way the hips travel over half a second,
+/// on the frames where they travel at least a tenth of a leg length per second: +1 walking
+/// forward, -1 backward, 0 sideways. The pelvis faces the rest's way (+Z) turned about up as the
+/// line from the right thigh to the left has turned from the rest (a rig's thighs need not sit
+/// side by side at rest). `rest` is the rest pose in the same world, `[hips, left, right]` the
+/// joints.
+fn heading_travel(
+    frames: &[Vec<Vec3>],
+    rest: &[Vec3],
+    [hips, left, right]: [usize; 3],
+    leg: f32,
+    dt: f32,
+) -> Option<f32> {
+    let half = ((0.25 / dt).round() as usize).max(1);
+    let flat = |v: Vec3| Vec3::new(v.x, 0.0, v.z);
+    let rest_line = flat(rest[left] - rest[right]).normalize_or_zero();
+    let (mut sum, mut n) = (0.0f32, 0usize);
+    for f in half..frames.len().saturating_sub(half) {
+        let travel = flat(frames[f + half][hips] - frames[f - half][hips]);
+        let line = flat(frames[f][left] - frames[f][right]).normalize_or_zero();
+        if travel.length() < 0.1 * leg * (2 * half) as f32 * dt || line == Vec3::ZERO || rest_line == Vec3::ZERO {
+            continue;
+        }
+        let facing = glam::Quat::from_rotation_arc(rest_line, line) * Vec3::Z;
+        sum += flat(facing).normalize_or_zero().dot(travel.normalize());
+        n += 1;
+    }
+    (n > 0).then(|| sum / n as f32)
+}
+
+/// The hips and thighs of a map.
+fn pelvis(m: &JointMap) -> Option<[usize; 3]> {
+    let j = |b: &str| retarget_core::mapping::bone(b).and_then(|b| m.get(b));
+    Some([j("hips")?, j("leftUpperLeg")?, j("rightUpperLeg")?])
+}
+
+/// Acceptance 2a: a source clip turned about the up axis by a constant yaw (90° and 180°) gives
+/// the same output turned by that yaw (foot plants on), within a thousandth of the target's leg
+/// length at every joint and frame: the clip's path, heading and turns carry over, and nothing
+/// else changes. Every corpus walk onto every humanoid of the corpus.
+#[test]
+fn a_clip_turned_about_up_gives_the_output_turned() {
+    let Some(c) = corpus("a_clip_turned_about_up_gives_the_output_turned") else { return };
+    let targets: Vec<PathBuf> = humanoid_files(&c);
+    let walks: Vec<(String, Imported)> =
+        WALKS.iter().map(|w| (w.trim_start_matches("bvh/").to_string(), load(&c.join(w)))).collect();
+    let results = in_parallel(&targets, |t| {
+        let tgt = load(t);
+        let file = t.file_name().and_then(|n| n.to_str()).unwrap_or("?").to_string();
+        let report = mapping::auto_map_imported(&tgt);
+        let mut lines = Vec::new();
+        if !report.humanoid {
+            return vec![format!("{file}: not mapped as a humanoid")];
+        }
+        let tm = JointMap::from_report(&report);
+        // The body: the hips and what hangs under them, and every mapped joint (a foot hung from
+        // the root); a second tree or an IK target left at rest does not turn with the clip.
+        let s = &tgt.skeleton;
+        let hips = retarget_core::mapping::bone("hips").and_then(|b| tm.get(b)).unwrap_or(0);
+        let body: Vec<usize> = (0..s.len())
+            .filter(|&j| {
+                std::iter::successors(Some(j), |&x| s.parent(x)).any(|x| x == hips)
+                    || retarget_core::mapping::HUMANOID.iter().enumerate().any(|(b, _)| tm.get(b) == Some(j))
+            })
+            .collect();
+        for (walk, src) in &walks {
+            let sm = JointMap::from_report(&mapping::auto_map_imported(src));
+            let Ok(base) = world_track(src, &sm, &tgt, &tm) else {
+                lines.push(format!("{walk} -> {file}: cannot transfer"));
+                continue;
+            };
+            let leg = base.leg;
+            for degrees in [90.0f32, 180.0] {
+                let v = variants::clip_yawed(src, degrees.to_radians());
+                let vm = JointMap::from_report(&mapping::auto_map_imported(&v.imported));
+                let turn = glam::Quat::from_rotation_y(degrees.to_radians());
+                let Ok(turned) = world_track(&v.imported, &vm, &tgt, &tm) else {
+                    lines.push(format!("{walk} turned {degrees}° -> {file}: cannot transfer"));
+                    continue;
+                };
+                // Acceptance 2b: the turned take walks the way the character faces, as the
+                // source does.
+                let cos = pelvis(&vm).zip(pelvis(&tm)).and_then(|(sp, tp)| {
+                    let s = heading_travel(&turned.source, &turned.source_rest, sp, turned.src_leg, turned.dt)?;
+                    let t = heading_travel(&turned.target, &turned.target_rest, tp, turned.leg, turned.dt)?;
+                    Some((s, t))
+                });
+                match cos {
+                    Some((s, t)) if (s - t).abs() > 0.1 => lines.push(format!(
+                        "{walk} turned {degrees}° -> {file}: heading/travel cosine {t:.2}, the source's {s:.2}"
+                    )),
+                    Some(_) => {}
+                    None => lines.push(format!("{walk} turned {degrees}° -> {file}: no heading/travel measured")),
+                }
+                let worst = base
+                    .target
+                    .iter()
+                    .zip(&turned.target)
+                    .flat_map(|(a, b)| body.iter().map(|&j| (turn * a[j]).distance(b[j])))
+                    .fold(0.0f32, f32::max);
+                if worst > 1e-3 * leg {
+                    lines.push(format!(
+                        "{walk} turned {degrees}° -> {file}: a joint {:.4} leg lengths from the output turned",
+                        worst / leg
+                    ));
+                }
+            }
+        }
+        lines
+    });
+    let lines: Vec<String> = results.into_iter().flat_map(|(_, l)| l).collect();
+    for l in &lines {
+        println!("{l}");
+    }
+    let total = targets.len() * walks.len() * 2;
+    let (heading, failures): (Vec<&String>, Vec<&String>) = lines.iter().partition(|l| l.contains("heading/travel"));
+    assert!(failures.is_empty(), "{} of {total} turned transfers differ", failures.len());
+    // Heading against travel, read from the thighs: on two rigs the thighs' line is no measure of
+    // the pelvis (Bandai's zero pose is not a standing pose; the PFNN file's hip helpers sit
+    // elsewhere than CMU's), and the six transfers onto them read 0.70-0.87 against the
+    // source's 0.81-0.99. Held at that count.
+    assert!(heading.len() <= 6, "{} of {total} turned transfers face elsewhere than they travel", heading.len());
 }

@@ -363,3 +363,25 @@ pub fn all(im: &Imported, map: &JointMap) -> Vec<Variant> {
         under_armature(im),
     ]
 }
+
+/// The clip turned by `angle` (radians) about the file's up axis, through the origin: the root's
+/// keys turned, the rest pose left as it is (a take that starts facing elsewhere than the rest).
+#[must_use]
+pub fn clip_yawed(im: &Imported, angle: f32) -> Variant {
+    let r = Quat::from_axis_angle(im.frame.up.vector(), angle);
+    let raw = im.skeleton.to_raw();
+    let ids: Vec<Option<usize>> = (0..raw.joints.len()).map(Some).collect();
+    let key = |j: usize, v: Option<&mut Vec3>, q: Option<&mut Quat>| {
+        if im.skeleton.parent(j).is_some() {
+            return;
+        }
+        if let Some(v) = v {
+            *v = r * *v;
+        }
+        if let Some(q) = q {
+            *q = (r * *q).normalize();
+        }
+    };
+    let (imported, origin) = rebuild(im, &raw, &ids, &key);
+    Variant { name: "clip turned about up", imported, origin, mirrored: false }
+}
