@@ -375,3 +375,72 @@ fn a_clip_turned_about_up_gives_the_output_turned() {
     // source's 0.81-0.99. Held at that count.
     assert!(heading.len() <= 6, "{} of {total} turned transfers face elsewhere than they travel", heading.len());
 }
+
+/// Acceptance 3: the report's figures are read from the written file, re-imported, so a frame
+/// error in the output shows: the walk written as it is reads an arm-direction error under a
+/// degree; the same output turned half round about up (the rest left as it is, as a writer that
+/// got the facing wrong would leave it) reads tens of degrees, in BVH and in GLB. And `retarget
+/// transfer --report` says what it measured.
+#[test]
+fn the_report_reads_the_written_file_and_catches_a_turned_output() {
+    let Some(c) = corpus("the_report_reads_the_written_file_and_catches_a_turned_output") else { return };
+    let src = load(&c.join(WALKS[0]));
+    let sm = JointMap::from_report(&mapping::auto_map_imported(&src));
+    let clip = &src.clips[0];
+    for target in ["bvh/mixamo_prefix_freebvh.bvh", "characters/kaykit-adventurers__Knight.glb"] {
+        let tgt = load(&c.join(target));
+        let tm = JointMap::from_report(&mapping::auto_map_imported(&tgt));
+        let options = RetargetOptions::default();
+        let rt = Retargeter::new((&src.skeleton, &src.frame, &sm), (&tgt.skeleton, &tgt.frame, &tm), options)
+            .unwrap_or_else(|e| panic!("{target}: {e}"));
+        let poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
+        let baked = retarget::poses_to_clip(clip.name(), clip.frame_period(), &tgt.skeleton, &poses)
+            .unwrap_or_else(|e| panic!("{target}: {e}"));
+        let mut out = tgt.clone();
+        out.clips = vec![baked];
+        let turned = variants::clip_yawed(&out, std::f32::consts::PI).imported;
+        let mut axes = retarget::facing_from_map(&tgt.skeleton, &tgt.frame, &tm);
+        axes.forward_source = retarget_core::frame::Provenance::User;
+        for (name, im) in [("as written", &out), ("turned", &turned)] {
+            let bvh = io::bvh::write(&im.skeleton, im.clips.first(), None).into_bytes();
+            let glb = io::gltf::export_glb(im, &[&im.clips[0]]).unwrap_or_else(|e| panic!("{target}: {e}"));
+            for (format, bytes, axes) in [(Format::Bvh, bvh, Some(&axes)), (Format::Glb, glb, None)] {
+                let m = metrics::evaluate_file(
+                    &bytes,
+                    format,
+                    (&src.skeleton, &src.frame, &sm),
+                    clip,
+                    (&tgt.skeleton, &tm),
+                    axes,
+                    options,
+                )
+                .unwrap_or_else(|e| panic!("{target} {name} {format:?}: {e}"));
+                println!("{target} {name} {format:?}: arm direction error {:.2}°", m.arm_direction_error_deg);
+                if name == "turned" {
+                    // Arms that hang turn little under a yaw: a walk turned half round reads
+                    // some 20-30° (a thousand times the output's own).
+                    assert!(m.arm_direction_error_deg > 10.0, "{target} {format:?}: a turned output reads {m:?}");
+                } else {
+                    assert!(m.arm_direction_error_deg < 1.0, "{target} {format:?}: the output reads {m:?}");
+                }
+            }
+        }
+    }
+    // The CLI's report says where its figures come from.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (report, out) = (dir.path().join("r.json"), dir.path().join("o.bvh"));
+    let (code, _, err) = retarget_tests::run_cli(&[
+        "transfer".as_ref(),
+        "--source".as_ref(),
+        c.join(WALKS[0]).as_os_str(),
+        "--target".as_ref(),
+        c.join("bvh/mixamo_prefix_freebvh.bvh").as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--report".as_ref(),
+        report.as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("JSON");
+    assert_eq!(r["measuredOn"], "the written file, re-imported", "{r}");
+}

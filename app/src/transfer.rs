@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use retarget_core::{
-    Clip, Imported,
+    Clip, Format, Imported,
     mapping::JointMap,
     metrics::{self, Metrics},
     retarget::{self, RetargetOptions, Retargeter, RootScale},
@@ -59,6 +59,8 @@ pub struct WholeTransfer {
     pub with: Metrics,
     /// Quality without foot-plant enforcement.
     pub without: Metrics,
+    /// What the figures were read from (the written file, re-imported, unless it could not be).
+    pub measured_on: String,
 }
 
 /// What a transfer wrote.
@@ -123,11 +125,37 @@ pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> 
     };
     crate::save::write_atomic(req.out, &bytes)
         .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", req.out.display())))?;
-    let with = metrics::evaluate(&rt, &src.skeleton, clip, &sm, &tgt.skeleton, &poses, &tm);
+    // The figures are read from what was written, re-imported in its own frame, as any reader of
+    // the file would see it; the transfer without foot plants is measured the same way, from
+    // its BVH. Where a file cannot be read back, the poses in memory stand in (and say so).
+    let options = RetargetOptions { root_scale, foot_plant: req.foot_plant };
+    let source = (&src.skeleton, &src.frame, &sm);
+    let format = match req.format {
+        ExportFormat::Bvh => Format::Bvh,
+        ExportFormat::Glb => Format::Glb,
+    };
+    let mut measured_on = "the written file, re-imported".to_string();
+    // A BVH holds no axes: it is read in the target's, as it was written, facing the way the
+    // transfer took the target to face (its zero pose need not be the character's rest).
+    let mut written_axes = retarget::facing_from_map(&tgt.skeleton, &tgt.frame, &tm);
+    written_axes.forward_source = retarget_core::frame::Provenance::User;
+    let axes = (format == Format::Bvh).then_some(&written_axes);
+    let with = metrics::evaluate_file(&bytes, format, source, clip, (&tgt.skeleton, &tm), axes, options)
+        .unwrap_or_else(|e| {
+            measured_on = format!("the poses in memory (the written file could not be read back: {e})");
+            metrics::evaluate(&rt, &src.skeleton, clip, &sm, &tgt.skeleton, &poses, &tm)
+        });
     let without = match build(false) {
         Ok(rt0) => {
             let p0 = retarget::bake_poses(&rt0, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
-            metrics::evaluate(&rt0, &src.skeleton, clip, &sm, &tgt.skeleton, &p0, &tm)
+            retarget::poses_to_clip(clip.name(), clip.frame_period(), &tgt.skeleton, &p0)
+                .map_err(|e| e.to_string())
+                .and_then(|c| {
+                    let b = retarget_core::io::bvh::write(&tgt.skeleton, Some(&c), None).into_bytes();
+                    let o = RetargetOptions { foot_plant: false, ..options };
+                    metrics::evaluate_file(&b, Format::Bvh, source, clip, (&tgt.skeleton, &tm), Some(&written_axes), o)
+                })
+                .unwrap_or_else(|_| metrics::evaluate(&rt0, &src.skeleton, clip, &sm, &tgt.skeleton, &p0, &tm))
         }
         Err(_) => with,
     };
@@ -139,6 +167,7 @@ pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> 
         stride_scale: rt.stride_scale(),
         with,
         without,
+        measured_on,
     })))
 }
 
@@ -172,6 +201,7 @@ pub fn report_json(req: &TransferRequest<'_>, t: &WholeTransfer) -> serde_json::
         "strideScale": t.stride_scale,
         "footPlant": req.foot_plant,
         "metrics": t.with,
+        "measuredOn": t.measured_on,
         "withoutFootPlant": t.without,
     })
 }

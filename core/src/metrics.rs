@@ -110,6 +110,59 @@ pub fn evaluate(
     }
 }
 
+/// [`evaluate`] on a written file, the way a reader of it sees it: `bytes` (BVH or GLB, as
+/// `format` says) re-imported, the target map carried over by joint name, the file's rest pose
+/// and axes taken as the target's, its clip named as the source's (else its last) sampled frame
+/// by frame against the source's `clip`. A writer that turned, scaled or garbled the motion
+/// shows here; the in-memory poses would not show it. `axes`: the frame the bytes were written
+/// in, where the format cannot say it (BVH has no axes, units or rest rotations: readers take
+/// them as the file's author meant them, here the target's frame, and the target's rest
+/// rotations by joint name, so the rest stands as the character's); `None` to take what the
+/// importer finds.
+///
+/// # Errors
+/// When the bytes do not import, hold no clip, lack a mapped joint, or the retargeter cannot be
+/// built for them.
+pub fn evaluate_file(
+    bytes: &[u8],
+    format: crate::io::Format,
+    source: (&Skeleton, &crate::CoordinateFrame, &JointMap),
+    clip: &Clip,
+    target: (&Skeleton, &JointMap),
+    axes: Option<&crate::CoordinateFrame>,
+    options: crate::retarget::RetargetOptions,
+) -> Result<Metrics, String> {
+    let mut written = crate::io::import(bytes, Some(format), "written", &|_| None).map_err(|e| e.to_string())?;
+    if let Some(axes) = axes {
+        written.frame = axes.clone();
+        let mut raw = written.skeleton.to_raw();
+        for j in &mut raw.joints {
+            if let Some(t) = target.0.find(&j.name) {
+                j.rest.rotation = target.0.rest_local()[t].rotation;
+            }
+        }
+        if let Ok((s, order)) = Skeleton::from_raw(&raw)
+            && order.iter().enumerate().all(|(i, &o)| i == o)
+        {
+            written.skeleton = s;
+        }
+    }
+    let map = crate::mapping::MapFile::new(target.0, target.1).apply(&written.skeleton).map_err(|e| e.to_string())?;
+    let named = written.clips.iter().find(|c| c.name() == clip.name());
+    let Some(out) = named.or(written.clips.last()) else { return Err("the written file holds no clip".to_string()) };
+    let rt = Retargeter::new(source, (&written.skeleton, &written.frame, &map), options).map_err(|e| e.to_string())?;
+    let frames = out.frame_count().min(clip.frame_count());
+    let s = &written.skeleton;
+    let poses: Vec<Vec<Transform>> = (0..frames)
+        .map(|f| {
+            let mut local = s.rest_local().to_vec();
+            out.sample(s, out.frame_time(f), &mut local);
+            local
+        })
+        .collect();
+    Ok(evaluate(&rt, source.0, clip, source.2, s, &poses, &map))
+}
+
 /// A transfer in world space: source and target joint positions per frame (metres), the maps,
 /// the frame time and the leg lengths every metric divides by.
 struct Transfer<'a> {
