@@ -415,13 +415,26 @@ fn the_report_reads_the_written_file_and_catches_a_turned_output() {
                     options,
                 )
                 .unwrap_or_else(|e| panic!("{target} {name} {format:?}: {e}"));
-                println!("{target} {name} {format:?}: arm direction error {:.2}°", m.arm_direction_error_deg);
+                println!(
+                    "{target} {name} {format:?}: arm direction error {:.2}°, legs {:.2}°, heading/travel {:.2} (source {:.2}), jerk p99.9 {:.2}x",
+                    m.arm_direction_error_deg,
+                    m.leg_direction_error_deg,
+                    m.heading_travel,
+                    m.source_heading_travel,
+                    m.jerk_p999_ratio
+                );
                 if name == "turned" {
                     // Arms that hang turn little under a yaw: a walk turned half round reads
-                    // some 20-30° (a thousand times the output's own).
+                    // some 20-30° (a thousand times the output's own); the legs 45° (5-10° as written).
                     assert!(m.arm_direction_error_deg > 10.0, "{target} {format:?}: a turned output reads {m:?}");
+                    assert!(m.leg_direction_error_deg > 30.0, "{target} {format:?}: a turned output reads {m:?}");
                 } else {
                     assert!(m.arm_direction_error_deg < 1.0, "{target} {format:?}: the output reads {m:?}");
+                    assert!(m.leg_direction_error_deg < 15.0, "{target} {format:?}: the output reads {m:?}");
+                    assert!(
+                        m.source_heading_travel > 0.9 && (m.heading_travel - m.source_heading_travel).abs() < 0.1,
+                        "{target} {format:?}: the output reads {m:?}"
+                    );
                 }
             }
         }
@@ -443,4 +456,8 @@ fn the_report_reads_the_written_file_and_catches_a_turned_output() {
     assert_eq!(code, 0, "{err}");
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).expect("report")).expect("JSON");
     assert_eq!(r["measuredOn"], "the written file, re-imported", "{r}");
+    for key in ["armDirectionErrorDeg", "legDirectionErrorDeg", "headingTravel", "sourceHeadingTravel", "jerkP999Ratio"]
+    {
+        assert!(r["metrics"][key].is_number(), "{key} missing: {r}");
+    }
 }

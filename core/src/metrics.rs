@@ -6,7 +6,9 @@
 //! - contact F1 between source contacts and contacts detected the same way on the target;
 //! - share of frames with a heel or toe below the floor (by more than 1 % of the leg length);
 //! - jerk ratio: mean |d³p/dt³| of the mapped joints, target over source (each in leg lengths);
-//! - mean angle between source and target world directions of the arm bones;
+//! - mean angle between source and target world directions of the arm bones, and of the leg bones;
+//! - heading against travel: how the pelvis faces against where the hips go, target and source;
+//! - the 99.9th percentile of the jerk, target over source;
 //! - largest relative bone-length change of the target over the clip.
 
 use glam::{Quat, Vec3};
@@ -36,6 +38,15 @@ pub struct Metrics {
     pub jerk_ratio: f32,
     /// Mean angle between source and target arm-bone directions, degrees.
     pub arm_direction_error_deg: f32,
+    /// Mean angle between source and target leg-bone directions, degrees.
+    pub leg_direction_error_deg: f32,
+    /// Mean cosine between the way the target's pelvis faces (its thighs' line turned from the
+    /// rest's) and the way its hips travel, where they travel: +1 forward, -1 backward.
+    pub heading_travel: f32,
+    /// The same for the source.
+    pub source_heading_travel: f32,
+    /// 99.9th percentile of the target's joint jerk over the source's (each in leg lengths).
+    pub jerk_p999_ratio: f32,
     /// Largest relative change of a target bone length.
     pub bone_length_change: f32,
     /// Frames evaluated.
@@ -95,8 +106,11 @@ pub fn evaluate(
     let (src_len, tgt_len) = (src_len.max(1e-6), tgt_len.max(1e-6));
     let transfer = Transfer { src: sp, tgt: tp, src_map, tgt_map, dt, src_len, tgt_len, frames };
     let feet = transfer.feet(floor);
-    let jerk_ratio = transfer.jerk_ratio();
-    let arm_direction_error_deg = transfer.arm_direction_error_deg();
+    let (jerk_ratio, jerk_p999_ratio) = transfer.jerk_ratio();
+    let arm_direction_error_deg = transfer.direction_error_deg(&[("UpperArm", "LowerArm"), ("LowerArm", "Hand")]);
+    let leg_direction_error_deg = transfer.direction_error_deg(&[("UpperLeg", "LowerLeg"), ("LowerLeg", "Foot")]);
+    let source_heading_travel = heading_travel(&transfer.src.points, rt.source_rest_positions(), src_map, src_len, dt);
+    let heading_travel = heading_travel(&transfer.tgt.points, rt.target_rest_positions(), tgt_map, tgt_len, dt);
     let change = bone_length_change(rt, target, target_poses, &transfer.tgt, tgt_len);
     Metrics {
         foot_slide: feet.foot_slide,
@@ -105,6 +119,10 @@ pub fn evaluate(
         below_floor: feet.below_floor,
         jerk_ratio,
         arm_direction_error_deg,
+        leg_direction_error_deg,
+        heading_travel,
+        source_heading_travel,
+        jerk_p999_ratio,
         bone_length_change: change,
         frames,
     }
@@ -248,42 +266,47 @@ impl Transfer<'_> {
 
     /// Mean jerk of the mapped joints, target over source (each in leg lengths); 1 when the
     /// source does not move.
-    fn jerk_ratio(&self) -> f32 {
+    fn jerk_ratio(&self) -> (f32, f32) {
         let (sp, tp, src_map, tgt_map) = (&self.src, &self.tgt, self.src_map, self.tgt_map);
         let (dt, src_len, tgt_len, frames) = (self.dt, self.src_len, self.tgt_len, self.frames);
         // Jerk of the mapped joints.
         let pairs: Vec<(usize, usize)> =
             (0..HUMANOID.len()).filter_map(|b| Some((src_map.get(b)?, tgt_map.get(b)?))).collect();
-        let jerk = |pts: &Vec<Vec<Vec3>>, joints: &[usize], size: f32| -> f32 {
+        // Mean and 99.9th percentile of |d³p/dt³| over the joints and frames.
+        let jerk = |pts: &Vec<Vec<Vec3>>, joints: &[usize], size: f32| -> (f32, f32) {
             if frames < 4 {
-                return 0.0;
+                return (0.0, 0.0);
             }
-            let mut sum = 0.0;
-            let mut n = 0usize;
+            let mut all = Vec::with_capacity((frames - 3) * joints.len());
             for f in 3..frames {
                 for &j in joints {
                     let d3 = pts[f][j] - pts[f - 1][j] * 3.0 + pts[f - 2][j] * 3.0 - pts[f - 3][j];
-                    sum += d3.length() / (dt * dt * dt) / size;
-                    n += 1;
+                    all.push(d3.length() / (dt * dt * dt) / size);
                 }
             }
-            sum / n.max(1) as f32
+            if all.is_empty() {
+                return (0.0, 0.0);
+            }
+            let mean = all.iter().sum::<f32>() / all.len() as f32;
+            all.sort_by(f32::total_cmp);
+            (mean, all[((all.len() - 1) as f32 * 0.999).round() as usize])
         };
         let sj: Vec<usize> = pairs.iter().map(|p| p.0).collect();
         let tj: Vec<usize> = pairs.iter().map(|p| p.1).collect();
         let (js_, jt_) = (jerk(&sp.points, &sj, src_len), jerk(&tp.points, &tj, tgt_len));
-        if js_ > 1e-9 { jt_ / js_ } else { 1.0 }
+        let ratio = |t: f32, s: f32| if s > 1e-9 { t / s } else { 1.0 };
+        (ratio(jt_.0, js_.0), ratio(jt_.1, js_.1))
     }
 
-    /// Mean angle between source and target world directions of the arm bones, degrees.
-    fn arm_direction_error_deg(&self) -> f32 {
+    /// Mean angle between source and target world directions of the `bones` (pairs of canonical
+    /// bone names without their side: from, to), both sides, degrees.
+    fn direction_error_deg(&self, bones: &[(&str, &str)]) -> f32 {
         let (sp, tp, src_map, tgt_map) = (&self.src, &self.tgt, self.src_map, self.tgt_map);
         let frames = self.frames;
-        // Arm-bone directions.
         let mut angle_sum = 0.0;
         let mut angle_n = 0usize;
         for side in ["left", "right"] {
-            for (a, b) in [("UpperArm", "LowerArm"), ("LowerArm", "Hand")] {
+            for &(a, b) in bones {
                 let g = |m: &JointMap, x: &str| bone(&format!("{side}{x}")).and_then(|bb| m.get(bb));
                 let (Some(sa), Some(sb), Some(ta), Some(tb)) =
                     (g(src_map, a), g(src_map, b), g(tgt_map, a), g(tgt_map, b))
@@ -300,6 +323,33 @@ impl Transfer<'_> {
         }
         if angle_n > 0 { angle_sum / angle_n as f32 } else { 0.0 }
     }
+}
+
+/// Mean cosine between the way a body faces and the way its hips travel over half a second, on
+/// the frames where they travel at least a tenth of a leg length per second (`points` per frame,
+/// `rest` the rest pose facing +Z, in one world; `size` the leg length, `dt` the frame time). The
+/// body faces the rest's way turned about up as the line from its right thigh to its left has
+/// turned from the rest. 0 where nothing travels or the thighs are not mapped.
+fn heading_travel(points: &[Vec<Vec3>], rest: &[Vec3], map: &JointMap, size: f32, dt: f32) -> f32 {
+    let j = |b: &str| bone(b).and_then(|b| map.get(b));
+    let (Some(hips), Some(left), Some(right)) = (j("hips"), j("leftUpperLeg"), j("rightUpperLeg")) else {
+        return 0.0;
+    };
+    let flat = |v: Vec3| Vec3::new(v.x, 0.0, v.z);
+    let rest_line = flat(rest[left] - rest[right]).normalize_or_zero();
+    let half = ((0.25 / dt.max(1e-6)).round() as usize).max(1);
+    let (mut sum, mut n) = (0.0f32, 0usize);
+    for f in half..points.len().saturating_sub(half) {
+        let travel = flat(points[f + half][hips] - points[f - half][hips]);
+        let line = flat(points[f][left] - points[f][right]).normalize_or_zero();
+        if travel.length() < 0.1 * size * (2 * half) as f32 * dt || line == Vec3::ZERO || rest_line == Vec3::ZERO {
+            continue;
+        }
+        let facing = flat(Quat::from_rotation_arc(rest_line, line) * Vec3::Z).normalize_or_zero();
+        sum += facing.dot(travel.normalize());
+        n += 1;
+    }
+    if n > 0 { sum / n as f32 } else { 0.0 }
 }
 
 /// Largest relative change of a target bone length over the clip (`tp` the target's world

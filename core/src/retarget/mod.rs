@@ -650,6 +650,12 @@ impl Retargeter {
         &self.tgt.rest_pos
     }
 
+    /// World rest positions of the source's joints (metres, the rest facing +Z).
+    #[must_use]
+    pub fn source_rest_positions(&self) -> &[Vec3] {
+        &self.src.rest_pos
+    }
+
     /// Source floor height (world, metres) and world_from_model rotation and scale.
     #[must_use]
     pub fn source_world(&self) -> (f32, Quat, f32) {
