@@ -135,6 +135,14 @@ pub fn positions_at(im: &Imported, clip: &retarget_core::Clip, t: f32) -> Vec<gl
     m.iter().map(|x| x.w_axis.truncate()).collect()
 }
 
+/// The corpus's full walks (not cut short), for foot-slide and motion-quality sweeps.
+pub const WALKS: &[&str] = &[
+    "bvh/cmu_cgspeed_12_03_walk.bvh",
+    "bvh/cmu_daz_friendly_02_02_walk.bvh",
+    "bvh/animdrawings_fair1_zup_walk.bvh",
+    "bvh/pymo_emotional_8walk_inches.bvh",
+];
+
 /// Canonical bones that acceptance counts as "core".
 pub const CORE_BONES: &[&str] = &[
     "hips",

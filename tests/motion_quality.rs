@@ -22,14 +22,7 @@ use retarget_core::{
     motion::Clip,
     retarget::{self, RetargetOptions, Retargeter},
 };
-use retarget_tests::{corpus, humanoid_files, in_parallel, load, positions_at, variants};
-
-const WALKS: &[&str] = &[
-    "bvh/cmu_cgspeed_12_03_walk.bvh",
-    "bvh/cmu_daz_friendly_02_02_walk.bvh",
-    "bvh/animdrawings_fair1_zup_walk.bvh",
-    "bvh/pymo_emotional_8walk_inches.bvh",
-];
+use retarget_tests::{WALKS, corpus, humanoid_files, in_parallel, load, positions_at, variants};
 
 /// A source clip with its skeleton and map.
 struct Source {
@@ -252,42 +245,6 @@ struct Track {
     dt: f32,
 }
 
-/// Mean cosine between the way the pelvis faces and the way the hips travel over half a second,
-/// on the frames where they travel at least a tenth of a leg length per second: +1 walking
-/// forward, -1 backward, 0 sideways. The pelvis faces the rest's way (+Z) turned about up as the
-/// line from the right thigh to the left has turned from the rest (a rig's thighs need not sit
-/// side by side at rest). `rest` is the rest pose in the same world, `[hips, left, right]` the
-/// joints.
-fn heading_travel(
-    frames: &[Vec<Vec3>],
-    rest: &[Vec3],
-    [hips, left, right]: [usize; 3],
-    leg: f32,
-    dt: f32,
-) -> Option<f32> {
-    let half = ((0.25 / dt).round() as usize).max(1);
-    let flat = |v: Vec3| Vec3::new(v.x, 0.0, v.z);
-    let rest_line = flat(rest[left] - rest[right]).normalize_or_zero();
-    let (mut sum, mut n) = (0.0f32, 0usize);
-    for f in half..frames.len().saturating_sub(half) {
-        let travel = flat(frames[f + half][hips] - frames[f - half][hips]);
-        let line = flat(frames[f][left] - frames[f][right]).normalize_or_zero();
-        if travel.length() < 0.1 * leg * (2 * half) as f32 * dt || line == Vec3::ZERO || rest_line == Vec3::ZERO {
-            continue;
-        }
-        let facing = glam::Quat::from_rotation_arc(rest_line, line) * Vec3::Z;
-        sum += flat(facing).normalize_or_zero().dot(travel.normalize());
-        n += 1;
-    }
-    (n > 0).then(|| sum / n as f32)
-}
-
-/// The hips and thighs of a map.
-fn pelvis(m: &JointMap) -> Option<[usize; 3]> {
-    let j = |b: &str| retarget_core::mapping::bone(b).and_then(|b| m.get(b));
-    Some([j("hips")?, j("leftUpperLeg")?, j("rightUpperLeg")?])
-}
-
 /// Acceptance 2a: a source clip turned about the up axis by a constant yaw (90° and 180°) gives
 /// the same output turned by that yaw (foot plants on), within a thousandth of the target's leg
 /// length at every joint and frame: the clip's path, heading and turns carry over, and nothing
@@ -334,11 +291,9 @@ fn a_clip_turned_about_up_gives_the_output_turned() {
                 };
                 // Acceptance 2b: the turned take walks the way the character faces, as the
                 // source does.
-                let cos = pelvis(&vm).zip(pelvis(&tm)).and_then(|(sp, tp)| {
-                    let s = heading_travel(&turned.source, &turned.source_rest, sp, turned.src_leg, turned.dt)?;
-                    let t = heading_travel(&turned.target, &turned.target_rest, tp, turned.leg, turned.dt)?;
-                    Some((s, t))
-                });
+                let s = metrics::heading_travel(&turned.source, &turned.source_rest, &vm, turned.src_leg, turned.dt);
+                let t = metrics::heading_travel(&turned.target, &turned.target_rest, &tm, turned.leg, turned.dt);
+                let cos = (s != 0.0 && t != 0.0).then_some((s, t));
                 match cos {
                     Some((s, t)) if (s - t).abs() > 0.1 => lines.push(format!(
                         "{walk} turned {degrees}° -> {file}: heading/travel cosine {t:.2}, the source's {s:.2}"

@@ -10,14 +10,7 @@ use retarget_core::{
     metrics,
     retarget::{self, RetargetOptions, Retargeter},
 };
-use retarget_tests::{corpus, humanoid_files, load};
-
-const WALKS: &[&str] = &[
-    "bvh/cmu_cgspeed_12_03_walk.bvh",
-    "bvh/cmu_daz_friendly_02_02_walk.bvh",
-    "bvh/animdrawings_fair1_zup_walk.bvh",
-    "bvh/pymo_emotional_8walk_inches.bvh",
-];
+use retarget_tests::{WALKS, corpus, humanoid_files, load};
 
 #[test]
 fn walks_onto_every_humanoid() {

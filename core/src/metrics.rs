@@ -330,7 +330,8 @@ impl Transfer<'_> {
 /// `rest` the rest pose facing +Z, in one world; `size` the leg length, `dt` the frame time). The
 /// body faces the rest's way turned about up as the line from its right thigh to its left has
 /// turned from the rest. 0 where nothing travels or the thighs are not mapped.
-fn heading_travel(points: &[Vec<Vec3>], rest: &[Vec3], map: &JointMap, size: f32, dt: f32) -> f32 {
+#[must_use]
+pub fn heading_travel(points: &[Vec<Vec3>], rest: &[Vec3], map: &JointMap, size: f32, dt: f32) -> f32 {
     let j = |b: &str| bone(b).and_then(|b| map.get(b));
     let (Some(hips), Some(left), Some(right)) = (j("hips"), j("leftUpperLeg"), j("rightUpperLeg")) else {
         return 0.0;
