@@ -34,7 +34,7 @@ fn default_set_onto_every_corpus_character() {
             println!("{name:<60} not mapped as a humanoid ({}); skipped", report.reason.unwrap_or_default());
             continue;
         }
-        let target = Mapped { map: JointMap::from_report(&report), imported };
+        let target = Mapped { map: JointMap::from_report(&report), imported: std::sync::Arc::new(imported) };
         let on = transfer_set(&set, &which, &target, RetargetOptions::default());
         let off = transfer_set(&set, &which, &target, RetargetOptions { foot_plant: false, ..Default::default() });
         let mut line = format!("{name:<60}");

@@ -39,7 +39,7 @@ fn walks_to_a_point_and_stops_on_corpus_characters() {
     ] {
         let imported = load(&c.join("models").join(name));
         let map = JointMap::from_report(&mapping::auto_map_imported(&imported));
-        let target = Mapped { map, imported };
+        let target = Mapped { map, imported: std::sync::Arc::new(imported) };
         let (s, m) = (&target.imported.skeleton, &target.map);
         let rig = Rig::new(s, &target.imported.frame, m).unwrap_or_else(|e| panic!("{name}: {e}"));
         let mut gaits = Vec::new();
@@ -132,7 +132,7 @@ fn the_battery_walk_passes_on_every_character_that_can_walk() {
         let name = file.file_name().and_then(|n| n.to_str()).unwrap_or("?").to_string();
         let imported = load(&file);
         let report = mapping::auto_map_imported(&imported);
-        let target = Mapped { map: JointMap::from_report(&report), imported };
+        let target = Mapped { map: JointMap::from_report(&report), imported: std::sync::Arc::new(imported) };
         let Some(walker) = retarget_app::behaviors::walker(&set, &target) else {
             println!("{name:<60} cannot walk (legs unmapped, or no clip makes a step cycle on it)");
             continue;

@@ -16,7 +16,7 @@ fn bench(c: &mut Criterion) {
     #[allow(clippy::expect_used)]
     let imported = demo::character().expect("the demo character imports");
     let map = JointMap::from_report(&auto_map_imported(&imported));
-    let target = Mapped { imported, map };
+    let target = Mapped { imported: std::sync::Arc::new(imported), map };
     let which: Vec<usize> = (0..set.clips.len()).collect();
     let frames: usize = set.clips.iter().map(|c| c.clip().frame_count()).sum();
     let bone_frames = (frames * target.imported.skeleton.len()) as u64;

@@ -39,7 +39,7 @@ pub fn run_battery(
     }
     let mut results: Vec<TestResult> = trials.into_iter().map(|t| t.result).collect();
     // Walking, with the default set's walking clips moved onto the character.
-    let target = Mapped { imported: tgt, map };
+    let target = Mapped { imported: std::sync::Arc::new(tgt), map };
     let set = behaviors::load_set(None).ok();
     let walker = set.as_ref().and_then(|set| behaviors::walker(set, &target));
     // It stands as in the set's idle (a T-pose rest is not how anyone stands).

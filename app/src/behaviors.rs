@@ -25,8 +25,8 @@ pub const DEFAULT_MANIFEST: &str = include_str!("../../assets/behaviors/default/
 
 /// A character or motion and its joint map.
 pub struct Mapped {
-    /// What was read (or made).
-    pub imported: Imported,
+    /// What was read (or made), shared with the studio's documents.
+    pub imported: Arc<Imported>,
     /// Its map to the canonical humanoid.
     pub map: JointMap,
 }
@@ -41,6 +41,8 @@ pub struct SetClip {
     pub source: Arc<Mapped>,
     /// Index into `source.imported.clips`.
     pub clip: usize,
+    /// The motion file it comes from (`None`: synthesised).
+    pub file: Option<PathBuf>,
 }
 
 impl SetClip {
@@ -53,23 +55,47 @@ impl SetClip {
 
 /// A loaded behavior set.
 pub struct BehaviorSet {
-    /// The manifest.
+    /// The manifest (for a plain folder, made from its files).
     pub manifest: Manifest,
-    /// Where it came from (`None`: built in).
+    /// The manifest file it came from (`None`: built in, or a plain folder).
     pub path: Option<PathBuf>,
+    /// The folder its files are in (`None`: built in).
+    pub root: Option<PathBuf>,
     /// The clips, in manifest order.
     pub clips: Vec<SetClip>,
+    /// Files of a plain folder that give no clip, and why.
+    pub skipped: Vec<crate::library::Skipped>,
+    /// Other files of a plain folder, not motion files, passed over.
+    pub ignored: usize,
+}
+
+impl BehaviorSet {
+    /// What the set is called where it is reported: its manifest, its folder, or built in.
+    #[must_use]
+    pub fn shown(&self) -> String {
+        match (&self.path, &self.root) {
+            (Some(p), _) | (None, Some(p)) => p.display().to_string(),
+            (None, None) => "built-in default".to_string(),
+        }
+    }
 }
 
 /// The canonical skeleton with the given clips, mapped.
 fn canonical_with(clips: Vec<Clip>) -> Mapped {
     let imported = Imported::from_motion(canonical::skeleton(), clips);
     let report = mapping::auto_map_imported(&imported);
-    Mapped { map: JointMap::from_report(&report), imported }
+    Mapped { map: JointMap::from_report(&report), imported: Arc::new(imported) }
 }
 
-/// Loads a set: `None` is the built-in default; a folder means its `manifest.json`.
+/// Loads a set: `None` is the built-in default; a folder means its `manifest.json`, or, when
+/// it has none, its motion files as a library ([`crate::library::load_folder`]).
 pub fn load_set(path: Option<&Path>) -> Result<BehaviorSet, String> {
+    if let Some(p) = path
+        && p.is_dir()
+        && !p.join("manifest.json").is_file()
+    {
+        return crate::library::load_folder(p);
+    }
     let (manifest_path, text) = match path {
         None => (None, DEFAULT_MANIFEST.as_bytes().to_vec()),
         Some(p) => {
@@ -111,25 +137,51 @@ pub fn load_set(path: Option<&Path>) -> Result<BehaviorSet, String> {
             Source::Synth(_) => (Arc::clone(&canonical), synth_index[i].unwrap_or(0)),
             Source::File(rel) => {
                 let file = dir.join(rel);
-                let imported = load::load_path(&file, &LoadOptions::default()).map_err(|err| err.to_string())?;
-                if imported.clips.is_empty() {
-                    return Err(format!("{shown}: clip {:?}: {} has no animation", e.name, file.display()));
-                }
-                let report = mapping::auto_map_imported(&imported);
-                if !report.humanoid {
-                    return Err(format!(
-                        "{shown}: clip {:?}: {} is not a humanoid: {}",
-                        e.name,
-                        file.display(),
-                        report.reason.unwrap_or_default()
-                    ));
-                }
-                (Arc::new(Mapped { map: JointMap::from_report(&report), imported }), 0)
+                // A file several entries name (one per animation) is read once.
+                let known = clips.iter().find(|c: &&SetClip| c.file.as_deref() == Some(file.as_path()));
+                let mapped = match known {
+                    Some(c) => Arc::clone(&c.source),
+                    None => {
+                        Arc::new(read_entry_file(&file).map_err(|why| format!("{shown}: clip {:?}: {why}", e.name))?)
+                    }
+                };
+                let index = match &e.clip {
+                    None => 0,
+                    Some(name) => mapped.imported.clips.iter().position(|c| c.name() == name).ok_or_else(|| {
+                        format!("{shown}: clip {:?}: {} has no animation named {name:?}", e.name, file.display())
+                    })?,
+                };
+                clips.push(SetClip {
+                    name: e.name.clone(),
+                    category: e.category,
+                    source: mapped,
+                    clip: index,
+                    file: Some(file),
+                });
+                continue;
             }
         };
-        clips.push(SetClip { name: e.name.clone(), category: e.category, source, clip });
+        clips.push(SetClip { name: e.name.clone(), category: e.category, source, clip, file: None });
     }
-    Ok(BehaviorSet { manifest, path: manifest_path, clips })
+    let root = manifest_path.as_ref().map(|_| dir.clone());
+    Ok(BehaviorSet { manifest, path: manifest_path, root, clips, skipped: Vec::new(), ignored: 0 })
+}
+
+/// A motion file a manifest names, read and mapped (its sidecar's map when it has one).
+fn read_entry_file(file: &Path) -> Result<Mapped, String> {
+    let imported = load::load_path(file, &LoadOptions::default()).map_err(|err| err.to_string())?;
+    if imported.clips.is_empty() {
+        return Err(format!("{} has no animation", file.display()));
+    }
+    let report = mapping::auto_map_imported(&imported);
+    let map = match crate::library::sidecar_map(file, &imported) {
+        Some(Ok(m)) => m,
+        _ => JointMap::from_report(&report),
+    };
+    if !(report.humanoid || map.missing_required().is_empty()) {
+        return Err(format!("{} is not a humanoid: {}", file.display(), report.reason.unwrap_or_default()));
+    }
+    Ok(Mapped { map, imported: Arc::new(imported) })
 }
 
 /// One clip moved onto the target.
@@ -361,11 +413,32 @@ pub fn export_clips(
     done: &std::sync::atomic::AtomicUsize,
     cancel: &std::sync::atomic::AtomicBool,
 ) -> Vec<Result<Exported, String>> {
+    let named: Vec<(usize, String)> = which
+        .iter()
+        .map(|&i| (i, source.imported.clips.get(i).map_or_else(String::new, |c| c.name().to_string())))
+        .collect();
+    export_named(source, &named, target, options, format, out, done, cancel)
+}
+
+/// [`export_clips`] with each clip's name given (a library's clips are named by their files;
+/// the name is the file's stem and the clip's name in it).
+#[allow(clippy::too_many_arguments)]
+pub fn export_named(
+    source: &Mapped,
+    which: &[(usize, String)],
+    target: &Mapped,
+    options: RetargetOptions,
+    format: ExportFormat,
+    out: &Path,
+    done: &std::sync::atomic::AtomicUsize,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Vec<Result<Exported, String>> {
     use std::sync::atomic::Ordering;
     let single = which.len() == 1 && out.extension().is_some();
     which
         .par_iter()
-        .filter_map(|&i| {
+        .filter_map(|(i, name)| {
+            let (i, name) = (*i, name.as_str());
             if cancel.load(Ordering::SeqCst) {
                 return None;
             }
@@ -381,31 +454,21 @@ pub fn export_clips(
                 let path = if single {
                     out.to_path_buf()
                 } else {
-                    out.join(format!("{}.{}", file_stem(clip.name()), format.extension()))
+                    out.join(format!("{}.{}", file_stem(name), format.extension()))
                 };
                 if format == ExportFormat::Bvh && clip.frame_count() > LONG_CLIP_FRAMES {
                     write_bvh_windowed(&rt, s, &source.map, clip, t, &target.map, &path)
                         .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
-                    return Ok(Exported {
-                        name: clip.name().to_string(),
-                        path,
-                        frames: clip.frame_count(),
-                        metrics: None,
-                    });
+                    return Ok(Exported { name: name.to_string(), path, frames: clip.frame_count(), metrics: None });
                 }
                 let poses = retarget::bake_poses(&rt, s, clip, t, &source.map, &target.map);
                 let metrics = metrics::evaluate(&rt, s, clip, &source.map, t, &poses, &target.map);
-                let baked = retarget::poses_to_clip(clip.name(), clip.frame_period(), t, &poses)
+                let baked = retarget::poses_to_clip(name, clip.frame_period(), t, &poses)
                     .map_err(|e| format!("{}: {e}", clip.name()))?;
                 let bytes = encode(&target.imported, &baked, format).map_err(|e| format!("{}: {e}", clip.name()))?;
                 crate::save::write_atomic(&path, &bytes)
                     .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
-                Ok(Exported {
-                    name: clip.name().to_string(),
-                    path,
-                    frames: baked.frame_count(),
-                    metrics: Some(metrics),
-                })
+                Ok(Exported { name: name.to_string(), path, frames: baked.frame_count(), metrics: Some(metrics) })
             })();
             done.fetch_add(1, Ordering::SeqCst);
             Some(result)
@@ -427,7 +490,7 @@ mod tests {
         let canonical = &set.clips[0].source;
         let demo_im = retarget_core::behavior::demo::character().expect("demo");
         let demo_map = JointMap::from_report(&mapping::auto_map_imported(&demo_im));
-        let demo = Mapped { imported: demo_im, map: demo_map };
+        let demo = Mapped { imported: Arc::new(demo_im), map: demo_map };
         let (done, cancel) = (std::sync::atomic::AtomicUsize::new(0), std::sync::atomic::AtomicBool::new(false));
         let out = export_clips(
             canonical,
@@ -464,7 +527,7 @@ mod tests {
         assert!(out.is_empty() && !none.exists());
         let demo = retarget_core::behavior::demo::character().expect("demo");
         let report = mapping::auto_map_imported(&demo);
-        let target = Mapped { map: JointMap::from_report(&report), imported: demo };
+        let target = Mapped { map: JointMap::from_report(&report), imported: Arc::new(demo) };
         let which: Vec<usize> = (0..set.clips.len()).collect();
         let out = transfer_set(&set, &which, &target, RetargetOptions::default());
         for r in out {

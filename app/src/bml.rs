@@ -67,7 +67,7 @@ pub fn perform_script(req: &BmlRequest<'_>) -> Result<Performance, JobError> {
     let (tgt, map) = job::load_mapped(req.target, req.target_map)?;
     let body = Body::new(&tgt.skeleton, &tgt.frame, &map)
         .map_err(|e| JobError::Other(format!("{}: cannot perform behaviors: {e}", req.target.display())))?;
-    let target = Mapped { imported: tgt, map };
+    let target = Mapped { imported: std::sync::Arc::new(tgt), map };
     let moved = moved_clips(&set, &script, &target);
     let walks = script.behaviors.iter().any(|b| matches!(b.kind, Kind::Locomotion { .. }));
     let walker = if walks { behaviors::walker(&set, &target) } else { None };

@@ -6,6 +6,7 @@ pub mod bml;
 pub mod cli;
 pub mod framing;
 pub mod job;
+pub mod library;
 pub mod load;
 pub mod render;
 pub mod render_job;

@@ -63,7 +63,7 @@ pub struct SetExport {
 pub fn export_set(req: &SetExportRequest<'_>) -> Result<SetExport, JobError> {
     let set = behaviors::load_set(req.set).map_err(JobError::Input)?;
     let (tgt, map) = job::load_mapped(req.target, req.target_map)?;
-    let target = Mapped { imported: tgt, map };
+    let target = Mapped { imported: std::sync::Arc::new(tgt), map };
     let (first, step) = req.shard.unwrap_or((0, 1));
     let which: Vec<usize> = (first..set.clips.len()).step_by(step).collect();
     std::fs::create_dir_all(req.out)
@@ -78,6 +78,7 @@ pub fn export_set(req: &SetExportRequest<'_>) -> Result<SetExport, JobError> {
         if let Ok(row) = &row {
             rows.push(json!({
                 "clip": name,
+                "category": set.clips[i].category,
                 "file": row.path.display().to_string(),
                 "frames": row.frames,
                 "metrics": row.metrics,
@@ -86,7 +87,8 @@ pub fn export_set(req: &SetExportRequest<'_>) -> Result<SetExport, JobError> {
         clips.push(row);
     }
     let report = json!({
-        "set": set.path.as_ref().map_or_else(|| "built-in default".to_string(), |p| p.display().to_string()),
+        "set": set.shown(),
+        "skipped": set.skipped.iter().map(|s| json!({ "file": s.path.display().to_string(), "reason": s.reason })).collect::<Vec<_>>(),
         "target": req.target.display().to_string(),
         "shard": req.shard.map(|(i, n)| format!("{i}/{n}")),
         "footPlant": req.foot_plant,

@@ -517,3 +517,86 @@ fn bml_walks_the_character_to_a_point_and_it_stops_there() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("--fps 100000") && !out2.exists(), "{err}");
 }
+
+/// A plain folder of clips (the built-in set's walks and gestures written as BVH, one of them in
+/// a sub-folder, a GLB holding two of them, a broken file, a non-humanoid and a text file):
+/// `behaviors --set FOLDER` moves every clip; the files that give none are listed with their
+/// reasons. The library saved as a manifest reloads to the same set and writes the same summary.
+#[test]
+fn behaviors_reads_a_plain_folder_and_its_saved_manifest_the_same() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let lib = d.path().join("library");
+    std::fs::create_dir_all(lib.join("more")).expect("mkdir");
+    let set = retarget_app::behaviors::load_set(None).expect("default set");
+    let skeleton = retarget_core::canonical::skeleton();
+    for (name, file) in [("walk", "walk.bvh"), ("wave", "more/wave.bvh"), ("idle", "idle.bvh")] {
+        let c = set.clips.iter().find(|c| c.name == name).expect("clip");
+        std::fs::write(lib.join(file), retarget_core::io::bvh::write(&skeleton, Some(c.clip()), None)).expect("write");
+    }
+    let two: Vec<&retarget_core::Clip> =
+        set.clips.iter().filter(|c| c.name == "jog" || c.name == "nod").map(|c| c.clip()).collect();
+    let canonical = retarget_core::Imported::from_motion(skeleton.clone(), Vec::new());
+    std::fs::write(lib.join("pair.glb"), retarget_core::io::gltf::export_glb(&canonical, &two).expect("glb"))
+        .expect("w");
+    std::fs::write(lib.join("broken.bvh"), "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0").expect("write");
+    std::fs::write(lib.join("stick.bvh"), BVH).expect("write");
+    std::fs::write(lib.join("notes.txt"), "not motion").expect("write");
+    let demo = d.path().join("demo.glb");
+    std::fs::write(&demo, retarget_core::behavior::demo::glb()).expect("write");
+    let run = |set: &std::path::Path, out: &std::path::Path| {
+        let (code, stdout, err) = retarget(&[
+            "behaviors",
+            "--set",
+            set.to_str().expect("utf-8"),
+            "--target",
+            demo.to_str().expect("utf-8"),
+            "--out",
+            out.to_str().expect("utf-8"),
+        ]);
+        assert_eq!(code, 0, "{err}\n{stdout}");
+        let text = std::fs::read_to_string(out.join("summary.json")).expect("summary");
+        serde_json::from_str::<serde_json::Value>(&text).expect("json")
+    };
+    let v = run(&lib, &d.path().join("out1"));
+    let clips = v["clips"].as_array().expect("clips");
+    let names: Vec<&str> = clips.iter().filter_map(|c| c["clip"].as_str()).collect();
+    assert_eq!(names, ["idle", "more/wave", "pair: jog", "pair: nod", "walk"], "in name order");
+    let category = |n: &str| clips.iter().find(|c| c["clip"] == n).map(|c| c["category"].clone());
+    assert_eq!(category("walk"), Some(serde_json::json!("locomotion")));
+    assert_eq!(category("pair: jog"), Some(serde_json::json!("locomotion")));
+    assert_eq!(category("more/wave"), Some(serde_json::json!("gesture")));
+    assert_eq!(category("idle"), Some(serde_json::json!("idle")));
+    assert_eq!(category("pair: nod"), Some(serde_json::json!("head")));
+    for c in clips {
+        let f = std::path::PathBuf::from(c["file"].as_str().expect("file"));
+        assert!(f.is_file(), "{} not written", f.display());
+    }
+    let skipped = v["skipped"].as_array().expect("skipped");
+    let why = |f: &str| {
+        skipped.iter().find(|s| s["file"].as_str().is_some_and(|p| p.ends_with(f))).map(|s| s["reason"].to_string())
+    };
+    assert!(why("broken.bvh").is_some_and(|r| r.contains("broken.bvh")), "{skipped:?}");
+    assert!(why("stick.bvh").is_some_and(|r| r.contains("not a humanoid")), "{skipped:?}");
+    assert_eq!(skipped.len(), 2, "{skipped:?}");
+    // Saved as a manifest (speed and turn rate measured from the motion), it reloads to the
+    // same set, and `behaviors` on it writes the same clips with the same figures.
+    let loaded = retarget_app::behaviors::load_set(Some(&lib)).expect("library");
+    let saved = retarget_app::library::save_manifest(&loaded, &lib).expect("save");
+    let m = retarget_core::behavior::set::parse(&std::fs::read(&saved).expect("read")).expect("a valid manifest");
+    let walk = m.clips.iter().find(|e| e.name == "walk").expect("walk");
+    let speed = walk.params.speed.expect("speed measured");
+    assert!((speed - 1.3).abs() < 0.2, "the walk's speed {speed} m/s (synthesised at 1.3)");
+    let reloaded = retarget_app::behaviors::load_set(Some(&lib)).expect("manifest");
+    assert_eq!(reloaded.manifest.clips, loaded.manifest.clips, "the same entries");
+    assert!(reloaded.path.is_some(), "read from the manifest");
+    let w = run(&lib, &d.path().join("out2"));
+    let strip = |v: &serde_json::Value| -> Vec<serde_json::Value> {
+        v["clips"]
+            .as_array()
+            .expect("clips")
+            .iter()
+            .map(|c| serde_json::json!([c["clip"], c["category"], c["frames"], c["metrics"]]))
+            .collect()
+    };
+    assert_eq!(strip(&w), strip(&v), "the same summary from the manifest");
+}

@@ -383,3 +383,109 @@ fn bone_length_change(
     }
     change
 }
+
+/// How a transfer measures against a bar.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub enum Grade {
+    /// Within the bar.
+    Pass,
+    /// Over the bar, within twice its margin: worth a look.
+    Warn,
+    /// Well over the bar.
+    Fail,
+}
+
+/// One measure of a transfer against the project's bar for it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Check {
+    /// What is measured.
+    pub name: &'static str,
+    /// The value, in `unit`.
+    pub value: f32,
+    /// Its unit (`×` for a ratio).
+    pub unit: &'static str,
+    /// The bar, as text.
+    pub bar: String,
+    /// Against the bar.
+    pub grade: Grade,
+}
+
+/// A transfer (`with` foot plants, and `without`) against the project's bars, the ones the
+/// corpus tests hold every transfer to: foot slide at most 1.2× the source's (plus a thousandth
+/// of a leg per second of IK tolerance), jerk with foot plants at most 1.15× the jerk without,
+/// contact F1 at least 0.8, a foot below the floor in at most 1 % of the frames, arm directions
+/// within 3° of the source's. Over a bar is a warning; over twice its margin a failure.
+#[must_use]
+pub fn checks(with: &Metrics, without: &Metrics) -> Vec<Check> {
+    // Upper bars: pass at or under `bar`, warn to `warn`, else fail.
+    let over = |value: f32, bar: f32, warn: f32| {
+        if !value.is_finite() || value > warn {
+            Grade::Fail
+        } else if value > bar {
+            Grade::Warn
+        } else {
+            Grade::Pass
+        }
+    };
+    let slide_bar = 1.2 * with.source_foot_slide + 1e-3;
+    let slide = with.foot_slide / with.source_foot_slide.max(1e-4);
+    let jerk = with.jerk_ratio / without.jerk_ratio.max(1e-6);
+    let f1 = with.contact_f1;
+    // No source contact at all (a jump, a clip in the air): there is no F1 to take.
+    let no_contacts = f1 == 0.0 && with.foot_slide == 0.0 && with.source_foot_slide == 0.0;
+    let mut all = vec![
+        Check {
+            name: "foot slide",
+            value: slide,
+            unit: "× source",
+            bar: "≤ 1.2× the source's".into(),
+            grade: over(with.foot_slide, slide_bar, 2.0 * slide_bar),
+        },
+        Check {
+            name: "jerk",
+            value: jerk,
+            unit: "× without plants",
+            bar: "≤ 1.15× without foot plants".into(),
+            grade: over(jerk, 1.15, 1.3),
+        },
+        Check {
+            name: "contact F1",
+            value: f1,
+            unit: "",
+            bar: "≥ 0.8".into(),
+            grade: if f1 >= 0.8 {
+                Grade::Pass
+            } else if f1 >= 0.6 {
+                Grade::Warn
+            } else {
+                Grade::Fail
+            },
+        },
+        Check {
+            name: "below floor",
+            value: 100.0 * with.below_floor,
+            unit: "% of frames",
+            bar: "≤ 1 %".into(),
+            grade: over(with.below_floor, 0.01, 0.02),
+        },
+        Check {
+            name: "arm direction",
+            value: with.arm_direction_error_deg,
+            unit: "°",
+            bar: "≤ 3°".into(),
+            grade: over(with.arm_direction_error_deg, 3.0, 6.0),
+        },
+    ];
+    if no_contacts {
+        all.retain(|c| c.name != "contact F1");
+    }
+    all
+}
+
+/// The worst grade of `checks` (a pass when there are none).
+#[must_use]
+pub fn worst(checks: &[Check]) -> Grade {
+    checks.iter().map(|c| c.grade).max().unwrap_or(Grade::Pass)
+}

@@ -13,6 +13,9 @@ use egui::Color32;
 
 use super::{Command, StudioApp};
 
+/// Clips of one motion, each with the name its file takes.
+type ExportGroup = (Arc<crate::behaviors::Mapped>, Vec<(usize, String)>);
+
 /// An export running in the background.
 pub(super) struct ExportJob {
     total: usize,
@@ -25,14 +28,49 @@ impl StudioApp {
     /// Starts exporting clips of the source onto the target in the background.
     pub fn start_export(&mut self, which: Vec<usize>, format: crate::behaviors::ExportFormat, out: PathBuf) {
         let (Some(src), Some(tgt)) = (&self.session.source, &self.session.target) else { return };
-        let source = crate::behaviors::Mapped { imported: src.imported.clone(), map: src.map.clone() };
-        let target = crate::behaviors::Mapped { imported: tgt.imported.clone(), map: tgt.map.clone() };
+        let source = crate::behaviors::Mapped { imported: Arc::clone(&src.imported), map: src.map.clone() };
+        let target = crate::behaviors::Mapped { imported: Arc::clone(&tgt.imported), map: tgt.map.clone() };
         let options = self.session.options;
         let done = Arc::new(std::sync::atomic::AtomicUsize::new(0));
         let cancel = Arc::new(AtomicBool::new(false));
         let (d2, c2, total) = (done.clone(), cancel.clone(), which.len());
         let handle = std::thread::spawn(move || {
             crate::behaviors::export_clips(&source, &which, &target, options, format, &out, &d2, &c2)
+        });
+        self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
+        self.export_summary = None;
+    }
+
+    /// Starts exporting every clip of the library onto the target in the background, one
+    /// file per clip named as its row.
+    pub fn start_library_export(&mut self, format: crate::behaviors::ExportFormat, out: PathBuf) {
+        let (Some(lib), Some(tgt)) = (&self.session.library, &self.session.target) else { return };
+        let target = crate::behaviors::Mapped { imported: Arc::clone(&tgt.imported), map: tgt.map.clone() };
+        // One group per file's motion (clips of one file share it).
+        let mut groups: Vec<ExportGroup> = Vec::new();
+        let mut rows: Vec<&super::LibraryRow> = lib.rows.iter().collect();
+        rows.sort_by_key(|r| (r.order, r.clip));
+        for r in rows {
+            match groups.iter_mut().find(|g| Arc::ptr_eq(&g.0, &r.source)) {
+                Some(g) => g.1.push((r.clip, r.entry.name.replace('/', "_"))),
+                None => groups.push((Arc::clone(&r.source), vec![(r.clip, r.entry.name.replace('/', "_"))])),
+            }
+        }
+        let total = groups.iter().map(|g| g.1.len()).sum();
+        let options = self.session.options;
+        let done = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (d2, c2) = (done.clone(), cancel.clone());
+        let handle = std::thread::spawn(move || {
+            if let Err(e) = std::fs::create_dir_all(&out) {
+                return vec![Err(format!("{}: cannot create the folder: {e}", out.display()))];
+            }
+            groups
+                .iter()
+                .flat_map(|(source, which)| {
+                    crate::behaviors::export_named(source, which, &target, options, format, &out, &d2, &c2)
+                })
+                .collect()
         });
         self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
         self.export_summary = None;

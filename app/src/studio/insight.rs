@@ -34,7 +34,9 @@ impl StudioApp {
                     .on_hover_text("Ratio of rest hip heights above the floor");
                 ui.selectable_value(&mut o.root_scale, RootScale::LegLength, "Leg length")
                     .on_hover_text("Ratio of thigh + shin lengths");
-            });
+            })
+            .response
+            .widget_info(|| egui::WidgetInfo::labeled(egui::Role::ComboBox, true, "Root scale"));
         ui.checkbox(&mut o.foot_plant, "Foot plants").on_hover_text("Pin planted feet and solve leg IK");
         if o != self.session.options {
             cmds.push(Command::SetOptions(o));

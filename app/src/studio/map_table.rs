@@ -168,9 +168,10 @@ fn bone_editor(
         ui.horizontal(|ui| {
             ui.strong(name);
             ui.label("=");
-            egui::ComboBox::from_id_salt(("assign", slot.label())).selected_text(current).height(360.0).show_ui(
-                ui,
-                |ui| {
+            egui::ComboBox::from_id_salt(("assign", slot.label()))
+                .selected_text(current)
+                .height(360.0)
+                .show_ui(ui, |ui| {
                     // Typing goes straight into the search as soon as the list opens.
                     let search = ui.add(egui::TextEdit::singleline(&mut view.search).hint_text("search joints"));
                     if !search.has_focus() {
@@ -185,8 +186,9 @@ fn bone_editor(
                             cmds.push(Command::Assign { slot, bone, joint: Some(j) });
                         }
                     }
-                },
-            );
+                })
+                .response
+                .widget_info(|| egui::WidgetInfo::labeled(egui::Role::ComboBox, true, format!("Joint for {name}")));
         });
         ui.horizontal(|ui| {
             if ui.button("Clear").clicked() {

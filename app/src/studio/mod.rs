@@ -9,8 +9,9 @@
 //!
 //! Where things live: `session` holds the model and its commands (no egui); `viewport` turns
 //! scenes into draw data and handles the camera and picking; one file per panel (`top_bar`,
-//! `side_panel`, `map_table`, `body`, `insight`, `timeline`, `behaviors`, `export`); `loading`
-//! reads files in the background; `prefs` keeps the settings; `smoke` takes the CI screenshot.
+//! `side_panel`, `map_table`, `body`, `insight`, `timeline`, `behaviors`, `export`,
+//! `library_panel`); `loading` reads files in the background, `library_jobs` a library folder
+//! and its clips' qualities; `prefs` keeps the settings; `smoke` takes the CI screenshot.
 //! This file holds the eframe app that lays them out.
 
 use std::{
@@ -29,6 +30,8 @@ mod behaviors;
 mod body;
 mod export;
 mod insight;
+mod library_jobs;
+mod library_panel;
 mod loading;
 mod map_table;
 mod prefs;
@@ -41,8 +44,8 @@ mod viewport;
 
 pub use prefs::Prefs;
 pub use session::{
-    Command, DEFAULT_BML, Document, Loaded, MapEdit, PREVIEW_FRAMES, Performance, Preview, Session, Slot, Status,
-    scene_objects, sidecar_path,
+    CATEGORIES, Command, DEFAULT_BML, Document, Library, LibraryFile, LibraryRow, LibrarySort, Loaded, MapEdit,
+    PREVIEW_FRAMES, Performance, Preview, Quality, Session, Slot, Status, category_label, scene_objects, sidecar_path,
 };
 
 use export::ExportJob;
@@ -80,6 +83,10 @@ pub struct StudioApp {
     export: Option<ExportJob>,
     /// Files being read in the background.
     loading: Vec<PendingLoad>,
+    /// A library folder being read in the background.
+    library_load: Option<library_jobs::LibraryLoad>,
+    /// Library qualities being measured in the background.
+    quality_job: Option<library_jobs::QualityJob>,
     /// Recently opened files, newest first (persisted when `config` is set).
     pub recent: Vec<PathBuf>,
     /// Where the studio keeps its settings (`None` in tests: nothing is written).
@@ -108,10 +115,18 @@ impl StudioApp {
         if files.is_empty() {
             session.open_builtin();
         }
+        // A folder is a library (its clips are sources); a file after it is the target.
+        let mut library = None;
         for f in files.iter().take(2) {
-            session.apply(Command::Open(f.clone()));
+            if f.is_dir() {
+                library = Some(f.clone());
+            } else if library.is_some() {
+                session.apply(Command::OpenInto(Slot::Target, f.clone()));
+            } else {
+                session.apply(Command::Open(f.clone()));
+            }
         }
-        Self {
+        let mut app = Self {
             session,
             smoke: smoke.map(|p| Smoke {
                 path: p.to_path_buf(),
@@ -134,6 +149,8 @@ impl StudioApp {
             show_plot: true,
             export: None,
             loading: Vec::new(),
+            library_load: None,
+            quality_job: None,
             recent: Vec::new(),
             config: None,
             saved_prefs: Prefs::default(),
@@ -143,7 +160,11 @@ impl StudioApp {
             dragging_object: None,
             last_views: Vec::new(),
             export_summary: None,
+        };
+        if let Some(dir) = library {
+            app.open_library(dir);
         }
+        app
     }
 }
 
@@ -153,7 +174,9 @@ impl eframe::App for StudioApp {
         let mut cmds = Vec::new();
         for f in ctx.input(|i| i.raw.dropped_files.clone()) {
             let p = f.path();
-            if !p.as_os_str().is_empty() {
+            if p.is_dir() {
+                self.open_library(p.to_path_buf());
+            } else if !p.as_os_str().is_empty() {
                 self.start_load(None, p.to_path_buf());
             }
         }
@@ -171,6 +194,15 @@ impl eframe::App for StudioApp {
         if ctx.input(|i| i.key_pressed(egui::Key::Space)) && !typing && self.session.duration() > 0.0 {
             cmds.push(Command::SetPlaying(!self.session.playing));
         }
+        if !typing && self.session.library_shown {
+            let (up, down) = ctx.input(|i| (i.key_pressed(egui::Key::ArrowUp), i.key_pressed(egui::Key::ArrowDown)));
+            if up {
+                cmds.push(Command::StepRow(-1));
+            }
+            if down {
+                cmds.push(Command::StepRow(1));
+            }
+        }
         if !typing {
             let (left, right) =
                 ctx.input(|i| (i.key_pressed(egui::Key::ArrowLeft), i.key_pressed(egui::Key::ArrowRight)));
@@ -186,6 +218,10 @@ impl eframe::App for StudioApp {
             ctx.request_repaint();
         }
         self.poll_loads(&mut cmds);
+        self.poll_library(&mut cmds);
+        if self.library_loading() || self.measuring() {
+            ctx.request_repaint_after(std::time::Duration::from_millis(50));
+        }
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui, &mut cmds));
         egui::Panel::bottom("status_bar").show(ui, |ui| match &self.session.status {
             Some(s) if s.is_error => {

@@ -9,7 +9,7 @@ impl StudioApp {
     /// The side panel: the slot switcher, then the shown slot's file facts, body, joint map and
     /// joint tree.
     pub(super) fn side_panel(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
-        if self.session.source.is_none() && self.session.target.is_none() {
+        if self.session.source.is_none() && self.session.target.is_none() && self.session.library.is_none() {
             ui.add_space(8.0);
             ui.label("No file open.");
             ui.label(
@@ -18,8 +18,13 @@ impl StudioApp {
             return;
         }
         ui.horizontal(|ui| {
+            if self.session.library.is_some()
+                && ui.add(egui::Button::selectable(self.session.library_shown, "Library")).clicked()
+            {
+                cmds.push(Command::ShowLibrary);
+            }
             for slot in [Slot::Source, Slot::Target] {
-                let on = self.session.active == Some(slot);
+                let on = self.session.active == Some(slot) && !self.session.library_shown;
                 if ui
                     .add_enabled(self.session.doc(slot).is_some(), egui::Button::selectable(on, slot.label()))
                     .clicked()
@@ -29,6 +34,10 @@ impl StudioApp {
             }
         });
         ui.separator();
+        if self.session.library_shown && self.session.library.is_some() {
+            self.library_panel(ui, cmds);
+            return;
+        }
         let Some(slot) = self.session.active else { return };
         let Some(doc) = self.session.doc(slot) else { return };
         let im = &doc.imported;

@@ -34,7 +34,12 @@ impl StudioApp {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
         }
-        if s.frames >= 5 && !s.requested {
+        // A library is read and measured first (the screenshot shows it whole), for a minute at most.
+        let busy = self.library_load.is_some()
+            || self.quality_job.is_some()
+            || self.session.library.as_ref().is_some_and(|l| l.loading);
+        let Some(s) = &mut self.smoke else { return };
+        if s.frames >= 5 && !s.requested && (!busy || s.frames > 3_600) {
             s.requested = true;
             let (path, done, ok, ctx2) = (s.path.clone(), s.done.clone(), s.ok.clone(), ctx.clone());
             ctx.request_screenshot(move |img| {

@@ -22,7 +22,9 @@ impl StudioApp {
                                 cmds.push(Command::SelectClip(i));
                             }
                         }
-                    });
+                    })
+                    .response
+                    .widget_info(|| egui::WidgetInfo::labeled(egui::Role::ComboBox, true, "Clip"));
                 ui.separator();
             }
             ui.checkbox(&mut self.show_mesh, "Mesh").on_hover_text("Draw skinned meshes");
@@ -49,13 +51,18 @@ impl StudioApp {
                 cmds.push(Command::SetLoop(looping));
             }
             let mut speed = if self.session.speed > 0.0 { self.session.speed } else { 1.0 };
-            egui::ComboBox::from_id_salt("speed").selected_text(format!("{speed}x")).width(60.0).show_ui(ui, |ui| {
-                for v in [0.25f32, 0.5, 1.0, 1.5, 2.0] {
-                    if ui.selectable_value(&mut speed, v, format!("{v}x")).clicked() {
-                        cmds.push(Command::SetSpeed(v));
+            egui::ComboBox::from_id_salt("speed")
+                .selected_text(format!("{speed}x"))
+                .width(60.0)
+                .show_ui(ui, |ui| {
+                    for v in [0.25f32, 0.5, 1.0, 1.5, 2.0] {
+                        if ui.selectable_value(&mut speed, v, format!("{v}x")).clicked() {
+                            cmds.push(Command::SetSpeed(v));
+                        }
                     }
-                }
-            });
+                })
+                .response
+                .widget_info(|| egui::WidgetInfo::labeled(egui::Role::ComboBox, true, "Playback speed"));
         });
     }
 }

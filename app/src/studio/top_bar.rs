@@ -11,18 +11,29 @@ impl StudioApp {
     pub(super) fn top_bar(&mut self, ui: &mut egui::Ui, cmds: &mut Vec<Command>) {
         let mut export_request = None;
         let mut open_request: Option<(Slot, PathBuf)> = None;
+        let mut library_request: Option<PathBuf> = None;
         ui.horizontal(|ui| {
             ui.heading("Retarget Studio");
             ui.separator();
             for slot in [Slot::Source, Slot::Target] {
                 let label = format!("Open {}…", slot.label().to_lowercase());
-                if ui.button(label).on_hover_text("BVH, glTF, GLB, VRM or VRMA").clicked()
+                if ui.button(label).on_hover_text("BVH, glTF, GLB, VRM, VRMA or FBX").clicked()
                     && let Some(p) = rfd::FileDialog::new()
-                        .add_filter("Characters and motion", &["bvh", "gltf", "glb", "vrm", "vrma"])
+                        .add_filter("Characters and motion", &["bvh", "gltf", "glb", "vrm", "vrma", "fbx"])
                         .pick_file()
                 {
                     open_request = Some((slot, p));
                 }
+            }
+            if ui
+                .button("Open library…")
+                .on_hover_text(
+                    "A folder of motion files (BVH, FBX, GLB, glTF, VRMA): every clip measured on the target",
+                )
+                .clicked()
+                && let Some(dir) = rfd::FileDialog::new().pick_folder()
+            {
+                library_request = Some(dir);
             }
             if !self.recent.is_empty() {
                 ui.menu_button("Recent", |ui| {
@@ -110,6 +121,9 @@ impl StudioApp {
         });
         if let Some((which, format, out)) = export_request {
             self.start_export(which, format, out);
+        }
+        if let Some(dir) = library_request {
+            self.open_library(dir);
         }
         if let Some((slot, p)) = open_request {
             self.start_load(Some(slot), p);

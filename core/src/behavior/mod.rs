@@ -13,6 +13,7 @@
 pub mod bml;
 pub mod controllers;
 pub mod demo;
+pub mod describe;
 pub mod locomotion;
 pub mod set;
 pub mod synth;

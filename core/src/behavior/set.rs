@@ -9,7 +9,8 @@
 //!   "clips": [
 //!     { "name": "walk", "category": "locomotion", "synth": { "kind": "locomotion", "speed": 1.3 } },
 //!     { "name": "mocap_jog", "category": "locomotion", "file": "clips/jog.bvh",
-//!       "params": { "speed": 2.5, "turnRate": 0 } }
+//!       "params": { "speed": 2.5, "turnRate": 0 } },
+//!     { "name": "dance: Take 2", "category": "other", "file": "dance.fbx", "clip": "Take 2" }
 //!   ]
 //! }
 //! ```
@@ -17,7 +18,7 @@
 //! Categories: `locomotion`, `idle`, `gesture`, `head`, `reach`, `other`. `params` describe the
 //! clip (speed in m/s, turn rate in degrees/s) for blending and for tests; synthesised clips
 //! take them from their spec. `file` is a relative path inside the manifest's folder (no `..`,
-//! no absolute paths, no URI schemes). The library only parses: reading files is the caller's.
+//! no absolute paths, no URI schemes); `clip` picks one animation of a file that holds several. The library only parses: reading files is the caller's.
 
 use serde::{Deserialize, Serialize};
 
@@ -68,6 +69,9 @@ pub struct Entry {
     /// Motion file relative to the manifest.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file: Option<String>,
+    /// The animation's name in the file, when the file holds several (default: its first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clip: Option<String>,
 }
 
 /// Where an entry's motion comes from.
@@ -183,6 +187,9 @@ pub fn parse(bytes: &[u8]) -> Result<Manifest, ManifestError> {
             (None, None) => return Err(fail("give \"synth\" or \"file\"".into())),
             (Some(s), None) => s.validate().map_err(|err: SpecError| fail(err.to_string()))?,
             (None, Some(f)) => check_relative(f).map_err(fail)?,
+        }
+        if e.clip.is_some() && e.file.is_none() {
+            return Err(fail("\"clip\" names an animation in a \"file\"; this clip has none".into()));
         }
         for (field, v) in [("params.speed", e.params.speed), ("params.turnRate", e.params.turn_rate)] {
             if let Some(v) = v

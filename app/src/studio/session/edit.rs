@@ -126,6 +126,9 @@ impl Session {
             }
         }
         self.rebuild_preview();
+        if slot == Slot::Source {
+            self.library_source_changed();
+        }
     }
 }
 

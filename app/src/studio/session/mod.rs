@@ -4,7 +4,7 @@
 //! `edit`, the retarget preview in `preview`, behavior tests and BML in `perform`.
 
 use std::{
-    path::{Path, PathBuf},
+    path::PathBuf,
     sync::{
         Arc,
         atomic::{AtomicU64, Ordering},
@@ -21,12 +21,14 @@ use retarget_core::{
 use crate::load::{self, LoadOptions};
 
 mod edit;
+mod library;
 mod perform;
 mod preview;
 #[cfg(test)]
 mod tests;
 
 pub use edit::MapEdit;
+pub use library::{CATEGORIES, Library, LibraryFile, LibraryRow, LibrarySort, Quality, category_label};
 pub use perform::{DEFAULT_BML, Performance, scene_objects};
 pub use preview::{PREVIEW_FRAMES, Preview};
 
@@ -53,8 +55,8 @@ impl Slot {
 pub struct Document {
     /// Where it came from.
     pub path: PathBuf,
-    /// What was read.
-    pub imported: Imported,
+    /// What was read (shared with a library's clips).
+    pub imported: Arc<Imported>,
     /// The automatic map.
     pub report: MappingReport,
     /// The map in use (the automatic guess, then the artist's edits).
@@ -77,13 +79,7 @@ impl Document {
     }
 }
 
-/// The sidecar mapping file of a character: `<file>.map.json`.
-#[must_use]
-pub fn sidecar_path(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".map.json");
-    PathBuf::from(s)
-}
+pub use crate::library::sidecar_path;
 
 /// One line in the status bar.
 #[derive(Clone, Debug, PartialEq)]
@@ -140,6 +136,12 @@ pub struct Session {
     pub objects: Vec<(String, Vec3)>,
     /// The last script performed, to perform again when an object moves.
     pub last_script: Option<String>,
+    /// A library of clips (a folder), when one is open.
+    pub library: Option<Library>,
+    /// The side panel shows the library.
+    pub library_shown: bool,
+    /// Id of the next library row.
+    next_row: u64,
 }
 
 /// A file read in the background, handed to the session.
@@ -220,6 +222,53 @@ pub enum Command {
     /// Advance playback (when playing) by this many seconds of real time, times the speed;
     /// at the end it starts over, or stops when not looping.
     Advance(f32),
+    /// A library's files are being read (`total` motion files, `ignored` other files).
+    LibraryStarted {
+        /// The folder.
+        root: PathBuf,
+        /// Motion files to read.
+        total: usize,
+        /// Other files passed over.
+        ignored: usize,
+    },
+    /// A library file was read.
+    LibraryFile(LibraryFile),
+    /// Reading the library stopped before its end (cancelled).
+    LibraryStopped,
+    /// A library clip's quality on the target, measured in the background.
+    LibraryQuality {
+        /// The row.
+        row: u64,
+        /// The row's version it was measured for (a stale one is dropped).
+        version: u64,
+        /// The measures.
+        quality: Quality,
+    },
+    /// A library clip's quality could not be measured on the target.
+    LibraryUnmeasured {
+        /// The row.
+        row: u64,
+        /// The row's version.
+        version: u64,
+        /// Why.
+        why: String,
+    },
+    /// Preview a library row (its file becomes the source).
+    PreviewRow(u64),
+    /// Preview the row this many places down (up when negative) the shown order.
+    StepRow(i32),
+    /// Show the library in the side panel.
+    ShowLibrary,
+    /// Order the library's rows.
+    SortLibrary(LibrarySort),
+    /// Group the library's rows by category or not.
+    GroupLibrary(bool),
+    /// Show only the rows whose name or category contains this.
+    SearchLibrary(String),
+    /// Save the library as a manifest at this path.
+    SaveLibrary(PathBuf),
+    /// Close the library (the source stays).
+    CloseLibrary,
     /// An export finished: say how it went in the status line.
     ExportFinished {
         /// Clips written.
@@ -273,7 +322,7 @@ impl Session {
                 let clips: Vec<retarget_core::Clip> = set.clips.iter().map(|c| c.clip().clone()).collect();
                 let n = clips.len();
                 let imported = Imported::from_motion(retarget_core::canonical::skeleton(), clips);
-                let _ = self.set_doc(Slot::Source, PathBuf::from("Built-in: default behavior set"), imported);
+                let _ = self.set_doc(Slot::Source, PathBuf::from("Built-in: default behavior set"), Arc::new(imported));
                 self.status = Some(Status {
                     text: format!("Built-in default behavior set: {n} clips on the canonical character"),
                     is_error: false,
@@ -283,7 +332,7 @@ impl Session {
         }
         match retarget_core::behavior::demo::character() {
             Ok(imported) => {
-                let _ = self.set_doc(Slot::Target, PathBuf::from("Built-in: demo character"), imported);
+                let _ = self.set_doc(Slot::Target, PathBuf::from("Built-in: demo character"), Arc::new(imported));
                 if let Some(d) = &self.target {
                     let amb: Vec<&str> = d.report.ambiguous().iter().map(|&b| HUMANOID[b].name).collect();
                     self.status = Some(Status {
@@ -303,7 +352,7 @@ impl Session {
 
     /// Puts a file that was read into a slot and says so in the status line, with what the
     /// sidecar restore and the retarget had to say.
-    fn adopt(&mut self, slot: Slot, path: PathBuf, imported: Imported) {
+    fn adopt(&mut self, slot: Slot, path: PathBuf, imported: Arc<Imported>) {
         let shown = path.display().to_string();
         let (joints, clips) = (imported.skeleton.len(), imported.clips.len());
         self.status = None;
@@ -326,7 +375,7 @@ impl Session {
     }
 
     /// Puts a document in a slot; returns a note about its sidecar (restored, or left alone).
-    fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Imported) -> Option<Status> {
+    fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Arc<Imported>) -> Option<Status> {
         let report = mapping::auto_map_imported(&imported);
         let mut map = JointMap::from_report(&report);
         // Restore the artist's edits from the sidecar, if it was made for this skeleton.
@@ -336,18 +385,8 @@ impl Session {
         }
         let mut note = None;
         if let Some(sc) = sidecar.clone()
-            && sc.is_file()
+            && let Some(restored) = crate::library::sidecar_map(&path, &imported)
         {
-            let restored = std::fs::read_to_string(&sc)
-                .map_err(|e| e.to_string())
-                .and_then(|t| mapping::MapFile::from_json(&t).map_err(|e| e.to_string()))
-                .and_then(|f| {
-                    if f.matches(&imported.skeleton) {
-                        f.apply(&imported.skeleton).map_err(|e| e.to_string())
-                    } else {
-                        Err("it was made for another skeleton".to_string())
-                    }
-                });
             match restored {
                 Ok(m) => {
                     let hand = m.locked.iter().filter(|&&l| l).count();
@@ -369,12 +408,22 @@ impl Session {
         let mesh_boxes = crate::framing::MeshBoxes::of(&imported);
         let doc = Document { path, imported, report, map, sidecar, id, mesh_boxes };
         let note = note.map(|(text, is_error)| Status { text, is_error });
+        // A source from outside the library leaves no row previewed.
+        if slot == Slot::Source
+            && let Some(lib) = &mut self.library
+            && !lib.rows.iter().any(|r| Arc::ptr_eq(&r.source.imported, &doc.imported))
+        {
+            lib.current = None;
+        }
         match slot {
             Slot::Source => {
                 self.source = Some(doc);
                 self.clip = 0;
             }
             Slot::Target => self.target = Some(doc),
+        }
+        if slot == Slot::Target {
+            self.library_target_changed();
         }
         self.active = Some(slot);
         self.selected = None;
@@ -392,10 +441,13 @@ impl Session {
                 self.apply(Command::OpenInto(slot, path));
             }
             Command::OpenInto(slot, path) => match load::load_path(&path, &LoadOptions::default()) {
-                Ok(imported) => self.adopt(slot, path, imported),
+                Ok(imported) => self.adopt(slot, path, Arc::new(imported)),
                 Err(e) => self.status = Some(Status { text: format!("Could not open {e}"), is_error: true }),
             },
-            Command::Show(slot) => self.active = Some(slot),
+            Command::Show(slot) => {
+                self.active = Some(slot);
+                self.library_shown = false;
+            }
             Command::Select(sel) => {
                 self.selected = sel;
                 if let Some((slot, _)) = sel {
@@ -432,8 +484,7 @@ impl Session {
             Command::SetSpeed(v) => self.speed = if v.is_finite() { v.clamp(0.1, 4.0) } else { 1.0 },
             Command::SetLoop(on) => self.no_loop = !on,
             Command::Adopt(slot, path, imported) => {
-                let imported = Arc::try_unwrap(imported.0).unwrap_or_else(|a| (*a).clone());
-                self.adopt(slot, path, imported);
+                self.adopt(slot, path, imported.0);
             }
             Command::LoadFailed(msg) => {
                 self.status = Some(Status { text: format!("Could not open {msg}"), is_error: true })
@@ -442,6 +493,7 @@ impl Session {
                 if o != self.options {
                     self.options = o;
                     self.rebuild_preview();
+                    self.library_target_changed();
                 }
             }
             Command::SelectClip(i) => {
@@ -474,6 +526,55 @@ impl Session {
                 }
             }
             Command::Advance(dt) => self.advance(dt),
+            Command::LibraryStarted { root, total, ignored } => self.start_library(root, total, ignored),
+            Command::LibraryFile(f) => self.library_file(f),
+            Command::LibraryStopped => {
+                if let Some(lib) = &mut self.library {
+                    lib.loading = false;
+                    let (done, total) = lib.progress;
+                    self.status = Some(Status {
+                        text: format!("Library: stopped after {done} of {total} files"),
+                        is_error: false,
+                    });
+                }
+            }
+            Command::LibraryQuality { row, version, quality } => {
+                if let Some(lib) = &mut self.library
+                    && let Some(r) = lib.rows.iter_mut().find(|r| r.id == row && r.version == version)
+                {
+                    r.quality = Some(quality);
+                }
+            }
+            Command::LibraryUnmeasured { row, version, why } => {
+                if let Some(lib) = &mut self.library
+                    && let Some(r) = lib.rows.iter_mut().find(|r| r.id == row && r.version == version)
+                {
+                    r.problem = Some(why);
+                }
+            }
+            Command::PreviewRow(id) => self.preview_row(id),
+            Command::StepRow(by) => self.step_row(by),
+            Command::ShowLibrary => self.library_shown = self.library.is_some(),
+            Command::SortLibrary(sort) => {
+                if let Some(lib) = &mut self.library {
+                    lib.sort = sort;
+                }
+            }
+            Command::GroupLibrary(on) => {
+                if let Some(lib) = &mut self.library {
+                    lib.grouped = on;
+                }
+            }
+            Command::SearchLibrary(text) => {
+                if let Some(lib) = &mut self.library {
+                    lib.search = text;
+                }
+            }
+            Command::SaveLibrary(path) => self.save_library(&path),
+            Command::CloseLibrary => {
+                self.library = None;
+                self.library_shown = false;
+            }
             Command::ExportFinished { ok, total, failed, cancelled } => {
                 self.status = Some(Status {
                     text: format!("Exported {ok} of {total} clips{}", if cancelled { " (cancelled)" } else { "" }),
