@@ -430,7 +430,8 @@ pub fn checks(with: &Metrics, without: &Metrics) -> Vec<Check> {
         }
     };
     let slide_bar = 1.2 * with.source_foot_slide + 1e-3;
-    let slide = with.foot_slide / with.source_foot_slide.max(1e-4);
+    // Over the source's, floored at the tolerance (a standing clip's slide is near zero).
+    let slide = with.foot_slide / with.source_foot_slide.max(1e-3);
     let jerk = with.jerk_ratio / without.jerk_ratio.max(1e-6);
     let f1 = with.contact_f1;
     // No source contact at all (a jump, a clip in the air): there is no F1 to take.

@@ -3,9 +3,10 @@
 //!
 //! The clip is taken to world space (metres, Y up) and measured in leg lengths, so the guess
 //! follows the body, not the file's units, axes or joint names:
-//! - **locomotion**: the hips travel (at least a quarter of a leg length per second along
-//!   their path, or turn at 30°/s or more) while the feet take steps (two or more lift-offs
-//!   between plants, both feet together);
+//! - **locomotion**: the feet stride (the left foot swings to and fro against the right, in
+//!   the hips' heading frame: walking in place counts), or the hips travel upright (at least a
+//!   quarter of a leg length per second along their path, or turn at 30°/s or more) while the
+//!   feet take steps (two or more lift-offs between plants, both feet together);
 //! - **idle**: neither the hands (in the hips' heading frame) nor the feet (on the floor) move
 //!   more than a fifth of a leg from where they are on average, and the hips stay within a
 //!   third of a leg;
@@ -60,7 +61,8 @@ pub fn describe(skeleton: &Skeleton, frame: &CoordinateFrame, map: &JointMap, cl
     let (mut r, mut p, mut s) = (vec![Quat::IDENTITY; n], vec![Vec3::ZERO; n], vec![1.0; n]);
     world_fk(skeleton, skeleton.rest_local(), rot, scale, &mut r, &mut p, &mut s);
     let leg = (0.5 * (p[hips].distance(p[lf]) + p[hips].distance(p[rf]))).max(1e-4);
-    let hands = [get("leftHand"), get("rightHand")];
+    // A handless arm is followed to its forearm.
+    let hands = [get("leftHand").or(get("leftLowerArm")), get("rightHand").or(get("rightLowerArm"))];
     let head = get("head");
     let torso = ["upperChest", "chest", "spine"].iter().find_map(|b| get(b)).unwrap_or(hips);
     let mut local = skeleton.rest_local().to_vec();
@@ -69,6 +71,8 @@ pub fn describe(skeleton: &Skeleton, frame: &CoordinateFrame, map: &JointMap, cl
     // The hands in the hips' heading frame; the head's turn against the chest.
     let mut limbs: Vec<Vec<Vec3>> = vec![Vec::new(); 2];
     let mut head_turn = Vec::new();
+    // The left foot against the right in the hips' heading frame: a stride swings it to and fro.
+    let mut strides = Vec::new();
     let mut yaws = Vec::new();
     for f in (0..frames).step_by(stride) {
         clip.sample(skeleton, clip.frame_time(f), &mut local);
@@ -79,6 +83,7 @@ pub fn describe(skeleton: &Skeleton, frame: &CoordinateFrame, map: &JointMap, cl
         yaws.push(yaw);
         let to_body = Quat::from_rotation_y(-yaw);
         hip_path.push(p[hips]);
+        strides.push(to_body * (p[lf] - p[rf]) / leg);
         feet[0].push(p[lf]);
         feet[1].push(p[rf]);
         for (k, j) in hands.into_iter().enumerate() {
@@ -127,7 +132,16 @@ pub fn describe(skeleton: &Skeleton, frame: &CoordinateFrame, map: &JointMap, cl
     let head_speed =
         head_turn.windows(2).map(|w| w[0].angle_between(w[1])).sum::<f32>().to_degrees() / duration.max(1e-3);
 
-    let walks = (speed / leg >= 0.25 || turn_rate.abs() >= 30.0) && steps >= 2;
+    // The hips keep their height (a fall or a jump travels without walking).
+    let mut heights: Vec<f32> = hip_path.iter().map(|q| q.y / leg).collect();
+    heights.sort_by(f32::total_cmp);
+    let upright = heights.last().zip(heights.first()).is_some_and(|(hi, lo)| hi - lo <= 0.35);
+    // Forward, the feet pass each other; sideways (a strafe) they only come together and part,
+    // as in a jumping jack, so two strides and travel are asked for.
+    let travels = speed / leg >= 0.25 && upright;
+    let gait = swings(&strides.iter().map(|d| d.z).collect::<Vec<_>>(), true, 1)
+        || (travels && swings(&strides.iter().map(|d| d.x).collect::<Vec<_>>(), false, 4));
+    let walks = gait || ((speed / leg >= 0.25 || turn_rate.abs() >= 30.0) && steps >= 2 && upright);
     // Under half a second there is no step, gesture or idle to tell.
     let category = if duration < 0.5 {
         Category::Other
@@ -142,6 +156,38 @@ pub fn describe(skeleton: &Skeleton, frame: &CoordinateFrame, map: &JointMap, cl
     };
     let params = Params { speed: Some(speed), turn_rate: Some(turn_rate) };
     Description { category, params, steps }
+}
+
+/// Whether a foot-to-foot offset (in leg lengths) swings to and fro as strides do, in place or
+/// not: over a range of at least 0.3 of a leg (`passing`: from one foot ahead to the other, about
+/// as far each way), crossing its middle `strides` times or more (a game pack's loop is often a
+/// single cycle, which may start mid-stride) with a tenth of a leg of hysteresis.
+fn swings(d: &[f32], passing: bool, strides: usize) -> bool {
+    let (lo, hi) = d.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    // Passing feet reach as far ahead as behind (at least a third as far): a step out and back
+    // (a punch, a lunge) does not.
+    let even = lo < -0.15 && hi > 0.15 && (-lo).min(hi) >= 0.3 * (-lo).max(hi);
+    let wide = hi - lo >= 0.3; // false for an empty or non-finite track
+    if !wide || (passing && !even) {
+        return false;
+    }
+    let mid = 0.5 * (lo + hi);
+    let mut side = 0i8;
+    let mut crossings = 0;
+    for &v in d {
+        let now = if v > mid + 0.05 {
+            1
+        } else if v < mid - 0.05 {
+            -1
+        } else {
+            continue;
+        };
+        if side != 0 && now != side {
+            crossings += 1;
+        }
+        side = now;
+    }
+    crossings >= strides
 }
 
 #[cfg(test)]
@@ -181,5 +227,45 @@ mod tests {
             }
         }
         assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    }
+
+    /// A walk and a jog held in place (the hips' travel removed, as game packs ship them) are
+    /// still locomotion, with no speed.
+    #[test]
+    fn a_walk_in_place_is_locomotion() {
+        use crate::motion::{Interpolation, JointTrack, Track};
+        let skeleton = canonical::skeleton();
+        let imported = crate::Imported::from_motion(skeleton.clone(), Vec::new());
+        let map = JointMap::from_report(&mapping::auto_map_imported(&imported));
+        let hips = map.get(bone("hips").expect("bone")).expect("hips");
+        for speed in [1.3, 2.4] {
+            let spec: synth::Spec =
+                serde_json::from_str(&format!("{{\"kind\": \"locomotion\", \"speed\": {speed}}}")).expect("spec");
+            let clip = synth::synthesize(&spec, 60.0).expect("synth").to_clip("walk").expect("clip");
+            let tracks: Vec<JointTrack> = clip
+                .tracks()
+                .iter()
+                .map(|t| {
+                    let mut t = t.clone();
+                    if t.joint == hips
+                        && let Some(tr) = &t.translation
+                    {
+                        let values: Vec<glam::Vec3> = (0..tr.value_count())
+                            .map(|i| {
+                                let v = tr.value(i);
+                                glam::Vec3::new(0.0, v.y, 0.0)
+                            })
+                            .collect();
+                        t.translation =
+                            Some(Track::new(tr.times().to_vec(), values, Interpolation::Linear).expect("track"));
+                    }
+                    t
+                })
+                .collect();
+            let still = crate::Clip::new("in place", clip.frame_rate(), tracks, skeleton.len()).expect("clip");
+            let d = describe(&skeleton, &imported.frame, &map, &still);
+            assert_eq!(d.category, Category::Locomotion, "{speed} m/s in place: {d:?}");
+            assert!(d.params.speed.unwrap_or(1.0) < 0.1, "{d:?}");
+        }
     }
 }

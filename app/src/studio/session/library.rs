@@ -36,10 +36,11 @@ impl Quality {
         Self { with, without, checks, grade }
     }
 
-    /// Foot slide over the source's.
+    /// Foot slide over the source's (floored at a thousandth of a leg per second, the bars' IK
+    /// tolerance, so a standing clip's near-zero slide does not read as a large ratio).
     #[must_use]
     pub fn slide_ratio(&self) -> f32 {
-        self.with.foot_slide / self.with.source_foot_slide.max(1e-4)
+        self.with.foot_slide / self.with.source_foot_slide.max(1e-3)
     }
 
     /// Jerk with foot plants over jerk without.

@@ -159,7 +159,9 @@ impl Session {
     }
 }
 
-/// The required bones either map lacks, named with their side (`source hips`, `target leftFoot`).
+/// The bones a transfer needs ([`retarget::needs`]) that either map lacks, named with their
+/// side (`source hips`, `target leftFoot`). A hand is not among them: without one the arm
+/// follows to its forearm, as the CLI's transfer does.
 fn missing_required(src: &JointMap, tgt: &JointMap) -> Vec<String> {
     [(src, "source"), (tgt, "target")]
         .iter()
@@ -167,7 +169,7 @@ fn missing_required(src: &JointMap, tgt: &JointMap) -> Vec<String> {
             HUMANOID
                 .iter()
                 .enumerate()
-                .filter(|(b, d)| d.required && m.get(*b).is_none())
+                .filter(|(b, d)| retarget::needs(d.name) && m.get(*b).is_none())
                 .map(move |(_, d)| format!("{which} {}", d.name))
         })
         .collect()
