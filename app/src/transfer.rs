@@ -1,5 +1,6 @@
 //! `retarget transfer` as a job: one clip of a source file moved onto a target character and
-//! written as BVH or GLB, with its quality metrics (with and without foot-plant enforcement).
+//! written as BVH or GLB, and, when asked for (`measure`, for `--report`), its quality metrics
+//! with and without foot-plant enforcement, read back from what was written.
 //! Takes over [`LONG_CLIP_FRAMES`] going to BVH are baked in windows and streamed to the file
 //! instead, without metrics.
 
@@ -40,6 +41,9 @@ pub struct TransferRequest<'a> {
     pub foot_plant: bool,
     /// How the root translation is scaled.
     pub root_scale: RootScale,
+    /// Measure the transfer (a second one without foot plants, both read back from what was
+    /// written): only when a report asks for it, since it costs more than the transfer.
+    pub measure: bool,
 }
 
 /// A clip transferred whole, with its metrics.
@@ -55,6 +59,13 @@ pub struct WholeTransfer {
     pub root_scale: f32,
     /// Scale applied to strides.
     pub stride_scale: f32,
+    /// Its quality, when it was asked for.
+    pub quality: Option<Measured>,
+}
+
+/// The quality of a transfer.
+#[derive(Clone, Debug)]
+pub struct Measured {
     /// Quality as written (with foot-plant enforcement when it was asked for).
     pub with: Metrics,
     /// Quality without foot-plant enforcement.
@@ -125,11 +136,39 @@ pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> 
     };
     crate::save::write_atomic(req.out, &bytes)
         .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", req.out.display())))?;
+    let quality = req.measure.then(|| measure(req, (&src, &sm, clip), (&tgt, &tm), (&rt, &poses), &bytes));
+    Ok(TransferOutcome::Whole(Box::new(WholeTransfer {
+        clip: clip.name().to_string(),
+        frames: baked.frame_count(),
+        frame_rate: baked.frame_rate(),
+        root_scale: rt.root_scale(),
+        stride_scale: rt.stride_scale(),
+        quality,
+    })))
+}
+
+/// The quality of a whole transfer, read from `bytes` as written, and of the same transfer
+/// without foot plants.
+fn measure(
+    req: &TransferRequest<'_>,
+    (src, sm, clip): (&retarget_core::Imported, &retarget_core::mapping::JointMap, &retarget_core::Clip),
+    (tgt, tm): (&retarget_core::Imported, &retarget_core::mapping::JointMap),
+    (rt, poses): (&Retargeter, &[Vec<retarget_core::Transform>]),
+    bytes: &[u8],
+) -> Measured {
+    let root_scale = req.root_scale;
+    let build = |foot_plant: bool| {
+        Retargeter::new(
+            (&src.skeleton, &src.frame, sm),
+            (&tgt.skeleton, &tgt.frame, tm),
+            RetargetOptions { root_scale, foot_plant },
+        )
+    };
     // The figures are read from what was written, re-imported in its own frame, as any reader of
     // the file would see it; the transfer without foot plants is measured the same way, from
     // its BVH. Where a file cannot be read back, the poses in memory stand in (and say so).
     let options = RetargetOptions { root_scale, foot_plant: req.foot_plant };
-    let source = (&src.skeleton, &src.frame, &sm);
+    let source = (&src.skeleton, &src.frame, sm);
     let format = match req.format {
         ExportFormat::Bvh => Format::Bvh,
         ExportFormat::Glb => Format::Glb,
@@ -137,38 +176,29 @@ pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> 
     let mut measured_on = "the written file, re-imported".to_string();
     // A BVH holds no axes: it is read in the target's, as it was written, facing the way the
     // transfer took the target to face (its zero pose need not be the character's rest).
-    let mut written_axes = retarget::facing_from_map(&tgt.skeleton, &tgt.frame, &tm);
+    let mut written_axes = retarget::facing_from_map(&tgt.skeleton, &tgt.frame, tm);
     written_axes.forward_source = retarget_core::frame::Provenance::User;
     let axes = (format == Format::Bvh).then_some(&written_axes);
-    let with = metrics::evaluate_file(&bytes, format, source, clip, (&tgt.skeleton, &tm), axes, options)
-        .unwrap_or_else(|e| {
+    let with =
+        metrics::evaluate_file(bytes, format, source, clip, (&tgt.skeleton, tm), axes, options).unwrap_or_else(|e| {
             measured_on = format!("the poses in memory (the written file could not be read back: {e})");
-            metrics::evaluate(&rt, &src.skeleton, clip, &sm, &tgt.skeleton, &poses, &tm)
+            metrics::evaluate(rt, &src.skeleton, clip, sm, &tgt.skeleton, poses, tm)
         });
     let without = match build(false) {
         Ok(rt0) => {
-            let p0 = retarget::bake_poses(&rt0, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
+            let p0 = retarget::bake_poses(&rt0, &src.skeleton, clip, &tgt.skeleton, sm, tm);
             retarget::poses_to_clip(clip.name(), clip.frame_period(), &tgt.skeleton, &p0)
                 .map_err(|e| e.to_string())
                 .and_then(|c| {
                     let b = retarget_core::io::bvh::write(&tgt.skeleton, Some(&c), None).into_bytes();
                     let o = RetargetOptions { foot_plant: false, ..options };
-                    metrics::evaluate_file(&b, Format::Bvh, source, clip, (&tgt.skeleton, &tm), Some(&written_axes), o)
+                    metrics::evaluate_file(&b, Format::Bvh, source, clip, (&tgt.skeleton, tm), Some(&written_axes), o)
                 })
-                .unwrap_or_else(|_| metrics::evaluate(&rt0, &src.skeleton, clip, &sm, &tgt.skeleton, &p0, &tm))
+                .unwrap_or_else(|_| metrics::evaluate(&rt0, &src.skeleton, clip, sm, &tgt.skeleton, &p0, tm))
         }
         Err(_) => with,
     };
-    Ok(TransferOutcome::Whole(Box::new(WholeTransfer {
-        clip: clip.name().to_string(),
-        frames: baked.frame_count(),
-        frame_rate: baked.frame_rate(),
-        root_scale: rt.root_scale(),
-        stride_scale: rt.stride_scale(),
-        with,
-        without,
-        measured_on,
-    })))
+    Measured { with, without, measured_on }
 }
 
 /// The transfer of a long clip to BVH: windowed bake (one-minute windows, two-second margins
@@ -200,8 +230,8 @@ pub fn report_json(req: &TransferRequest<'_>, t: &WholeTransfer) -> serde_json::
         "rootScale": t.root_scale,
         "strideScale": t.stride_scale,
         "footPlant": req.foot_plant,
-        "metrics": t.with,
-        "measuredOn": t.measured_on,
-        "withoutFootPlant": t.without,
+        "metrics": t.quality.as_ref().map(|q| q.with),
+        "measuredOn": t.quality.as_ref().map(|q| q.measured_on.clone()),
+        "withoutFootPlant": t.quality.as_ref().map(|q| q.without),
     })
 }

@@ -45,13 +45,14 @@ pub struct TransferArgs {
     /// How the root translation is scaled.
     #[arg(long, value_enum, default_value = "hip-height")]
     pub root_scale: RootScaleArg,
-    /// Write the quality metrics (with and without foot-plant enforcement) as JSON.
+    /// Measure the transfer and write the quality metrics (with and without foot-plant
+    /// enforcement, read back from the written file) as JSON; without it nothing is measured.
     #[arg(long, value_name = "REPORT.json")]
     pub report: Option<PathBuf>,
 }
 
-/// `transfer`: check the output's extension, transfer, print what was written and the
-/// metrics, write the report.
+/// `transfer`: check the output's extension, transfer, print what was written (and, with a
+/// report, the metrics), write the report.
 pub(super) fn run(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     let Some(format) = output_format(&a.out) else {
         return fail(err, EXIT_OTHER, format!("{}: the output must end in .bvh or .glb", a.out.display()));
@@ -69,6 +70,7 @@ pub(super) fn run(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) ->
             RootScaleArg::HipHeight => RootScale::HipHeight,
             RootScaleArg::LegLength => RootScale::LegLength,
         },
+        measure: a.report.is_some(),
     };
     let t = match transfer::transfer(&req) {
         Ok(TransferOutcome::Whole(t)) => t,
@@ -84,18 +86,30 @@ pub(super) fn run(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) ->
         }
         Err(e) => return fail_job(err, e),
     };
-    let with = &t.with;
-    let _ = writeln!(
-        out,
-        "wrote {} ({} frames at {:.2} fps); foot slide {:.4} leg lengths/s (source {:.4}, without foot plants {:.4}), arm direction error {:.2}°",
-        a.out.display(),
-        t.frames,
-        t.frame_rate,
-        with.foot_slide,
-        with.source_foot_slide,
-        t.without.foot_slide,
-        with.arm_direction_error_deg
-    );
+    match &t.quality {
+        Some(q) => {
+            let _ = writeln!(
+                out,
+                "wrote {} ({} frames at {:.2} fps); foot slide {:.4} leg lengths/s (source {:.4}, without foot plants {:.4}), arm direction error {:.2}°",
+                a.out.display(),
+                t.frames,
+                t.frame_rate,
+                q.with.foot_slide,
+                q.with.source_foot_slide,
+                q.without.foot_slide,
+                q.with.arm_direction_error_deg
+            );
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "wrote {} ({} frames at {:.2} fps; --report R.json measures its quality)",
+                a.out.display(),
+                t.frames,
+                t.frame_rate
+            );
+        }
+    }
     if let Some(path) = &a.report
         && let Err(e) = crate::job::write_report(path, &transfer::report_json(&req, &t))
     {
