@@ -94,7 +94,11 @@ const MAX_FRAMES: usize = 50_000_000;
 
 /// Parses BVH text. `clip_name` names the resulting clip.
 pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
-    let text = String::from_utf8_lossy(bytes);
+    // Valid UTF-8 (the usual case) is borrowed after the fast check; anything else is read lossily.
+    let text = match std::str::from_utf8(bytes) {
+        Ok(t) => std::borrow::Cow::Borrowed(t),
+        Err(_) => String::from_utf8_lossy(bytes),
+    };
     let mut lines = Lines { rest: &text, line: 0 };
     let mut warnings = Vec::new();
     expect_hierarchy(&mut lines)?;
@@ -102,14 +106,14 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
     let (skeleton, channels) = order_skeleton(hierarchy)?;
     let (frames, frame_time) = read_motion_header(&mut lines)?;
     let stride: usize = channels.iter().map(Vec::len).sum();
-    let data = read_frames(&mut lines, frames, stride, bytes.len(), &mut warnings)?;
+    // Room for no more rows than the file's size could hold (a hostile header cannot reserve more).
+    let cap = frames.min(bytes.len() / 2 / stride.max(1) + 1);
+    let mut builder = ClipBuilder::new(&skeleton, &channels, cap);
+    read_frames(&mut lines, frames, stride, &mut builder, &mut warnings)?;
     let clip = if frames == 0 {
         None
     } else {
-        Some(
-            build_clip(&skeleton, &channels, &data, frames, frame_time, clip_name)
-                .map_err(|m| BvhError { line: 0, message: m })?,
-        )
+        Some(builder.finish(&skeleton, frame_time, clip_name).map_err(|m| BvhError { line: 0, message: m })?)
     };
     Ok(BvhFile { skeleton, channels, frame_time, clip, warnings })
 }
@@ -352,24 +356,25 @@ fn read_motion_header(lines: &mut Lines<'_>) -> Result<(usize, f32), BvhError> {
     Ok((frames, frame_time))
 }
 
-/// The frame lines: `frames` rows of `stride` finite numbers. Memory is reserved for no more rows
-/// than `byte_len` (the file size) could hold. Lines after the last frame are ignored with a warning.
+/// The frame lines: `frames` rows of `stride` finite numbers, each handed to `builder` as it is
+/// read (the numbers are never held whole). Lines after the last frame are ignored with a warning.
 fn read_frames(
     lines: &mut Lines<'_>,
     frames: usize,
     stride: usize,
-    byte_len: usize,
+    builder: &mut ClipBuilder<'_>,
     warnings: &mut Vec<String>,
-) -> Result<Vec<f32>, BvhError> {
-    let cap = frames.min(byte_len / 2 / stride.max(1) + 1);
-    let mut data: Vec<f32> = Vec::with_capacity(cap * stride);
+) -> Result<(), BvhError> {
+    let mut row: Vec<f32> = Vec::with_capacity(stride);
     let mut read_frames = 0usize;
     while let Some((l, line)) = lines.next_nonempty() {
         if read_frames == frames {
             warnings.push(format!("line {l}: data after the {frames} frames that Frames: declares is ignored"));
             break;
         }
-        read_frame_line(line, l, read_frames + 1, stride, &mut data)?;
+        row.clear();
+        read_frame_line(line, l, read_frames + 1, stride, &mut row)?;
+        builder.push(&row);
         read_frames += 1;
     }
     if read_frames < frames {
@@ -378,16 +383,40 @@ fn read_frames(
             format!("the file ends after {read_frames} of the {frames} frames that Frames: declares (truncated?)"),
         );
     }
-    Ok(data)
+    Ok(())
 }
 
 /// Appends one frame line (frame number `frame`, 1-based) of exactly `stride` finite numbers to `data`.
 fn read_frame_line(line: &str, l: usize, frame: usize, stride: usize, data: &mut Vec<f32>) -> Result<(), BvhError> {
     let before = data.len();
-    for tok in line.split_ascii_whitespace() {
-        let Ok(v) = tok.parse::<f32>() else {
+    let b = line.as_bytes();
+    let mut i = 0;
+    loop {
+        while b.get(i).is_some_and(u8::is_ascii_whitespace) {
+            i += 1;
+        }
+        if i >= b.len() {
+            break;
+        }
+        let start = i;
+        let fast = scan_number(&b[i..]).filter(|&(_, n)| b.get(i + n).is_none_or(u8::is_ascii_whitespace));
+        let (v, tok) = match fast {
+            Some((v, n)) => {
+                i += n;
+                (Some(v), "")
+            }
+            None => {
+                while b.get(i).is_some_and(|c| !c.is_ascii_whitespace()) {
+                    i += 1;
+                }
+                let tok = line.get(start..i).unwrap_or("");
+                (tok.parse::<f32>().ok(), tok)
+            }
+        };
+        let Some(v) = v else {
             return err(l, format!("frame {frame}: {:?} is not a number", truncate(tok)));
         };
+        let tok = line.get(start..i).unwrap_or("");
         if !v.is_finite() {
             return err(l, format!("frame {frame}: value {tok} is not finite"));
         }
@@ -403,32 +432,162 @@ fn read_frame_line(line: &str, l: usize, frame: usize, stride: usize, data: &mut
     Ok(())
 }
 
-fn build_clip(
-    skeleton: &Skeleton,
-    channels: &[Vec<Channel>],
-    data: &[f32],
-    frames: usize,
-    frame_time: f32,
-    name: &str,
-) -> Result<Clip, String> {
-    let stride: usize = channels.iter().map(Vec::len).sum();
-    let times: Vec<f32> = (0..frames).map(|f| f as f32 * frame_time).collect();
-    let mut tracks = Vec::new();
-    let mut col = 0;
-    for (j, ch) in channels.iter().enumerate() {
-        if ch.is_empty() {
-            continue;
+/// Exact powers of ten in `f64` (10^22 is the largest that is).
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
+];
+
+/// A whole token read as the frame lines read it: the fast path, else the standard parser.
+#[cfg(test)]
+fn number(tok: &str) -> Option<f32> {
+    match scan_number(tok.as_bytes()) {
+        Some((v, n)) if n == tok.len() => Some(v),
+        _ => tok.parse().ok(),
+    }
+}
+
+/// The number at the start of `b` and the bytes it takes, as `str::parse::<f32>` reads it but
+/// without its general algorithm, for the numbers mocap files hold: an optional sign, digits,
+/// an optional fraction and exponent, with at most 15 significant digits and at most 8 decimals
+/// after the exponent is applied. Those are
+/// exact as `m / 10^k` in `f64` rounded once, and no such decimal lies within `f64`'s rounding of
+/// a halfway point between two `f32`s (that needs `10^k > 2^28`), so rounding the `f64` to `f32`
+/// gives the correctly rounded `f32`, the same value the standard parser gives. Anything else
+/// (more digits, `inf`, `nan`) is `None`: the caller hands the token to the standard parser.
+fn scan_number(b: &[u8]) -> Option<(f32, usize)> {
+    let mut i = 0;
+    let negative = match b.first() {
+        Some(b'-') => {
+            i = 1;
+            true
         }
-        let has_pos = ch.iter().any(|c| matches!(c, Channel::Position(_)));
-        let has_rot = ch.iter().any(|c| matches!(c, Channel::Rotation(_)));
-        let offset = skeleton.rest_local()[j].translation;
-        let mut pos = Vec::with_capacity(if has_pos { frames } else { 0 });
-        let mut rot = Vec::with_capacity(if has_rot { frames } else { 0 });
-        for f in 0..frames {
-            let row = &data[f * stride + col..f * stride + col + ch.len()];
-            let mut p = offset;
+        Some(b'+') => {
+            i = 1;
+            false
+        }
+        _ => false,
+    };
+    let (mut mantissa, mut digits, mut exp10) = (0u64, 0usize, 0i32);
+    let mut any = false;
+    while let Some(&c) = b.get(i) {
+        if !c.is_ascii_digit() {
+            break;
+        }
+        any = true;
+        if mantissa != 0 || c != b'0' {
+            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+            digits += 1;
+        }
+        i += 1;
+    }
+    if b.get(i) == Some(&b'.') {
+        i += 1;
+        while let Some(&c) = b.get(i) {
+            if !c.is_ascii_digit() {
+                break;
+            }
+            any = true;
+            if mantissa != 0 || c != b'0' {
+                mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+                digits += 1;
+            }
+            exp10 -= 1;
+            i += 1;
+        }
+    }
+    // Past 15 digits the mantissa may have wrapped: the standard parser decides.
+    if digits > 15 || !any {
+        return None;
+    }
+    if matches!(b.get(i), Some(b'e' | b'E')) {
+        i += 1;
+        let sign = match b.get(i) {
+            Some(b'-') => {
+                i += 1;
+                -1
+            }
+            Some(b'+') => {
+                i += 1;
+                1
+            }
+            _ => 1,
+        };
+        let (mut e, mut exp_digits) = (0i32, 0);
+        while let Some(&c) = b.get(i) {
+            if !c.is_ascii_digit() {
+                break;
+            }
+            if exp_digits > 4 {
+                return None;
+            }
+            e = e * 10 + i32::from(c - b'0');
+            exp_digits += 1;
+            i += 1;
+        }
+        if exp_digits == 0 {
+            return None;
+        }
+        exp10 += sign * e;
+    }
+    if !(-8..=22).contains(&exp10) {
+        return None;
+    }
+    let m = mantissa as f64;
+    let v = if exp10 >= 0 { m * POW10[exp10 as usize] } else { m / POW10[(-exp10) as usize] };
+    // Exact unless the product passes 2^53, where the standard parser decides.
+    if exp10 > 0 && v >= 9_007_199_254_740_992.0 {
+        return None;
+    }
+    let v = v as f32;
+    Some((if negative { -v } else { v }, i))
+}
+
+/// The tracks of a clip, built row by row as the frames are read: per animated joint its first
+/// column and its positions and rotations so far.
+struct ClipBuilder<'a> {
+    channels: &'a [Vec<Channel>],
+    rest: Vec<Vec3>,
+    joints: Vec<BuiltJoint>,
+    frames: usize,
+}
+
+struct BuiltJoint {
+    joint: usize,
+    col: usize,
+    pos: Option<Vec<Vec3>>,
+    rot: Option<Vec<Quat>>,
+}
+
+impl<'a> ClipBuilder<'a> {
+    fn new(skeleton: &Skeleton, channels: &'a [Vec<Channel>], capacity: usize) -> Self {
+        let mut joints = Vec::new();
+        let mut col = 0;
+        for (j, ch) in channels.iter().enumerate() {
+            if ch.is_empty() {
+                continue;
+            }
+            let has_pos = ch.iter().any(|c| matches!(c, Channel::Position(_)));
+            let has_rot = ch.iter().any(|c| matches!(c, Channel::Rotation(_)));
+            joints.push(BuiltJoint {
+                joint: j,
+                col,
+                pos: has_pos.then(|| Vec::with_capacity(capacity)),
+                rot: has_rot.then(|| Vec::with_capacity(capacity)),
+            });
+            col += ch.len();
+        }
+        let rest = skeleton.rest_local().iter().map(|t| t.translation).collect();
+        Self { channels, rest, joints, frames: 0 }
+    }
+
+    /// One frame's numbers, one per channel in file order.
+    fn push(&mut self, row: &[f32]) {
+        for b in &mut self.joints {
+            let ch = &self.channels[b.joint];
+            let mut p = self.rest[b.joint];
             let mut q = Quat::IDENTITY;
-            for (c, &v) in ch.iter().zip(row) {
+            for (c, &v) in ch.iter().zip(&row[b.col..b.col + ch.len()]) {
                 match *c {
                     Channel::Position(a) => p[a as usize] = v,
                     Channel::Rotation(a) => {
@@ -441,10 +600,10 @@ fn build_clip(
                     }
                 }
             }
-            if has_pos {
+            if let Some(pos) = &mut b.pos {
                 pos.push(p);
             }
-            if has_rot {
+            if let Some(rot) = &mut b.rot {
                 let q = q.normalize();
                 let q = match rot.last() {
                     Some(prev) => crate::math::same_hemisphere(*prev, q),
@@ -453,20 +612,26 @@ fn build_clip(
                 rot.push(q);
             }
         }
-        col += ch.len();
-        let translation = if has_pos {
-            Some(Track::new(times.clone(), pos, Interpolation::Linear).map_err(|e| e.to_string())?)
-        } else {
-            None
-        };
-        let rotation = if has_rot {
-            Some(Track::new(times.clone(), rot, Interpolation::Linear).map_err(|e| e.to_string())?)
-        } else {
-            None
-        };
-        tracks.push(JointTrack { joint: j, translation, rotation, scale: None });
+        self.frames += 1;
     }
-    Clip::with_frame_period(name, frame_time, tracks, skeleton.len()).map_err(|e| e.to_string())
+
+    fn finish(self, skeleton: &Skeleton, frame_time: f32, name: &str) -> Result<Clip, String> {
+        let times: Vec<f32> = (0..self.frames).map(|f| f as f32 * frame_time).collect();
+        let mut tracks = Vec::with_capacity(self.joints.len());
+        for b in self.joints {
+            let track = |v| Track::new(times.clone(), v, Interpolation::Linear).map_err(|e| e.to_string());
+            let translation = match b.pos {
+                Some(pos) => Some(Track::new(times.clone(), pos, Interpolation::Linear).map_err(|e| e.to_string())?),
+                None => None,
+            };
+            let rotation = match b.rot {
+                Some(rot) => Some(track(rot)?),
+                None => None,
+            };
+            tracks.push(JointTrack { joint: b.joint, translation, rotation, scale: None });
+        }
+        Clip::with_frame_period(name, frame_time, tracks, skeleton.len()).map_err(|e| e.to_string())
+    }
 }
 
 fn parse_vec3<'a>(mut toks: impl Iterator<Item = &'a str>, line: usize, what: &str) -> Result<Vec3, BvhError> {
@@ -519,4 +684,70 @@ pub fn euler_degrees(q: Quat, order: [u8; 3]) -> [f32; 3] {
     };
     let (a, b, c) = q.to_euler(rot);
     [a.to_degrees(), b.to_degrees(), c.to_degrees()]
+}
+
+#[cfg(test)]
+mod number_tests {
+    use super::number;
+
+    /// The scanner reads every token exactly as `str::parse::<f32>` does: mocap-style numbers
+    /// (fast path) and anything else (handed on).
+    #[test]
+    fn numbers_read_as_the_standard_parser_reads_them() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut toks: Vec<String> = [
+            "0",
+            "-0",
+            "+1",
+            "1.",
+            ".5",
+            "-.5",
+            "00012.50",
+            "1e3",
+            "1E-3",
+            "2.5e+2",
+            "1e",
+            "e5",
+            "-",
+            "+",
+            ".",
+            "inf",
+            "-inf",
+            "NaN",
+            "1.2.3",
+            "12a",
+            "0x10",
+            "3.4028235e38",
+            "1e39",
+            "1e-45",
+            "123456789012345678",
+            "0.000000001",
+            "99999999999999.9",
+            "1_0",
+            "١",
+        ]
+        .iter()
+        .map(|s| (*s).to_string())
+        .collect();
+        for _ in 0..200_000 {
+            let r = next();
+            let int = (r % 100_000) as i64 - 50_000;
+            let decimals = ((r >> 20) % 10) as usize;
+            let frac = (r >> 24) % 10u64.pow(decimals as u32);
+            toks.push(if decimals == 0 { format!("{int}") } else { format!("{int}.{frac:0decimals$}") });
+            toks.push(format!("{}", f32::from_bits((r >> 32) as u32 & 0x7f7f_ffff)));
+            toks.push(format!("{:e}", f32::from_bits((r >> 16) as u32 & 0x4fff_ffff)));
+        }
+        for t in &toks {
+            let want = t.parse::<f32>().ok();
+            let got = number(t);
+            assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "{t:?}: {got:?} against {want:?}");
+        }
+    }
 }
