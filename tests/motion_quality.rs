@@ -415,4 +415,9 @@ fn the_report_reads_the_written_file_and_catches_a_turned_output() {
     {
         assert!(r["metrics"][key].is_number(), "{key} missing: {r}");
     }
+    // Per foot (left, right), so a pop is found where it happens.
+    for key in ["footJerkRatio", "footJerkP999Ratio"] {
+        let feet = r["metrics"][key].as_array().map_or(0, |a| a.iter().filter(|v| v.is_number()).count());
+        assert_eq!(feet, 2, "{key}: {r}");
+    }
 }

@@ -47,6 +47,11 @@ pub struct Metrics {
     pub source_heading_travel: f32,
     /// 99.9th percentile of the target's joint jerk over the source's (each in leg lengths).
     pub jerk_p999_ratio: f32,
+    /// Per foot (left, right): the target foot's mean jerk over the source foot's, so a pop is
+    /// found where it happens.
+    pub foot_jerk_ratio: [f32; 2],
+    /// Per foot (left, right): the 99.9th percentile of the target foot's jerk over the source's.
+    pub foot_jerk_p999_ratio: [f32; 2],
     /// Largest relative change of a target bone length.
     pub bone_length_change: f32,
     /// Frames evaluated.
@@ -106,7 +111,7 @@ pub fn evaluate(
     let (src_len, tgt_len) = (src_len.max(1e-6), tgt_len.max(1e-6));
     let transfer = Transfer { src: sp, tgt: tp, src_map, tgt_map, dt, src_len, tgt_len, frames };
     let feet = transfer.feet(floor);
-    let (jerk_ratio, jerk_p999_ratio) = transfer.jerk_ratio();
+    let ((jerk_ratio, jerk_p999_ratio), feet_jerk) = transfer.jerk_ratio();
     let arm_direction_error_deg = transfer.direction_error_deg(&[("UpperArm", "LowerArm"), ("LowerArm", "Hand")]);
     let leg_direction_error_deg = transfer.direction_error_deg(&[("UpperLeg", "LowerLeg"), ("LowerLeg", "Foot")]);
     let source_heading_travel = heading_travel(&transfer.src.points, rt.source_rest_positions(), src_map, src_len, dt);
@@ -123,6 +128,8 @@ pub fn evaluate(
         heading_travel,
         source_heading_travel,
         jerk_p999_ratio,
+        foot_jerk_ratio: [feet_jerk[0].0, feet_jerk[1].0],
+        foot_jerk_p999_ratio: [feet_jerk[0].1, feet_jerk[1].1],
         bone_length_change: change,
         frames,
     }
@@ -266,7 +273,9 @@ impl Transfer<'_> {
 
     /// Mean jerk of the mapped joints, target over source (each in leg lengths); 1 when the
     /// source does not move.
-    fn jerk_ratio(&self) -> (f32, f32) {
+    /// Mean and 99.9th-percentile jerk ratios (target over source) over all mapped joints, and
+    /// the same per foot (left, right; 1 where a foot is unmapped).
+    fn jerk_ratio(&self) -> ((f32, f32), [(f32, f32); 2]) {
         let (sp, tp, src_map, tgt_map) = (&self.src, &self.tgt, self.src_map, self.tgt_map);
         let (dt, src_len, tgt_len, frames) = (self.dt, self.src_len, self.tgt_len, self.frames);
         // Jerk of the mapped joints.
@@ -295,7 +304,14 @@ impl Transfer<'_> {
         let tj: Vec<usize> = pairs.iter().map(|p| p.1).collect();
         let (js_, jt_) = (jerk(&sp.points, &sj, src_len), jerk(&tp.points, &tj, tgt_len));
         let ratio = |t: f32, s: f32| if s > 1e-9 { t / s } else { 1.0 };
-        (ratio(jt_.0, js_.0), ratio(jt_.1, js_.1))
+        let foot = |name: &str| -> (f32, f32) {
+            let Some((s, t)) = bone(name).and_then(|b| Some((src_map.get(b)?, tgt_map.get(b)?))) else {
+                return (1.0, 1.0);
+            };
+            let (a, b) = (jerk(&sp.points, &[s], src_len), jerk(&tp.points, &[t], tgt_len));
+            (ratio(b.0, a.0), ratio(b.1, a.1))
+        };
+        ((ratio(jt_.0, js_.0), ratio(jt_.1, js_.1)), [foot("leftFoot"), foot("rightFoot")])
     }
 
     /// Mean angle between source and target world directions of the `bones` (pairs of canonical
