@@ -105,6 +105,9 @@ pub struct StudioApp {
     last_views: Vec<(Slot, View, Vec<Vec3>, egui::Rect, f32)>,
     /// The last export's results, shown until closed.
     pub export_summary: Option<Vec<Result<crate::behaviors::Exported, String>>>,
+    /// The studio's own time per frame on the CPU (building the UI and the draw data), ms,
+    /// smoothed over about 30 frames; shown in the status bar.
+    pub frame_ms: f32,
 }
 
 impl StudioApp {
@@ -160,6 +163,7 @@ impl StudioApp {
             dragging_object: None,
             last_views: Vec::new(),
             export_summary: None,
+            frame_ms: 0.0,
         };
         if let Some(dir) = library {
             app.open_library(dir);
@@ -170,6 +174,7 @@ impl StudioApp {
 
 impl eframe::App for StudioApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let started = std::time::Instant::now();
         let ctx = ui.ctx().clone();
         let mut cmds = Vec::new();
         for f in ctx.input(|i| i.raw.dropped_files.clone()) {
@@ -223,16 +228,29 @@ impl eframe::App for StudioApp {
             ctx.request_repaint_after(std::time::Duration::from_millis(50));
         }
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui, &mut cmds));
-        egui::Panel::bottom("status_bar").show(ui, |ui| match &self.session.status {
-            Some(s) if s.is_error => {
-                ui.colored_label(Color32::from_rgb(255, 110, 100), &s.text);
-            }
-            Some(s) => {
-                ui.label(&s.text);
-            }
-            None => {
-                ui.label("Ready");
-            }
+        let frame_ms = self.frame_ms;
+        egui::Panel::bottom("status_bar").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                // The frame time on the right, the message in what is left.
+                ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                    ui.label(egui::RichText::new(format!("{frame_ms:.1} ms/frame")).small().weak().monospace())
+                        .on_hover_text("The studio's CPU time per frame (UI and draw data), smoothed");
+                    ui.with_layout(egui::Layout::left_to_right(egui::Align::Center), |ui| match &self.session.status {
+                        Some(s) if s.is_error => {
+                            ui.add(
+                                egui::Label::new(egui::RichText::new(&s.text).color(Color32::from_rgb(255, 110, 100)))
+                                    .truncate(),
+                            );
+                        }
+                        Some(s) => {
+                            ui.add(egui::Label::new(&s.text).truncate());
+                        }
+                        None => {
+                            ui.label("Ready");
+                        }
+                    });
+                });
+            });
         });
         egui::Panel::bottom("timeline").show(ui, |ui| self.timeline(ui, &mut cmds));
         egui::Panel::left("side_panel")
@@ -255,6 +273,8 @@ impl eframe::App for StudioApp {
         self.export_windows(&ctx);
         self.help_window(&ctx);
         self.handle_smoke(&ctx);
+        let ms = started.elapsed().as_secs_f32() * 1000.0;
+        self.frame_ms = if self.frame_ms > 0.0 { self.frame_ms + (ms - self.frame_ms) / 30.0 } else { ms };
     }
 
     fn persist_egui_memory(&self) -> bool {
