@@ -153,3 +153,38 @@ fn non_humanoids_are_reported() {
         assert_eq!(code, retarget_app::cli::EXIT_NOT_HUMANOID, "{}: {err}", f.display());
     }
 }
+
+/// `map` reads a BVH's skeleton alone (the hierarchy and the few frames the axis detection
+/// samples, streamed): for every BVH of the corpus it finds the same units, axes and map as
+/// the whole file read.
+#[test]
+fn map_reads_the_skeleton_alone_and_finds_what_the_whole_file_gives() {
+    let Some(c) = corpus("map_reads_the_skeleton_alone") else { return };
+    let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(c.join("bvh"))
+        .expect("bvh folder")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "bvh"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 20);
+    let opts = retarget_app::load::LoadOptions::default();
+    for f in &files {
+        let whole = retarget_app::load::load_path(f, &opts).expect("loads");
+        let alone = retarget_app::load::load_skeleton(f, &opts).expect("loads");
+        let shown = f.display();
+        let sampled = alone.clips.first().map_or(0, |c| {
+            c.tracks().iter().filter_map(|t| t.rotation.as_ref()).map(|t| t.times().len()).max().unwrap_or(0)
+        });
+        assert!(sampled <= 180, "{shown}: {sampled} frames read");
+        assert_eq!(alone.skeleton.names(), whole.skeleton.names(), "{shown}");
+        let frame = |im: &retarget_core::Imported| {
+            let fr = &im.frame;
+            (fr.up, fr.forward, fr.unit.clone(), fr.metres_per_unit, (fr.height * 1e3).round())
+        };
+        assert_eq!(frame(&alone), frame(&whole), "{shown}: units and axes");
+        let map = |im: &retarget_core::Imported| mapping::JointMap::from_report(&mapping::auto_map_imported(im));
+        assert!(map(&alone) == map(&whole), "{shown}: the map differs");
+    }
+    println!("{} BVH files: the same skeleton, axes and map from the skeleton alone", files.len());
+}

@@ -49,6 +49,20 @@ fn main() {
         t.elapsed().as_secs_f32()
     );
 
+    // `map` reads the hierarchy and the few frames the axis detection samples, not the take.
+    reset_peak();
+    let t = Instant::now();
+    let sk = retarget_app::load::load_skeleton(&source, &retarget_app::load::LoadOptions::default()).expect("skeleton");
+    let report = retarget_core::mapping::auto_map_imported(&sk);
+    println!(
+        "map (skeleton only, streamed): {:.2} s, peak memory {} MB ({} joints, humanoid: {})",
+        t.elapsed().as_secs_f32(),
+        peak_mb(),
+        sk.skeleton.len(),
+        report.humanoid
+    );
+    drop(sk);
+
     reset_peak();
     let t = Instant::now();
     let im = retarget_app::load::load_path(&source, &retarget_app::load::LoadOptions::default()).expect("load");

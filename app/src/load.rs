@@ -75,3 +75,78 @@ pub fn load_path(path: &Path, options: &LoadOptions) -> Result<Imported, LoadErr
     retarget_core::mapping::settle_facing(&mut imported);
     Ok(imported)
 }
+
+/// Longest BVH header (hierarchy and motion header) read for a skeleton-only load; a real one
+/// is a few kilobytes.
+const MAX_HEADER_BYTES: usize = 64 << 20;
+
+/// Reads a file for what needs its skeleton alone (`map`): a BVH is streamed, its hierarchy and
+/// the few frames the axis detection samples kept and the rest of the motion read past, so memory
+/// stays a few megabytes however long the take; the result is what [`load_path`] gives, except
+/// that its clip holds only the sampled frames (see `retarget_core::io::import_bvh_skeleton`).
+/// Other formats are read whole.
+pub fn load_skeleton(path: &Path, options: &LoadOptions) -> Result<Imported, LoadError> {
+    use std::io::BufRead as _;
+    let is_bvh = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
+    if !is_bvh {
+        return load_path(path, options);
+    }
+    let read_err = |source| LoadError::Read { path: path.to_path_buf(), source };
+    let file = std::fs::File::open(path).map_err(read_err)?;
+    let mut reader = std::io::BufReader::with_capacity(1 << 20, file);
+    // The header: lines up to and including `Frame Time:` (after MOTION).
+    let mut header = Vec::new();
+    let mut line = Vec::new();
+    let mut motion = false;
+    loop {
+        line.clear();
+        if reader.read_until(b'\n', &mut line).map_err(read_err)? == 0 {
+            break;
+        }
+        header.extend_from_slice(&line);
+        let text = String::from_utf8_lossy(&line).trim().to_ascii_lowercase();
+        motion |= text == "motion";
+        if (motion && text.starts_with("frame time")) || header.len() > MAX_HEADER_BYTES {
+            break;
+        }
+    }
+    // Not BVH after all (a renamed file): the importer decides from the bytes.
+    let first = header.iter().position(|c| !c.is_ascii_whitespace()).map_or(&header[..0], |i| &header[i..]);
+    let first = first.strip_prefix(b"\xef\xbb\xbf").unwrap_or(first);
+    if !first.get(..9).is_some_and(|h| h.eq_ignore_ascii_case(b"HIERARCHY")) {
+        return load_path(path, options);
+    }
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
+    let mut rows = |wanted: &[usize]| -> Result<Vec<String>, String> {
+        let mut out = Vec::with_capacity(wanted.len());
+        let mut next = wanted.iter().copied().peekable();
+        let mut index = 0usize;
+        while let Some(&want) = next.peek() {
+            line.clear();
+            match reader.read_until(b'\n', &mut line) {
+                Ok(0) => return Err(format!("the file ends after {index} frames, before frame {}", want + 1)),
+                Ok(_) => {}
+                Err(e) => return Err(format!("cannot read the frames: {e}")),
+            }
+            if line.iter().all(u8::is_ascii_whitespace) {
+                continue;
+            }
+            if index == want {
+                out.push(String::from_utf8_lossy(&line).into_owned());
+                next.next();
+            }
+            index += 1;
+        }
+        Ok(out)
+    };
+    let mut imported = retarget_core::io::import_bvh_skeleton(&header, stem, &mut rows)
+        .map_err(|error| LoadError::Malformed { path: path.to_path_buf(), error })?;
+    if let Some(up) = options.up {
+        imported.set_up(up);
+    }
+    if let Some((name, s)) = &options.unit {
+        imported.set_unit(name, *s);
+    }
+    retarget_core::mapping::settle_facing(&mut imported);
+    Ok(imported)
+}

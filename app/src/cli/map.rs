@@ -28,7 +28,7 @@ pub struct MapArgs {
 /// `map`: load, map, print the report as JSON or a table, save the mapping file. Exit
 /// [`EXIT_NOT_HUMANOID`] (after printing) when the skeleton is not a humanoid.
 pub(super) fn run(a: &MapArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
-    let imported = match load::load_path(&a.file, &a.frame.options()) {
+    let imported = match load::load_skeleton(&a.file, &a.frame.options()) {
         Ok(i) => i,
         Err(e) => return report_load_error(&e, err),
     };

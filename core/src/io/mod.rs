@@ -162,16 +162,7 @@ pub fn import(
         Format::Fbx => fbx::import(bytes, name, resolve),
         _ => gltf::import(bytes, format, name, resolve),
     }?;
-    // A skeleton whose size in the file's declared units is far from any character's usually
-    // means the unit is wrong (an exporter set to inches for a model built in metres). Motion
-    // still transfers (retargeting scales by proportions); the size is said, not changed.
-    let metres = im.frame.height * im.frame.metres_per_unit;
-    if im.skeleton.len() > 2 && metres > 0.0 && !(IMPLAUSIBLE_BELOW_M..=IMPLAUSIBLE_ABOVE_M).contains(&metres) {
-        im.warnings.push(format!(
-            "the skeleton is {} tall by the file's declared units: its unit may be wrong",
-            if metres < 0.1 { format!("{:.1} cm", metres * 100.0) } else { format!("{metres:.2} m") },
-        ));
-    }
+    size_warning(&mut im);
     Ok(im)
 }
 
@@ -265,6 +256,19 @@ fn bvh_like(
     }
 }
 
+/// A skeleton whose size in the file's declared units is far from any character's usually means
+/// the unit is wrong (an exporter set to inches for a model built in metres). Motion still
+/// transfers (retargeting scales by proportions); the size is said, not changed.
+fn size_warning(im: &mut Imported) {
+    let metres = im.frame.height * im.frame.metres_per_unit;
+    if im.skeleton.len() > 2 && metres > 0.0 && !(IMPLAUSIBLE_BELOW_M..=IMPLAUSIBLE_ABOVE_M).contains(&metres) {
+        im.warnings.push(format!(
+            "the skeleton is {} tall by the file's declared units: its unit may be wrong",
+            if metres < 0.1 { format!("{:.1} cm", metres * 100.0) } else { format!("{metres:.2} m") },
+        ));
+    }
+}
+
 fn import_bvh(bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
     let f = bvh::parse(bytes, name)?;
     let frame = detect_frame(&f.skeleton, f.clip.as_ref());
@@ -276,6 +280,67 @@ fn import_bvh(bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
         ));
     }
     Ok(bvh_like(f.skeleton, f.clip.into_iter().collect(), frame, f.channels, warnings))
+}
+
+/// The frames of a clip of `frames` frames that reading its skeleton samples: [`detect_frame`]
+/// and the reference pose at quarters of the clip, and the mapping's facing at 40 even times
+/// (every frame of a shorter clip); each with the frames around it, between which the sampler
+/// interpolates. All a skeleton-only import needs of the motion.
+#[must_use]
+pub fn skeleton_rows(frames: usize) -> Vec<usize> {
+    let Some(last) = frames.checked_sub(1) else { return Vec::new() };
+    if frames <= 40 {
+        return (0..frames).collect();
+    }
+    let at = (0..5).map(|k| f64::from(k) / 4.0).chain((0..40).map(|k| f64::from(k) / 39.0));
+    let mut rows: Vec<usize> = at
+        .flat_map(|x| {
+            // The frames either side, and one more each way for the sampler's own rounding.
+            let at = last as f64 * x;
+            let (lo, hi) = ((at.floor() as usize).saturating_sub(1), (at.ceil() as usize + 1).min(last));
+            lo..=hi
+        })
+        .collect();
+    rows.sort_unstable();
+    rows.dedup();
+    rows
+}
+
+/// Hands over the lines of the frames asked for (frame indices, increasing), or why it cannot.
+pub type RowReader<'a> = dyn FnMut(&[usize]) -> Result<Vec<String>, String> + 'a;
+
+/// A BVH's skeleton, units and axes without its motion: `header` is the file up to and including
+/// its `Frame Time:` line, and `rows` hands over the lines of the frames asked for (the
+/// [`skeleton_rows`]), or why it cannot. The result is what [`import`] gives for the whole file,
+/// except that its clip (named `<name> (sampled frames)`) holds only those frames: enough to map
+/// the skeleton as the whole file maps, whatever the take's length, and not a clip to play.
+///
+/// # Errors
+/// The header does not parse, or a row asked for is missing or malformed.
+pub fn import_bvh_skeleton(header: &[u8], name: &str, rows: &mut RowReader<'_>) -> Result<Imported, ImportError> {
+    if header.is_empty() {
+        return Err(ImportError::Empty);
+    }
+    let (f, frames) = bvh::parse_header(header)?;
+    let wanted = skeleton_rows(frames);
+    let clip = if wanted.is_empty() {
+        None
+    } else {
+        let lines = rows(&wanted).map_err(|message| bvh::BvhError { line: 0, message })?;
+        let pairs: Vec<(usize, &str)> = wanted.iter().copied().zip(lines.iter().map(String::as_str)).collect();
+        Some(bvh::sparse_clip(&f, &pairs, &format!("{name} (sampled frames)"))?)
+    };
+    let frame = detect_frame(&f.skeleton, clip.as_ref());
+    let mut warnings = f.warnings;
+    if frame.unit == "unknown" {
+        warnings.push(format!(
+            "could not tell the length unit from the height ({:.3} units); assuming an adult of 1.7 m (override with --unit)",
+            frame.height
+        ));
+    }
+    let mut im = bvh_like(f.skeleton, clip.into_iter().collect(), frame, f.channels, warnings);
+    size_warning(&mut im);
+    Ok(im)
 }
 
 /// Detects units and axes from a few frames of `clip` spread over its length (the zero-rotation

@@ -3,7 +3,7 @@
 mod parse;
 mod write;
 
-pub use parse::{BvhError, BvhFile, Channel, euler_degrees, parse};
+pub use parse::{BvhError, BvhFile, Channel, euler_degrees, parse, parse_header, sparse_clip};
 pub use write::{StreamWriter, write};
 
 #[cfg(test)]

@@ -118,6 +118,39 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
     Ok(BvhFile { skeleton, channels, frame_time, clip, warnings })
 }
 
+/// The hierarchy and the motion header of BVH text (everything up to `Frame Time:`, the frame
+/// lines after it are not read): the file with no clip, and the number of frames it declares.
+pub fn parse_header(bytes: &[u8]) -> Result<(BvhFile, usize), BvhError> {
+    let text = match std::str::from_utf8(bytes) {
+        Ok(t) => std::borrow::Cow::Borrowed(t),
+        Err(_) => String::from_utf8_lossy(bytes),
+    };
+    let mut lines = Lines { rest: &text, line: 0 };
+    let mut warnings = Vec::new();
+    expect_hierarchy(&mut lines)?;
+    let hierarchy = read_hierarchy(&mut lines, &mut warnings)?;
+    let (skeleton, channels) = order_skeleton(hierarchy)?;
+    let (frames, frame_time) = read_motion_header(&mut lines)?;
+    Ok((BvhFile { skeleton, channels, frame_time, clip: None, warnings }, frames))
+}
+
+/// A clip of only some frames of a file: `rows` are (frame index, its line), in increasing
+/// order, keyed at their own times; between them it interpolates as the whole clip would between
+/// the same two frames.
+pub fn sparse_clip(file: &BvhFile, rows: &[(usize, &str)], name: &str) -> Result<Clip, BvhError> {
+    let stride: usize = file.channels.iter().map(Vec::len).sum();
+    let mut builder = ClipBuilder::new(&file.skeleton, &file.channels, rows.len());
+    let mut row = Vec::with_capacity(stride);
+    let mut times = Vec::with_capacity(rows.len());
+    for &(f, line) in rows {
+        row.clear();
+        read_frame_line(line, 0, f + 1, stride, &mut row)?;
+        builder.push(&row);
+        times.push(f as f32 * file.frame_time);
+    }
+    builder.finish_at(&file.skeleton, times, file.frame_time, name).map_err(|m| BvhError { line: 0, message: m })
+}
+
 /// The first non-empty line must be `HIERARCHY` (a byte-order mark before it is allowed).
 fn expect_hierarchy(lines: &mut Lines<'_>) -> Result<(), BvhError> {
     let Some((l, first)) = lines.next_nonempty() else {
@@ -617,6 +650,11 @@ impl<'a> ClipBuilder<'a> {
 
     fn finish(self, skeleton: &Skeleton, frame_time: f32, name: &str) -> Result<Clip, String> {
         let times: Vec<f32> = (0..self.frames).map(|f| f as f32 * frame_time).collect();
+        self.finish_at(skeleton, times, frame_time, name)
+    }
+
+    /// The clip with the rows keyed at `times` (one per row pushed).
+    fn finish_at(self, skeleton: &Skeleton, times: Vec<f32>, frame_time: f32, name: &str) -> Result<Clip, String> {
         let mut tracks = Vec::with_capacity(self.joints.len());
         for b in self.joints {
             let track = |v| Track::new(times.clone(), v, Interpolation::Linear).map_err(|e| e.to_string());
