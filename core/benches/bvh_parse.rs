@@ -1,4 +1,5 @@
-//! Parsing a ~50 MB BVH (issue 1: "well under a second").
+//! Parsing a ~50 MB BVH (issue 1: "well under a second"; issue 18: 300 MB/s) and writing it
+//! back (issue 18: 200 MB/s).
 //!
 //! The file is generated here: a 55-joint Mixamo-like hierarchy (6 channels on the root, 3 on
 //! every other joint) with smooth motion, repeated until it reaches 50 MB.
@@ -63,6 +64,12 @@ fn bench(c: &mut Criterion) {
             f
         });
     });
+    // Writing the same motion back out: throughput in bytes written.
+    let f = retarget_core::io::bvh::parse(text.as_bytes(), "big").expect("parses");
+    let clip = f.clip.expect("clip");
+    let written = retarget_core::io::bvh::write(&f.skeleton, Some(&clip), None).len();
+    g.throughput(Throughput::Bytes(written as u64));
+    g.bench_function("write_50MB", |b| b.iter(|| retarget_core::io::bvh::write(&f.skeleton, Some(&clip), None).len()));
     g.finish();
 }
 

@@ -32,6 +32,25 @@ mod tests {
         assert_eq!(pose[0].translation, glam::Vec3::new(1.0, 90.0, 2.0));
     }
 
+    /// The writer picks each joint's channel order by its middle angle, taken from one matrix
+    /// element (`sin β = ±M[a][c]`): the same angle the full decomposition gives.
+    #[test]
+    fn the_middle_angle_is_one_matrix_element() {
+        for i in 0..200 {
+            let t = i as f32 * 0.37;
+            let q = (Quat::from_rotation_x(t.sin() * 3.0)
+                * Quat::from_rotation_y((t * 1.7).cos() * 1.5)
+                * Quat::from_rotation_z(t * 0.9))
+            .normalize();
+            let m = glam::Mat3::from_quat(q);
+            for order in [[0u8, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] {
+                let full = euler_degrees(q, order)[1].abs();
+                let one = m.col(usize::from(order[2]))[usize::from(order[0])].abs().clamp(0.0, 1.0).asin().to_degrees();
+                assert!((full - one).abs() < 0.05, "order {order:?}: {full} against {one}");
+            }
+        }
+    }
+
     #[test]
     fn euler_orders_round_trip() {
         let q = Quat::from_rotation_x(0.3) * Quat::from_rotation_y(-0.7) * Quat::from_rotation_z(1.1);

@@ -141,9 +141,13 @@ fn push_num(out: &mut String, v: f32, first: &mut bool) {
         out.push(' ');
     }
     *first = false;
-    // Shortest representation that reads back to the same f32; clean up -0.
+    // Shortest representation that reads back to the same f32 (Schubfach, several times faster
+    // than the standard formatter; large and tiny values in exponent form, which every BVH
+    // reader parses), `1` rather than `1.0`; clean up -0.
     let v = if v == 0.0 { 0.0 } else { v };
-    let _ = write!(out, "{v}");
+    let mut buf = zmij::Buffer::new();
+    let s = buf.format(v);
+    out.push_str(s.strip_suffix(".0").unwrap_or(s));
 }
 
 /// Per joint, the Euler order that stays farthest from gimbal lock (middle angle near ±90°)
@@ -151,24 +155,29 @@ fn push_num(out: &mut String, v: f32, first: &mut bool) {
 fn choose_orders(skeleton: &Skeleton, clip: Option<&Clip>, period: f32, frames: usize) -> Vec<[u8; 3]> {
     let n = skeleton.len();
     let Some(c) = clip else { return vec![ORDERS[0]; n] };
+    // For q = R_a(α) R_b(β) R_c(γ) (channels a, b, c), sin β = ±M[a][c] of q's matrix: the
+    // middle angle of every order from one matrix, without the full Euler decomposition. Kept as
+    // |sin β|, which orders as |β| does.
     let mut worst = vec![[0.0f32; 6]; n];
     let mut pose = skeleton.rest_local().to_vec();
     for f in 0..frames {
         c.sample(skeleton, (f as f32 * period).min(c.duration()), &mut pose);
         for (j, w) in worst.iter_mut().enumerate() {
-            for (k, order) in ORDERS.iter().enumerate() {
-                let mid = euler_degrees(pose[j].rotation, *order)[1].abs();
-                w[k] = w[k].max(mid);
+            let m = glam::Mat3::from_quat(pose[j].rotation);
+            for (k, [a, _, c]) in ORDERS.iter().enumerate() {
+                let sin_mid = m.col(usize::from(*c))[usize::from(*a)].abs();
+                w[k] = w[k].max(sin_mid);
             }
         }
     }
+    // Keep the common order unless it comes within 30° of the lock and another is better.
+    let near_lock = 60f32.to_radians().sin();
     worst
         .iter()
         .map(|w| {
-            // Keep the common order unless it comes within 30° of the lock and another is better.
             let mut best = 0;
             for k in 1..6 {
-                if w[0] > 60.0 && w[k] < w[best] {
+                if w[0] > near_lock && w[k] < w[best] {
                     best = k;
                 }
             }
@@ -229,4 +238,35 @@ fn write_joint(
 
 fn clean(v: f32) -> f32 {
     if v == 0.0 { 0.0 } else { v }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_num;
+
+    /// Every number written reads back as the same `f32`, and a whole number is written without
+    /// a fraction.
+    #[test]
+    fn numbers_written_read_back_exactly() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut out = String::new();
+        for i in 0..100_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let v = match i % 3 {
+                0 => f32::from_bits((state >> 32) as u32 & 0x7f7f_ffff) * if state & 1 == 0 { 1.0 } else { -1.0 },
+                1 => ((state >> 40) as f32 / 16_777_216.0 - 0.5) * 360.0,
+                _ => ((state >> 40) % 2000) as f32 - 1000.0,
+            };
+            out.clear();
+            let mut first = true;
+            push_num(&mut out, v, &mut first);
+            let back: f32 = out.parse().unwrap_or(f32::NAN);
+            assert_eq!(back.to_bits(), if v == 0.0 { 0.0f32 } else { v }.to_bits(), "{v} written as {out}");
+            if v.fract() == 0.0 && v.abs() < 1e6 {
+                assert!(!out.contains('.'), "{v} written as {out}");
+            }
+        }
+    }
 }
