@@ -18,8 +18,6 @@ use retarget_core::{
     retarget::{self, RetargetOptions, Retargeter},
 };
 
-use crate::load::{self, LoadOptions};
-
 /// The default set's manifest (also in `assets/behaviors/default/manifest.json`).
 pub const DEFAULT_MANIFEST: &str = include_str!("../../assets/behaviors/default/manifest.json");
 
@@ -142,7 +140,9 @@ pub fn load_set(path: Option<&Path>) -> Result<BehaviorSet, String> {
                 let mapped = match known {
                     Some(c) => Arc::clone(&c.source),
                     None => {
-                        Arc::new(read_entry_file(&file).map_err(|why| format!("{shown}: clip {:?}: {why}", e.name))?)
+                        let (imported, _, map) = crate::library::read_motion(&file)
+                            .map_err(|why| format!("{shown}: clip {:?}: {why}", e.name))?;
+                        Arc::new(Mapped { map, imported: Arc::new(imported) })
                     }
                 };
                 let index = match &e.clip {
@@ -165,23 +165,6 @@ pub fn load_set(path: Option<&Path>) -> Result<BehaviorSet, String> {
     }
     let root = manifest_path.as_ref().map(|_| dir.clone());
     Ok(BehaviorSet { manifest, path: manifest_path, root, clips, skipped: Vec::new(), ignored: 0 })
-}
-
-/// A motion file a manifest names, read and mapped (its sidecar's map when it has one).
-fn read_entry_file(file: &Path) -> Result<Mapped, String> {
-    let imported = load::load_path(file, &LoadOptions::default()).map_err(|err| err.to_string())?;
-    if imported.clips.is_empty() {
-        return Err(format!("{} has no animation", file.display()));
-    }
-    let report = mapping::auto_map_imported(&imported);
-    let map = match crate::library::sidecar_map(file, &imported) {
-        Some(Ok(m)) => m,
-        _ => JointMap::from_report(&report),
-    };
-    if !(report.humanoid || map.missing_required().is_empty()) {
-        return Err(format!("{} is not a humanoid: {}", file.display(), report.reason.unwrap_or_default()));
-    }
-    Ok(Mapped { map, imported: Arc::new(imported) })
 }
 
 /// One clip moved onto the target.

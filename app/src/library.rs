@@ -114,6 +114,25 @@ pub fn sidecar_map(path: &Path, imported: &Imported) -> Option<Result<JointMap, 
     )
 }
 
+/// A motion file read and mapped (its sidecar's map when it has one), with the automatic map's
+/// report. `Err` names the file: unreadable, no animation, or not a humanoid.
+pub fn read_motion(path: &Path) -> Result<(Imported, mapping::MappingReport, JointMap), String> {
+    let imported = load::load_path(path, &LoadOptions::default()).map_err(|e| e.to_string())?;
+    let shown = path.display();
+    if imported.clips.is_empty() {
+        return Err(format!("{shown}: holds no animation"));
+    }
+    let report = mapping::auto_map_imported(&imported);
+    let map = match sidecar_map(path, &imported) {
+        Some(Ok(m)) => m,
+        _ => JointMap::from_report(&report),
+    };
+    if !(report.humanoid || map.missing_required().is_empty()) {
+        return Err(format!("{shown}: not a humanoid: {}", report.reason.clone().unwrap_or_default()));
+    }
+    Ok((imported, report, map))
+}
+
 /// One library file read: the mapped motion and, per clip that moves, its manifest entry and
 /// index in the file.
 pub struct ReadFile {
@@ -134,19 +153,8 @@ impl std::fmt::Debug for ReadFile {
 /// Reads one file of the library rooted at `root`: imported, mapped, and each clip that moves
 /// described. `Err` is the reason it is skipped (it names the file).
 pub fn read_file(root: &Path, path: &Path) -> Result<ReadFile, String> {
-    let imported = load::load_path(path, &LoadOptions::default()).map_err(|e| e.to_string())?;
+    let (imported, report, map) = read_motion(path)?;
     let shown = path.display();
-    if imported.clips.is_empty() {
-        return Err(format!("{shown}: holds no animation"));
-    }
-    let report = mapping::auto_map_imported(&imported);
-    let map = match sidecar_map(path, &imported) {
-        Some(Ok(m)) => m,
-        _ => JointMap::from_report(&report),
-    };
-    if !(report.humanoid || map.missing_required().is_empty()) {
-        return Err(format!("{shown}: not a humanoid: {}", report.reason.unwrap_or_default()));
-    }
     let rel = path.strip_prefix(root).unwrap_or(path);
     let (file, stem) = (slash_path(rel), slash_path(&rel.with_extension("")));
     let moving: Vec<usize> = (0..imported.clips.len()).filter(|&i| !imported.clips[i].is_still()).collect();
@@ -242,33 +250,34 @@ pub fn load_folder(dir: &Path) -> Result<BehaviorSet, String> {
     Ok(set)
 }
 
-/// The manifest of a set as it would be saved in `dir`: every clip with its category and
-/// parameters, its file relative to `dir` (a clip made by the synthesiser keeps its spec).
+/// Writes `manifest` at `path` (atomically), each entry's file (`files`, in entry order; `None`
+/// for a synthesised clip, which keeps its spec) named relative to the manifest's folder.
 ///
 /// # Errors
-/// A clip's file is not inside `dir` (a manifest names files inside its folder only).
-pub fn manifest_in(set: &BehaviorSet, dir: &Path) -> Result<Manifest, String> {
-    let mut m = set.manifest.clone();
-    for (e, c) in m.clips.iter_mut().zip(&set.clips) {
-        if let Some(file) = &c.file {
+/// A file is not inside that folder (a manifest names files inside it only), or the manifest
+/// cannot be written.
+pub fn write_manifest(mut manifest: Manifest, files: &[Option<&Path>], path: &Path) -> Result<(), String> {
+    let dir = path.parent().unwrap_or(Path::new(""));
+    for (e, file) in manifest.clips.iter_mut().zip(files) {
+        if let Some(file) = file {
             let rel = file.strip_prefix(dir).map_err(|_| {
                 format!("{}: outside {}; a manifest names files inside its folder", file.display(), dir.display())
             })?;
             e.file = Some(slash_path(rel));
         }
     }
-    Ok(m)
+    let text = serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())?;
+    crate::save::write_atomic(path, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", path.display()))
 }
 
-/// Writes the set's manifest as `dir/manifest.json` (atomically).
+/// Writes the set's manifest as `dir/manifest.json` ([`write_manifest`]).
 ///
 /// # Errors
-/// As [`manifest_in`], or the file cannot be written.
+/// As [`write_manifest`].
 pub fn save_manifest(set: &BehaviorSet, dir: &Path) -> Result<PathBuf, String> {
-    let m = manifest_in(set, dir)?;
-    let text = serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?;
+    let files: Vec<Option<&Path>> = set.clips.iter().map(|c| c.file.as_deref()).collect();
     let path = dir.join("manifest.json");
-    crate::save::write_atomic(&path, text.as_bytes()).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    write_manifest(set.manifest.clone(), &files, &path)?;
     Ok(path)
 }
 

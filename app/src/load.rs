@@ -64,8 +64,13 @@ pub fn load_path(path: &Path, options: &LoadOptions) -> Result<Imported, LoadErr
         }
         std::fs::read(dir.join(rel)).ok()
     };
-    let mut imported = retarget_core::import(&bytes, hint, stem, &resolve)
+    let imported = retarget_core::import(&bytes, hint, stem, &resolve)
         .map_err(|error| LoadError::Malformed { path: path.to_path_buf(), error })?;
+    Ok(with_options(imported, options))
+}
+
+/// The user's overrides of up and unit applied, then the facing settled from the map.
+fn with_options(mut imported: Imported, options: &LoadOptions) -> Imported {
     if let Some(up) = options.up {
         imported.set_up(up);
     }
@@ -73,7 +78,7 @@ pub fn load_path(path: &Path, options: &LoadOptions) -> Result<Imported, LoadErr
         imported.set_unit(name, *s);
     }
     retarget_core::mapping::settle_facing(&mut imported);
-    Ok(imported)
+    imported
 }
 
 /// Longest BVH header (hierarchy and motion header) read for a skeleton-only load; a real one
@@ -139,14 +144,7 @@ pub fn load_skeleton(path: &Path, options: &LoadOptions) -> Result<Imported, Loa
         }
         Ok(out)
     };
-    let mut imported = retarget_core::io::import_bvh_skeleton(&header, stem, &mut rows)
+    let imported = retarget_core::io::import_bvh_skeleton(&header, stem, &mut rows)
         .map_err(|error| LoadError::Malformed { path: path.to_path_buf(), error })?;
-    if let Some(up) = options.up {
-        imported.set_up(up);
-    }
-    if let Some((name, s)) = &options.unit {
-        imported.set_unit(name, *s);
-    }
-    retarget_core::mapping::settle_facing(&mut imported);
-    Ok(imported)
+    Ok(with_options(imported, options))
 }

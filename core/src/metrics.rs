@@ -446,9 +446,7 @@ pub fn checks(with: &Metrics, without: &Metrics) -> Vec<Check> {
         }
     };
     let slide_bar = 1.2 * with.source_foot_slide + 1e-3;
-    // Over the source's, floored at the tolerance (a standing clip's slide is near zero).
-    let slide = with.foot_slide / with.source_foot_slide.max(1e-3);
-    let jerk = with.jerk_ratio / without.jerk_ratio.max(1e-6);
+    let (slide, jerk) = (slide_ratio(with), jerk_over_without(with, without));
     let f1 = with.contact_f1;
     // No source contact at all (a jump, a clip in the air): there is no F1 to take.
     let no_contacts = f1 == 0.0 && with.foot_slide == 0.0 && with.source_foot_slide == 0.0;
@@ -499,6 +497,19 @@ pub fn checks(with: &Metrics, without: &Metrics) -> Vec<Check> {
         all.retain(|c| c.name != "contact F1");
     }
     all
+}
+
+/// Foot slide over the source's, the source's floored at a thousandth of a leg per second (the
+/// bars' IK tolerance), so a standing clip's near-zero slide does not read as a large ratio.
+#[must_use]
+pub fn slide_ratio(m: &Metrics) -> f32 {
+    m.foot_slide / m.source_foot_slide.max(1e-3)
+}
+
+/// Jerk with foot plants over jerk without.
+#[must_use]
+pub fn jerk_over_without(with: &Metrics, without: &Metrics) -> f32 {
+    with.jerk_ratio / without.jerk_ratio.max(1e-6)
 }
 
 /// The worst grade of `checks` (a pass when there are none).

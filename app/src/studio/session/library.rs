@@ -36,17 +36,16 @@ impl Quality {
         Self { with, without, checks, grade }
     }
 
-    /// Foot slide over the source's (floored at a thousandth of a leg per second, the bars' IK
-    /// tolerance, so a standing clip's near-zero slide does not read as a large ratio).
+    /// Foot slide over the source's ([`metrics::slide_ratio`]).
     #[must_use]
     pub fn slide_ratio(&self) -> f32 {
-        self.with.foot_slide / self.with.source_foot_slide.max(1e-3)
+        metrics::slide_ratio(&self.with)
     }
 
     /// Jerk with foot plants over jerk without.
     #[must_use]
     pub fn jerk_ratio(&self) -> f32 {
-        self.with.jerk_ratio / self.without.jerk_ratio.max(1e-6)
+        metrics::jerk_over_without(&self.with, &self.without)
     }
 }
 
@@ -268,13 +267,8 @@ impl Session {
                 self.rebuild_preview();
             }
         } else {
-            let note = self.set_doc(Slot::Source, file, Arc::clone(&source.imported));
-            if let Some(n) = note {
+            if let Some(n) = self.set_doc_at(Slot::Source, file, Arc::clone(&source.imported), clip) {
                 self.status = Some(n);
-            }
-            if clip != self.clip {
-                self.clip = clip;
-                self.rebuild_preview();
             }
         }
         self.playing = true;
@@ -355,28 +349,13 @@ impl Session {
     /// Writes the library's manifest at `path` (its files named relative to the manifest's
     /// folder, which must hold them all).
     pub(super) fn save_library(&mut self, path: &std::path::Path) {
-        let Some(mut m) = self.library_manifest() else { return };
-        let (Some(lib), Some(dir)) = (&self.library, path.parent()) else { return };
-        let result = (|| {
-            for (e, r) in m.clips.iter_mut().zip(sorted_rows(lib)) {
-                let rel = r.file.strip_prefix(dir).map_err(|_| {
-                    format!(
-                        "{} is outside {}: a manifest names files inside its folder",
-                        r.file.display(),
-                        dir.display()
-                    )
-                })?;
-                e.file = Some(crate::library::slash_path(rel));
+        let (Some(m), Some(lib)) = (self.library_manifest(), &self.library) else { return };
+        let clips = m.clips.len();
+        let files: Vec<Option<&std::path::Path>> = sorted_rows(lib).iter().map(|r| Some(r.file.as_path())).collect();
+        self.status = Some(match crate::library::write_manifest(m, &files, path) {
+            Ok(()) => {
+                Status { text: format!("Saved the library as {} ({clips} clips)", path.display()), is_error: false }
             }
-            let text = serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?;
-            crate::save::write_atomic(path, text.as_bytes())
-                .map_err(|e| format!("{}: cannot write: {e}", path.display()))
-        })();
-        self.status = Some(match result {
-            Ok(()) => Status {
-                text: format!("Saved the library as {} ({} clips)", path.display(), m.clips.len()),
-                is_error: false,
-            },
             Err(e) => Status { text: e, is_error: true },
         });
     }

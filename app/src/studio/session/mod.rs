@@ -376,6 +376,11 @@ impl Session {
 
     /// Puts a document in a slot; returns a note about its sidecar (restored, or left alone).
     fn set_doc(&mut self, slot: Slot, path: PathBuf, imported: Arc<Imported>) -> Option<Status> {
+        self.set_doc_at(slot, path, imported, 0)
+    }
+
+    /// [`Self::set_doc`], a source playing its clip `clip` (the preview is baked once, for it).
+    fn set_doc_at(&mut self, slot: Slot, path: PathBuf, imported: Arc<Imported>, clip: usize) -> Option<Status> {
         let report = mapping::auto_map_imported(&imported);
         let mut map = JointMap::from_report(&report);
         // Restore the artist's edits from the sidecar, if it was made for this skeleton.
@@ -417,8 +422,8 @@ impl Session {
         }
         match slot {
             Slot::Source => {
+                self.clip = if clip < doc.imported.clips.len() { clip } else { 0 };
                 self.source = Some(doc);
-                self.clip = 0;
             }
             Slot::Target => self.target = Some(doc),
         }

@@ -94,17 +94,9 @@ const MAX_FRAMES: usize = 50_000_000;
 
 /// Parses BVH text. `clip_name` names the resulting clip.
 pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
-    // Valid UTF-8 (the usual case) is borrowed after the fast check; anything else is read lossily.
-    let text = match std::str::from_utf8(bytes) {
-        Ok(t) => std::borrow::Cow::Borrowed(t),
-        Err(_) => String::from_utf8_lossy(bytes),
-    };
+    let text = as_text(bytes);
     let mut lines = Lines { rest: &text, line: 0 };
-    let mut warnings = Vec::new();
-    expect_hierarchy(&mut lines)?;
-    let hierarchy = read_hierarchy(&mut lines, &mut warnings)?;
-    let (skeleton, channels) = order_skeleton(hierarchy)?;
-    let (frames, frame_time) = read_motion_header(&mut lines)?;
+    let (BvhFile { skeleton, channels, frame_time, mut warnings, .. }, frames) = read_header(&mut lines)?;
     let stride: usize = channels.iter().map(Vec::len).sum();
     // Room for no more rows than the file's size could hold (a hostile header cannot reserve more).
     let cap = frames.min(bytes.len() / 2 / stride.max(1) + 1);
@@ -121,16 +113,24 @@ pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
 /// The hierarchy and the motion header of BVH text (everything up to `Frame Time:`, the frame
 /// lines after it are not read): the file with no clip, and the number of frames it declares.
 pub fn parse_header(bytes: &[u8]) -> Result<(BvhFile, usize), BvhError> {
-    let text = match std::str::from_utf8(bytes) {
+    read_header(&mut Lines { rest: &as_text(bytes), line: 0 })
+}
+
+/// Valid UTF-8 (the usual case) borrowed after the fast check; anything else read lossily.
+fn as_text(bytes: &[u8]) -> std::borrow::Cow<'_, str> {
+    match std::str::from_utf8(bytes) {
         Ok(t) => std::borrow::Cow::Borrowed(t),
         Err(_) => String::from_utf8_lossy(bytes),
-    };
-    let mut lines = Lines { rest: &text, line: 0 };
+    }
+}
+
+/// `HIERARCHY` to `Frame Time:`: the file with no clip, and the number of frames it declares.
+fn read_header(lines: &mut Lines<'_>) -> Result<(BvhFile, usize), BvhError> {
     let mut warnings = Vec::new();
-    expect_hierarchy(&mut lines)?;
-    let hierarchy = read_hierarchy(&mut lines, &mut warnings)?;
+    expect_hierarchy(lines)?;
+    let hierarchy = read_hierarchy(lines, &mut warnings)?;
     let (skeleton, channels) = order_skeleton(hierarchy)?;
-    let (frames, frame_time) = read_motion_header(&mut lines)?;
+    let (frames, frame_time) = read_motion_header(lines)?;
     Ok((BvhFile { skeleton, channels, frame_time, clip: None, warnings }, frames))
 }
 
