@@ -296,7 +296,7 @@ pub fn run_cli(args: &[&std::ffi::OsStr]) -> (i32, String, String) {
     let mut argv: Vec<std::ffi::OsString> = vec!["retarget".into()];
     argv.extend(args.iter().map(|a| a.to_os_string()));
     let (mut out, mut err) = (Vec::new(), Vec::new());
-    let code = match retarget_app::cli::parse(argv, &mut out, &mut err) {
+    let code = match retarget_app::cli::parse(argv, &mut out, &mut err, retarget_app::cli::Terminals::default()) {
         #[allow(clippy::expect_used)]
         Ok(c) => retarget_app::cli::run(c.command.as_ref().expect("subcommand"), &mut out, &mut err),
         Err(code) => code,

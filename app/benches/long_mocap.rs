@@ -89,7 +89,8 @@ fn main() {
         out.clone().into(),
     ];
     let (mut o, mut e) = (Vec::new(), Vec::new());
-    let cli = retarget_app::cli::parse(args, &mut o, &mut e).expect("arguments");
+    let cli =
+        retarget_app::cli::parse(args, &mut o, &mut e, retarget_app::cli::Terminals::default()).expect("arguments");
     let code = retarget_app::cli::run(cli.command.as_ref().expect("subcommand"), &mut o, &mut e);
     let transfer_s = t.elapsed().as_secs_f32();
     let transfer_peak = peak_mb();

@@ -32,13 +32,10 @@ impl From<LoadError> for JobError {
 /// [`JobError::Other`] when no mapping file is given and the skeleton is not a humanoid.
 pub fn joint_map(im: &Imported, file: &Path, map_file: Option<&Path>) -> Result<mapping::JointMap, JobError> {
     match map_file {
-        Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| JobError::Input(format!("{}: cannot read the mapping file: {e}", p.display())))?;
-            let f = mapping::MapFile::from_json(&text).map_err(|e| JobError::Input(format!("{}: {e}", p.display())))?;
-            f.apply(&im.skeleton)
-                .map_err(|e| JobError::Input(format!("{}: does not fit {}: {e}", p.display(), file.display())))
-        }
+        Some(p) => read_map_file(p, im).map_err(|e| match e {
+            MapRead::Unreadable(msg) => JobError::Input(msg),
+            MapRead::Unfit(msg) => JobError::Input(format!("{}: does not fit {}: {msg}", p.display(), file.display())),
+        }),
         None => {
             let r = mapping::auto_map_imported(im);
             if !r.humanoid {
@@ -51,6 +48,45 @@ pub fn joint_map(im: &Imported, file: &Path, map_file: Option<&Path>) -> Result<
             Ok(mapping::JointMap::from_report(&r))
         }
     }
+}
+
+/// Why a mapping file could not be used.
+#[derive(Debug)]
+pub enum MapRead {
+    /// It cannot be read or is not a map in its format (the message names the file).
+    Unreadable(String),
+    /// It is a map, but not one of this skeleton.
+    Unfit(String),
+}
+
+/// Reads a joint map for `im`'s skeleton from `path`, in the format its name says: our
+/// `.map.json`, Unity's `.ht`, Godot's `.tres`, or a VRM/VRMA/glTF file's own humanoid table.
+///
+/// # Errors
+/// [`MapRead::Unreadable`] when the file cannot be read or parsed, [`MapRead::Unfit`] when it
+/// names joints the skeleton lacks.
+pub fn read_map_file(path: &Path, im: &Imported) -> Result<mapping::JointMap, MapRead> {
+    let unreadable = |e: &dyn std::fmt::Display| MapRead::Unreadable(format!("{}: {e}", path.display()));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+    let lower = name.to_ascii_lowercase();
+    if [".vrm", ".vrma", ".glb", ".gltf"].iter().any(|e| lower.ends_with(e)) {
+        let other = load::load_path(path, &LoadOptions::default()).map_err(|e| MapRead::Unreadable(e.to_string()))?;
+        let table = other.humanoid.as_ref().ok_or_else(|| unreadable(&"the file has no VRM humanoid table"))?;
+        let named = mapping::presets::from_table(table).map_err(|e| unreadable(&e))?;
+        return named.apply(&im.skeleton).map_err(|e| MapRead::Unfit(e.to_string()));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| unreadable(&format!("cannot read the mapping file: {e}")))?;
+    let format = mapping::presets::PresetFormat::from_file_name(name);
+    let parsed = match format {
+        mapping::presets::PresetFormat::MapJson => mapping::MapFile::from_json(&text).map(|f| f.apply(&im.skeleton)),
+        mapping::presets::PresetFormat::UnityHt => {
+            mapping::presets::read_unity_ht(&text).map(|n| n.apply(&im.skeleton))
+        }
+        mapping::presets::PresetFormat::GodotTres => {
+            mapping::presets::read_godot_tres(&text).map(|n| n.apply(&im.skeleton))
+        }
+    };
+    parsed.map_err(|e| unreadable(&e))?.map_err(|e| MapRead::Unfit(e.to_string()))
 }
 
 /// Loads a character (detected units and axes) and maps it (from `map_file`, else

@@ -6,7 +6,7 @@ fn main() -> ExitCode {
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let mut out = std::io::stdout();
     let mut err = std::io::stderr();
-    let cli = match retarget_app::cli::parse(args, &mut out, &mut err) {
+    let cli = match retarget_app::cli::parse(args, &mut out, &mut err, retarget_app::cli::Terminals::detect()) {
         Ok(c) => c,
         Err(code) => return ExitCode::from(code as u8),
     };

@@ -18,8 +18,10 @@ fn help_and_bad_arguments() {
     let (code, out, _) = retarget(&["--help"]);
     assert_eq!(code, 0);
     assert!(out.contains("inspect"), "{out}");
+    assert!(!out.contains('\x1b'), "help written to a pipe carries no colour escapes: {out:?}");
     let (code, _, err) = retarget(&["inspect"]);
     assert_eq!(code, 1, "a usage error is 'anything else': {err}");
+    assert!(!err.contains('\x1b'), "{err:?}");
     let (code, _, err) = retarget(&["inspect", "x.bvh", "--up", "w"]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("unknown axis"), "{err}");
@@ -41,6 +43,10 @@ fn inspect_json_contract_and_overrides() {
     assert_eq!(v["joints"][1]["depth"], 1);
     assert_eq!(v["clips"][0]["frames"], 3);
     assert_eq!(v["up"]["axis"], "+y");
+    let (code, out, err) = retarget(&["inspect", path, "--json", "--up", "-y"]);
+    assert_eq!(code, 0, "`--up -y` is an axis, not an option: {err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["up"]["axis"], "-y");
     let (code, out, _) = retarget(&["inspect", path, "--json", "--up", "z", "--unit", "cm"]);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).expect("json");

@@ -4,7 +4,7 @@
 use std::{io::Write, path::PathBuf};
 
 use clap::Args;
-use retarget_core::mapping;
+use retarget_core::mapping::{self, presets::PresetFormat};
 
 use super::{EXIT_NOT_HUMANOID, EXIT_OK, EXIT_OTHER, FrameArgs, fail, report_load_error, write_json};
 use crate::{load, report};
@@ -20,6 +20,11 @@ pub struct MapArgs {
     /// Also write the map as a mapping file (`.map.json`).
     #[arg(long, value_name = "OUT.map.json")]
     pub save: Option<PathBuf>,
+    /// Also write the map as an engine's preset: `unity` (a HumanTemplate `.ht`, for the Avatar's
+    /// *Mapping > Load*), `godot` (a BoneMap `.tres`, for the retarget import option) or `json`
+    /// (our mapping file).
+    #[arg(long, num_args = 2, value_names = ["FORMAT", "OUT"])]
+    pub save_as: Option<Vec<String>>,
     /// Unit and axis overrides.
     #[command(flatten)]
     pub frame: FrameArgs,
@@ -41,11 +46,38 @@ pub(super) fn run(a: &MapArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 
     if let Err(e) = r {
         return fail(err, EXIT_OTHER, format!("cannot write the output: {e}"));
     }
-    if let Some(path) = &a.save {
-        let file = mapping::MapFile::new(&imported.skeleton, &mapping::JointMap::from_report(&guess));
-        if let Err(e) = crate::save::write_atomic(path, file.to_json().as_bytes()) {
-            return fail(err, EXIT_OTHER, format!("{}: cannot write the mapping file: {e}", path.display()));
+    let map = mapping::JointMap::from_report(&guess);
+    let mut saves: Vec<(PresetFormat, PathBuf)> = a.save.iter().map(|p| (PresetFormat::MapJson, p.clone())).collect();
+    if let Some([format, path]) = a.save_as.as_deref() {
+        match parse_preset(format) {
+            Ok(f) => saves.push((f, PathBuf::from(path))),
+            Err(msg) => return fail(err, EXIT_OTHER, msg),
+        }
+    }
+    for (format, path) in saves {
+        let name = a.file.file_stem().and_then(|s| s.to_str()).unwrap_or("character");
+        let text = format.write(&imported.skeleton, &map, name);
+        let missing = map.missing_required();
+        if format != PresetFormat::MapJson && !missing.is_empty() {
+            let names: Vec<&str> = missing.iter().map(|&b| mapping::HUMANOID[b].name).collect();
+            let _ = writeln!(
+                err,
+                "warning: {}: the map has no {}, which the engine requires; set them before using the preset",
+                path.display(),
+                names.join(", ")
+            );
+        }
+        if let Err(e) = crate::save::write_atomic(&path, text.as_bytes()) {
+            return fail(err, EXIT_OTHER, format!("{}: cannot write the map: {e}", path.display()));
         }
     }
     if guess.humanoid { EXIT_OK } else { EXIT_NOT_HUMANOID }
+}
+
+/// A preset format by its CLI name.
+fn parse_preset(s: &str) -> Result<PresetFormat, String> {
+    [PresetFormat::UnityHt, PresetFormat::GodotTres, PresetFormat::MapJson]
+        .into_iter()
+        .find(|f| f.label().eq_ignore_ascii_case(s) || f.extension().eq_ignore_ascii_case(s))
+        .ok_or_else(|| format!("--save-as: unknown format {s:?} (use unity, godot or json)"))
 }

@@ -77,7 +77,7 @@ pub enum Command {
 #[derive(Args, Debug, Clone, Default)]
 pub struct FrameArgs {
     /// Up axis of the file: x, y, z, -x, -y, -z (default: detected).
-    #[arg(long, value_parser = load::parse_axis)]
+    #[arg(long, value_parser = load::parse_axis, allow_hyphen_values = true)]
     pub up: Option<retarget_core::Axis>,
     /// Length unit of the file: m, dm, cm, mm, in, ft, asf, or metres per unit (default: detected).
     #[arg(long, value_parser = load::parse_unit)]
@@ -91,11 +91,32 @@ impl FrameArgs {
     }
 }
 
+/// Which of the two output streams are terminals: help and usage errors are coloured only there.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Terminals {
+    /// Standard output is a terminal.
+    pub out: bool,
+    /// Standard error is a terminal.
+    pub err: bool,
+}
+
+impl Terminals {
+    /// The process's own standard output and error.
+    #[must_use]
+    pub fn detect() -> Self {
+        use std::io::IsTerminal;
+        Self { out: std::io::stdout().is_terminal(), err: std::io::stderr().is_terminal() }
+    }
+}
+
 /// Parses arguments; on `--help`/`--version` or a usage error, prints and returns the exit code.
-pub fn parse(args: Vec<OsString>, out: &mut dyn Write, err: &mut dyn Write) -> Result<Cli, i32> {
+/// The text carries colour escapes only for a stream `terminals` says is a terminal.
+pub fn parse(args: Vec<OsString>, out: &mut dyn Write, err: &mut dyn Write, terminals: Terminals) -> Result<Cli, i32> {
     Cli::try_parse_from(args).map_err(|e| {
         let code = if e.use_stderr() { EXIT_OTHER } else { EXIT_OK };
-        let text = e.render().ansi().to_string();
+        let styled = e.render();
+        let colour = if e.use_stderr() { terminals.err } else { terminals.out };
+        let text = if colour { styled.ansi().to_string() } else { styled.to_string() };
         let _ = if e.use_stderr() { write!(err, "{text}") } else { write!(out, "{text}") };
         code
     })

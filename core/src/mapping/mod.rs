@@ -4,10 +4,12 @@
 mod auto;
 pub mod file;
 pub mod names;
+pub mod presets;
 pub mod profile;
 
 pub use auto::{AMBIGUOUS, BoneGuess, MapInput, MappingReport, auto_map, auto_map_with};
 pub use file::{JointMap, MapFile, MapFileError};
+pub use presets::NamedMap;
 pub use profile::{Bone, BoneDef, Group, HUMANOID, Side, bone};
 
 /// Maps an imported file's skeleton in its [`crate::io::Imported::reference_pose`], with the

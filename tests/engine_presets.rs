@@ -1,0 +1,271 @@
+//! Acceptance (issue 19, point 1): for every humanoid of `models/` and `characters/`, the map
+//! saved by `retarget map --save-as unity` is a YAML HumanTemplate (read here by an independent
+//! YAML parser) holding every HumanBodyBones key Unity requires (that the character has, by its
+//! labels), each naming a joint of the file;
+//! the one saved by `--save-as godot` is a Godot text resource (read here by a few-line reader of
+//! the format) of type BoneMap over SkeletonProfileHumanoid, with every bone we mapped; and both
+//! read back, through `--target-map`'s reader, to the map they were written from.
+
+use std::path::Path;
+
+use retarget_core::mapping::{self, HUMANOID};
+use retarget_tests::{character_files, corpus, in_parallel, labels, load, run_cli};
+use yaml_rust2::{Yaml, YamlLoader};
+
+/// Unity's `HumanTrait.BoneName`: every human bone a HumanTemplate may name.
+const UNITY_BONES: [&str; 55] = [
+    "Hips",
+    "LeftUpperLeg",
+    "RightUpperLeg",
+    "LeftLowerLeg",
+    "RightLowerLeg",
+    "LeftFoot",
+    "RightFoot",
+    "Spine",
+    "Chest",
+    "UpperChest",
+    "Neck",
+    "Head",
+    "LeftShoulder",
+    "RightShoulder",
+    "LeftUpperArm",
+    "RightUpperArm",
+    "LeftLowerArm",
+    "RightLowerArm",
+    "LeftHand",
+    "RightHand",
+    "LeftToes",
+    "RightToes",
+    "LeftEye",
+    "RightEye",
+    "Jaw",
+    "Left Thumb Proximal",
+    "Left Thumb Intermediate",
+    "Left Thumb Distal",
+    "Left Index Proximal",
+    "Left Index Intermediate",
+    "Left Index Distal",
+    "Left Middle Proximal",
+    "Left Middle Intermediate",
+    "Left Middle Distal",
+    "Left Ring Proximal",
+    "Left Ring Intermediate",
+    "Left Ring Distal",
+    "Left Little Proximal",
+    "Left Little Intermediate",
+    "Left Little Distal",
+    "Right Thumb Proximal",
+    "Right Thumb Intermediate",
+    "Right Thumb Distal",
+    "Right Index Proximal",
+    "Right Index Intermediate",
+    "Right Index Distal",
+    "Right Middle Proximal",
+    "Right Middle Intermediate",
+    "Right Middle Distal",
+    "Right Ring Proximal",
+    "Right Ring Intermediate",
+    "Right Ring Distal",
+    "Right Little Proximal",
+    "Right Little Intermediate",
+    "Right Little Distal",
+];
+
+/// The bones Unity's Avatar requires.
+const UNITY_REQUIRED: [&str; 15] = [
+    "Hips",
+    "Spine",
+    "Head",
+    "LeftUpperLeg",
+    "RightUpperLeg",
+    "LeftLowerLeg",
+    "RightLowerLeg",
+    "LeftFoot",
+    "RightFoot",
+    "LeftUpperArm",
+    "RightUpperArm",
+    "LeftLowerArm",
+    "RightLowerArm",
+    "LeftHand",
+    "RightHand",
+];
+
+/// Godot 4's `SkeletonProfileHumanoid` bones.
+fn godot_profile_bones() -> Vec<String> {
+    let mut v: Vec<String> =
+        ["Root", "Hips", "Spine", "Chest", "UpperChest", "Neck", "Head", "LeftEye", "RightEye", "Jaw"]
+            .map(String::from)
+            .into();
+    for side in ["Left", "Right"] {
+        v.extend(["Shoulder", "UpperArm", "LowerArm", "Hand"].map(|b| format!("{side}{b}")));
+        v.extend(["ThumbMetacarpal", "ThumbProximal", "ThumbDistal"].map(|b| format!("{side}{b}")));
+        for f in ["Index", "Middle", "Ring", "Little"] {
+            v.extend(["Proximal", "Intermediate", "Distal"].map(|s| format!("{side}{f}{s}")));
+        }
+        v.extend(["UpperLeg", "LowerLeg", "Foot", "Toes"].map(|b| format!("{side}{b}")));
+    }
+    v
+}
+
+/// `key = value` pairs (a section tag's attributes, or its properties).
+type Pairs = Vec<(String, String)>;
+
+/// A Godot text resource, read the way the format is written: a `[gd_resource …]` header, then
+/// sections `[name key="value" …]` each with `key = value` properties.
+struct GodotResource {
+    header: Pairs,
+    sections: Vec<(String, Pairs, Pairs)>,
+}
+
+fn tag_attributes(tag: &str) -> (String, Pairs) {
+    let inner = tag.trim().trim_start_matches('[').trim_end_matches(']');
+    let (name, rest) = inner.split_once(' ').unwrap_or((inner, ""));
+    let mut attrs = Vec::new();
+    for part in rest.split_whitespace() {
+        let (k, v) = part.split_once('=').expect("key=value in a section tag");
+        attrs.push((k.to_string(), v.trim_matches('"').to_string()));
+    }
+    (name.to_string(), attrs)
+}
+
+fn parse_godot(text: &str) -> GodotResource {
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let (name, header) = tag_attributes(lines.next().expect("a header"));
+    assert_eq!(name, "gd_resource");
+    let mut sections: Vec<(String, Pairs, Pairs)> = Vec::new();
+    for l in lines {
+        if l.starts_with('[') {
+            assert!(l.ends_with(']'), "section tag {l:?}");
+            let (n, a) = tag_attributes(l);
+            sections.push((n, a, Vec::new()));
+        } else {
+            let (k, v) = l.split_once(" = ").unwrap_or_else(|| panic!("property line {l:?}"));
+            sections.last_mut().expect("a property inside a section").2.push((k.to_string(), v.to_string()));
+        }
+    }
+    GodotResource { header, sections }
+}
+
+/// A Godot `&"…"` StringName literal's text.
+fn string_name(v: &str) -> String {
+    let s = v.strip_prefix("&\"").and_then(|s| s.strip_suffix('"')).unwrap_or_else(|| panic!("StringName {v:?}"));
+    s.replace("\\\"", "\"").replace("\\\\", "\\")
+}
+
+fn check(file: &Path, dir: &Path) -> Result<(), String> {
+    let im = load(file);
+    let want = mapping::JointMap::from_report(&mapping::auto_map_imported(&im));
+    let stem = file.file_name().and_then(|n| n.to_str()).unwrap_or("x").to_string();
+    let joints: std::collections::HashSet<&str> = (0..im.skeleton.len()).map(|j| im.skeleton.name(j)).collect();
+    let godot_joints: std::collections::HashSet<String> = joints.iter().map(|j| j.replace([':', '/'], "_")).collect();
+    let ht = dir.join(format!("{stem}.ht"));
+    let tres = dir.join(format!("{stem}.tres"));
+    for (format, out) in [("unity", &ht), ("godot", &tres)] {
+        let (code, _, err) =
+            run_cli(&["map".as_ref(), file.as_os_str(), "--save-as".as_ref(), format.as_ref(), out.as_os_str()]);
+        if code != 0 {
+            return Err(format!("{stem}: map --save-as {format} exited {code}: {err}"));
+        }
+    }
+    // Unity: YAML, a HumanTemplate with every required key naming a joint.
+    let text = std::fs::read_to_string(&ht).map_err(|e| e.to_string())?;
+    let docs = YamlLoader::load_from_str(&text).map_err(|e| format!("{stem}.ht is not YAML: {e}"))?;
+    let template = &docs.first().ok_or("no YAML document")?["HumanTemplate"]["m_BoneTemplate"];
+    let Yaml::Hash(bones) = template else { return Err(format!("{stem}.ht: no m_BoneTemplate mapping")) };
+    for (k, v) in bones {
+        let (Some(k), Some(v)) = (k.as_str(), v.as_str()) else { return Err(format!("{stem}.ht: {k:?}: {v:?}")) };
+        if !UNITY_BONES.contains(&k) {
+            return Err(format!("{stem}.ht: {k:?} is not a Unity human bone"));
+        }
+        if !joints.contains(v) {
+            return Err(format!("{stem}.ht: {k}: {v:?} is not a joint of the file"));
+        }
+    }
+    // A required bone may be absent only where the character has no such joint (the labels
+    // leave it unmapped: a robot whose fingers hang off the forearm has no hand).
+    let truth = labels(file);
+    for r in UNITY_REQUIRED {
+        let vrm: String = r[..1].to_lowercase() + &r[1..];
+        let has = truth["map"].get(&vrm).is_some_and(|v| !v.is_null());
+        if has && template[r].as_str().is_none() {
+            return Err(format!("{stem}.ht lacks the required {r}"));
+        }
+    }
+    // Godot: a BoneMap resource over SkeletonProfileHumanoid with every bone we mapped.
+    let text = std::fs::read_to_string(&tres).map_err(|e| e.to_string())?;
+    let res = parse_godot(&text);
+    if !res.header.contains(&("type".into(), "BoneMap".into())) || !res.header.contains(&("format".into(), "3".into()))
+    {
+        return Err(format!("{stem}.tres header {:?}", res.header));
+    }
+    let (_, sub_attrs, _) = res.sections.iter().find(|s| s.0 == "sub_resource").ok_or("no sub_resource")?;
+    if !sub_attrs.contains(&("type".into(), "SkeletonProfileHumanoid".into())) {
+        return Err(format!("{stem}.tres: sub_resource {sub_attrs:?}"));
+    }
+    let id = &sub_attrs.iter().find(|a| a.0 == "id").ok_or("sub_resource without id")?.1;
+    let (_, _, props) = res.sections.iter().find(|s| s.0 == "resource").ok_or("no [resource]")?;
+    if !props.contains(&("profile".into(), format!("SubResource(\"{id}\")"))) {
+        return Err(format!("{stem}.tres: the profile is not the SkeletonProfileHumanoid"));
+    }
+    let profile = godot_profile_bones();
+    let mut mapped = std::collections::HashMap::new();
+    for (k, v) in props.iter().filter(|p| p.0.starts_with("bone_map/")) {
+        let bone = &k["bone_map/".len()..];
+        if !profile.iter().any(|p| p == bone) {
+            return Err(format!("{stem}.tres: {bone:?} is not a SkeletonProfileHumanoid bone"));
+        }
+        let joint = string_name(v);
+        if !joint.is_empty() && !godot_joints.contains(&joint) {
+            return Err(format!("{stem}.tres: {bone} = {joint:?} is not a joint as Godot names it"));
+        }
+        mapped.insert(bone.to_string(), joint);
+    }
+    for (b, def) in HUMANOID.iter().enumerate() {
+        if let Some(j) = want.get(b) {
+            let godot_bone: String = def.name[..1].to_uppercase() + &def.name[1..];
+            if mapped.get(&godot_bone).map(String::as_str) != Some(&im.skeleton.name(j).replace([':', '/'], "_")) {
+                return Err(format!("{stem}.tres: {godot_bone} is {:?}", mapped.get(&godot_bone)));
+            }
+        }
+    }
+    // Both read back to the same map.
+    for p in [&ht, &tres] {
+        let back = retarget_app::job::read_map_file(p, &im).map_err(|e| format!("{}: {e:?}", p.display()))?;
+        if back.joints != want.joints {
+            return Err(format!("{} reads back to another map", p.display()));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn unity_and_godot_presets_hold_the_map_and_read_back() {
+    let Some(c) = corpus("unity_and_godot_presets_hold_the_map_and_read_back") else { return };
+    let mut files = character_files(&c);
+    files.retain(|f| labels(f).get("humanoid").and_then(serde_json::Value::as_bool) == Some(true));
+    assert!(files.len() >= 20, "{} humanoid characters", files.len());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let failures: Vec<String> =
+        in_parallel(&files, |f| check(f, dir.path())).into_iter().filter_map(|(_, r)| r.err()).collect();
+    eprintln!("presets: {} humanoid characters, {} failed", files.len(), failures.len());
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn a_preset_that_names_other_joints_is_refused_naming_them() {
+    let Some(c) = corpus("a_preset_that_names_other_joints_is_refused_naming_them") else { return };
+    let file = c.join("characters/mixamo-fbx-tpose__T-Pose.fbx");
+    let im = load(&file);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let ht = dir.path().join("other.ht");
+    std::fs::write(&ht, "HumanTemplate:\n  m_BoneTemplate:\n    Hips: NoSuchJoint\n    Spine: \"mixamorig:Spine\"\n")
+        .expect("write");
+    let e = retarget_app::job::read_map_file(&ht, &im).expect_err("a joint the skeleton lacks");
+    assert!(format!("{e:?}").contains("NoSuchJoint"), "{e:?}");
+    let tres = dir.path().join("broken.tres");
+    std::fs::write(&tres, "[gd_resource type=\"BoneMap\" format=3]\n[resource]\nbone_map/Hips = &\"x\n")
+        .expect("write");
+    let e = retarget_app::job::read_map_file(&tres, &im).expect_err("an unterminated string");
+    let msg = format!("{e:?}");
+    assert!(msg.contains("broken.tres") && msg.contains("line 3"), "{msg}");
+}
