@@ -459,6 +459,97 @@ pub fn export_named(
         .collect()
 }
 
+/// Bakes clips `which` of `source` onto `target`, in parallel, each named as given. `done`
+/// counts finished clips; setting `cancel` stops before the next clip.
+pub fn bake_named(
+    source: &Mapped,
+    which: &[(usize, String)],
+    target: &Mapped,
+    options: RetargetOptions,
+    done: &std::sync::atomic::AtomicUsize,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Vec<Result<Transferred, String>> {
+    use std::sync::atomic::Ordering;
+    which
+        .par_iter()
+        .filter_map(|(i, name)| {
+            if cancel.load(Ordering::SeqCst) {
+                return None;
+            }
+            let clip = source.imported.clips.get(*i)?;
+            let result = (|| {
+                let rt = Retargeter::new(
+                    (&source.imported.skeleton, &source.imported.frame, &source.map),
+                    (&target.imported.skeleton, &target.imported.frame, &target.map),
+                    options,
+                )
+                .map_err(|e| format!("{name}: {e}"))?;
+                let (s, t) = (&source.imported.skeleton, &target.imported.skeleton);
+                let poses = retarget::bake_poses(&rt, s, clip, t, &source.map, &target.map);
+                let metrics = metrics::evaluate(&rt, s, clip, &source.map, t, &poses, &target.map);
+                let baked = retarget::poses_to_clip(name, clip.frame_period(), t, &poses)
+                    .map_err(|e| format!("{name}: {e}"))?;
+                Ok(Transferred { name: name.clone(), clip: baked, metrics })
+            })();
+            done.fetch_add(1, Ordering::SeqCst);
+            Some(result)
+        })
+        .collect()
+}
+
+/// Writes `target` once with every clip as a named animation, as engines take a character's
+/// animation library (Godot, Unity's glTF importers, Blender, three.js). Each animation's
+/// `extras` holds what is given with it (its category, where it came from).
+///
+/// # Errors
+/// Encoding or writing the file.
+pub fn write_one_glb(target: &Imported, clips: &[(&Clip, serde_json::Value)], path: &Path) -> Result<(), String> {
+    let bytes =
+        retarget_core::io::gltf::export_glb_library(target, clips).map_err(|e| format!("{}: {e}", path.display()))?;
+    crate::save::write_atomic(path, &bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// Clips of one motion, each with its name.
+pub type ClipGroup = (Arc<Mapped>, Vec<(usize, String)>);
+
+/// Bakes every clip of each group (a motion and its clips, each named) onto `target` and writes
+/// them into one GLB at `out` ([`write_one_glb`]); each clip's `extras` from `extras(group,
+/// clip)`. A cancelled export writes nothing.
+pub fn export_one_glb(
+    groups: &[ClipGroup],
+    target: &Mapped,
+    options: RetargetOptions,
+    out: &Path,
+    extras: &(dyn Fn(usize, usize) -> serde_json::Value + Sync),
+    done: &std::sync::atomic::AtomicUsize,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Vec<Result<Exported, String>> {
+    let mut baked = Vec::new();
+    for (g, (source, which)) in groups.iter().enumerate() {
+        let moved = bake_named(source, which, target, options, done, cancel);
+        baked.extend(moved.into_iter().zip(which).map(|(r, (clip, _))| (r, extras(g, *clip))));
+    }
+    if cancel.load(std::sync::atomic::Ordering::SeqCst) {
+        return Vec::new();
+    }
+    let clips: Vec<(&Clip, serde_json::Value)> =
+        baked.iter().filter_map(|(r, x)| r.as_ref().ok().map(|t| (&t.clip, x.clone()))).collect();
+    let written = write_one_glb(&target.imported, &clips, out);
+    baked
+        .into_iter()
+        .map(|(r, _)| {
+            let t = r?;
+            written.clone()?;
+            Ok(Exported {
+                name: t.name,
+                path: out.to_path_buf(),
+                frames: t.clip.frame_count(),
+                metrics: Some(t.metrics),
+            })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,10 +21,13 @@ pub struct SetExportRequest<'a> {
     pub target: &'a Path,
     /// Mapping file for the target (`None`: the automatic map).
     pub target_map: Option<&'a Path>,
-    /// Output folder (created if missing).
+    /// Output folder (created if missing); with `single`, the one GLB file.
     pub out: &'a Path,
     /// What each clip is written as.
     pub format: ExportFormat,
+    /// Write the character once, every clip a named animation, into the GLB `out` (the summary
+    /// goes beside it as `<stem>.summary.json`).
+    pub single: bool,
     /// Every N-th clip starting at I, as `(I, N)` (`None`: all).
     pub shard: Option<(usize, usize)>,
     /// Enforce foot plants.
@@ -66,25 +69,29 @@ pub fn export_set(req: &SetExportRequest<'_>) -> Result<SetExport, JobError> {
     let target = Mapped { imported: std::sync::Arc::new(tgt), map };
     let (first, step) = req.shard.unwrap_or((0, 1));
     let which: Vec<usize> = (first..set.clips.len()).step_by(step).collect();
-    std::fs::create_dir_all(req.out)
-        .map_err(|e| JobError::Other(format!("{}: cannot create the folder: {e}", req.out.display())))?;
+    let folder = if req.single { req.out.parent().unwrap_or(Path::new("")) } else { req.out };
+    if !folder.as_os_str().is_empty() {
+        std::fs::create_dir_all(folder)
+            .map_err(|e| JobError::Other(format!("{}: cannot create the folder: {e}", folder.display())))?;
+    }
     let options = RetargetOptions { foot_plant: req.foot_plant, ..RetargetOptions::default() };
     let results = behaviors::transfer_set(&set, &which, &target, options);
-    let mut clips = Vec::with_capacity(which.len());
+    let clips: Vec<Result<ClipRow, String>> = if req.single {
+        write_single(req, &target, &set, &which, results)
+    } else {
+        which.iter().zip(results).map(|(&i, r)| write_clip(req, &target, &set.clips[i].name, r)).collect()
+    };
     let mut rows = Vec::new();
-    for (&i, r) in which.iter().zip(results) {
-        let name = &set.clips[i].name;
-        let row = write_clip(req, &target, name, r);
-        if let Ok(row) = &row {
+    for (&i, row) in which.iter().zip(&clips) {
+        if let Ok(row) = row {
             rows.push(json!({
-                "clip": name,
+                "clip": set.clips[i].name,
                 "category": set.clips[i].category,
                 "file": row.path.display().to_string(),
                 "frames": row.frames,
                 "metrics": row.metrics,
             }));
         }
-        clips.push(row);
     }
     let report = json!({
         "set": set.shown(),
@@ -95,9 +102,46 @@ pub fn export_set(req: &SetExportRequest<'_>) -> Result<SetExport, JobError> {
         "clips": rows,
     });
     let report_name = req.shard.map_or_else(|| "summary.json".to_string(), |(i, n)| format!("summary-{i}-of-{n}.json"));
-    let summary = job::write_report(&req.out.join(&report_name), &report)
-        .map_err(|e| format!("{}: cannot write the report: {e}", req.out.display()));
+    let report_path = if req.single {
+        let stem = req.out.file_stem().and_then(|s| s.to_str()).unwrap_or("set");
+        folder.join(format!("{stem}.{report_name}"))
+    } else {
+        req.out.join(&report_name)
+    };
+    let summary = job::write_report(&report_path, &report)
+        .map_err(|e| format!("{}: cannot write the report: {e}", report_path.display()));
     Ok(SetExport { clips, summary })
+}
+
+/// Writes every clip that moved into the one GLB `req.out`, each animation's `extras` holding
+/// its category and source file; a clip that did not move keeps its error.
+fn write_single(
+    req: &SetExportRequest<'_>,
+    target: &Mapped,
+    set: &behaviors::BehaviorSet,
+    which: &[usize],
+    results: Vec<Result<behaviors::Transferred, String>>,
+) -> Vec<Result<ClipRow, String>> {
+    let extras = |i: usize| {
+        let c = &set.clips[i];
+        let mut x = json!({ "category": c.category });
+        if let Some(f) = &c.file {
+            x["source"] = json!(f.display().to_string());
+        }
+        x
+    };
+    let clips: Vec<(&retarget_core::Clip, serde_json::Value)> =
+        which.iter().zip(&results).filter_map(|(&i, r)| r.as_ref().ok().map(|t| (&t.clip, extras(i)))).collect();
+    let written = behaviors::write_one_glb(&target.imported, &clips, req.out);
+    which
+        .iter()
+        .zip(results)
+        .map(|(&i, r)| {
+            let t = r.map_err(|msg| format!("cannot retarget clip {:?}: {msg}", set.clips[i].name))?;
+            written.clone()?;
+            Ok(ClipRow { name: t.name, frames: t.clip.frame_count(), metrics: t.metrics, path: req.out.to_path_buf() })
+        })
+        .collect()
 }
 
 /// Writes one transferred clip to `<out>/<name>.<ext>`.

@@ -226,6 +226,30 @@ fn a_folder_mixing_bvh_fbx_and_glb_opens_and_a_clip_map_is_fixed_in_place() {
     let written = std::fs::read_dir(&out).map_or(0, |r| r.filter_map(Result::ok).count());
     assert_eq!(written, rows, "one file per clip");
     assert!(out.join("walks_walk.bvh").is_file() && out.join("soldier__Walk.bvh").is_file());
+    // Export all as one GLB: the target once, every row an animation by its name.
+    let one = d.path().join("library.glb");
+    h.state_mut().start_library_one_glb(one.clone());
+    for _ in 0..60_000 {
+        h.step();
+        if !h.state().exporting() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let back = retarget_app::load::load_path(&one, &retarget_app::load::LoadOptions::default()).expect("the GLB reads");
+    let names: Vec<String> = h
+        .state()
+        .session
+        .library
+        .as_ref()
+        .map_or_else(Vec::new, |l| l.rows.iter().map(|r| r.entry.name.clone()).collect());
+    for n in &names {
+        assert!(
+            back.clips.iter().any(|c| c.name() == n),
+            "{n} in the one GLB ({:?})",
+            back.clips.iter().map(|c| c.name()).collect::<Vec<_>>()
+        );
+    }
     // Reopened, the library reads the sidecar: the walk's map is the saved one.
     h.state_mut().session.apply(Command::Redo);
     h.step();

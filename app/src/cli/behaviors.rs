@@ -31,12 +31,18 @@ pub struct BehaviorsArgs {
     #[arg(long)]
     pub target: PathBuf,
     /// Output folder (created if missing); gets one file per clip and `summary.json`.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Output format.
-    #[arg(long, value_enum, default_value = "bvh")]
-    pub format: OutFormat,
-    /// Mapping file for the target (default: the automatic map).
+    #[arg(long, required_unless_present = "single", conflicts_with = "single")]
+    pub out: Option<PathBuf>,
+    /// Output format (default: bvh; with `--single`, glb).
+    #[arg(long, value_enum)]
+    pub format: Option<OutFormat>,
+    /// Write one GLB: the character once with every clip as a named animation (its category in
+    /// the animation's `extras`), as engines take a character's animation library; the summary
+    /// goes beside it as `<stem>.summary.json`.
+    #[arg(long, value_name = "OUT.glb")]
+    pub single: Option<PathBuf>,
+    /// Mapping file for the target: `.map.json`, a Unity `.ht`, a Godot `.tres`, or a VRM file whose
+    /// own humanoid table names the joints (default: the automatic map).
     #[arg(long, value_name = "MAP")]
     pub target_map: Option<PathBuf>,
     /// Process every N-th clip starting at I (0-based), e.g. `--shard 0/4`, so large libraries
@@ -62,15 +68,26 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 /// `behaviors`: export the set, print one row per clip written (and an error per clip that
 /// was not). Exit 1 when a clip or the summary could not be written.
 pub(super) fn run(a: &BehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    let (path, format) = match (&a.single, &a.out) {
+        (Some(p), _) if a.format == Some(OutFormat::Bvh) => {
+            return fail(err, EXIT_OTHER, format!("{}: --single writes one GLB; leave out --format bvh", p.display()));
+        }
+        (Some(p), _) if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) => {
+            return fail(err, EXIT_OTHER, format!("{}: --single writes a GLB; the file must end in .glb", p.display()));
+        }
+        (Some(p), _) => (p, ExportFormat::Glb),
+        (None, Some(dir)) => {
+            (dir, if a.format == Some(OutFormat::Glb) { ExportFormat::Glb } else { ExportFormat::Bvh })
+        }
+        (None, None) => return fail(err, EXIT_OTHER, "give --out FOLDER or --single OUT.glb".into()),
+    };
     let req = SetExportRequest {
         set: a.set.as_deref(),
         target: &a.target,
         target_map: a.target_map.as_deref(),
-        out: &a.out,
-        format: match a.format {
-            OutFormat::Bvh => ExportFormat::Bvh,
-            OutFormat::Glb => ExportFormat::Glb,
-        },
+        out: path,
+        format,
+        single: a.single.is_some(),
         shard: a.shard,
         foot_plant: !a.no_footplant,
     };

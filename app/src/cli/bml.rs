@@ -22,7 +22,8 @@ pub struct BmlArgs {
     /// A named scene object for targets, `NAME=X,Y,Z` in metres (repeatable).
     #[arg(long = "object", value_name = "NAME=X,Y,Z", value_parser = parse_object)]
     pub objects: Vec<(String, glam::Vec3)>,
-    /// Mapping file for the target (default: the automatic map).
+    /// Mapping file for the target: `.map.json`, a Unity `.ht`, a Godot `.tres`, or a VRM file whose
+    /// own humanoid table names the joints (default: the automatic map).
     #[arg(long, value_name = "MAP")]
     pub target_map: Option<PathBuf>,
     /// The behavior set whose clips `animation` plays (default: the built-in one).

@@ -14,7 +14,8 @@ pub struct TestBehaviorsArgs {
     /// The character (BVH, glTF, GLB, VRM, FBX).
     #[arg(long)]
     pub target: PathBuf,
-    /// Mapping file for the target (default: the automatic map).
+    /// Mapping file for the target: `.map.json`, a Unity `.ht`, a Godot `.tres`, or a VRM file whose
+    /// own humanoid table names the joints (default: the automatic map).
     #[arg(long, value_name = "MAP")]
     pub target_map: Option<PathBuf>,
     /// Also write the measures as JSON.

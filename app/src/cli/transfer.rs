@@ -30,10 +30,12 @@ pub struct TransferArgs {
     /// target character with the clip as an animation).
     #[arg(long)]
     pub out: PathBuf,
-    /// Mapping file for the source (default: the automatic map).
+    /// Mapping file for the source: `.map.json`, a Unity `.ht`, a Godot `.tres`, or a VRM file whose
+    /// own humanoid table names the joints (default: the automatic map).
     #[arg(long, value_name = "MAP")]
     pub source_map: Option<PathBuf>,
-    /// Mapping file for the target (default: the automatic map).
+    /// Mapping file for the target: `.map.json`, a Unity `.ht`, a Godot `.tres`, or a VRM file whose
+    /// own humanoid table names the joints (default: the automatic map).
     #[arg(long, value_name = "MAP")]
     pub target_map: Option<PathBuf>,
     /// Which clip of the source (default: the first).

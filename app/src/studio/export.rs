@@ -14,7 +14,7 @@ use egui::Color32;
 use super::{Command, StudioApp};
 
 /// Clips of one motion, each with the name its file takes.
-type ExportGroup = (Arc<crate::behaviors::Mapped>, Vec<(usize, String)>);
+type ExportGroup = crate::behaviors::ClipGroup;
 
 /// An export running in the background.
 pub(super) struct ExportJob {
@@ -71,6 +71,65 @@ impl StudioApp {
                     crate::behaviors::export_named(source, which, &target, options, format, &out, &d2, &c2)
                 })
                 .collect()
+        });
+        self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
+        self.export_summary = None;
+    }
+
+    /// Starts writing clips `which` of the source onto the target into one GLB at `out`, the
+    /// character once with every clip a named animation.
+    pub fn start_one_glb_export(&mut self, which: Vec<usize>, out: PathBuf) {
+        let Some(src) = &self.session.source else { return };
+        let source = Arc::new(crate::behaviors::Mapped { imported: Arc::clone(&src.imported), map: src.map.clone() });
+        let file = src.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let named = which
+            .iter()
+            .map(|&i| (i, src.imported.clips.get(i).map_or_else(String::new, |c| c.name().to_string())))
+            .collect();
+        self.spawn_one_glb(vec![(source, named)], vec![vec![serde_json::json!({ "source": file })]], out);
+    }
+
+    /// Starts writing every clip of the library onto the target into one GLB at `out`, each
+    /// animation named as its row, its category and file in the animation's `extras`.
+    pub fn start_library_one_glb(&mut self, out: PathBuf) {
+        let Some(lib) = &self.session.library else { return };
+        let mut groups: Vec<ExportGroup> = Vec::new();
+        let mut extras: Vec<Vec<serde_json::Value>> = Vec::new();
+        let mut rows: Vec<&super::LibraryRow> = lib.rows.iter().collect();
+        rows.sort_by_key(|r| (r.order, r.clip));
+        for r in rows {
+            let x = serde_json::json!({ "category": r.entry.category, "source": r.entry.file });
+            match groups.iter().position(|g| Arc::ptr_eq(&g.0, &r.source)) {
+                Some(k) => {
+                    groups[k].1.push((r.clip, r.entry.name.clone()));
+                    extras[k].push(x);
+                }
+                None => {
+                    groups.push((Arc::clone(&r.source), vec![(r.clip, r.entry.name.clone())]));
+                    extras.push(vec![x]);
+                }
+            }
+        }
+        self.spawn_one_glb(groups, extras, out);
+    }
+
+    /// Runs [`crate::behaviors::export_one_glb`] in the background; `extras[g][k]` goes with
+    /// clip `k` of group `g` (the first entry of a group stands for all when it is the only one).
+    fn spawn_one_glb(&mut self, groups: Vec<ExportGroup>, extras: Vec<Vec<serde_json::Value>>, out: PathBuf) {
+        let Some(tgt) = &self.session.target else { return };
+        let target = crate::behaviors::Mapped { imported: Arc::clone(&tgt.imported), map: tgt.map.clone() };
+        let total = groups.iter().map(|g| g.1.len()).sum();
+        let options = self.session.options;
+        let done = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (d2, c2) = (done.clone(), cancel.clone());
+        let handle = std::thread::spawn(move || {
+            let extra = |g: usize, clip: usize| {
+                let list = extras.get(g).map_or(&[][..], Vec::as_slice);
+                let k = groups.get(g).and_then(|gr| gr.1.iter().position(|(c, _)| *c == clip)).unwrap_or(0);
+                list.get(k).or(list.first()).cloned().unwrap_or(serde_json::Value::Null)
+            };
+            crate::behaviors::export_one_glb(&groups, &target, options, &out, &extra, &d2, &c2)
         });
         self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
         self.export_summary = None;

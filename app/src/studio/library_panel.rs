@@ -69,13 +69,21 @@ impl StudioApp {
             ui.checkbox(&mut grouped, "By category");
         });
         let mut save = false;
-        let mut export = false;
+        let mut export = None;
         ui.horizontal(|ui| {
             save = ui.button("Save manifest…").on_hover_text("The library as manifest.json, for the CLI").clicked();
-            export = ui
-                .add_enabled(self.session.target.is_some() && self.export.is_none(), egui::Button::new("Export all…"))
-                .on_hover_text("Every clip of the library onto the target, one BVH per clip")
-                .clicked();
+            ui.add_enabled_ui(self.session.target.is_some() && self.export.is_none(), |ui| {
+                ui.menu_button("Export all…", |ui| {
+                    for (label, kind) in EXPORT_CHOICES {
+                        if ui.button(label).clicked() {
+                            export = Some(kind);
+                            ui.close();
+                        }
+                    }
+                })
+                .response
+                .on_hover_text("Every clip of the library onto the target");
+            });
             if ui.button("Close").on_hover_text("Close the library (the source stays)").clicked() {
                 cmds.push(Command::CloseLibrary);
             }
@@ -150,9 +158,38 @@ impl StudioApp {
         {
             cmds.push(Command::SaveLibrary(p));
         }
-        if export && let Some(dir) = rfd::FileDialog::new().pick_folder() {
-            self.start_library_export(crate::behaviors::ExportFormat::Bvh, dir);
+        match export.and_then(LibraryExport::ask) {
+            Some((LibraryExport::Files(format), dir)) => self.start_library_export(format, dir),
+            Some((LibraryExport::OneGlb, p)) => self.start_library_one_glb(p),
+            None => {}
         }
+    }
+}
+
+/// What an *Export all…* writes (of the library, or of the source's clips).
+#[derive(Clone, Copy)]
+pub(super) enum LibraryExport {
+    /// One file per clip into a folder.
+    Files(crate::behaviors::ExportFormat),
+    /// One GLB with every clip.
+    OneGlb,
+}
+
+/// The *Export all…* menu's entries.
+pub(super) const EXPORT_CHOICES: [(&str, LibraryExport); 3] = [
+    ("Into a folder, one BVH per clip…", LibraryExport::Files(crate::behaviors::ExportFormat::Bvh)),
+    ("Into a folder, one GLB per clip…", LibraryExport::Files(crate::behaviors::ExportFormat::Glb)),
+    ("As one GLB, every clip an animation…", LibraryExport::OneGlb),
+];
+
+impl LibraryExport {
+    /// Asks where to write: a folder for files, a `.glb` for one GLB. `None` when cancelled.
+    pub(super) fn ask(self) -> Option<(Self, std::path::PathBuf)> {
+        let path = match self {
+            Self::Files(_) => rfd::FileDialog::new().pick_folder(),
+            Self::OneGlb => rfd::FileDialog::new().set_file_name("library.glb").add_filter("GLB", &["glb"]).save_file(),
+        };
+        path.map(|p| (self, p))
     }
 }
 

@@ -90,13 +90,27 @@ impl StudioApp {
                 export_request = Some((vec![self.session.clip], format, p));
             }
             let clips = self.session.source.as_ref().map_or(0, |d| d.imported.clips.len());
-            if ui
-                .add_enabled(can_export && clips > 1, egui::Button::new("Export all…"))
-                .on_hover_text("Every clip of the source onto the target, one BVH per clip, into a folder")
-                .clicked()
-                && let Some(dir) = rfd::FileDialog::new().pick_folder()
-            {
-                export_request = Some(((0..clips).collect(), crate::behaviors::ExportFormat::Bvh, dir));
+            let mut chosen = None;
+            ui.add_enabled_ui(can_export && clips > 1, |ui| {
+                ui.menu_button("Export all…", |ui| {
+                    for (label, kind) in super::library_panel::EXPORT_CHOICES {
+                        if ui.button(label).clicked() {
+                            chosen = Some(kind);
+                            ui.close();
+                        }
+                    }
+                })
+                .response
+                .on_hover_text("Every clip of the source onto the target");
+            });
+            match chosen.and_then(super::library_panel::LibraryExport::ask) {
+                Some((super::library_panel::LibraryExport::Files(format), dir)) => {
+                    export_request = Some(((0..clips).collect(), format, dir));
+                }
+                Some((super::library_panel::LibraryExport::OneGlb, p)) => {
+                    self.start_one_glb_export((0..clips).collect(), p);
+                }
+                None => {}
             }
             ui.separator();
             if ui

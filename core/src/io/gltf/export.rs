@@ -31,6 +31,13 @@ pub enum ExportError {
 /// (a BVH skeleton, an FBX character) is written as a node hierarchy with its meshes, skins and
 /// base-colour materials.
 pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, ExportError> {
+    let plain: Vec<(&Clip, Value)> = clips.iter().map(|c| (*c, Value::Null)).collect();
+    export_glb_library(imported, &plain)
+}
+
+/// [`export_glb`] with each animation's `extras` (an animation library's clips keep their
+/// category and other facts this way; `Value::Null` writes none).
+pub fn export_glb_library(imported: &Imported, clips: &[(&Clip, Value)]) -> Result<Vec<u8>, ExportError> {
     let skeleton = &imported.skeleton;
     let mut bin: Vec<u8> = Vec::new();
     let (mut root, joint_nodes, joint_pre): (Value, Vec<usize>, Vec<Mat4>) = match &imported.gltf {
@@ -119,11 +126,11 @@ pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, Expor
         }
     };
 
-    for clip in clips {
+    for (clip, extras) in clips {
         if let Some(t) = clip.tracks().iter().find(|t| t.joint >= skeleton.len()) {
             return Err(ExportError::ClipMismatch { clip: clip.name().into(), joint: t.joint, count: skeleton.len() });
         }
-        add_animation(&mut root, &mut bin, imported, clip, &joint_nodes, &joint_pre)?;
+        add_animation(&mut root, &mut bin, imported, clip, extras, &joint_nodes, &joint_pre)?;
     }
 
     align4(&mut bin);
@@ -144,6 +151,7 @@ fn add_animation(
     bin: &mut Vec<u8>,
     imported: &Imported,
     clip: &Clip,
+    extras: &Value,
     joint_nodes: &[usize],
     joint_pre: &[Mat4],
 ) -> Result<(), ExportError> {
@@ -199,7 +207,11 @@ fn add_animation(
     }
     let anims = obj.entry("animations").or_insert_with(|| json!([]));
     if let Some(a) = anims.as_array_mut() {
-        a.push(json!({"name": clip.name(), "samplers": samplers, "channels": channels}));
+        let mut anim = json!({"name": clip.name(), "samplers": samplers, "channels": channels});
+        if !extras.is_null() {
+            anim["extras"] = extras.clone();
+        }
+        a.push(anim);
     }
     Ok(())
 }

@@ -17,7 +17,7 @@ use crate::skeleton::JointIndex;
 use glam::Mat4;
 
 pub use document::split_container as glb_chunks;
-pub use export::{ExportError, export_glb, glb};
+pub use export::{ExportError, export_glb, export_glb_library, glb};
 pub use import::import;
 pub use morphs::{MorphSet, Morphs, morphs};
 pub use vrm::HumanoidTable;

@@ -5,11 +5,16 @@
 //! the one saved by `--save-as godot` is a Godot text resource (read here by a few-line reader of
 //! the format) of type BoneMap over SkeletonProfileHumanoid, with every bone we mapped; and both
 //! read back, through `--target-map`'s reader, to the map they were written from.
+//!
+//! Point 4: `behaviors --single OUT.glb` writes the character once with every clip of the set as
+//! a named animation (its category in `extras`); the file passes the glTF validator and
+//! re-imports with every clip by name, each where the per-clip GLB puts it (within 1e-4 of the
+//! height, every joint, every frame).
 
 use std::path::Path;
 
 use retarget_core::mapping::{self, HUMANOID};
-use retarget_tests::{character_files, corpus, in_parallel, labels, load, run_cli};
+use retarget_tests::{character_files, corpus, in_parallel, labels, load, positions_at, run_cli};
 use yaml_rust2::{Yaml, YamlLoader};
 
 /// Unity's `HumanTrait.BoneName`: every human bone a HumanTemplate may name.
@@ -268,4 +273,80 @@ fn a_preset_that_names_other_joints_is_refused_naming_them() {
     let e = retarget_app::job::read_map_file(&tres, &im).expect_err("an unterminated string");
     let msg = format!("{e:?}");
     assert!(msg.contains("broken.tres") && msg.contains("line 3"), "{msg}");
+}
+
+/// The largest distance between where two clips put the joints, over the first clip's frames.
+fn max_apart(
+    im_a: &retarget_core::Imported,
+    a: &retarget_core::Clip,
+    im_b: &retarget_core::Imported,
+    b: &retarget_core::Clip,
+) -> f32 {
+    let mut worst = 0.0f32;
+    for f in 0..a.frame_count() {
+        let t = a.frame_time(f);
+        let (pa, pb) = (positions_at(im_a, a, t), positions_at(im_b, b, t));
+        for (x, y) in pa.iter().zip(&pb) {
+            worst = worst.max(x.distance(*y));
+        }
+    }
+    worst
+}
+
+#[test]
+fn one_glb_holds_the_whole_set_as_the_per_clip_files_do() {
+    let Some(c) = corpus("one_glb_holds_the_whole_set_as_the_per_clip_files_do") else { return };
+    let target = c.join("models/gdquest-mannequiny__mannequiny.glb");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let one = dir.path().join("library.glb");
+    let per_clip = dir.path().join("clips");
+    let t = target.as_os_str();
+    let (code, _, err) = run_cli(&["behaviors".as_ref(), "--target".as_ref(), t, "--single".as_ref(), one.as_os_str()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(dir.path().join("library.summary.json").is_file(), "the summary beside the GLB");
+    let (code, _, err) = run_cli(&[
+        "behaviors".as_ref(),
+        "--target".as_ref(),
+        t,
+        "--format".as_ref(),
+        "glb".as_ref(),
+        "--out".as_ref(),
+        per_clip.as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    if let retarget_tests::Validation::Report(errors, report) = retarget_tests::validate_gltf(&one) {
+        assert_eq!(errors, 0, "{report}");
+    }
+    // The animations' names and categories, as an engine reads the JSON.
+    let bytes = std::fs::read(&one).expect("read");
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().expect("chunk length")) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).expect("GLB JSON chunk");
+    let set = retarget_app::behaviors::load_set(None).expect("the built-in set");
+    let anims = doc["animations"].as_array().expect("animations");
+    for clip in &set.clips {
+        let a = anims.iter().find(|a| a["name"] == clip.name.as_str());
+        let a = a.unwrap_or_else(|| panic!("no animation {:?}", clip.name));
+        assert_eq!(a["extras"]["category"], serde_json::to_value(clip.category).expect("category"), "{}", clip.name);
+    }
+    // Re-imported, every clip is where the per-clip file puts it.
+    let lib = load(&one);
+    let height = {
+        let up = lib.frame.up.vector();
+        let (lo, hi) = lib
+            .skeleton
+            .rest_positions()
+            .iter()
+            .map(|v| v.dot(up))
+            .fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        hi - lo
+    };
+    for clip in &set.clips {
+        let a = lib.clips.iter().find(|k| k.name() == clip.name).unwrap_or_else(|| panic!("{} re-imported", clip.name));
+        let file = per_clip.join(format!("{}.glb", retarget_app::behaviors::file_stem(&clip.name)));
+        let single = load(&file);
+        let b = single.clips.iter().find(|k| k.name() == clip.name).expect("the clip in its own file");
+        assert_eq!(a.frame_count(), b.frame_count(), "{}", clip.name);
+        let apart = max_apart(&lib, a, &single, b);
+        assert!(apart <= 1e-4 * height, "{}: {apart} apart (height {height})", clip.name);
+    }
 }
