@@ -181,11 +181,11 @@ fn fix_an_ambiguous_joint_undo_redo_and_it_is_saved_next_to_the_file() {
     assert!(d.map.locked[bone("leftToes")], "a hand edit is locked");
     assert!(h.state().session.preview.is_some(), "the retarget follows the edit");
     // Now hand-set, it is no longer doubtful: the filter hides it; without the filter it shows
-    // as set by hand.
-    assert!(h.query_by_label("leftToes (hand)").is_none());
+    // as set by hand, away from the automatic guess.
+    assert!(h.query_by_label("leftToes (hand ≠ guess)").is_none());
     h.get_by_label("Only doubtful").click();
     h.run_steps(2);
-    h.get_by_label("leftToes (hand)");
+    h.get_by_label("leftToes (hand ≠ guess)");
     // Saved atomically next to the character, and nothing else written there.
     let sidecar = retarget_app::studio::sidecar_path(&demo);
     let saved = std::fs::read_to_string(&sidecar).expect("sidecar written");

@@ -81,7 +81,11 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
         Some(j) if !hand && confidence < AMBIGUOUS => (s.name(j).to_string(), Color32::from_rgb(255, 170, 80)),
         Some(j) => (s.name(j).to_string(), ui.visuals().text_color()),
     };
-    let mut reason = if hand {
+    let guessed = doc.report.joint(b);
+    let differs = hand && guessed != mapped;
+    let mut reason = if differs {
+        format!("set by hand; the automatic guess is {}", guessed.map_or("none", |j| s.name(j)))
+    } else if hand {
         "set by hand".to_string()
     } else {
         guess.map_or(String::new(), |g| {
@@ -93,7 +97,13 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
         reason = format!("{reason}\nUnmapped: {}", retarget_core::retarget::missing_bone_cost(def.name));
     }
     let editing = session.selected_bone == Some((slot, b));
-    let label = if hand { format!("{} (hand)", def.name) } else { def.name.to_string() };
+    let label = if differs {
+        format!("{} (hand ≠ guess)", def.name)
+    } else if hand {
+        format!("{} (hand)", def.name)
+    } else {
+        def.name.to_string()
+    };
     if ui
         .selectable_label(editing, egui::RichText::new(label).color(color))
         .on_hover_text(format!("{reason}\nClick to change"))
@@ -110,8 +120,8 @@ fn map_row(ui: &mut egui::Ui, session: &Session, doc: &Document, slot: Slot, b: 
     ui.end_row();
 }
 
-/// The map toolbar: undo, redo, re-run the automatic map, mirror, swap sides, and the
-/// doubtful-only filter.
+/// The map toolbar: undo, redo, re-run the automatic map, mirror, swap sides, the
+/// doubtful-only filter, and importing or exporting the map (our file or an engine's preset).
 fn map_toolbar(ui: &mut egui::Ui, session: &Session, slot: Slot, view: &mut MapView, cmds: &mut Vec<Command>) {
     ui.horizontal_wrapped(|ui| {
         let undo = session.undo.last().map(|e| e.label.clone());
@@ -148,6 +158,37 @@ fn map_toolbar(ui: &mut egui::Ui, session: &Session, slot: Slot, view: &mut MapV
             cmds.push(Command::SwapSides(slot));
         }
         ui.checkbox(&mut view.only_doubtful, "Only doubtful");
+    });
+    ui.horizontal(|ui| {
+        if ui
+            .button("Import map…")
+            .on_hover_text("A mapping file, a Unity HumanTemplate (.ht), a Godot BoneMap (.tres) or a VRM's own table")
+            .clicked()
+            && let Some(p) = rfd::FileDialog::new()
+                .add_filter("Maps and presets", &["json", "ht", "tres", "vrm", "glb", "gltf", "vrma"])
+                .pick_file()
+        {
+            cmds.push(Command::ImportMap(slot, p));
+        }
+        if ui
+            .button("Export map…")
+            .on_hover_text("As a Unity HumanTemplate (.ht), a Godot BoneMap (.tres) or a mapping file (.map.json)")
+            .clicked()
+        {
+            let stem = session
+                .doc(slot)
+                .and_then(|d| d.path.file_stem())
+                .map_or_else(|| "character".into(), |s| s.to_string_lossy().into_owned());
+            if let Some(p) = rfd::FileDialog::new()
+                .set_file_name(format!("{stem}.ht"))
+                .add_filter("Unity HumanTemplate", &["ht"])
+                .add_filter("Godot BoneMap", &["tres"])
+                .add_filter("Mapping file", &["json"])
+                .save_file()
+            {
+                cmds.push(Command::ExportMap(slot, p));
+            }
+        }
     });
 }
 

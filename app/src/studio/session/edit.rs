@@ -1,5 +1,5 @@
-//! Joint-map edits (assign, clear, re-run the automatic map, mirror, swap sides) and their undo
-//! and redo.
+//! Joint-map edits (assign, clear, re-run the automatic map, mirror, swap sides, import a map
+//! or an engine's preset) and their undo and redo; exporting the map as a preset.
 
 use retarget_core::mapping::{self, HUMANOID, JointMap};
 
@@ -75,6 +75,60 @@ impl Session {
         self.change_map(slot, "swapped left and right".into(), m);
     }
 
+    /// Reads a map from `path` and puts it in use as one edit. A preset's bones (Unity, Godot,
+    /// VRM) become hand-set, so a re-run keeps them; our own file keeps its hand-set list.
+    pub(super) fn import_map(&mut self, slot: Slot, path: &std::path::Path) {
+        let Some(doc) = self.doc(slot) else { return };
+        let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let mut m = match crate::job::read_map_file(path, &doc.imported) {
+            Ok(m) => m,
+            Err(crate::job::MapRead::Unreadable(msg) | crate::job::MapRead::Unfit(msg)) => {
+                self.status = Some(Status { text: format!("Could not import the map: {msg}"), is_error: true });
+                return;
+            }
+        };
+        if !name.to_ascii_lowercase().ends_with(".json") {
+            for b in 0..m.joints.len() {
+                m.locked[b] = m.joints[b].is_some();
+            }
+        }
+        let differ = disagreements(doc, &m);
+        let label = format!("imported the map from {name}");
+        self.change_map(slot, label.clone(), m);
+        let text = if differ.is_empty() {
+            format!("Map: {label}; it agrees with the automatic guess")
+        } else {
+            format!(
+                "Map: {label}; {} bone{} differ from the automatic guess: {}",
+                differ.len(),
+                if differ.len() == 1 { "" } else { "s" },
+                differ.iter().map(|&b| HUMANOID[b].name).collect::<Vec<_>>().join(", ")
+            )
+        };
+        self.status = Some(Status { text, is_error: false });
+    }
+
+    /// Writes the map in use to `path` in the format its name says.
+    pub(super) fn export_map(&mut self, slot: Slot, path: &std::path::Path) {
+        let Some(doc) = self.doc(slot) else { return };
+        let name = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let format = mapping::presets::PresetFormat::from_file_name(&name);
+        let asset = doc.path.file_stem().map_or_else(|| "character".into(), |s| s.to_string_lossy().into_owned());
+        let text = format.write(&doc.imported.skeleton, &doc.map, &asset);
+        let missing = doc.map.missing_required();
+        self.status = Some(match crate::save::write_atomic(path, text.as_bytes()) {
+            Err(e) => Status { text: format!("{}: cannot write the map: {e}", path.display()), is_error: true },
+            Ok(()) if format != mapping::presets::PresetFormat::MapJson && !missing.is_empty() => Status {
+                text: format!(
+                    "Wrote {name}; the engine also requires {}, which the map leaves out",
+                    missing.iter().map(|&b| HUMANOID[b].name).collect::<Vec<_>>().join(", ")
+                ),
+                is_error: true,
+            },
+            Ok(()) => Status { text: format!("Wrote the map to {name}"), is_error: false },
+        });
+    }
+
     /// Undoes the last map edit.
     pub(super) fn undo(&mut self) {
         if let Some(e) = self.undo.pop() {
@@ -130,6 +184,12 @@ impl Session {
             self.library_source_changed();
         }
     }
+}
+
+/// The bones where `m` and the automatic guess of `doc` name different joints.
+#[must_use]
+pub fn disagreements(doc: &Document, m: &JointMap) -> Vec<mapping::Bone> {
+    (0..HUMANOID.len()).filter(|&b| m.get(b) != doc.report.joint(b)).collect()
 }
 
 /// Every left-side bone with its right-side twin, in profile order.

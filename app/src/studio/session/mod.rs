@@ -189,6 +189,13 @@ pub enum Command {
     /// Exchange every left-side bone's joint with its right-side twin's (a map whose sides came
     /// out swapped is fixed in one edit).
     SwapSides(Slot),
+    /// Put a map read from a file in use (our `.map.json`, a Unity `.ht`, a Godot `.tres`, or a
+    /// VRM's own humanoid table), as one edit; its bones become hand-set, and the status says
+    /// where it disagrees with the automatic guess.
+    ImportMap(Slot, PathBuf),
+    /// Write the map in use to a file, in the format its name says (`.ht`, `.tres`, else our
+    /// `.map.json`).
+    ExportMap(Slot, PathBuf),
     /// Turn viewport pick mode on or off.
     SetPickMode(bool),
     /// Undo the last map edit.
@@ -475,6 +482,8 @@ impl Session {
             Command::Rerun(slot) => self.rerun(slot),
             Command::MirrorLeftToRight(slot) => self.mirror_left_to_right(slot),
             Command::SwapSides(slot) => self.swap_sides(slot),
+            Command::ImportMap(slot, path) => self.import_map(slot, &path),
+            Command::ExportMap(slot, path) => self.export_map(slot, &path),
             Command::Undo => self.undo(),
             Command::Redo => self.redo(),
             Command::Step(n) => {

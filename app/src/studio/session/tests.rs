@@ -452,3 +452,49 @@ fn swap_exchanges_every_left_bone_with_its_right_twin() {
     assert_eq!(map(&s), auto);
     assert_eq!(mapped_name(&s, "leftLowerArm").as_deref(), Some("Bip01 L Forearm"));
 }
+
+#[test]
+fn an_engine_preset_exports_and_imports_back_showing_where_it_disagrees() {
+    let (d, path) = demo_file();
+    let mut s = session_with_demo(&path);
+    let auto = map(&s);
+    // Export as Unity and Godot presets; both read back to the map in use.
+    for name in ["demo.ht", "demo.tres"] {
+        let p = d.path().join(name);
+        s.apply(Command::ExportMap(Slot::Target, p.clone()));
+        assert!(s.status.as_ref().is_some_and(|st| !st.is_error), "{:?}", s.status);
+        assert!(p.is_file(), "{name} written");
+    }
+    // A preset made in an engine with the left toes on another joint: one edit, the preset's
+    // bones hand-set, and the status names the bone it disagrees on.
+    let toe1 = "Bip01 L Toe1";
+    let ht = std::fs::read_to_string(d.path().join("demo.ht")).expect("read");
+    let toes = mapped_name(&s, "leftToes").expect("the demo's left toes");
+    let edited = ht.replace(&format!("LeftToes: \"{toes}\""), &format!("LeftToes: \"{toe1}\""));
+    assert_ne!(edited, ht, "the preset names the left toes: {ht}");
+    let p = d.path().join("engine.ht");
+    std::fs::write(&p, edited).expect("write");
+    s.apply(Command::ImportMap(Slot::Target, p));
+    assert_eq!(mapped_name(&s, "leftToes").as_deref(), Some(toe1));
+    let status = s.status.clone().expect("status");
+    assert!(
+        !status.is_error && status.text.contains("1 bone differ") && status.text.contains("leftToes"),
+        "{status:?}"
+    );
+    assert!(map(&s).locked[bone("leftToes")] && map(&s).locked[bone("hips")], "the preset's bones are hand-set");
+    assert_eq!(sidecar(&path).map.get("leftToes").map(String::as_str), Some(toe1), "saved at once");
+    s.apply(Command::Undo);
+    assert_eq!(map(&s), auto, "one edit, undone in one step");
+    // The Godot preset reads back to the automatic map: it agrees.
+    s.apply(Command::ImportMap(Slot::Target, d.path().join("demo.tres")));
+    assert_eq!(map(&s).joints, auto.joints);
+    assert!(s.status.as_ref().is_some_and(|st| st.text.contains("agrees")), "{:?}", s.status);
+    // A broken preset is refused with the file and line; the map stays.
+    let bad = d.path().join("bad.tres");
+    std::fs::write(&bad, "[gd_resource type=\"BoneMap\" format=3]\n[resource]\nbone_map/Hips = &\"x\n").expect("write");
+    let before = map(&s);
+    s.apply(Command::ImportMap(Slot::Target, bad));
+    let st = s.status.clone().expect("status");
+    assert!(st.is_error && st.text.contains("bad.tres") && st.text.contains("line 3"), "{st:?}");
+    assert_eq!(map(&s), before);
+}
