@@ -350,3 +350,151 @@ fn one_glb_holds_the_whole_set_as_the_per_clip_files_do() {
         assert!(apart <= 1e-4 * height, "{}: {apart} apart (height {height})", clip.name);
     }
 }
+
+/// Runs `tools/three-vrm/check.mjs` on files; `None` when three-vrm is not installed (outside
+/// CI only).
+fn three_vrm(files: &[std::path::PathBuf]) -> Option<Vec<serde_json::Value>> {
+    let dir = retarget_tests::repo_root().join("tools/three-vrm");
+    if !dir.join("node_modules/@pixiv/three-vrm").is_dir() {
+        assert!(std::env::var_os("CI").is_none(), "three-vrm is not installed (npm ci --prefix tools/three-vrm)");
+        eprintln!("skipped: three-vrm is not installed (npm ci --prefix tools/three-vrm)");
+        return None;
+    }
+    let out = std::process::Command::new("node").arg(dir.join("check.mjs")).args(files).output().expect("run node");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("check.mjs output is not JSON ({e}): {}", String::from_utf8_lossy(&out.stderr)));
+    v.as_array().cloned()
+}
+
+/// The JSON chunk of a GLB.
+fn glb_json(path: &Path) -> serde_json::Value {
+    let bytes = std::fs::read(path).expect("read");
+    let len = u32::from_le_bytes(bytes[12..16].try_into().expect("chunk length")) as usize;
+    serde_json::from_slice(&bytes[20..20 + len]).expect("GLB JSON chunk")
+}
+
+/// An avatar written, and our map as (bone, joint name) pairs.
+type Avatar = (std::path::PathBuf, Vec<(String, String)>);
+
+#[test]
+fn vrm_avatars_load_in_three_vrm_with_our_map_in_a_t_pose_facing_z() {
+    let Some(c) = corpus("vrm_avatars_load_in_three_vrm_with_our_map_in_a_t_pose_facing_z") else { return };
+    let mut files = character_files(&c);
+    files.retain(|f| labels(f).get("humanoid").and_then(serde_json::Value::as_bool) == Some(true));
+    let dir = tempfile::tempdir().expect("tempdir");
+    // Write each avatar; a character without a bone VRM requires is refused, naming it.
+    let written: Vec<(usize, Result<Option<Avatar>, String>)> = in_parallel(&files, |f| {
+        let im = load(f);
+        let map = mapping::JointMap::from_report(&mapping::auto_map_imported(&im));
+        let stem = f.file_name().and_then(|n| n.to_str()).unwrap_or("x").to_string();
+        let out = dir.path().join(format!("{stem}.vrm"));
+        let (code, _, err) = run_cli(&[
+            "vrm".as_ref(),
+            "--target".as_ref(),
+            f.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--meta".as_ref(),
+            "title=Test avatar,author=Retarget tests,license=https://creativecommons.org/publicdomain/zero/1.0/"
+                .as_ref(),
+        ]);
+        let missing = map.missing_required();
+        if !missing.is_empty() {
+            let truth = labels(f);
+            let really =
+                missing.iter().any(|&b| truth["map"].get(HUMANOID[b].name).is_none_or(serde_json::Value::is_null));
+            return if code == 1 && err.contains("VRM 1.0 requires") && really {
+                Ok(None)
+            } else {
+                Err(format!("{stem}: refused ({code}: {err}) though the character has the bones"))
+            };
+        }
+        if code != 0 {
+            return Err(format!("{stem}: vrm exited {code}: {err}"));
+        }
+        if let retarget_tests::Validation::Report(errors, report) = retarget_tests::validate_gltf(&out)
+            && errors > 0
+        {
+            return Err(format!("{stem}: {errors} glTF validator errors: {}", report["issues"]["messages"]));
+        }
+        // Read back here, the bind pose is the node pose (the T-pose), and nothing new is
+        // wrong.
+        let back = load(&out);
+        // (The frame detector's second opinion on a T-pose with IK bones at the feet may
+        // differ from glTF's Y-up; three-vrm's placement below checks the axes.)
+        let new: Vec<&String> =
+            back.warnings.iter().filter(|w| !im.warnings.contains(w) && !w.contains("geometry suggests")).collect();
+        let bind_moved = back.rest.node_vs_bind_degrees.unwrap_or(0.0);
+        if back.rest.source != retarget_core::io::RestSource::NodeTransforms || bind_moved > 0.1 || !new.is_empty() {
+            return Err(format!(
+                "{stem}: re-read with rest {:?} ({bind_moved}° from bind), new warnings {new:?}",
+                back.rest.source
+            ));
+        }
+        let ours = (0..HUMANOID.len())
+            .filter_map(|b| map.get(b).map(|j| (HUMANOID[b].name.to_string(), im.skeleton.name(j).to_string())))
+            .collect();
+        Ok(Some((out, ours)))
+    });
+    let mut failures: Vec<String> = written.iter().filter_map(|(_, r)| r.as_ref().err().cloned()).collect();
+    let avatars: Vec<&Avatar> = written.iter().filter_map(|(_, r)| r.as_ref().ok().and_then(Option::as_ref)).collect();
+    assert!(avatars.len() >= 20, "{} avatars written:\n{}", avatars.len(), failures.join("\n"));
+    let paths: Vec<std::path::PathBuf> = avatars.iter().map(|a| a.0.clone()).collect();
+    if let Some(loaded) = three_vrm(&paths) {
+        for ((path, ours), r) in avatars.iter().zip(&loaded) {
+            let stem = path.file_name().and_then(|n| n.to_str()).unwrap_or("?");
+            if let Some(e) = r.get("error") {
+                failures.push(format!("{stem}: three-vrm: {e}"));
+                continue;
+            }
+            if r["metaVersion"] != "1" || r["authors"][0] != "Retarget tests" {
+                failures.push(format!("{stem}: meta {} {}", r["metaVersion"], r["authors"]));
+            }
+            // The humanoid table three-vrm built is our map, bone for bone.
+            let nodes = glb_json(path)["nodes"].clone();
+            let theirs: std::collections::BTreeMap<String, String> = r["bones"]
+                .as_object()
+                .into_iter()
+                .flatten()
+                .map(|(b, n)| {
+                    (b.clone(), n.as_u64().and_then(|n| nodes[n as usize]["name"].as_str()).unwrap_or("?").to_string())
+                })
+                .collect();
+            let ours: std::collections::BTreeMap<String, String> = ours.iter().cloned().collect();
+            if theirs != ours {
+                failures.push(format!("{stem}: three-vrm's table {theirs:?}\n   ours {ours:?}"));
+            }
+            // T-pose, facing +Z, as three-vrm places the bones: the left arm out along +X at
+            // shoulder height, the right along -X, the toes ahead of the ankles.
+            let at = |b: &str| {
+                r["rest"][b].as_array().map(|a| {
+                    glam::Vec3::new(
+                        a[0].as_f64().unwrap_or(0.0) as f32,
+                        a[1].as_f64().unwrap_or(0.0) as f32,
+                        a[2].as_f64().unwrap_or(0.0) as f32,
+                    )
+                })
+            };
+            let (Some(head), Some(lf)) = (at("head"), at("leftFoot")) else { continue };
+            let height = head.y - lf.y;
+            for (side, sign) in [("left", 1.0f32), ("right", -1.0)] {
+                let (Some(ua), Some(hand)) = (at(&format!("{side}UpperArm")), at(&format!("{side}Hand"))) else {
+                    continue;
+                };
+                let arm = hand - ua;
+                if arm.x * sign < 0.9 * arm.length() || (hand.y - ua.y).abs() > 0.1 * height {
+                    failures.push(format!("{stem}: {side} arm {arm:?} is not out along {sign}X"));
+                }
+            }
+            for side in ["left", "right"] {
+                if let (Some(foot), Some(toes)) = (at(&format!("{side}Foot")), at(&format!("{side}Toes")))
+                    && toes.z <= foot.z
+                {
+                    failures.push(format!("{stem}: {side} toes {toes:?} behind the ankle {foot:?}: not facing +Z"));
+                }
+            }
+        }
+    }
+    eprintln!("vrm: {} humanoids, {} avatars, {} failures", files.len(), avatars.len(), failures.len());
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

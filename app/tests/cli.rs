@@ -606,3 +606,33 @@ fn behaviors_reads_a_plain_folder_and_its_saved_manifest_the_same() {
     };
     assert_eq!(strip(&w), strip(&v), "the same summary from the manifest");
 }
+
+#[test]
+fn vrm_writes_an_avatar_and_refuses_bad_meta_and_broken_files() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let demo = d.path().join("demo.glb");
+    std::fs::write(&demo, retarget_core::behavior::demo::glb()).expect("write the demo");
+    let out = d.path().join("demo.vrm");
+    let (t, o) = (demo.to_str().expect("utf-8"), out.to_str().expect("utf-8"));
+    let (code, stdout, err) =
+        retarget(&["vrm", "--target", t, "--out", o, "--meta", "title=Demo, the first,author=A;B"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("VRM 1.0 avatar \"Demo, the first\""), "{stdout}");
+    let (code, inspect, _) = retarget(&["inspect", o, "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&inspect).expect("json");
+    assert_eq!(v["format"], "vrm");
+    assert_eq!(v["restPose"]["kind"], "T-pose", "{}", v["restPose"]);
+    assert_eq!(v["restPose"]["source"], "nodeTransforms", "the bind pose is the T-pose too");
+    let (code, _, err) = retarget(&["vrm", "--target", t, "--out", o, "--meta", "colour=blue"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("unknown meta key \"colour\""), "{err}");
+    let (code, _, err) = retarget(&["vrm", "--target", t, "--out", o, "--meta", "commercialUsage=sometimes"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("personalNonProfit"), "{err}");
+    let bad = d.path().join("bad.glb");
+    std::fs::write(&bad, b"glTF\x02\x00\x00\x00").expect("write");
+    let (code, _, err) = retarget(&["vrm", "--target", bad.to_str().expect("utf-8"), "--out", o]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("bad.glb"), "{err}");
+}

@@ -21,7 +21,8 @@ pub mod pose;
 pub mod rest_pose;
 pub mod skeleton;
 
-// Every format in and out.
+// Every format in and out, and characters written as VRM 1.0 avatars.
+pub mod avatar;
 pub mod io;
 
 // The stages: map (§3), retarget (§4), behaviors (§5), and how a transfer is measured.

@@ -11,6 +11,7 @@ mod map;
 mod render;
 mod test_behaviors;
 mod transfer;
+mod vrm;
 
 use std::{ffi::OsString, io::Write, path::Path, path::PathBuf};
 
@@ -24,6 +25,7 @@ pub use self::{
     render::RenderArgs,
     test_behaviors::TestBehaviorsArgs,
     transfer::{RootScaleArg, TransferArgs},
+    vrm::{VrmArgs, parse_meta},
 };
 use crate::{
     behaviors::ExportFormat,
@@ -71,6 +73,8 @@ pub enum Command {
     TestBehaviors(TestBehaviorsArgs),
     /// Perform a BML script on a character and write it as BVH or GLB.
     Bml(BmlArgs),
+    /// Write a character as a VRM 1.0 avatar (humanoid table from its map, T-pose facing +Z).
+    Vrm(VrmArgs),
 }
 
 /// Unit and axis overrides shared by subcommands.
@@ -132,6 +136,7 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::Behaviors(a) => behaviors::run(a, out, err),
         Command::TestBehaviors(a) => test_behaviors::run(a, out, err),
         Command::Bml(a) => bml::run(a, out, err),
+        Command::Vrm(a) => vrm::run(a, out, err),
     }
 }
 

@@ -38,6 +38,44 @@ pub fn export_glb(imported: &Imported, clips: &[&Clip]) -> Result<Vec<u8>, Expor
 /// [`export_glb`] with each animation's `extras` (an animation library's clips keep their
 /// category and other facts this way; `Value::Null` writes none).
 pub fn export_glb_library(imported: &Imported, clips: &[(&Clip, Value)]) -> Result<Vec<u8>, ExportError> {
+    build(imported, clips, None)?.pack()
+}
+
+/// A glTF document being written: its JSON, its one binary buffer, and the node of every joint.
+pub(crate) struct Built {
+    /// The document JSON.
+    pub root: Value,
+    /// The binary chunk.
+    pub bin: Vec<u8>,
+    /// glTF node of every skeleton joint.
+    pub joint_nodes: Vec<usize>,
+}
+
+impl Built {
+    /// Declares the buffer and the generator and packs the GLB.
+    pub fn pack(self) -> Result<Vec<u8>, ExportError> {
+        let Self { mut root, mut bin, .. } = self;
+        align4(&mut bin);
+        let obj = root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
+        if bin.is_empty() {
+            obj.remove("buffers");
+        } else {
+            obj.insert("buffers".into(), json!([{"byteLength": bin.len()}]));
+        }
+        let asset = obj.entry("asset").or_insert_with(|| json!({"version": "2.0"}));
+        asset["generator"] = json!("Retarget Studio");
+        let json_bytes = serde_json::to_vec(&root).map_err(|e| ExportError::Document(e.to_string()))?;
+        glb(json_bytes, bin)
+    }
+}
+
+/// The document of [`export_glb_library`], unpacked; with `rest`, every joint's node stands in
+/// that pose (joint-local transforms on the skeleton) instead of the file's.
+pub(crate) fn build(
+    imported: &Imported,
+    clips: &[(&Clip, Value)],
+    rest: Option<&[Transform]>,
+) -> Result<Built, ExportError> {
     let skeleton = &imported.skeleton;
     let mut bin: Vec<u8> = Vec::new();
     let (mut root, joint_nodes, joint_pre): (Value, Vec<usize>, Vec<Mat4>) = match &imported.gltf {
@@ -126,24 +164,45 @@ pub fn export_glb_library(imported: &Imported, clips: &[(&Clip, Value)]) -> Resu
         }
     };
 
+    if let Some(rest) = rest {
+        set_rest(&mut root, rest, &joint_nodes, &joint_pre)?;
+    }
     for (clip, extras) in clips {
         if let Some(t) = clip.tracks().iter().find(|t| t.joint >= skeleton.len()) {
             return Err(ExportError::ClipMismatch { clip: clip.name().into(), joint: t.joint, count: skeleton.len() });
         }
         add_animation(&mut root, &mut bin, imported, clip, extras, &joint_nodes, &joint_pre)?;
     }
+    Ok(Built { root, bin, joint_nodes })
+}
 
-    align4(&mut bin);
-    let obj = root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
-    if bin.is_empty() {
-        obj.remove("buffers");
-    } else {
-        obj.insert("buffers".into(), json!([{"byteLength": bin.len()}]));
+/// Sets every joint's node to `rest` (joint-local), through the node's `joint_pre`.
+fn set_rest(
+    root: &mut Value,
+    rest: &[Transform],
+    joint_nodes: &[usize],
+    joint_pre: &[Mat4],
+) -> Result<(), ExportError> {
+    let nodes =
+        root.get_mut("nodes").and_then(Value::as_array_mut).ok_or_else(|| ExportError::Document("no nodes".into()))?;
+    for (j, t) in rest.iter().enumerate() {
+        let (Some(&n), Some(pre)) = (joint_nodes.get(j), joint_pre.get(j)) else { continue };
+        let Some(node) = nodes.get_mut(n).and_then(Value::as_object_mut) else { continue };
+        let local = if pre.abs_diff_eq(Mat4::IDENTITY, 1e-7) {
+            *t
+        } else {
+            Transform::from_mat4(&(pre.inverse() * t.to_mat4()))
+        };
+        node.remove("matrix");
+        node.insert("translation".into(), json!(local.translation.to_array()));
+        node.insert("rotation".into(), json!(local.rotation.normalize().to_array()));
+        if local.scale.abs_diff_eq(Vec3::ONE, 1e-6) {
+            node.remove("scale");
+        } else {
+            node.insert("scale".into(), json!(local.scale.to_array()));
+        }
     }
-    let asset = obj.entry("asset").or_insert_with(|| json!({"version": "2.0"}));
-    asset["generator"] = json!("Retarget Studio");
-    let json_bytes = serde_json::to_vec(&root).map_err(|e| ExportError::Document(e.to_string()))?;
-    glb(json_bytes, bin)
+    Ok(())
 }
 
 fn add_animation(

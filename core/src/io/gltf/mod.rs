@@ -10,6 +10,7 @@ mod import;
 mod meshes;
 mod morphs;
 mod nodes;
+mod rebind;
 mod skins;
 mod vrm;
 
@@ -17,9 +18,11 @@ use crate::skeleton::JointIndex;
 use glam::Mat4;
 
 pub use document::split_container as glb_chunks;
+pub(crate) use export::build;
 pub use export::{ExportError, export_glb, export_glb_library, glb};
 pub use import::import;
 pub use morphs::{MorphSet, Morphs, morphs};
+pub(crate) use rebind::rebind;
 pub use vrm::HumanoidTable;
 
 /// An encoded image (PNG, JPEG or WebP; KTX2 is kept but not shown) as stored in the file.
