@@ -10,6 +10,16 @@
 //! a named animation (its category in `extras`); the file passes the glTF validator and
 //! re-imports with every clip by name, each where the per-clip GLB puts it (within 1e-4 of the
 //! height, every joint, every frame).
+//!
+//! Point 2: `retarget vrm` writes every humanoid as a VRM 1.0 avatar that @pixiv/three-vrm loads
+//! with the humanoid table equal to our map, in a T-pose facing +Z, passing the glTF validator.
+//!
+//! Point 3: the default set written as VRMA onto the canonical skeleton plays on a VRM 1.0
+//! avatar through @pixiv/three-vrm-animation's `createVRMAnimationClip`, its head, hands and
+//! feet within 2 % of the height of where our own transfer onto the avatar puts them, frame by
+//! frame. Two things are the reader's own and not the file's, and are taken out: three-vrm
+//! scales the hips' travel by the ratio of hips heights where we take strides by the leg length
+//! (our hips path is compared at its stride), and it has no foot plants (ours are off here).
 
 use std::path::Path;
 
@@ -496,5 +506,135 @@ fn vrm_avatars_load_in_three_vrm_with_our_map_in_a_t_pose_facing_z() {
         }
     }
     eprintln!("vrm: {} humanoids, {} avatars, {} failures", files.len(), avatars.len(), failures.len());
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn vrma_of_the_default_set_plays_on_a_vrm_avatar_where_our_transfer_puts_it() {
+    let Some(c) = corpus("vrma_of_the_default_set_plays_on_a_vrm_avatar_where_our_transfer_puts_it") else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    // The canonical skeleton as a file, the target of the VRMA set.
+    let canonical = dir.path().join("canonical.bvh");
+    std::fs::write(&canonical, retarget_core::io::bvh::write(&retarget_core::canonical::skeleton(), None, None))
+        .expect("write the canonical skeleton");
+    let vrma_dir = dir.path().join("vrma");
+    let (code, _, err) = run_cli(&[
+        "behaviors".as_ref(),
+        "--target".as_ref(),
+        canonical.as_os_str(),
+        "--format".as_ref(),
+        "vrma".as_ref(),
+        "--out".as_ref(),
+        vrma_dir.as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // The corpus's VRM 1.0 avatar with a whole humanoid (shoulders included: an avatar without
+    // them loses the clavicles' motion in any VRMA reader, as three-vrm parents the upper arm to
+    // the chest; the other VRM 1.0 file lacks them).
+    let avatar = c.join("models/vrm1-minimal__VRMC_vrm_expressions_isBinary_Overridden.vrm");
+    vrma_matches_our_transfer(&avatar, &canonical, &vrma_dir, dir.path());
+}
+
+/// Plays the VRMA set on `avatar` with three-vrm-animation and compares it, frame by frame, with
+/// our own transfer of the set onto the avatar (see the test above).
+fn vrma_matches_our_transfer(avatar: &Path, canonical: &Path, vrma_dir: &Path, dir: &Path) {
+    // Our own transfer of the same set onto the avatar, in one GLB.
+    let ours = dir.join(format!("ours-{}.glb", avatar.file_stem().and_then(|s| s.to_str()).unwrap_or("avatar")));
+    let (code, _, err) = run_cli(&[
+        "behaviors".as_ref(),
+        "--target".as_ref(),
+        avatar.as_os_str(),
+        "--single".as_ref(),
+        ours.as_os_str(),
+        "--no-footplant".as_ref(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let set = retarget_app::behaviors::load_set(None).expect("the built-in set");
+    let files: Vec<std::path::PathBuf> = set
+        .clips
+        .iter()
+        .map(|k| vrma_dir.join(format!("{}.vrma", retarget_app::behaviors::file_stem(&k.name))))
+        .collect();
+    let script = retarget_tests::repo_root().join("tools/three-vrm/vrma.mjs");
+    if !retarget_tests::repo_root().join("tools/three-vrm/node_modules/@pixiv/three-vrm-animation").is_dir() {
+        assert!(std::env::var_os("CI").is_none(), "three-vrm-animation is not installed");
+        return;
+    }
+    let out =
+        std::process::Command::new("node").arg(script).arg(avatar).arg(&ours).args(&files).output().expect("node");
+    let results: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("vrma.mjs output is not JSON ({e}): {}", String::from_utf8_lossy(&out.stderr)));
+    assert_eq!(results.len(), set.clips.len(), "every clip loads: {}", String::from_utf8_lossy(&out.stderr));
+    let im = load(avatar);
+    let up = im.frame.up.vector();
+    let height = {
+        let p = im.skeleton.rest_positions();
+        let (lo, hi) = p.iter().map(|v| v.dot(up)).fold((f32::MAX, f32::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        hi - lo
+    };
+    // The two readers place the hips by their own rules: three-vrm-animation scales the clip's
+    // hips translation by (avatar's rest hips height / the VRMA's), ours takes strides by the
+    // leg-length ratio where it is the smaller (so feet do not slide). Its factor against ours,
+    // from the rest poses alone:
+    let canon = load(canonical);
+    let canon_map = mapping::JointMap::from_report(&mapping::auto_map_imported(&canon));
+    let avatar_map = mapping::JointMap::from_report(&mapping::auto_map_imported(&im));
+    let rt = retarget_core::retarget::Retargeter::new(
+        (&canon.skeleton, &canon.frame, &canon_map),
+        (&im.skeleton, &im.frame, &avatar_map),
+        retarget_core::retarget::RetargetOptions::default(),
+    )
+    .expect("retargeter");
+    let hips_y = |i: &retarget_core::Imported, m: &mapping::JointMap| {
+        let h = m.get(mapping::bone("hips").expect("hips")).expect("mapped hips");
+        i.skeleton.rest_positions()[h].dot(i.frame.up.vector()) * i.frame.metres_per_unit
+    };
+    let vrma_rest = load(&files[0]);
+    let vrma_map = mapping::JointMap::from_report(&mapping::auto_map_imported(&vrma_rest));
+    let three_scale = hips_y(&im, &avatar_map) / hips_y(&vrma_rest, &vrma_map);
+    let k = three_scale / rt.stride_scale();
+    let v3 = |v: &serde_json::Value| {
+        glam::Vec3::new(
+            v[0].as_f64().unwrap_or(0.0) as f32,
+            v[1].as_f64().unwrap_or(0.0) as f32,
+            v[2].as_f64().unwrap_or(0.0) as f32,
+        )
+    };
+    let mut table = String::new();
+    let mut failures = Vec::new();
+    for r in &results {
+        let name = r["name"].as_str().unwrap_or("?");
+        if let Some(e) = r.get("error") {
+            failures.push(format!("{name}: {e}"));
+            continue;
+        }
+        // Worst distance frame by frame: raw, and with our hips path taken at three-vrm's
+        // stride (the placement relative to the hips is the file's; the stride is the reader's).
+        let (mut raw, mut worst, mut at) = (0.0f32, 0.0f32, String::new());
+        let frames = r["vrma"].as_array().into_iter().flatten().zip(r["ours"].as_array().into_iter().flatten());
+        let first = r["ours"][0]["hips"].clone();
+        for (f, (theirs, mine)) in frames.enumerate() {
+            let travel = v3(&mine["hips"]) - v3(&first);
+            let restride = glam::Vec3::new(travel.x * (k - 1.0), 0.0, travel.z * (k - 1.0));
+            for (bone, p) in theirs.as_object().into_iter().flatten() {
+                raw = raw.max(v3(p).distance(v3(&mine[bone])));
+                let d = v3(p).distance(v3(&mine[bone]) + restride);
+                if d > worst {
+                    worst = d;
+                    at = format!("{bone} at frame {f}");
+                }
+            }
+        }
+        table.push_str(&format!(
+            "{name:18} {:5.2} % of the height ({at}); {:5.2} % with each reader's own stride\n",
+            100.0 * worst / height,
+            100.0 * raw / height
+        ));
+        if worst > 0.02 * height {
+            failures.push(format!("{name}: {:.2} % of the height apart ({at})", 100.0 * worst / height));
+        }
+    }
+    eprintln!("three-vrm's hips scale {three_scale:.3}, our stride scale {:.3} (x{k:.3})", rt.stride_scale());
+    eprintln!("VRMA on {} (height {height:.2} m), worst distance from our transfer:\n{table}", avatar.display());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

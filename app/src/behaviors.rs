@@ -283,6 +283,8 @@ pub enum ExportFormat {
     Bvh,
     /// One GLB per clip: the target character with the clip as its animation.
     Glb,
+    /// One VRM Animation per clip: the target's humanoid and the clip, for any VRM avatar.
+    Vrma,
 }
 
 impl ExportFormat {
@@ -292,6 +294,7 @@ impl ExportFormat {
         match self {
             Self::Bvh => "bvh",
             Self::Glb => "glb",
+            Self::Vrma => "vrma",
         }
     }
 }
@@ -367,11 +370,12 @@ pub fn write_bvh_windowed(
     })
 }
 
-/// The bytes of a baked clip on `target` in `format`.
-pub fn encode(target: &Imported, clip: &Clip, format: ExportFormat) -> Result<Vec<u8>, String> {
+/// The bytes of a baked clip on `target` (mapped by `map`) in `format`.
+pub fn encode(target: &Imported, map: &JointMap, clip: &Clip, format: ExportFormat) -> Result<Vec<u8>, String> {
     match format {
         ExportFormat::Bvh => Ok(retarget_core::io::bvh::write(&target.skeleton, Some(clip), None).into_bytes()),
         ExportFormat::Glb => retarget_core::io::gltf::export_glb(target, &[clip]).map_err(|e| e.to_string()),
+        ExportFormat::Vrma => retarget_core::avatar::export_vrma(target, map, &[clip]).map_err(|e| e.to_string()),
     }
 }
 
@@ -448,7 +452,8 @@ pub fn export_named(
                 let metrics = metrics::evaluate(&rt, s, clip, &source.map, t, &poses, &target.map);
                 let baked = retarget::poses_to_clip(name, clip.frame_period(), t, &poses)
                     .map_err(|e| format!("{}: {e}", clip.name()))?;
-                let bytes = encode(&target.imported, &baked, format).map_err(|e| format!("{}: {e}", clip.name()))?;
+                let bytes = encode(&target.imported, &target.map, &baked, format)
+                    .map_err(|e| format!("{}: {e}", clip.name()))?;
                 crate::save::write_atomic(&path, &bytes)
                     .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
                 Ok(Exported { name: name.to_string(), path, frames: baked.frame_count(), metrics: Some(metrics) })

@@ -76,7 +76,7 @@ pub fn perform_script(req: &BmlRequest<'_>) -> Result<Performance, JobError> {
     let name = req.script.file_stem().and_then(|s| s.to_str()).unwrap_or("bml");
     let baked = retarget::poses_to_clip(name, 1.0 / req.fps.max(1.0), skel, &poses)
         .map_err(|e| JobError::Other(format!("cannot build the clip: {e}")))?;
-    let bytes = behaviors::encode(&target.imported, &baked, req.format)
+    let bytes = behaviors::encode(&target.imported, &target.map, &baked, req.format)
         .map_err(|e| JobError::Other(format!("cannot write the output: {e}")))?;
     crate::save::write_atomic(req.out, &bytes)
         .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", req.out.display())))?;

@@ -1,5 +1,5 @@
 //! `retarget behaviors` as a job: a whole behavior set (or every N-th clip of it) moved onto one
-//! character and written to a folder, one BVH or GLB per clip, with `summary.json` (or
+//! character and written to a folder, one BVH, GLB or VRMA per clip (or one GLB for them all), with `summary.json` (or
 //! `summary-I-of-N.json` for a shard) listing each clip's quality.
 
 use std::path::{Path, PathBuf};
@@ -152,8 +152,8 @@ fn write_clip(
     moved: Result<behaviors::Transferred, String>,
 ) -> Result<ClipRow, String> {
     let t = moved.map_err(|msg| format!("cannot retarget clip {name:?}: {msg}"))?;
-    let bytes = behaviors::encode(&target.imported, &t.clip, req.format)
-        .map_err(|e| format!("clip {name:?}: cannot write the GLB: {e}"))?;
+    let bytes = behaviors::encode(&target.imported, &target.map, &t.clip, req.format)
+        .map_err(|e| format!("clip {name:?}: cannot write the {}: {e}", req.format.extension()))?;
     let path = req.out.join(format!("{}.{}", behaviors::file_stem(name), req.format.extension()));
     crate::save::write_atomic(&path, &bytes).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
     Ok(ClipRow { name: name.to_string(), frames: t.clip.frame_count(), metrics: t.metrics, path })

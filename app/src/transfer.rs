@@ -1,5 +1,5 @@
 //! `retarget transfer` as a job: one clip of a source file moved onto a target character and
-//! written as BVH or GLB, and, when asked for (`measure`, for `--report`), its quality metrics
+//! written as BVH, GLB or VRMA, and, when asked for (`measure`, for `--report`), its quality metrics
 //! with and without foot-plant enforcement, read back from what was written.
 //! Takes over [`LONG_CLIP_FRAMES`] going to BVH are baked in windows and streamed to the file
 //! instead, without metrics.
@@ -133,6 +133,8 @@ pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> 
         ExportFormat::Bvh => retarget_core::io::bvh::write(&tgt.skeleton, Some(&baked), None).into_bytes(),
         ExportFormat::Glb => retarget_core::io::gltf::export_glb(&tgt, &[&baked])
             .map_err(|e| JobError::Other(format!("cannot write the GLB: {e}")))?,
+        ExportFormat::Vrma => retarget_core::avatar::export_vrma(&tgt, &tm, &[&baked])
+            .map_err(|e| JobError::Other(format!("cannot write the VRMA: {e}")))?,
     };
     crate::save::write_atomic(req.out, &bytes)
         .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", req.out.display())))?;
@@ -172,6 +174,7 @@ fn measure(
     let format = match req.format {
         ExportFormat::Bvh => Format::Bvh,
         ExportFormat::Glb => Format::Glb,
+        ExportFormat::Vrma => Format::Vrma,
     };
     let mut measured_on = "the written file, re-imported".to_string();
     // A BVH holds no axes: it is read in the target's, as it was written, facing the way the
@@ -179,11 +182,17 @@ fn measure(
     let mut written_axes = retarget::facing_from_map(&tgt.skeleton, &tgt.frame, tm);
     written_axes.forward_source = retarget_core::frame::Provenance::User;
     let axes = (format == Format::Bvh).then_some(&written_axes);
-    let with =
-        metrics::evaluate_file(bytes, format, source, clip, (&tgt.skeleton, tm), axes, options).unwrap_or_else(|e| {
-            measured_on = format!("the poses in memory (the written file could not be read back: {e})");
-            metrics::evaluate(rt, &src.skeleton, clip, sm, &tgt.skeleton, poses, tm)
-        });
+    let read_back = if format == Format::Vrma {
+        // A VRMA holds the humanoid alone, not the character's whole skeleton.
+        Err("a VRMA holds only the humanoid bones, not the character's skeleton".to_string())
+    } else {
+        metrics::evaluate_file(bytes, format, source, clip, (&tgt.skeleton, tm), axes, options)
+            .map_err(|e| format!("the written file could not be read back: {e}"))
+    };
+    let with = read_back.unwrap_or_else(|e| {
+        measured_on = format!("the poses in memory ({e})");
+        metrics::evaluate(rt, &src.skeleton, clip, sm, &tgt.skeleton, poses, tm)
+    });
     let without = match build(false) {
         Ok(rt0) => {
             let p0 = retarget::bake_poses(&rt0, &src.skeleton, clip, &tgt.skeleton, sm, tm);

@@ -18,6 +18,8 @@ pub enum OutFormat {
     Bvh,
     /// One GLB per clip: the target character with the clip as its animation.
     Glb,
+    /// One VRM Animation (`.vrma`) per clip: plays on any VRM avatar.
+    Vrma,
 }
 
 /// `retarget behaviors`.
@@ -69,16 +71,21 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 /// was not). Exit 1 when a clip or the summary could not be written.
 pub(super) fn run(a: &BehaviorsArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     let (path, format) = match (&a.single, &a.out) {
-        (Some(p), _) if a.format == Some(OutFormat::Bvh) => {
-            return fail(err, EXIT_OTHER, format!("{}: --single writes one GLB; leave out --format bvh", p.display()));
+        (Some(p), _) if a.format.is_some_and(|f| f != OutFormat::Glb) => {
+            return fail(err, EXIT_OTHER, format!("{}: --single writes one GLB; leave out --format", p.display()));
         }
         (Some(p), _) if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) => {
             return fail(err, EXIT_OTHER, format!("{}: --single writes a GLB; the file must end in .glb", p.display()));
         }
         (Some(p), _) => (p, ExportFormat::Glb),
-        (None, Some(dir)) => {
-            (dir, if a.format == Some(OutFormat::Glb) { ExportFormat::Glb } else { ExportFormat::Bvh })
-        }
+        (None, Some(dir)) => (
+            dir,
+            match a.format {
+                Some(OutFormat::Glb) => ExportFormat::Glb,
+                Some(OutFormat::Vrma) => ExportFormat::Vrma,
+                Some(OutFormat::Bvh) | None => ExportFormat::Bvh,
+            },
+        ),
         (None, None) => return fail(err, EXIT_OTHER, "give --out FOLDER or --single OUT.glb".into()),
     };
     let req = SetExportRequest {

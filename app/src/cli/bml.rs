@@ -54,7 +54,7 @@ fn parse_object(s: &str) -> Result<(String, glam::Vec3), String> {
 /// and when each behavior's sync points fall.
 pub(super) fn run(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     let Some(format) = output_format(&a.out) else {
-        return fail(err, EXIT_OTHER, format!("{}: the output must be .bvh or .glb", a.out.display()));
+        return fail(err, EXIT_OTHER, format!("{}: the output must be .bvh, .glb or .vrma", a.out.display()));
     };
     if !(1.0..=240.0).contains(&a.fps) {
         return fail(err, EXIT_OTHER, format!("--fps {} is outside 1 to 240 frames per second", a.fps));

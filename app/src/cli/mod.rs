@@ -63,7 +63,7 @@ pub enum Command {
     Inspect(InspectArgs),
     /// Guess the joint map to the canonical humanoid, with confidence and runner-up per bone.
     Map(MapArgs),
-    /// Retarget a clip onto another character and write BVH or GLB.
+    /// Retarget a clip onto another character and write BVH, GLB or VRM Animation (.vrma).
     Transfer(TransferArgs),
     /// Render a file, or a retarget side by side with foot paths, to a PNG (no window needed).
     Render(RenderArgs),
@@ -71,7 +71,7 @@ pub enum Command {
     Behaviors(BehaviorsArgs),
     /// Run the behavior battery (gaze, nod, shake, reaches) on a character and print each measure.
     TestBehaviors(TestBehaviorsArgs),
-    /// Perform a BML script on a character and write it as BVH or GLB.
+    /// Perform a BML script on a character and write it as BVH, GLB or VRMA.
     Bml(BmlArgs),
     /// Write a character as a VRM 1.0 avatar (humanoid table from its map, T-pose facing +Z).
     Vrm(VrmArgs),
@@ -172,6 +172,7 @@ fn output_format(path: &Path) -> Option<ExportFormat> {
     match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
         Some("bvh") => Some(ExportFormat::Bvh),
         Some("glb") => Some(ExportFormat::Glb),
+        Some("vrma") => Some(ExportFormat::Vrma),
         _ => None,
     }
 }

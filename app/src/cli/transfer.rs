@@ -1,4 +1,4 @@
-//! `retarget transfer`: retarget a clip onto another character and write BVH or GLB.
+//! `retarget transfer`: retarget a clip onto another character and write BVH, GLB or VRMA.
 
 use std::{io::Write, path::PathBuf};
 
@@ -57,7 +57,7 @@ pub struct TransferArgs {
 /// report, the metrics), write the report.
 pub(super) fn run(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     let Some(format) = output_format(&a.out) else {
-        return fail(err, EXIT_OTHER, format!("{}: the output must end in .bvh or .glb", a.out.display()));
+        return fail(err, EXIT_OTHER, format!("{}: the output must end in .bvh, .glb or .vrma", a.out.display()));
     };
     let req = TransferRequest {
         source: &a.source,

@@ -176,9 +176,10 @@ pub(super) enum LibraryExport {
 }
 
 /// The *Export all…* menu's entries.
-pub(super) const EXPORT_CHOICES: [(&str, LibraryExport); 3] = [
+pub(super) const EXPORT_CHOICES: [(&str, LibraryExport); 4] = [
     ("Into a folder, one BVH per clip…", LibraryExport::Files(crate::behaviors::ExportFormat::Bvh)),
     ("Into a folder, one GLB per clip…", LibraryExport::Files(crate::behaviors::ExportFormat::Glb)),
+    ("Into a folder, one VRMA per clip…", LibraryExport::Files(crate::behaviors::ExportFormat::Vrma)),
     ("As one GLB, every clip an animation…", LibraryExport::OneGlb),
 ];
 

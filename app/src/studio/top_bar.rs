@@ -71,21 +71,23 @@ impl StudioApp {
             let can_export = self.session.preview.is_some() && self.export.is_none();
             if ui
                 .add_enabled(can_export, egui::Button::new("Export clip…"))
-                .on_hover_text("The current clip on the target, as BVH or GLB")
+                .on_hover_text("The current clip on the target, as BVH, GLB or VRM Animation (.vrma)")
                 .clicked()
                 && let Some(p) = rfd::FileDialog::new()
                     .add_filter("BVH", &["bvh"])
                     .add_filter("GLB", &["glb"])
+                    .add_filter("VRM Animation", &["vrma"])
                     .set_file_name(format!(
                         "{}.bvh",
                         crate::behaviors::file_stem(self.session.current_clip().map_or("clip", |c| c.name()))
                     ))
                     .save_file()
             {
-                let format = if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("glb")) {
-                    crate::behaviors::ExportFormat::Glb
-                } else {
-                    crate::behaviors::ExportFormat::Bvh
+                let ext = p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+                let format = match ext.as_deref() {
+                    Some("glb") => crate::behaviors::ExportFormat::Glb,
+                    Some("vrma") => crate::behaviors::ExportFormat::Vrma,
+                    _ => crate::behaviors::ExportFormat::Bvh,
                 };
                 export_request = Some((vec![self.session.clip], format, p));
             }

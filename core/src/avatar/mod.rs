@@ -1,3 +1,6 @@
+//! Characters and clips for VRM apps: [`export_vrm`] writes a character as a VRM 1.0 avatar,
+//! [`export_vrma`] its clips as VRM Animation (`vrma.rs`).
+//!
 //! Any humanoid character written as a VRM 1.0 avatar: a GLB with `VRMC_vrm` whose humanoid
 //! table is our joint map, whose meta carries the licence the user gives, and whose rest pose is
 //! what VRM 1.0 asks for: a T-pose, facing +Z, Y up, in metres, standing where it stood.
@@ -15,6 +18,10 @@
 //! lowest joint stays at its rest height. The skinned meshes are then skinned once into that pose
 //! and bound there (`io::gltf::rebind`), so the bind pose is the T-pose too, for readers that
 //! take their rest from the inverse bind matrices.
+
+mod vrma;
+
+pub use vrma::export_vrma;
 
 use glam::{Quat, Vec3};
 use serde_json::{Value, json};
