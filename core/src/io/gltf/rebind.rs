@@ -56,99 +56,33 @@ fn node_local(n: &Value) -> Mat4 {
     Mat4::from_scale_rotation_translation(s, r, t)
 }
 
+/// New accessors of one primitive's attributes, and of each of its morph targets.
+type Rebound = (Vec<(String, usize)>, Vec<Vec<(String, usize)>>);
+
 /// Skins every skinned mesh of `built` into the pose of its nodes and rebinds the skins there
 /// (see the module notes). A mesh used by several skinned nodes is rebound with the first.
 pub(crate) fn rebind(built: &mut Built) -> Result<(), ExportError> {
-    let doc_err = |m: String| ExportError::Document(m);
+    let doc_err = ExportError::Document;
     let obj = built.root.as_object_mut().ok_or_else(|| doc_err("root is not an object".into()))?;
     obj.insert("buffers".into(), json!([{ "byteLength": built.bin.len() }]));
     let bytes = serde_json::to_vec(&built.root).map_err(|e| doc_err(e.to_string()))?;
-    let gltf = gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| doc_err(e.to_string()))?;
-    let doc = gltf.document;
+    let doc = gltf::Gltf::from_slice_without_validation(&bytes).map_err(|e| doc_err(e.to_string()))?.document;
     let world = node_worlds(&built.root);
     let buffers = vec![std::mem::take(&mut built.bin)];
     let mut bin = buffers[0].clone();
-    // Skin matrices per skin: world(joint) · IBM.
-    let mut skin_mats: Vec<Vec<Mat4>> = Vec::new();
-    for skin in doc.skins() {
-        let ibms: Vec<Mat4> = match skin.inverse_bind_matrices() {
-            Some(a) => read_mat4(&a, &buffers).map_err(doc_err)?,
-            None => vec![Mat4::IDENTITY; skin.joints().count()],
-        };
-        let mats = skin
-            .joints()
-            .enumerate()
-            .map(|(k, j)| {
-                world.get(j.index()).copied().unwrap_or(Mat4::IDENTITY) * ibms.get(k).copied().unwrap_or(Mat4::IDENTITY)
-            })
-            .collect();
-        skin_mats.push(mats);
-    }
-    // New attributes per (mesh, primitive).
+    let skin_mats = skin_matrices(&doc, &buffers, &world)?;
+    let obj = built.root.as_object_mut().ok_or_else(|| doc_err("root is not an object".into()))?;
     let mut done_meshes = HashSet::new();
-    let mut new_attrs: HashMap<(usize, usize), Vec<(String, usize)>> = HashMap::new();
-    let mut new_targets: HashMap<(usize, usize, usize), Vec<(String, usize)>> = HashMap::new();
-    let root_obj = built.root.as_object_mut().ok_or_else(|| doc_err("root is not an object".into()))?;
+    let mut rebound: HashMap<(usize, usize), Rebound> = HashMap::new();
     for node in doc.nodes() {
         let (Some(mesh), Some(skin)) = (node.mesh(), node.skin()) else { continue };
         if !done_meshes.insert(mesh.index()) {
             continue;
         }
-        let mats = &skin_mats[skin.index()];
         for (p, prim) in mesh.primitives().enumerate() {
-            let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else { continue };
-            let positions: Vec<[f32; 3]> = read_f32(&pos_acc, &buffers).map_err(doc_err)?;
-            let influences = read_influences(&prim, &buffers, positions.len()).map_err(doc_err)?;
-            // Per-vertex blended matrix.
-            let blend: Vec<Mat4> = influences
-                .iter()
-                .map(|inf| {
-                    let mut m = Mat4::ZERO;
-                    let mut total = 0.0;
-                    for &(slot, w) in inf {
-                        if let Some(s) = mats.get(slot) {
-                            m += *s * w;
-                            total += w;
-                        }
-                    }
-                    if total > 1e-8 { m * (1.0 / total) } else { Mat4::IDENTITY }
-                })
-                .collect();
-            let mut attrs = Vec::new();
-            let moved: Vec<Vec3> =
-                positions.iter().zip(&blend).map(|(v, m)| m.transform_point3(Vec3::from(*v))).collect();
-            attrs.push(("POSITION".to_string(), push_vec3(root_obj, &mut bin, &moved, true)));
-            if let Some(a) = prim.get(&gltf::Semantic::Normals) {
-                let n: Vec<[f32; 3]> = read_f32(&a, &buffers).map_err(doc_err)?;
-                let moved = turn_dirs(&n, &blend, true);
-                attrs.push(("NORMAL".to_string(), push_vec3(root_obj, &mut bin, &moved, false)));
+            if let Some(r) = rebind_primitive(&prim, &skin_mats[skin.index()], &buffers, obj, &mut bin)? {
+                rebound.insert((mesh.index(), p), r);
             }
-            if let Some(a) = prim.get(&gltf::Semantic::Tangents) {
-                let t: Vec<[f32; 4]> = read_f32(&a, &buffers).map_err(doc_err)?;
-                let xyz: Vec<[f32; 3]> = t.iter().map(|v| [v[0], v[1], v[2]]).collect();
-                let moved = turn_dirs(&xyz, &blend, true);
-                let data: Vec<Vec4> = moved.iter().zip(&t).map(|(d, v)| d.extend(v[3])).collect();
-                let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
-                attrs.push((
-                    "TANGENT".to_string(),
-                    push_data(root_obj, &mut bin, &bytes, FLOAT, data.len(), "VEC4", None),
-                ));
-            }
-            for (t, target) in prim.morph_targets().enumerate() {
-                let mut list = Vec::new();
-                for (name, acc, normalise) in [
-                    ("POSITION", target.positions(), false),
-                    ("NORMAL", target.normals(), false),
-                    ("TANGENT", target.tangents(), false),
-                ] {
-                    let Some(a) = acc else { continue };
-                    let d: Vec<[f32; 3]> = read_f32(&a, &buffers).map_err(doc_err)?;
-                    let moved = turn_dirs(&d, &blend, normalise);
-                    list.push((name.to_string(), push_vec3(root_obj, &mut bin, &moved, name == "POSITION")));
-                }
-                new_targets.insert((mesh.index(), p, t), list);
-            }
-            new_attrs.insert((mesh.index(), p), attrs);
         }
     }
     // New inverse bind matrices: the inverse of each joint's world matrix.
@@ -167,21 +101,102 @@ pub(crate) fn rebind(built: &mut Built) -> Result<(), ExportError> {
             })
             .collect();
         let bytes: Vec<u8> = inv.iter().flat_map(|v| v.to_le_bytes()).collect();
-        new_ibms.push(push_data(root_obj, &mut bin, &bytes, FLOAT, inv.len() / 16, "MAT4", None));
+        new_ibms.push(push_data(obj, &mut bin, &bytes, FLOAT, inv.len() / 16, "MAT4", None));
     }
-    // Point the document at them.
-    if let Some(meshes) = root_obj.get_mut("meshes").and_then(Value::as_array_mut) {
+    repoint(obj, &rebound, &new_ibms);
+    built.bin = bin;
+    Ok(())
+}
+
+/// Per skin, `world(joint) · IBM` for each of its joints.
+fn skin_matrices(doc: &gltf::Document, buffers: &[Vec<u8>], world: &[Mat4]) -> Result<Vec<Vec<Mat4>>, ExportError> {
+    let mut out = Vec::new();
+    for skin in doc.skins() {
+        let ibms: Vec<Mat4> = match skin.inverse_bind_matrices() {
+            Some(a) => read_mat4(&a, buffers).map_err(ExportError::Document)?,
+            None => vec![Mat4::IDENTITY; skin.joints().count()],
+        };
+        let at = |k: usize| ibms.get(k).copied().unwrap_or(Mat4::IDENTITY);
+        out.push(
+            skin.joints()
+                .enumerate()
+                .map(|(k, j)| world.get(j.index()).copied().unwrap_or(Mat4::IDENTITY) * at(k))
+                .collect(),
+        );
+    }
+    Ok(out)
+}
+
+/// Skins one primitive's positions, normals, tangents and morph-target deltas by `mats` and
+/// appends them as new float accessors; `None` for a primitive without positions.
+fn rebind_primitive(
+    prim: &gltf::Primitive,
+    mats: &[Mat4],
+    buffers: &[Vec<u8>],
+    obj: &mut serde_json::Map<String, Value>,
+    bin: &mut Vec<u8>,
+) -> Result<Option<Rebound>, ExportError> {
+    let doc_err = ExportError::Document;
+    let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else { return Ok(None) };
+    let positions: Vec<[f32; 3]> = read_f32(&pos_acc, buffers).map_err(doc_err)?;
+    let influences = read_influences(prim, buffers, positions.len()).map_err(doc_err)?;
+    // Per-vertex blended matrix.
+    let blend: Vec<Mat4> = influences
+        .iter()
+        .map(|inf| {
+            let mut m = Mat4::ZERO;
+            let mut total = 0.0;
+            for &(slot, w) in inf {
+                if let Some(s) = mats.get(slot) {
+                    m += *s * w;
+                    total += w;
+                }
+            }
+            if total > 1e-8 { m * (1.0 / total) } else { Mat4::IDENTITY }
+        })
+        .collect();
+    let mut attrs = Vec::new();
+    let moved: Vec<Vec3> = positions.iter().zip(&blend).map(|(v, m)| m.transform_point3(Vec3::from(*v))).collect();
+    attrs.push(("POSITION".to_string(), push_vec3(obj, bin, &moved, true)));
+    if let Some(a) = prim.get(&gltf::Semantic::Normals) {
+        let n: Vec<[f32; 3]> = read_f32(&a, buffers).map_err(doc_err)?;
+        attrs.push(("NORMAL".to_string(), push_vec3(obj, bin, &turn_dirs(&n, &blend, true), false)));
+    }
+    if let Some(a) = prim.get(&gltf::Semantic::Tangents) {
+        let t: Vec<[f32; 4]> = read_f32(&a, buffers).map_err(doc_err)?;
+        let xyz: Vec<[f32; 3]> = t.iter().map(|v| [v[0], v[1], v[2]]).collect();
+        let data: Vec<Vec4> = turn_dirs(&xyz, &blend, true).iter().zip(&t).map(|(d, v)| d.extend(v[3])).collect();
+        let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_array()).flat_map(f32::to_le_bytes).collect();
+        attrs.push(("TANGENT".to_string(), push_data(obj, bin, &bytes, FLOAT, data.len(), "VEC4", None)));
+    }
+    let mut targets = Vec::new();
+    for target in prim.morph_targets() {
+        let mut list = Vec::new();
+        for (name, acc) in
+            [("POSITION", target.positions()), ("NORMAL", target.normals()), ("TANGENT", target.tangents())]
+        {
+            let Some(a) = acc else { continue };
+            let d: Vec<[f32; 3]> = read_f32(&a, buffers).map_err(doc_err)?;
+            list.push((name.to_string(), push_vec3(obj, bin, &turn_dirs(&d, &blend, false), name == "POSITION")));
+        }
+        targets.push(list);
+    }
+    Ok(Some((attrs, targets)))
+}
+
+/// Points the rebound primitives and the skins at their new accessors.
+fn repoint(obj: &mut serde_json::Map<String, Value>, rebound: &HashMap<(usize, usize), Rebound>, ibms: &[usize]) {
+    if let Some(meshes) = obj.get_mut("meshes").and_then(Value::as_array_mut) {
         for (m, mesh) in meshes.iter_mut().enumerate() {
             let Some(prims) = mesh.get_mut("primitives").and_then(Value::as_array_mut) else { continue };
             for (p, prim) in prims.iter_mut().enumerate() {
-                if let Some(list) = new_attrs.get(&(m, p)) {
-                    for (name, acc) in list {
-                        prim["attributes"][name] = json!(acc);
-                    }
+                let Some((attrs, targets)) = rebound.get(&(m, p)) else { continue };
+                for (name, acc) in attrs {
+                    prim["attributes"][name] = json!(acc);
                 }
-                if let Some(targets) = prim.get_mut("targets").and_then(Value::as_array_mut) {
-                    for (t, target) in targets.iter_mut().enumerate() {
-                        for (name, acc) in new_targets.get(&(m, p, t)).into_iter().flatten() {
+                if let Some(list) = prim.get_mut("targets").and_then(Value::as_array_mut) {
+                    for (target, new) in list.iter_mut().zip(targets) {
+                        for (name, acc) in new {
                             target[name] = json!(acc);
                         }
                     }
@@ -189,15 +204,13 @@ pub(crate) fn rebind(built: &mut Built) -> Result<(), ExportError> {
             }
         }
     }
-    if let Some(skins) = root_obj.get_mut("skins").and_then(Value::as_array_mut) {
+    if let Some(skins) = obj.get_mut("skins").and_then(Value::as_array_mut) {
         for (s, skin) in skins.iter_mut().enumerate() {
-            if let Some(&a) = new_ibms.get(s) {
+            if let Some(&a) = ibms.get(s) {
                 skin["inverseBindMatrices"] = json!(a);
             }
         }
     }
-    built.bin = bin;
-    Ok(())
 }
 
 /// Up to eight (skin slot, weight) pairs per vertex from `JOINTS_0/1` and `WEIGHTS_0/1`.
