@@ -172,7 +172,7 @@ fn map_toolbar(ui: &mut egui::Ui, session: &Session, slot: Slot, view: &mut MapV
         }
         if ui
             .button("Export map…")
-            .on_hover_text("As a Unity HumanTemplate (.ht), a Godot BoneMap (.tres) or a mapping file (.map.json)")
+            .on_hover_text("As a Unity HumanTemplate (.ht), a Godot BoneMap (.tres), a VRM 1.0 avatar (.vrm) or a mapping file (.map.json)")
             .clicked()
         {
             let stem = session
@@ -183,6 +183,7 @@ fn map_toolbar(ui: &mut egui::Ui, session: &Session, slot: Slot, view: &mut MapV
                 .set_file_name(format!("{stem}.ht"))
                 .add_filter("Unity HumanTemplate", &["ht"])
                 .add_filter("Godot BoneMap", &["tres"])
+                .add_filter("VRM 1.0 avatar", &["vrm"])
                 .add_filter("Mapping file", &["json"])
                 .save_file()
             {

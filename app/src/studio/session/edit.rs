@@ -108,10 +108,31 @@ impl Session {
         self.status = Some(Status { text, is_error: false });
     }
 
-    /// Writes the map in use to `path` in the format its name says.
+    /// Writes the map in use to `path` in the format its name says; a `.vrm` is the character
+    /// as a VRM 1.0 avatar with the map as its humanoid table.
     pub(super) fn export_map(&mut self, slot: Slot, path: &std::path::Path) {
         let Some(doc) = self.doc(slot) else { return };
         let name = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        if name.to_ascii_lowercase().ends_with(".vrm") {
+            let meta = retarget_core::avatar::VrmMeta {
+                name: doc.path.file_stem().map_or_else(|| "avatar".into(), |s| s.to_string_lossy().into_owned()),
+                ..retarget_core::avatar::VrmMeta::default()
+            };
+            self.status = Some(match retarget_core::avatar::export_vrm(&doc.imported, &doc.map, &meta) {
+                Err(e) => Status { text: format!("Cannot write {name}: {e}"), is_error: true },
+                Ok(w) => match crate::save::write_atomic(path, &w.bytes) {
+                    Err(e) => Status { text: format!("{}: cannot write: {e}", path.display()), is_error: true },
+                    Ok(()) => Status {
+                        text: format!(
+                            "Wrote {name}: a VRM 1.0 avatar in a T-pose facing +Z{} (meta: VRM's restrictive defaults; `retarget vrm --meta` sets the licence)",
+                            w.warnings.first().map_or(String::new(), |x| format!("; {x}"))
+                        ),
+                        is_error: false,
+                    },
+                },
+            });
+            return;
+        }
         let format = mapping::presets::PresetFormat::from_file_name(&name);
         let asset = doc.path.file_stem().map_or_else(|| "character".into(), |s| s.to_string_lossy().into_owned());
         let text = format.write(&doc.imported.skeleton, &doc.map, &asset);

@@ -465,6 +465,12 @@ fn an_engine_preset_exports_and_imports_back_showing_where_it_disagrees() {
         assert!(s.status.as_ref().is_some_and(|st| !st.is_error), "{:?}", s.status);
         assert!(p.is_file(), "{name} written");
     }
+    // As a VRM 1.0 avatar: the character with the map as its humanoid table.
+    let vrm = d.path().join("demo.vrm");
+    s.apply(Command::ExportMap(Slot::Target, vrm.clone()));
+    assert!(s.status.as_ref().is_some_and(|st| !st.is_error && st.text.contains("VRM 1.0")), "{:?}", s.status);
+    let back = crate::load::load_path(&vrm, &crate::load::LoadOptions::default()).expect("the avatar reads");
+    assert_eq!(back.humanoid.as_ref().map(|t| t.source.as_str()), Some("VRM 1.0"));
     // A preset made in an engine with the left toes on another joint: one edit, the preset's
     // bones hand-set, and the status names the bone it disagrees on.
     let toe1 = "Bip01 L Toe1";
