@@ -4,4 +4,4 @@ mod clip;
 mod track;
 
 pub use clip::{Clip, ClipError, JointTrack};
-pub use track::{Interpolation, Track, TrackError};
+pub use track::{Interpolation, Timeline, Track, TrackError, shared_tracks};

@@ -131,20 +131,56 @@ pub struct Track<T> {
 /// how close to a key a sample is taken as that key.
 const GRID_TOLERANCE: f32 = 1e-4;
 
-impl<T: Animatable> Track<T> {
-    /// Validates and builds a track.
-    pub fn new(times: Vec<f32>, values: Vec<T>, interpolation: Interpolation) -> Result<Self, TrackError> {
+/// Key times checked once, for the tracks of a clip that share them (a BVH's or a baked clip's
+/// every channel): strictly increasing and finite, with their spacing and grid found.
+#[derive(Clone, Debug)]
+pub struct Timeline {
+    times: Vec<f32>,
+    step: Option<f32>,
+    grid: bool,
+}
+
+impl Timeline {
+    /// Checks `times` and finds whether they are evenly spaced and on a grid.
+    ///
+    /// # Errors
+    /// No times, or a time that is not finite or not after the one before.
+    pub fn new(times: Vec<f32>) -> Result<Self, TrackError> {
         if times.is_empty() {
             return Err(TrackError::Empty);
-        }
-        let expected = if interpolation == Interpolation::CubicSpline { times.len() * 3 } else { times.len() };
-        if values.len() != expected {
-            return Err(TrackError::CountMismatch { times: times.len(), values: values.len(), expected });
         }
         for (i, &t) in times.iter().enumerate() {
             if !t.is_finite() || (i > 0 && t <= times[i - 1]) {
                 return Err(TrackError::BadTime(i));
             }
+        }
+        let step = uniform_step(&times);
+        let grid = step.is_some_and(|step| {
+            times.iter().enumerate().all(|(k, &t)| {
+                (t - (times[0] + k as f32 * step)).abs() <= GRID_TOLERANCE * step + 4.0 * f32::EPSILON * t.abs()
+            })
+        });
+        Ok(Self { times, step, grid })
+    }
+}
+
+impl<T: Animatable> Track<T> {
+    /// Validates and builds a track.
+    pub fn new(times: Vec<f32>, values: Vec<T>, interpolation: Interpolation) -> Result<Self, TrackError> {
+        let expected = if interpolation == Interpolation::CubicSpline { times.len() * 3 } else { times.len() };
+        if !times.is_empty() && values.len() != expected {
+            return Err(TrackError::CountMismatch { times: times.len(), values: values.len(), expected });
+        }
+        Self::on(&Timeline::new(times)?, values, interpolation)
+    }
+
+    /// Builds a track keyed at `timeline`'s times (checked once for all the tracks that share
+    /// them); the values are checked as [`Track::new`] checks them.
+    pub fn on(timeline: &Timeline, values: Vec<T>, interpolation: Interpolation) -> Result<Self, TrackError> {
+        let times = &timeline.times;
+        let expected = if interpolation == Interpolation::CubicSpline { times.len() * 3 } else { times.len() };
+        if values.len() != expected {
+            return Err(TrackError::CountMismatch { times: times.len(), values: values.len(), expected });
         }
         let cubic = interpolation == Interpolation::CubicSpline;
         let mut values = values;
@@ -157,11 +193,13 @@ impl<T: Animatable> Track<T> {
         if let Some(i) = values.iter().position(|v| !v.finite()) {
             return Err(TrackError::NonFinite(i));
         }
-        let step = uniform_step(&times);
-        let grid = step.is_some_and(|step| {
-            times.iter().enumerate().all(|(k, &t)| (t - (times[0] + k as f32 * step)).abs() <= GRID_TOLERANCE * step)
-        });
-        Ok(Self { times, values: Keys::Own(values), interpolation, step, grid })
+        Ok(Self {
+            times: times.clone(),
+            values: Keys::Own(values),
+            interpolation,
+            step: timeline.step,
+            grid: timeline.grid,
+        })
     }
 
     /// Key times in seconds.
@@ -216,9 +254,12 @@ impl<T: Animatable> Track<T> {
             let x = (t - first) / step;
             let k0 = (x as usize).min(n - 2);
             let u = x - k0 as f32;
-            return if u <= GRID_TOLERANCE {
+            // A time computed as `k * period` lands on key k only to within the float error of
+            // the product, which grows with k: a few ulps of x, on top of the grid's tolerance.
+            let near = GRID_TOLERANCE + 4.0 * f32::EPSILON * x;
+            return if u <= near {
                 self.values.get(k0)
-            } else if u >= 1.0 - GRID_TOLERANCE {
+            } else if u >= 1.0 - near {
                 self.values.get(k0 + 1)
             } else if self.interpolation == Interpolation::Step {
                 self.values.get(k0)
@@ -286,6 +327,40 @@ impl<T> std::fmt::Debug for Track<T> {
     }
 }
 
+/// `m` linear tracks keyed at `timeline`'s times whose values are already laid out frame by
+/// frame in one buffer (`data[k * m + i]` is key `k` of track `i`), as [`interleave`] would lay
+/// them: a reader that fills the buffer row by row builds the clip without copying it again.
+/// Values are checked and normalised as [`Track::new`] does.
+///
+/// # Errors
+/// The buffer does not hold `m` values per key, or a value is not finite.
+pub fn shared_tracks<T: Animatable>(
+    timeline: &Timeline,
+    mut data: Vec<T>,
+    m: usize,
+) -> Result<Vec<Track<T>>, TrackError> {
+    let n = timeline.times.len();
+    if data.len() != n.saturating_mul(m) {
+        return Err(TrackError::CountMismatch { times: n, values: data.len() / m.max(1), expected: n });
+    }
+    for v in &mut data {
+        *v = v.stored();
+    }
+    if let Some(i) = data.iter().position(|v| !v.finite()) {
+        return Err(TrackError::NonFinite(i / m.max(1)));
+    }
+    let data = Arc::new(data);
+    Ok((0..m)
+        .map(|offset| Track {
+            times: timeline.times.clone(),
+            values: Keys::Shared { data: Arc::clone(&data), offset, stride: m, len: n },
+            interpolation: Interpolation::Linear,
+            step: timeline.step,
+            grid: timeline.grid,
+        })
+        .collect())
+}
+
 /// Re-stores the values of tracks that share one key grid (the same key times, linear or step,
 /// as every BVH and baked clip has) in one buffer, frame by frame: key `k` of all of them lies
 /// together, as ozz-animation lays out its keys for forward playback. Sampling results do not
@@ -294,7 +369,11 @@ impl<T> std::fmt::Debug for Track<T> {
 pub fn interleave<T: Animatable>(tracks: &mut [&mut Track<T>], max_values: usize) {
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for (i, t) in tracks.iter().enumerate() {
-        if !t.grid || t.interpolation == Interpolation::CubicSpline || t.times.len() < 2 {
+        if !t.grid
+            || t.interpolation == Interpolation::CubicSpline
+            || t.times.len() < 2
+            || matches!(t.values, Keys::Shared { .. })
+        {
             continue;
         }
         match groups.iter_mut().find(|g| tracks[g[0]].times == t.times) {
@@ -324,7 +403,9 @@ fn uniform_step(times: &[f32]) -> Option<f32> {
         return None;
     }
     let step = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f32;
-    let even = times.windows(2).all(|w| ((w[1] - w[0]) - step).abs() <= step * 1e-3);
+    // Times written as `k * period` in f32 are off by up to an ulp of the time, which outgrows a
+    // relative tolerance of the step after a couple of minutes at 120 Hz.
+    let even = times.windows(2).all(|w| ((w[1] - w[0]) - step).abs() <= step * 1e-3 + 4.0 * f32::EPSILON * w[1].abs());
     (even && step > 0.0).then_some(step)
 }
 

@@ -7,7 +7,7 @@ use super::{Retargeter, footplant};
 use crate::{
     mapping::JointMap,
     math::Transform,
-    motion::{Clip, ClipError, Interpolation, JointTrack, Track},
+    motion::{Clip, ClipError, Interpolation, JointTrack, Timeline, Track},
     skeleton::Skeleton,
 };
 
@@ -110,6 +110,7 @@ pub fn bake(
 /// every joint, translation tracks where the translation moves.
 pub fn poses_to_clip(name: &str, period: f32, target: &Skeleton, poses: &[Vec<Transform>]) -> Result<Clip, ClipError> {
     let times: Vec<f32> = (0..poses.len()).map(|f| f as f32 * period).collect();
+    let timeline = Timeline::new(times).ok();
     let mut tracks = Vec::with_capacity(target.len());
     for j in 0..target.len() {
         let mut prev = Quat::IDENTITY;
@@ -124,11 +125,13 @@ pub fn poses_to_clip(name: &str, period: f32, target: &Skeleton, poses: &[Vec<Tr
             .collect();
         let moves = poses.iter().any(|p| p[j].translation != target.rest_local()[j].translation);
         let translation = if moves {
-            Track::new(times.clone(), poses.iter().map(|p| p[j].translation).collect(), Interpolation::Linear).ok()
+            timeline.as_ref().and_then(|tl| {
+                Track::on(tl, poses.iter().map(|p| p[j].translation).collect(), Interpolation::Linear).ok()
+            })
         } else {
             None
         };
-        let rotation = Track::new(times.clone(), rot, Interpolation::Linear).ok();
+        let rotation = timeline.as_ref().and_then(|tl| Track::on(tl, rot, Interpolation::Linear).ok());
         tracks.push(JointTrack { joint: j, translation, rotation, scale: None });
     }
     Clip::with_frame_period(name, period, tracks, target.len())

@@ -34,6 +34,10 @@ pub fn write(skeleton: &Skeleton, clip: Option<&Clip>, frame_rate: Option<f32>) 
     let frames = clip.map_or(1, |c| ((c.duration() / period).round() as usize) + 1);
     let orders = choose_orders(skeleton, clip, period, frames);
     let (mut w, mut out) = StreamWriter::with_orders(skeleton, &moving, orders, frames, period);
+    // One allocation for the whole text: about 10 bytes a channel (growing a string of hundreds
+    // of megabytes by doubling copies it again and again).
+    let channels = 3 * n + 3 * w.moving.iter().filter(|m| **m).count();
+    out.reserve(frames.saturating_mul(channels * 10 + 1));
     let mut pose = skeleton.rest_local().to_vec();
     for f in 0..frames {
         if let Some(c) = clip {

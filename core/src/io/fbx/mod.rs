@@ -429,13 +429,16 @@ fn sample_stack(
             sc[r].push(l.scale);
         }
     }
+    let timeline = crate::motion::Timeline::new(times).ok();
     let mut tracks = Vec::new();
     for r in 0..joint_nodes.len() {
-        let translation = Track::new(times.clone(), std::mem::take(&mut tr[r]), Interpolation::Linear).ok();
-        let rotation = Track::new(times.clone(), std::mem::take(&mut ro[r]), Interpolation::Linear).ok();
+        let translation =
+            timeline.as_ref().and_then(|tl| Track::on(tl, std::mem::take(&mut tr[r]), Interpolation::Linear).ok());
+        let rotation =
+            timeline.as_ref().and_then(|tl| Track::on(tl, std::mem::take(&mut ro[r]), Interpolation::Linear).ok());
         let scale_vals = std::mem::take(&mut sc[r]);
         let scale = if scale_vals.iter().any(|s| (*s - Vec3::ONE).abs().max_element() > 1e-4) {
-            Track::new(times.clone(), scale_vals, Interpolation::Linear).ok()
+            timeline.as_ref().and_then(|tl| Track::on(tl, scale_vals, Interpolation::Linear).ok())
         } else {
             None
         };
