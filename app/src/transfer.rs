@@ -96,8 +96,21 @@ pub enum TransferOutcome {
 /// retargeter cannot be built or the output cannot be written.
 pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> {
     let opts = LoadOptions::default();
-    let src = load::load_path(req.source, &opts)?;
-    let tgt = load::load_path(req.target, &opts)?;
+    // Both files at once. The target's own motion plays no part (its skeleton, rest and axes
+    // do), so a BVH target is read as `map` reads it: the hierarchy and the frames the axis
+    // detection samples.
+    let (src, tgt) = std::thread::scope(|s| {
+        let target = s.spawn(|| load::load_skeleton(req.target, &opts));
+        let source = load::load_path(req.source, &opts);
+        let target = target.join().unwrap_or_else(|_| {
+            Err(load::LoadError::Read {
+                path: req.target.to_path_buf(),
+                source: std::io::Error::other("the reader stopped unexpectedly"),
+            })
+        });
+        (source, target)
+    });
+    let (src, tgt) = (src?, tgt?);
     let clip = match req.clip {
         Some(name) => src.clips.iter().find(|c| c.name() == name),
         None => src.clips.first(),
