@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use retarget_core::{Axis, Format, Imported, frame};
+use retarget_core::{Axis, Format, Imported, frame, io::RowError};
 
 /// User overrides for detected units and axes.
 #[derive(Clone, Debug, Default)]
@@ -122,16 +122,17 @@ pub fn load_skeleton(path: &Path, options: &LoadOptions) -> Result<Imported, Loa
         return load_path(path, options);
     }
     let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
-    let mut rows = |wanted: &[usize]| -> Result<Vec<String>, String> {
+    let mut line_no = header.iter().filter(|&&c| c == b'\n').count();
+    let mut rows = |wanted: &[usize]| -> Result<Vec<String>, RowError> {
         let mut out = Vec::with_capacity(wanted.len());
         let mut next = wanted.iter().copied().peekable();
         let mut index = 0usize;
         while let Some(&want) = next.peek() {
             line.clear();
             match reader.read_until(b'\n', &mut line) {
-                Ok(0) => return Err(format!("the file ends after {index} frames, before frame {}", want + 1)),
-                Ok(_) => {}
-                Err(e) => return Err(format!("cannot read the frames: {e}")),
+                Ok(0) => return Err(RowError::Ended { frames: index, line: line_no }),
+                Ok(_) => line_no += 1,
+                Err(e) => return Err(RowError::Read(format!("cannot read the frames: {e}"))),
             }
             if line.iter().all(u8::is_ascii_whitespace) {
                 continue;

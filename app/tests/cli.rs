@@ -636,3 +636,18 @@ fn vrm_writes_an_avatar_and_refuses_bad_meta_and_broken_files() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("bad.glb"), "{err}");
 }
+
+#[test]
+fn a_truncated_bvh_is_refused_alike_by_map_and_inspect() {
+    let d = tempfile::tempdir().expect("tempdir");
+    let f = d.path().join("cut.bvh");
+    // Declares 40 frames, holds 3.
+    std::fs::write(&f, BVH.replace("Frames: 3", "Frames: 40")).expect("write");
+    let path = f.to_str().expect("utf-8 path");
+    let (code, _, streamed) = retarget(&["map", path]);
+    assert_eq!(code, 2, "{streamed}");
+    let (code, _, whole) = retarget(&["inspect", path]);
+    assert_eq!(code, 2, "{whole}");
+    assert!(streamed.contains("cut.bvh: line 21: the file ends after 3 of the 40 frames"), "{streamed}");
+    assert_eq!(streamed, whole, "map (streamed) and inspect (whole file) word it the same");
+}

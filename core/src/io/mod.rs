@@ -306,8 +306,22 @@ pub fn skeleton_rows(frames: usize) -> Vec<usize> {
     rows
 }
 
+/// Why a [`RowReader`] could not hand over the frames asked for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RowError {
+    /// The file ends after `frames` frame lines, at line `line` (1-based) of the file.
+    Ended {
+        /// Frame lines there were.
+        frames: usize,
+        /// The file's last line.
+        line: usize,
+    },
+    /// Reading failed.
+    Read(String),
+}
+
 /// Hands over the lines of the frames asked for (frame indices, increasing), or why it cannot.
-pub type RowReader<'a> = dyn FnMut(&[usize]) -> Result<Vec<String>, String> + 'a;
+pub type RowReader<'a> = dyn FnMut(&[usize]) -> Result<Vec<String>, RowError> + 'a;
 
 /// A BVH's skeleton, units and axes without its motion: `header` is the file up to and including
 /// its `Frame Time:` line, and `rows` hands over the lines of the frames asked for (the
@@ -326,7 +340,16 @@ pub fn import_bvh_skeleton(header: &[u8], name: &str, rows: &mut RowReader<'_>) 
     let clip = if wanted.is_empty() {
         None
     } else {
-        let lines = rows(&wanted).map_err(|message| bvh::BvhError { line: 0, message })?;
+        let lines = rows(&wanted).map_err(|e| match e {
+            // Worded as the whole-file reader words it.
+            RowError::Ended { frames: read, line } => bvh::BvhError {
+                line,
+                message: format!(
+                    "the file ends after {read} of the {frames} frames that Frames: declares (truncated?)"
+                ),
+            },
+            RowError::Read(message) => bvh::BvhError { line: 0, message },
+        })?;
         let pairs: Vec<(usize, &str)> = wanted.iter().copied().zip(lines.iter().map(String::as_str)).collect();
         Some(bvh::sparse_clip(&f, &pairs, &format!("{name} (sampled frames)"))?)
     };
