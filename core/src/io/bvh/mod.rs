@@ -1,9 +1,11 @@
 //! BVH (Biovision Hierarchy) text format.
 
+mod euler;
 mod parse;
 mod write;
 
-pub use parse::{BvhError, BvhFile, Channel, euler_degrees, parse, parse_header, sparse_clip};
+pub use euler::euler_degrees;
+pub use parse::{BvhError, BvhFile, Channel, parse, parse_header, sparse_clip};
 pub use write::{StreamWriter, write};
 
 #[cfg(test)]

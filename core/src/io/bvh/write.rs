@@ -4,7 +4,7 @@ use std::fmt::Write as _;
 
 use glam::Vec3;
 
-use super::parse::euler_degrees;
+use super::euler::euler_degrees;
 use crate::{math::Transform, motion::Clip, skeleton::Skeleton};
 
 /// Rotation channel orders to choose from, the most common BVH order first.
