@@ -177,6 +177,33 @@ pub struct Transferred {
     pub metrics: Metrics,
 }
 
+/// The retargeter from `source` onto `target`; errors are labelled `label`.
+fn retargeter(source: &Mapped, target: &Mapped, options: RetargetOptions, label: &str) -> Result<Retargeter, String> {
+    Retargeter::new(
+        (&source.imported.skeleton, &source.imported.frame, &source.map),
+        (&target.imported.skeleton, &target.imported.frame, &target.map),
+        options,
+    )
+    .map_err(|e| format!("{label}: {e}"))
+}
+
+/// `clip` of `source` baked onto `target` by `rt`, named `name`, and measured; errors are
+/// labelled `label`.
+fn bake_with(
+    rt: &Retargeter,
+    source: &Mapped,
+    clip: &Clip,
+    name: &str,
+    target: &Mapped,
+    label: &str,
+) -> Result<Transferred, String> {
+    let (s, t) = (&source.imported.skeleton, &target.imported.skeleton);
+    let poses = retarget::bake_poses(rt, s, clip, t, &source.map, &target.map);
+    let metrics = metrics::evaluate(rt, s, clip, &source.map, t, &poses, &target.map);
+    let baked = retarget::poses_to_clip(name, clip.frame_period(), t, &poses).map_err(|e| format!("{label}: {e}"))?;
+    Ok(Transferred { name: name.to_string(), clip: baked, metrics })
+}
+
 /// Moves the clips `which` of a set onto `target`, in parallel over all cores.
 pub fn transfer_set(
     set: &BehaviorSet,
@@ -188,19 +215,8 @@ pub fn transfer_set(
         .par_iter()
         .map(|&i| {
             let c = &set.clips[i];
-            let src = &c.source;
-            let rt = Retargeter::new(
-                (&src.imported.skeleton, &src.imported.frame, &src.map),
-                (&target.imported.skeleton, &target.imported.frame, &target.map),
-                options,
-            )
-            .map_err(|e| format!("{}: {e}", c.name))?;
-            let (s, t) = (&src.imported.skeleton, &target.imported.skeleton);
-            let poses = retarget::bake_poses(&rt, s, c.clip(), t, &src.map, &target.map);
-            let m = metrics::evaluate(&rt, s, c.clip(), &src.map, t, &poses, &target.map);
-            let clip = retarget::poses_to_clip(&c.name, c.clip().frame_period(), t, &poses)
-                .map_err(|e| format!("{}: {e}", c.name))?;
-            Ok(Transferred { name: c.name.clone(), clip, metrics: m })
+            let rt = retargeter(&c.source, target, options, &c.name)?;
+            bake_with(&rt, &c.source, c.clip(), &c.name, target, &c.name)
         })
         .collect()
 }
@@ -431,12 +447,7 @@ pub fn export_named(
             }
             let clip = source.imported.clips.get(i)?;
             let result = (|| {
-                let rt = Retargeter::new(
-                    (&source.imported.skeleton, &source.imported.frame, &source.map),
-                    (&target.imported.skeleton, &target.imported.frame, &target.map),
-                    options,
-                )
-                .map_err(|e| format!("{}: {e}", clip.name()))?;
+                let rt = retargeter(source, target, options, clip.name())?;
                 let (s, t) = (&source.imported.skeleton, &target.imported.skeleton);
                 let path = if single {
                     out.to_path_buf()
@@ -448,15 +459,12 @@ pub fn export_named(
                         .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
                     return Ok(Exported { name: name.to_string(), path, frames: clip.frame_count(), metrics: None });
                 }
-                let poses = retarget::bake_poses(&rt, s, clip, t, &source.map, &target.map);
-                let metrics = metrics::evaluate(&rt, s, clip, &source.map, t, &poses, &target.map);
-                let baked = retarget::poses_to_clip(name, clip.frame_period(), t, &poses)
-                    .map_err(|e| format!("{}: {e}", clip.name()))?;
-                let bytes = encode(&target.imported, &target.map, &baked, format)
+                let t = bake_with(&rt, source, clip, name, target, clip.name())?;
+                let bytes = encode(&target.imported, &target.map, &t.clip, format)
                     .map_err(|e| format!("{}: {e}", clip.name()))?;
                 crate::save::write_atomic(&path, &bytes)
                     .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
-                Ok(Exported { name: name.to_string(), path, frames: baked.frame_count(), metrics: Some(metrics) })
+                Ok(Exported { name: name.to_string(), path, frames: t.clip.frame_count(), metrics: Some(t.metrics) })
             })();
             done.fetch_add(1, Ordering::SeqCst);
             Some(result)
@@ -464,8 +472,9 @@ pub fn export_named(
         .collect()
 }
 
-/// Bakes clips `which` of `source` onto `target`, in parallel, each named as given. `done`
-/// counts finished clips; setting `cancel` stops before the next clip.
+/// Bakes clips `which` of `source` onto `target`, in parallel, each named as given: one result
+/// per entry of `which` unless cancelled. `done` counts finished clips; setting `cancel` stops
+/// before the next clip.
 pub fn bake_named(
     source: &Mapped,
     which: &[(usize, String)],
@@ -481,21 +490,11 @@ pub fn bake_named(
             if cancel.load(Ordering::SeqCst) {
                 return None;
             }
-            let clip = source.imported.clips.get(*i)?;
-            let result = (|| {
-                let rt = Retargeter::new(
-                    (&source.imported.skeleton, &source.imported.frame, &source.map),
-                    (&target.imported.skeleton, &target.imported.frame, &target.map),
-                    options,
-                )
-                .map_err(|e| format!("{name}: {e}"))?;
-                let (s, t) = (&source.imported.skeleton, &target.imported.skeleton);
-                let poses = retarget::bake_poses(&rt, s, clip, t, &source.map, &target.map);
-                let metrics = metrics::evaluate(&rt, s, clip, &source.map, t, &poses, &target.map);
-                let baked = retarget::poses_to_clip(name, clip.frame_period(), t, &poses)
-                    .map_err(|e| format!("{name}: {e}"))?;
-                Ok(Transferred { name: name.clone(), clip: baked, metrics })
-            })();
+            let result = match source.imported.clips.get(*i) {
+                Some(clip) => retargeter(source, target, options, name)
+                    .and_then(|rt| bake_with(&rt, source, clip, name, target, name)),
+                None => Err(format!("{name}: the motion has no clip #{i}")),
+            };
             done.fetch_add(1, Ordering::SeqCst);
             Some(result)
         })
@@ -518,21 +517,22 @@ pub fn write_one_glb(target: &Imported, clips: &[(&Clip, serde_json::Value)], pa
 pub type ClipGroup = (Arc<Mapped>, Vec<(usize, String)>);
 
 /// Bakes every clip of each group (a motion and its clips, each named) onto `target` and writes
-/// them into one GLB at `out` ([`write_one_glb`]); each clip's `extras` from `extras(group,
-/// clip)`. A cancelled export writes nothing.
+/// them into one GLB at `out` ([`write_one_glb`]); `extras[g][k]` goes with clip `k` of group
+/// `g` (none where missing). A cancelled export writes nothing.
 pub fn export_one_glb(
     groups: &[ClipGroup],
     target: &Mapped,
     options: RetargetOptions,
     out: &Path,
-    extras: &(dyn Fn(usize, usize) -> serde_json::Value + Sync),
+    extras: &[Vec<serde_json::Value>],
     done: &std::sync::atomic::AtomicUsize,
     cancel: &std::sync::atomic::AtomicBool,
 ) -> Vec<Result<Exported, String>> {
     let mut baked = Vec::new();
     for (g, (source, which)) in groups.iter().enumerate() {
         let moved = bake_named(source, which, target, options, done, cancel);
-        baked.extend(moved.into_iter().zip(which).map(|(r, (clip, _))| (r, extras(g, *clip))));
+        let x = |k: usize| extras.get(g).and_then(|e| e.get(k)).cloned().unwrap_or(serde_json::Value::Null);
+        baked.extend(moved.into_iter().enumerate().map(|(k, r)| (r, x(k))));
     }
     if cancel.load(std::sync::atomic::Ordering::SeqCst) {
         return Vec::new();

@@ -3,29 +3,11 @@
 // that avatar (our own transfer), and prints, per clip, where each puts the head, hands and feet
 // frame by frame, in metres in the avatar's scene.
 //   node vrma.mjs AVATAR.vrm OURS.glb CLIP.vrma...
-import { readFileSync } from 'node:fs';
 import * as THREE from 'three';
-import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
+import { load } from './load.mjs';
 import { VRMLoaderPlugin } from '@pixiv/three-vrm';
 import { VRMAnimationLoaderPlugin, createVRMAnimationClip } from '@pixiv/three-vrm-animation';
 
-class NoTextures {
-  constructor(parser) {
-    this.parser = parser;
-    this.name = 'no_textures';
-    parser.loadTextureImage = () => Promise.resolve(new THREE.Texture());
-  }
-  loadTexture() { return Promise.resolve(new THREE.Texture()); }
-}
-
-function load(file, plugins) {
-  const bytes = readFileSync(file);
-  const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
-  const loader = new GLTFLoader();
-  loader.register((parser) => new NoTextures(parser));
-  for (const p of plugins) loader.register(p);
-  return new Promise((resolve, reject) => loader.parse(buffer, '', resolve, reject));
-}
 
 const BONES = ['hips', 'head', 'leftHand', 'rightHand', 'leftFoot', 'rightFoot'];
 const [avatarFile, oursFile, ...vrmaFiles] = process.argv.slice(2);

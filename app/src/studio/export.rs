@@ -5,7 +5,7 @@ use std::{
     path::PathBuf,
     sync::{
         Arc,
-        atomic::{AtomicBool, Ordering},
+        atomic::{AtomicBool, AtomicUsize, Ordering},
     },
 };
 
@@ -19,7 +19,7 @@ type ExportGroup = crate::behaviors::ClipGroup;
 /// An export running in the background.
 pub(super) struct ExportJob {
     total: usize,
-    done: Arc<std::sync::atomic::AtomicUsize>,
+    done: Arc<AtomicUsize>,
     cancel: Arc<AtomicBool>,
     handle: Option<std::thread::JoinHandle<Vec<Result<crate::behaviors::Exported, String>>>>,
 }
@@ -31,14 +31,9 @@ impl StudioApp {
         let source = crate::behaviors::Mapped { imported: Arc::clone(&src.imported), map: src.map.clone() };
         let target = crate::behaviors::Mapped { imported: Arc::clone(&tgt.imported), map: tgt.map.clone() };
         let options = self.session.options;
-        let done = Arc::new(std::sync::atomic::AtomicUsize::new(0));
-        let cancel = Arc::new(AtomicBool::new(false));
-        let (d2, c2, total) = (done.clone(), cancel.clone(), which.len());
-        let handle = std::thread::spawn(move || {
-            crate::behaviors::export_clips(&source, &which, &target, options, format, &out, &d2, &c2)
+        self.spawn_export(which.len(), move |done, cancel| {
+            crate::behaviors::export_clips(&source, &which, &target, options, format, &out, done, cancel)
         });
-        self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
-        self.export_summary = None;
     }
 
     /// Starts exporting every clip of the library onto the target in the background, one
@@ -58,22 +53,17 @@ impl StudioApp {
         }
         let total = groups.iter().map(|g| g.1.len()).sum();
         let options = self.session.options;
-        let done = Arc::new(std::sync::atomic::AtomicUsize::new(0));
-        let cancel = Arc::new(AtomicBool::new(false));
-        let (d2, c2) = (done.clone(), cancel.clone());
-        let handle = std::thread::spawn(move || {
+        self.spawn_export(total, move |done, cancel| {
             if let Err(e) = std::fs::create_dir_all(&out) {
                 return vec![Err(format!("{}: cannot create the folder: {e}", out.display()))];
             }
             groups
                 .iter()
                 .flat_map(|(source, which)| {
-                    crate::behaviors::export_named(source, which, &target, options, format, &out, &d2, &c2)
+                    crate::behaviors::export_named(source, which, &target, options, format, &out, done, cancel)
                 })
                 .collect()
         });
-        self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
-        self.export_summary = None;
     }
 
     /// Starts writing clips `which` of the source onto the target into one GLB at `out`, the
@@ -86,7 +76,8 @@ impl StudioApp {
             .iter()
             .map(|&i| (i, src.imported.clips.get(i).map_or_else(String::new, |c| c.name().to_string())))
             .collect();
-        self.spawn_one_glb(vec![(source, named)], vec![vec![serde_json::json!({ "source": file })]], out);
+        let extras = vec![vec![serde_json::json!({ "source": file }); which.len()]];
+        self.spawn_one_glb(vec![(source, named)], extras, out);
     }
 
     /// Starts writing every clip of the library onto the target into one GLB at `out`, each
@@ -114,23 +105,28 @@ impl StudioApp {
     }
 
     /// Runs [`crate::behaviors::export_one_glb`] in the background; `extras[g][k]` goes with
-    /// clip `k` of group `g` (the first entry of a group stands for all when it is the only one).
+    /// clip `k` of group `g`.
     fn spawn_one_glb(&mut self, groups: Vec<ExportGroup>, extras: Vec<Vec<serde_json::Value>>, out: PathBuf) {
         let Some(tgt) = &self.session.target else { return };
         let target = crate::behaviors::Mapped { imported: Arc::clone(&tgt.imported), map: tgt.map.clone() };
         let total = groups.iter().map(|g| g.1.len()).sum();
         let options = self.session.options;
-        let done = Arc::new(std::sync::atomic::AtomicUsize::new(0));
-        let cancel = Arc::new(AtomicBool::new(false));
-        let (d2, c2) = (done.clone(), cancel.clone());
-        let handle = std::thread::spawn(move || {
-            let extra = |g: usize, clip: usize| {
-                let list = extras.get(g).map_or(&[][..], Vec::as_slice);
-                let k = groups.get(g).and_then(|gr| gr.1.iter().position(|(c, _)| *c == clip)).unwrap_or(0);
-                list.get(k).or(list.first()).cloned().unwrap_or(serde_json::Value::Null)
-            };
-            crate::behaviors::export_one_glb(&groups, &target, options, &out, &extra, &d2, &c2)
+        self.spawn_export(total, move |done, cancel| {
+            crate::behaviors::export_one_glb(&groups, &target, options, &out, &extras, done, cancel)
         });
+    }
+
+    /// Runs an export of `total` clips on a thread of its own, with the counter it advances and
+    /// the flag that cancels it; the progress window follows it.
+    fn spawn_export(
+        &mut self,
+        total: usize,
+        job: impl FnOnce(&AtomicUsize, &AtomicBool) -> Vec<Result<crate::behaviors::Exported, String>> + Send + 'static,
+    ) {
+        let done = Arc::new(AtomicUsize::new(0));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (d2, c2) = (Arc::clone(&done), Arc::clone(&cancel));
+        let handle = std::thread::spawn(move || job(&d2, &c2));
         self.export = Some(ExportJob { total, done, cancel, handle: Some(handle) });
         self.export_summary = None;
     }

@@ -219,6 +219,16 @@ pub enum AvatarError {
     Export(#[from] ExportError),
 }
 
+/// Refuses a map that leaves out a bone VRM 1.0 requires, naming them.
+fn require_bones(map: &JointMap) -> Result<(), AvatarError> {
+    let missing = map.missing_required();
+    if missing.is_empty() {
+        Ok(())
+    } else {
+        Err(AvatarError::MissingBones(missing.iter().map(|&b| HUMANOID[b].name.to_string()).collect()))
+    }
+}
+
 /// The character's joint-local pose with its mapped limbs in the canonical T-pose (arms out
 /// along the character's left/right axis, legs straight down, fingers straight), the rest of
 /// the rig as in its rest pose, and the lowest joint at its rest height.
@@ -287,10 +297,7 @@ const PLAUSIBLE_HEIGHT_M: (f32, f32) = (0.25, 3.0);
 /// # Errors
 /// The map leaves out a required bone, or the document cannot be written.
 pub fn export_vrm(imported: &Imported, map: &JointMap, meta: &VrmMeta) -> Result<VrmAvatar, AvatarError> {
-    let missing = map.missing_required();
-    if !missing.is_empty() {
-        return Err(AvatarError::MissingBones(missing.iter().map(|&b| HUMANOID[b].name.to_string()).collect()));
-    }
+    require_bones(map)?;
     let rest = t_pose(imported, map)?;
     let mut built = build(imported, &[], Some(&rest))?;
     let frame = retarget::facing_from_map(&imported.skeleton, &imported.frame, map);

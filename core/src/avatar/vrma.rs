@@ -22,7 +22,7 @@ use serde_json::{Value, json};
 use super::{AvatarError, t_pose};
 use crate::{
     Clip, Imported,
-    io::gltf::{ExportError, glb},
+    io::gltf::{ExportError, glb, push_accessor},
     mapping::{Bone, HUMANOID, JointMap, bone},
     retarget,
 };
@@ -44,10 +44,7 @@ fn parent_bone(b: Bone, mapped: &[bool]) -> Option<Bone> {
 /// # Errors
 /// The map leaves out a bone VRM requires, or the character cannot be posed.
 pub fn export_vrma(imported: &Imported, map: &JointMap, clips: &[&Clip]) -> Result<Vec<u8>, AvatarError> {
-    let missing = map.missing_required();
-    if !missing.is_empty() {
-        return Err(AvatarError::MissingBones(missing.iter().map(|&b| HUMANOID[b].name.to_string()).collect()));
-    }
+    super::require_bones(map)?;
     let s = &imported.skeleton;
     let n = s.len();
     let frame = retarget::facing_from_map(s, &imported.frame, map);
@@ -84,20 +81,20 @@ pub fn export_vrma(imported: &Imported, map: &JointMap, clips: &[&Clip]) -> Resu
             None => roots.push(k),
         }
     }
+    let human_bones: serde_json::Map<String, Value> =
+        bones.iter().enumerate().map(|(k, &(b, _))| (HUMANOID[b].name.to_string(), json!({ "node": k }))).collect();
+    let mut root = json!({
+        "asset": { "version": "2.0", "generator": "Retarget Studio" },
+        "scene": 0,
+        "scenes": [{ "nodes": roots }],
+        "nodes": nodes,
+        "extensionsUsed": ["VRMC_vrm_animation"],
+        "extensions": { "VRMC_vrm_animation": { "specVersion": "1.0", "humanoid": { "humanBones": human_bones } } },
+    });
+    let obj = root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
     let mut bin: Vec<u8> = Vec::new();
-    let mut views: Vec<Value> = Vec::new();
-    let mut accessors: Vec<Value> = Vec::new();
-    let mut push = |data: &[f32], ty: &str, count: usize, min_max: Option<(f32, f32)>| -> usize {
-        let offset = bin.len();
-        bin.extend(data.iter().flat_map(|v| v.to_le_bytes()));
-        views.push(json!({ "buffer": 0, "byteOffset": offset, "byteLength": data.len() * 4 }));
-        let mut a = json!({ "bufferView": views.len() - 1, "componentType": 5126, "count": count, "type": ty });
-        if let Some((lo, hi)) = min_max {
-            a["min"] = json!([lo]);
-            a["max"] = json!([hi]);
-        }
-        accessors.push(a);
-        accessors.len() - 1
+    let mut push = |data: &[f32], ty: &str, count: usize, min_max: Option<(f32, f32)>| {
+        push_accessor(obj, &mut bin, data, count, ty, min_max.map(|(lo, hi)| (json!([lo]), json!([hi]))))
     };
     let hips = bone("hips").and_then(node_of);
     let mut animations = Vec::new();
@@ -143,21 +140,9 @@ pub fn export_vrma(imported: &Imported, map: &JointMap, clips: &[&Clip]) -> Resu
         }
         animations.push(json!({ "name": clip.name(), "samplers": samplers, "channels": channels }));
     }
-    let human_bones: serde_json::Map<String, Value> =
-        bones.iter().enumerate().map(|(k, &(b, _))| (HUMANOID[b].name.to_string(), json!({ "node": k }))).collect();
-    let mut root = json!({
-        "asset": { "version": "2.0", "generator": "Retarget Studio" },
-        "scene": 0,
-        "scenes": [{ "nodes": roots }],
-        "nodes": nodes,
-        "extensionsUsed": ["VRMC_vrm_animation"],
-        "extensions": { "VRMC_vrm_animation": { "specVersion": "1.0", "humanoid": { "humanBones": human_bones } } },
-    });
     if !animations.is_empty() {
-        root["animations"] = json!(animations);
-        root["accessors"] = json!(accessors);
-        root["bufferViews"] = json!(views);
-        root["buffers"] = json!([{ "byteLength": bin.len() }]);
+        obj.insert("animations".into(), json!(animations));
+        obj.insert("buffers".into(), json!([{ "byteLength": bin.len() }]));
     }
     let json_bytes = serde_json::to_vec(&root).map_err(|e| ExportError::Document(e.to_string()))?;
     Ok(glb(json_bytes, bin)?)

@@ -132,20 +132,49 @@ fn yaml_scalar(s: &str) -> String {
         && s.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
         && s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
         && !matches!(s.to_ascii_lowercase().as_str(), "null" | "true" | "false" | "yes" | "no" | "on" | "off");
-    if plain {
-        return s.to_string();
-    }
+    if plain { s.to_string() } else { quote(s) }
+}
+
+/// A double-quoted string as YAML and Godot both read it: `"` and `\` escaped, `\n` and `\t`,
+/// other control characters as `\uXXXX`.
+fn quote(s: &str) -> String {
     let mut q = String::from("\"");
     for c in s.chars() {
         match c {
             '"' => q.push_str("\\\""),
             '\\' => q.push_str("\\\\"),
-            c if (c as u32) < 0x20 => q.push_str(&format!("\\x{:02x}", c as u32)),
+            '\n' => q.push_str("\\n"),
+            '\t' => q.push_str("\\t"),
+            c if (c as u32) < 0x20 => q.push_str(&format!("\\u{:04x}", c as u32)),
             c => q.push(c),
         }
     }
     q.push('"');
     q
+}
+
+/// The body of a double-quoted string (after its opening `"`), unescaped as YAML and Godot
+/// write it, and the text after its closing quote.
+fn unquote(body: &str) -> Option<(String, &str)> {
+    let mut out = String::new();
+    let mut chars = body.char_indices();
+    while let Some((i, c)) = chars.next() {
+        match c {
+            '"' => return Some((out, &body[i + 1..])),
+            '\\' => match chars.next()?.1 {
+                'n' => out.push('\n'),
+                't' => out.push('\t'),
+                e @ ('x' | 'u') => {
+                    let digits = if e == 'x' { 2 } else { 4 };
+                    let h: String = (0..digits).filter_map(|_| chars.next().map(|c| c.1)).collect();
+                    out.push(char::from_u32(u32::from_str_radix(&h, 16).ok()?)?);
+                }
+                c => out.push(c),
+            },
+            c => out.push(c),
+        }
+    }
+    None
 }
 
 /// Reads a Unity HumanTemplate's `m_BoneTemplate`.
@@ -197,28 +226,7 @@ pub fn read_unity_ht(text: &str) -> Result<NamedMap, MapFileError> {
 /// and the rest of the text.
 fn yaml_token(s: &str) -> Option<(String, &str)> {
     if let Some(body) = s.strip_prefix('"') {
-        let mut out = String::new();
-        let mut chars = body.char_indices();
-        while let Some((i, c)) = chars.next() {
-            match c {
-                '"' => return Some((out, &body[i + 1..])),
-                '\\' => match chars.next()?.1 {
-                    'n' => out.push('\n'),
-                    't' => out.push('\t'),
-                    'x' => {
-                        let h: String = (0..2).filter_map(|_| chars.next().map(|c| c.1)).collect();
-                        out.push(char::from_u32(u32::from_str_radix(&h, 16).ok()?)?);
-                    }
-                    'u' => {
-                        let h: String = (0..4).filter_map(|_| chars.next().map(|c| c.1)).collect();
-                        out.push(char::from_u32(u32::from_str_radix(&h, 16).ok()?)?);
-                    }
-                    c => out.push(c),
-                },
-                c => out.push(c),
-            }
-        }
-        return None;
+        return unquote(body);
     }
     if let Some(body) = s.strip_prefix('\'') {
         let mut out = String::new();
@@ -257,24 +265,9 @@ pub fn godot_tres(s: &Skeleton, m: &JointMap) -> String {
     );
     for b in 0..HUMANOID.len() {
         let joint = m.get(b).map(|j| godot_name(s.name(j))).unwrap_or_default();
-        out.push_str(&format!("bone_map/{} = &{}\n", godot_profile_name(b), godot_string(&joint)));
+        out.push_str(&format!("bone_map/{} = &{}\n", godot_profile_name(b), quote(&joint)));
     }
     out
-}
-
-/// A Godot string literal: double-quoted, `"` and `\` escaped.
-fn godot_string(s: &str) -> String {
-    let mut q = String::from("\"");
-    for c in s.chars() {
-        match c {
-            '"' => q.push_str("\\\""),
-            '\\' => q.push_str("\\\\"),
-            '\n' => q.push_str("\\n"),
-            c => q.push(c),
-        }
-    }
-    q.push('"');
-    q
 }
 
 /// Reads a Godot BoneMap resource's `bone_map/…` properties.
@@ -308,7 +301,8 @@ pub fn read_godot_tres(text: &str) -> Result<NamedMap, MapFileError> {
         let (name, value) = prop.split_once('=').ok_or_else(|| at("expected `bone_map/Bone = &\"joint\"`"))?;
         let value = value.trim();
         let value = value.strip_prefix('&').unwrap_or(value);
-        let (joint, tail) = godot_token(value).ok_or_else(|| at("expected a quoted joint name"))?;
+        let (joint, tail) =
+            value.strip_prefix('"').and_then(unquote).ok_or_else(|| at("expected a quoted joint name"))?;
         if !tail.trim().is_empty() {
             return Err(at("unexpected text after the joint name"));
         }
@@ -323,25 +317,6 @@ pub fn read_godot_tres(text: &str) -> Result<NamedMap, MapFileError> {
         }
     }
     if unknown.is_empty() { Ok(map) } else { Err(MapFileError::UnknownBones(unknown)) }
-}
-
-/// A Godot string literal at the start of `s`, and the rest.
-fn godot_token(s: &str) -> Option<(String, &str)> {
-    let body = s.strip_prefix('"')?;
-    let mut out = String::new();
-    let mut chars = body.char_indices();
-    while let Some((i, c)) = chars.next() {
-        match c {
-            '"' => return Some((out, &body[i + 1..])),
-            '\\' => match chars.next()?.1 {
-                'n' => out.push('\n'),
-                't' => out.push('\t'),
-                c => out.push(c),
-            },
-            c => out.push(c),
-        }
-    }
-    None
 }
 
 /// The bone names of a file's own humanoid table (VRM 1.0 names) as a [`NamedMap`].

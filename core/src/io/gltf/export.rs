@@ -276,7 +276,7 @@ fn add_animation(
 }
 
 /// Appends float data as a new bufferView + accessor; returns the accessor index.
-fn push_accessor(
+pub(crate) fn push_accessor(
     obj: &mut serde_json::Map<String, Value>,
     bin: &mut Vec<u8>,
     data: &[f32],
@@ -286,6 +286,16 @@ fn push_accessor(
 ) -> usize {
     let bytes: Vec<u8> = data.iter().flat_map(|v| v.to_le_bytes()).collect();
     push_data(obj, bin, &bytes, FLOAT, count, ty, min_max)
+}
+
+/// `m` with its last row exactly (0, 0, 0, 1), as glTF requires of an inverse bind matrix
+/// (an inversion leaves 0.99999994).
+pub(super) fn affine(mut m: Mat4) -> Mat4 {
+    m.x_axis.w = 0.0;
+    m.y_axis.w = 0.0;
+    m.z_axis.w = 0.0;
+    m.w_axis.w = 1.0;
+    m
 }
 
 /// glTF component types.

@@ -11,7 +11,7 @@ use serde_json::{Map, Value, json};
 
 use super::{
     MeshKind, Primitive,
-    export::{FLOAT, UNSIGNED_INT, UNSIGNED_SHORT, align4, push_data},
+    export::{FLOAT, UNSIGNED_INT, UNSIGNED_SHORT, affine, align4, push_data},
 };
 use crate::io::Imported;
 
@@ -61,13 +61,8 @@ pub(super) fn add_meshes(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, import
                         let bound = given
                             .and_then(|s| s.joints.iter().position(|&x| x == j))
                             .and_then(|slot| given.and_then(|s| s.inverse_bind.get(slot)).copied());
-                        let mut m = bound.map_or_else(|| rest_model[j].inverse(), |b| b * mesh_from_model);
-                        // Affine exactly, as glTF requires (inversion leaves 0.99999994).
-                        m.x_axis.w = 0.0;
-                        m.y_axis.w = 0.0;
-                        m.z_axis.w = 0.0;
-                        m.w_axis.w = 1.0;
-                        m.to_cols_array()
+                        let m = bound.map_or_else(|| rest_model[j].inverse(), |b| b * mesh_from_model);
+                        affine(m).to_cols_array()
                     })
                     .collect();
                 let bytes: Vec<u8> = ibm.iter().flat_map(|v| v.to_le_bytes()).collect();

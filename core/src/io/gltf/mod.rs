@@ -18,8 +18,8 @@ use crate::skeleton::JointIndex;
 use glam::Mat4;
 
 pub use document::split_container as glb_chunks;
-pub(crate) use export::build;
 pub use export::{ExportError, export_glb, export_glb_library, glb};
+pub(crate) use export::{build, push_accessor};
 pub use import::import;
 pub use morphs::{MorphSet, Morphs, morphs};
 pub(crate) use rebind::rebind;

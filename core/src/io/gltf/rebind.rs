@@ -10,7 +10,7 @@ use serde_json::{Value, json};
 
 use super::{
     attributes::read_f32,
-    export::{Built, ExportError, FLOAT, push_data},
+    export::{Built, ExportError, FLOAT, affine, push_data},
 };
 
 /// World matrix of every node of the default scene (nodes outside it: their local matrix).
@@ -90,15 +90,7 @@ pub(crate) fn rebind(built: &mut Built) -> Result<(), ExportError> {
     for skin in doc.skins() {
         let inv: Vec<f32> = skin
             .joints()
-            .flat_map(|j| {
-                let mut m = world.get(j.index()).copied().unwrap_or(Mat4::IDENTITY).inverse();
-                // An inverse bind matrix is affine: its last row exactly (0, 0, 0, 1).
-                m.x_axis.w = 0.0;
-                m.y_axis.w = 0.0;
-                m.z_axis.w = 0.0;
-                m.w_axis.w = 1.0;
-                m.to_cols_array()
-            })
+            .flat_map(|j| affine(world.get(j.index()).copied().unwrap_or(Mat4::IDENTITY).inverse()).to_cols_array())
             .collect();
         let bytes: Vec<u8> = inv.iter().flat_map(|v| v.to_le_bytes()).collect();
         new_ibms.push(push_data(obj, &mut bin, &bytes, FLOAT, inv.len() / 16, "MAT4", None));
