@@ -2,7 +2,9 @@
 //! back (issue 18: 200 MB/s).
 //!
 //! The file is generated here: a 55-joint Mixamo-like hierarchy (6 channels on the root, 3 on
-//! every other joint) with smooth motion, repeated until it reaches 50 MB.
+//! every other joint) with smooth motion, repeated until it reaches 50 MB. With
+//! `RETARGET_CORPUS` set, the corpus' three largest BVH files are parsed and written too.
+//! Throughput is in decimal MB/s, the unit the issue states its bars in.
 
 use std::fmt::Write as _;
 
@@ -56,7 +58,7 @@ fn bench(c: &mut Criterion) {
     let text = big_bvh(50 * 1024 * 1024);
     let mut g = c.benchmark_group("bvh");
     g.sample_size(10);
-    g.throughput(Throughput::Bytes(text.len() as u64));
+    g.throughput(Throughput::BytesDecimal(text.len() as u64));
     g.bench_function("parse_50MB", |b| {
         b.iter(|| {
             let f = retarget_core::io::bvh::parse(text.as_bytes(), "big").expect("parses");
@@ -68,8 +70,43 @@ fn bench(c: &mut Criterion) {
     let f = retarget_core::io::bvh::parse(text.as_bytes(), "big").expect("parses");
     let clip = f.clip.expect("clip");
     let written = retarget_core::io::bvh::write(&f.skeleton, Some(&clip), None).len();
-    g.throughput(Throughput::Bytes(written as u64));
+    g.throughput(Throughput::BytesDecimal(written as u64));
     g.bench_function("write_50MB", |b| b.iter(|| retarget_core::io::bvh::write(&f.skeleton, Some(&clip), None).len()));
+    g.finish();
+    corpus(c);
+}
+
+/// The three largest BVH files under `RETARGET_CORPUS`, each parsed and written back.
+fn corpus(c: &mut Criterion) {
+    let Some(root) = std::env::var_os("RETARGET_CORPUS").map(std::path::PathBuf::from) else {
+        eprintln!("RETARGET_CORPUS unset: the corpus BVH benches are skipped");
+        return;
+    };
+    let mut files: Vec<(u64, std::path::PathBuf)> = ["bvh", "paired"]
+        .iter()
+        .filter_map(|d| std::fs::read_dir(root.join(d)).ok())
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh")))
+        .filter_map(|p| Some((std::fs::metadata(&p).ok()?.len(), p)))
+        .collect();
+    files.sort_by(|a, b| b.cmp(a));
+    let mut g = c.benchmark_group("corpus_bvh");
+    g.sample_size(20);
+    for (_, path) in files.iter().take(3) {
+        let Ok(bytes) = std::fs::read(path) else { continue };
+        let name = path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+        g.throughput(Throughput::BytesDecimal(bytes.len() as u64));
+        g.bench_function(format!("parse {name}"), |b| b.iter(|| retarget_core::io::bvh::parse(&bytes, "clip")));
+        let Ok(f) = retarget_core::io::bvh::parse(&bytes, "clip") else { continue };
+        let Some(clip) = f.clip else { continue };
+        let written = retarget_core::io::bvh::write(&f.skeleton, Some(&clip), None).len();
+        g.throughput(Throughput::BytesDecimal(written as u64));
+        g.bench_function(format!("write {name}"), |b| {
+            b.iter(|| retarget_core::io::bvh::write(&f.skeleton, Some(&clip), None).len());
+        });
+    }
     g.finish();
 }
 

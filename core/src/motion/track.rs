@@ -83,7 +83,9 @@ impl Animatable for Quat {
         self.is_finite()
     }
     fn stored(self) -> Self {
-        self.normalize()
+        // Within a few ulps of unit (products of unit rotations, as a BVH reader builds them)
+        // it is kept as it is: normalising would change it by no more than that.
+        if (self.length_squared() - 1.0).abs() <= 4.0 * f32::EPSILON { self } else { self.normalize() }
     }
 }
 
@@ -117,7 +119,8 @@ impl<T: Copy> Keys<T> {
 /// `values.len() == times.len()` (times 3 for cubic splines), all values finite.
 #[derive(Clone)]
 pub struct Track<T> {
-    times: Vec<f32>,
+    /// Shared by the tracks of one timeline (a clip's tracks are keyed at the same times).
+    times: Arc<[f32]>,
     values: Keys<T>,
     interpolation: Interpolation,
     /// Key spacing when keys are evenly spaced (BVH, baked clips): the key is found directly.
@@ -135,7 +138,7 @@ const GRID_TOLERANCE: f32 = 1e-4;
 /// every channel): strictly increasing and finite, with their spacing and grid found.
 #[derive(Clone, Debug)]
 pub struct Timeline {
-    times: Vec<f32>,
+    times: Arc<[f32]>,
     step: Option<f32>,
     grid: bool,
 }
@@ -160,7 +163,7 @@ impl Timeline {
                 (t - (times[0] + k as f32 * step)).abs() <= GRID_TOLERANCE * step + 4.0 * f32::EPSILON * t.abs()
             })
         });
-        Ok(Self { times, step, grid })
+        Ok(Self { times: times.into(), step, grid })
     }
 }
 
@@ -194,7 +197,7 @@ impl<T: Animatable> Track<T> {
             return Err(TrackError::NonFinite(i));
         }
         Ok(Self {
-            times: times.clone(),
+            times: Arc::clone(times),
             values: Keys::Own(values),
             interpolation,
             step: timeline.step,
@@ -343,16 +346,19 @@ pub fn shared_tracks<T: Animatable>(
     if data.len() != n.saturating_mul(m) {
         return Err(TrackError::CountMismatch { times: n, values: data.len() / m.max(1), expected: n });
     }
+    let mut finite = true;
     for v in &mut data {
         *v = v.stored();
+        finite &= v.finite();
     }
-    if let Some(i) = data.iter().position(|v| !v.finite()) {
+    if !finite {
+        let i = data.iter().position(|v| !v.finite()).unwrap_or(0);
         return Err(TrackError::NonFinite(i / m.max(1)));
     }
     let data = Arc::new(data);
     Ok((0..m)
         .map(|offset| Track {
-            times: timeline.times.clone(),
+            times: Arc::clone(&timeline.times),
             values: Keys::Shared { data: Arc::clone(&data), offset, stride: m, len: n },
             interpolation: Interpolation::Linear,
             step: timeline.step,

@@ -3,6 +3,7 @@
 
 use glam::{Quat, Vec3};
 
+use super::number::scan_number;
 use crate::{
     math::Transform,
     motion::{Clip, JointTrack, Timeline, shared_tracks},
@@ -140,11 +141,10 @@ fn read_header(lines: &mut Lines<'_>) -> Result<(BvhFile, usize), BvhError> {
 pub fn sparse_clip(file: &BvhFile, rows: &[(usize, &str)], name: &str) -> Result<Clip, BvhError> {
     let stride: usize = file.channels.iter().map(Vec::len).sum();
     let mut builder = ClipBuilder::new(&file.skeleton, &file.channels, rows.len());
-    let mut row = Vec::with_capacity(stride);
+    let mut row = vec![0.0; stride];
     let mut times = Vec::with_capacity(rows.len());
     for &(f, line) in rows {
-        row.clear();
-        read_frame_line(line, 0, f + 1, stride, &mut row)?;
+        read_frame_line(line, 0, f + 1, &mut row)?;
         builder.push(&row);
         times.push(f as f32 * file.frame_time);
     }
@@ -395,18 +395,17 @@ fn read_frames(
     lines: &mut Lines<'_>,
     frames: usize,
     stride: usize,
-    builder: &mut ClipBuilder<'_>,
+    builder: &mut ClipBuilder,
     warnings: &mut Vec<String>,
 ) -> Result<(), BvhError> {
-    let mut row: Vec<f32> = Vec::with_capacity(stride);
+    let mut row = vec![0.0; stride];
     let mut read_frames = 0usize;
     while let Some((l, line)) = lines.next_nonempty() {
         if read_frames == frames {
             warnings.push(format!("line {l}: data after the {frames} frames that Frames: declares is ignored"));
             break;
         }
-        row.clear();
-        read_frame_line(line, l, read_frames + 1, stride, &mut row)?;
+        read_frame_line(line, l, read_frames + 1, &mut row)?;
         builder.push(&row);
         read_frames += 1;
     }
@@ -419,169 +418,49 @@ fn read_frames(
     Ok(())
 }
 
-/// Appends one frame line (frame number `frame`, 1-based) of exactly `stride` finite numbers to `data`.
-fn read_frame_line(line: &str, l: usize, frame: usize, stride: usize, data: &mut Vec<f32>) -> Result<(), BvhError> {
-    let before = data.len();
+/// Reads one frame line (frame number `frame`, 1-based) of exactly `row.len()` finite numbers
+/// into `row`.
+fn read_frame_line(line: &str, l: usize, frame: usize, row: &mut [f32]) -> Result<(), BvhError> {
+    let stride = row.len();
     let b = line.as_bytes();
+    let mut got = 0usize;
     let mut i = 0;
     loop {
         while b.get(i).is_some_and(u8::is_ascii_whitespace) {
             i += 1;
         }
-        if i >= b.len() {
-            break;
-        }
-        let start = i;
-        let fast = scan_number(&b[i..]).filter(|&(_, n)| b.get(i + n).is_none_or(u8::is_ascii_whitespace));
-        let (v, tok) = match fast {
-            Some((v, n)) => {
+        let Some(rest) = b.get(i..).filter(|r| !r.is_empty()) else { break };
+        let v = match scan_number(rest) {
+            Some((v, n)) if rest.get(n).is_none_or(u8::is_ascii_whitespace) => {
                 i += n;
-                (Some(v), "")
+                v
             }
-            None => {
-                while b.get(i).is_some_and(|c| !c.is_ascii_whitespace()) {
-                    i += 1;
+            _ => {
+                let end = rest.iter().position(u8::is_ascii_whitespace).map_or(b.len(), |n| i + n);
+                let tok = line.get(i..end).unwrap_or("");
+                i = end;
+                match tok.parse::<f32>() {
+                    Ok(v) if v.is_finite() => v,
+                    Ok(_) => return err(l, format!("frame {frame}: value {tok} is not finite")),
+                    Err(_) => return err(l, format!("frame {frame}: {:?} is not a number", truncate(tok))),
                 }
-                let tok = line.get(start..i).unwrap_or("");
-                (tok.parse::<f32>().ok(), tok)
             }
         };
-        let Some(v) = v else {
-            return err(l, format!("frame {frame}: {:?} is not a number", truncate(tok)));
-        };
-        let tok = line.get(start..i).unwrap_or("");
-        if !v.is_finite() {
-            return err(l, format!("frame {frame}: value {tok} is not finite"));
-        }
-        if data.len() - before == stride {
+        let Some(slot) = row.get_mut(got) else {
             return err(l, format!("frame {frame} has more than the {stride} numbers the channels need"));
-        }
-        data.push(v);
+        };
+        *slot = v;
+        got += 1;
     }
-    let got = data.len() - before;
     if got != stride {
         return err(l, format!("frame {frame} has {got} numbers, expected {stride} (one per channel)"));
     }
     Ok(())
 }
 
-/// Exact powers of ten in `f64` (10^22 is the largest that is).
-const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
-    1e21, 1e22,
-];
-
-/// A whole token read as the frame lines read it: the fast path, else the standard parser.
-#[cfg(test)]
-fn number(tok: &str) -> Option<f32> {
-    match scan_number(tok.as_bytes()) {
-        Some((v, n)) if n == tok.len() => Some(v),
-        _ => tok.parse().ok(),
-    }
-}
-
-/// The number at the start of `b` and the bytes it takes, as `str::parse::<f32>` reads it but
-/// without its general algorithm, for the numbers mocap files hold: an optional sign, digits,
-/// an optional fraction and exponent, with at most 15 significant digits and at most 8 decimals
-/// after the exponent is applied. Those are
-/// exact as `m / 10^k` in `f64` rounded once, and no such decimal lies within `f64`'s rounding of
-/// a halfway point between two `f32`s (that needs `10^k > 2^28`), so rounding the `f64` to `f32`
-/// gives the correctly rounded `f32`, the same value the standard parser gives. Anything else
-/// (more digits, `inf`, `nan`) is `None`: the caller hands the token to the standard parser.
-fn scan_number(b: &[u8]) -> Option<(f32, usize)> {
-    let mut i = 0;
-    let negative = match b.first() {
-        Some(b'-') => {
-            i = 1;
-            true
-        }
-        Some(b'+') => {
-            i = 1;
-            false
-        }
-        _ => false,
-    };
-    let (mut mantissa, mut digits, mut exp10) = (0u64, 0usize, 0i32);
-    let mut any = false;
-    while let Some(&c) = b.get(i) {
-        if !c.is_ascii_digit() {
-            break;
-        }
-        any = true;
-        if mantissa != 0 || c != b'0' {
-            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
-            digits += 1;
-        }
-        i += 1;
-    }
-    if b.get(i) == Some(&b'.') {
-        i += 1;
-        while let Some(&c) = b.get(i) {
-            if !c.is_ascii_digit() {
-                break;
-            }
-            any = true;
-            if mantissa != 0 || c != b'0' {
-                mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
-                digits += 1;
-            }
-            exp10 -= 1;
-            i += 1;
-        }
-    }
-    // Past 15 digits the mantissa may have wrapped: the standard parser decides.
-    if digits > 15 || !any {
-        return None;
-    }
-    if matches!(b.get(i), Some(b'e' | b'E')) {
-        i += 1;
-        let sign = match b.get(i) {
-            Some(b'-') => {
-                i += 1;
-                -1
-            }
-            Some(b'+') => {
-                i += 1;
-                1
-            }
-            _ => 1,
-        };
-        let (mut e, mut exp_digits) = (0i32, 0);
-        while let Some(&c) = b.get(i) {
-            if !c.is_ascii_digit() {
-                break;
-            }
-            if exp_digits > 4 {
-                return None;
-            }
-            e = e * 10 + i32::from(c - b'0');
-            exp_digits += 1;
-            i += 1;
-        }
-        if exp_digits == 0 {
-            return None;
-        }
-        exp10 += sign * e;
-    }
-    if !(-8..=22).contains(&exp10) {
-        return None;
-    }
-    let m = mantissa as f64;
-    let v = if exp10 >= 0 { m * POW10[exp10 as usize] } else { m / POW10[(-exp10) as usize] };
-    // Exact unless the product passes 2^53, where the standard parser decides.
-    if exp10 > 0 && v >= 9_007_199_254_740_992.0 {
-        return None;
-    }
-    let v = v as f32;
-    Some((if negative { -v } else { v }, i))
-}
-
-/// The tracks of a clip, built row by row as the frames are read: per animated joint its first
-/// column and its positions and rotations so far.
 /// The clip being read, row by row: each row's positions and rotations appended frame by frame
 /// to one buffer each, the layout the clip plays from (see `motion::track::shared_tracks`).
-struct ClipBuilder<'a> {
-    channels: &'a [Vec<Channel>],
+struct ClipBuilder {
     rest: Vec<Vec3>,
     joints: Vec<BuiltJoint>,
     frames: usize,
@@ -595,15 +474,22 @@ struct ClipBuilder<'a> {
 
 struct BuiltJoint {
     joint: usize,
-    col: usize,
     /// Slot in a frame's positions, if the joint has position channels.
     pos: Option<usize>,
     /// Slot in a frame's rotations, if the joint has rotation channels.
     rot: Option<usize>,
+    /// Its position channels: axis and column in the row, in file order (`pos_count` of them).
+    pos_channels: [(usize, usize); 3],
+    pos_count: usize,
+    /// Its rotation channels: axis and column in the row, in file order (`rot_count` of them;
+    /// the rest repeat the first column, read and not used).
+    rot_axes: [u8; 3],
+    rot_cols: [usize; 3],
+    rot_count: usize,
 }
 
-impl<'a> ClipBuilder<'a> {
-    fn new(skeleton: &Skeleton, channels: &'a [Vec<Channel>], capacity: usize) -> Self {
+impl ClipBuilder {
+    fn new(skeleton: &Skeleton, channels: &[Vec<Channel>], capacity: usize) -> Self {
         let mut joints = Vec::new();
         let mut col = 0;
         let (mut pos_count, mut rot_count) = (0, 0);
@@ -621,12 +507,36 @@ impl<'a> ClipBuilder<'a> {
             };
             let pos = slot(has_pos, &mut pos_count);
             let rot = slot(has_rot, &mut rot_count);
-            joints.push(BuiltJoint { joint: j, col, pos, rot });
+            let mut built = BuiltJoint {
+                joint: j,
+                pos,
+                rot,
+                pos_channels: [(0, col); 3],
+                pos_count: 0,
+                rot_axes: [0; 3],
+                rot_cols: [col; 3],
+                rot_count: 0,
+            };
+            // A channel is never listed twice, so there are at most three of each kind.
+            for (k, c) in ch.iter().enumerate() {
+                match *c {
+                    Channel::Position(a) if built.pos_count < 3 => {
+                        built.pos_channels[built.pos_count] = (usize::from(a), col + k);
+                        built.pos_count += 1;
+                    }
+                    Channel::Rotation(a) if built.rot_count < 3 => {
+                        built.rot_axes[built.rot_count] = a;
+                        built.rot_cols[built.rot_count] = col + k;
+                        built.rot_count += 1;
+                    }
+                    _ => {}
+                }
+            }
+            joints.push(built);
             col += ch.len();
         }
         let rest = skeleton.rest_local().iter().map(|t| t.translation).collect();
         Self {
-            channels,
             rest,
             joints,
             frames: 0,
@@ -639,28 +549,25 @@ impl<'a> ClipBuilder<'a> {
 
     /// One frame's numbers, one per channel in file order.
     fn push(&mut self, row: &[f32]) {
-        for b in &mut self.joints {
-            let ch = &self.channels[b.joint];
-            let mut p = self.rest[b.joint];
-            let mut q = Quat::IDENTITY;
-            for (c, &v) in ch.iter().zip(&row[b.col..b.col + ch.len()]) {
-                match *c {
-                    Channel::Position(a) => p[a as usize] = v,
-                    Channel::Rotation(a) => {
-                        let r = v.to_radians();
-                        q *= match a {
-                            0 => Quat::from_rotation_x(r),
-                            1 => Quat::from_rotation_y(r),
-                            _ => Quat::from_rotation_z(r),
-                        };
-                    }
-                }
-            }
+        for b in &self.joints {
             if b.pos.is_some() {
+                let mut p = self.rest[b.joint];
+                for &(a, c) in &b.pos_channels[..b.pos_count] {
+                    p[a] = row[c];
+                }
                 self.pos.push(p);
             }
             if let Some(r) = b.rot {
-                let q = q.normalize();
+                let mut q = Quat::IDENTITY;
+                for k in 0..b.rot_count {
+                    let r = row[b.rot_cols[k]].to_radians();
+                    q *= match b.rot_axes[k] {
+                        0 => Quat::from_rotation_x(r),
+                        1 => Quat::from_rotation_y(r),
+                        _ => Quat::from_rotation_z(r),
+                    };
+                }
+                // Unit up to rounding; the track normalises what it stores (`shared_tracks`).
                 let q = match self.frames.checked_sub(1) {
                     Some(f) => crate::math::same_hemisphere(self.rot[f * self.rot_count + r], q),
                     None => q,
@@ -725,70 +632,4 @@ fn header_value<'a>(line: &'a str, key: &str, l: usize) -> Result<&'a str, BvhEr
 
 fn truncate(s: &str) -> String {
     s.chars().take(40).collect()
-}
-
-#[cfg(test)]
-mod number_tests {
-    use super::number;
-
-    /// The scanner reads every token exactly as `str::parse::<f32>` does: mocap-style numbers
-    /// (fast path) and anything else (handed on).
-    #[test]
-    fn numbers_read_as_the_standard_parser_reads_them() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
-        let mut toks: Vec<String> = [
-            "0",
-            "-0",
-            "+1",
-            "1.",
-            ".5",
-            "-.5",
-            "00012.50",
-            "1e3",
-            "1E-3",
-            "2.5e+2",
-            "1e",
-            "e5",
-            "-",
-            "+",
-            ".",
-            "inf",
-            "-inf",
-            "NaN",
-            "1.2.3",
-            "12a",
-            "0x10",
-            "3.4028235e38",
-            "1e39",
-            "1e-45",
-            "123456789012345678",
-            "0.000000001",
-            "99999999999999.9",
-            "1_0",
-            "١",
-        ]
-        .iter()
-        .map(|s| (*s).to_string())
-        .collect();
-        for _ in 0..200_000 {
-            let r = next();
-            let int = (r % 100_000) as i64 - 50_000;
-            let decimals = ((r >> 20) % 10) as usize;
-            let frac = (r >> 24) % 10u64.pow(decimals as u32);
-            toks.push(if decimals == 0 { format!("{int}") } else { format!("{int}.{frac:0decimals$}") });
-            toks.push(format!("{}", f32::from_bits((r >> 32) as u32 & 0x7f7f_ffff)));
-            toks.push(format!("{:e}", f32::from_bits((r >> 16) as u32 & 0x4fff_ffff)));
-        }
-        for t in &toks {
-            let want = t.parse::<f32>().ok();
-            let got = number(t);
-            assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits), "{t:?}: {got:?} against {want:?}");
-        }
-    }
 }
