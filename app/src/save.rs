@@ -34,6 +34,28 @@ pub fn write_atomic_with(
     result
 }
 
+/// Writes `parts`, one after another, to `path` for output that can be made again from its
+/// inputs (a transfer, an export, a render): through a temporary file renamed over `path`, so a
+/// reader never sees half a file, but without waiting for the disk (`sync_all`), which a file
+/// of the artist's own work (a map, a manifest) gets from [`write_atomic`].
+pub fn write_output(path: &Path, parts: &[&[u8]]) -> std::io::Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        for p in parts {
+            f.write_all(p)?;
+        }
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
 /// Removes temporary files that [`write_atomic`] left for `path` when a process died mid-write
 /// (the final file is never partial; only these leftovers can remain).
 pub fn remove_stale_temps(path: &Path) {
@@ -63,5 +85,9 @@ mod tests {
         let names: Vec<_> = std::fs::read_dir(d.path()).expect("dir").filter_map(Result::ok).collect();
         assert_eq!(names.len(), 1);
         assert!(write_atomic(&d.path().join("missing/dir/x"), b"x").is_err());
+        write_output(&p, &[b"thr", b"ee"]).expect("write");
+        assert_eq!(std::fs::read(&p).expect("read"), b"three");
+        assert_eq!(std::fs::read_dir(d.path()).expect("dir").count(), 1);
+        assert!(write_output(&d.path().join("missing/dir/x"), &[b"x"]).is_err());
     }
 }

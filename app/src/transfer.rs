@@ -140,26 +140,65 @@ pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> 
         return transfer_long(req.out, &rt, &src, &sm, clip, &tgt, &tm);
     }
     let poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
-    let baked = retarget::poses_to_clip(clip.name(), clip.frame_period(), &tgt.skeleton, &poses)
-        .map_err(|e| JobError::Other(format!("cannot build the output clip: {e}")))?;
-    let bytes = match req.format {
-        ExportFormat::Bvh => retarget_core::io::bvh::write(&tgt.skeleton, Some(&baked), None).into_bytes(),
-        ExportFormat::Glb => retarget_core::io::gltf::export_glb(&tgt, &[&baked])
-            .map_err(|e| JobError::Other(format!("cannot write the GLB: {e}")))?,
-        ExportFormat::Vrma => retarget_core::avatar::export_vrma(&tgt, &tm, &[&baked])
-            .map_err(|e| JobError::Other(format!("cannot write the VRMA: {e}")))?,
+    let period = clip.frame_period();
+    let baked = || {
+        retarget::poses_to_clip(clip.name(), period, &tgt.skeleton, &poses)
+            .map_err(|e| JobError::Other(format!("cannot build the output clip: {e}")))
     };
-    crate::save::write_atomic(req.out, &bytes)
+    // A BVH is written from the poses, without the clip they make, its frames on every core.
+    let parts = match req.format {
+        ExportFormat::Bvh => bvh_parts(&tgt.skeleton, &poses, period),
+        ExportFormat::Glb => vec![
+            retarget_core::io::gltf::export_glb(&tgt, &[&baked()?])
+                .map_err(|e| JobError::Other(format!("cannot write the GLB: {e}")))?,
+        ],
+        ExportFormat::Vrma => vec![
+            retarget_core::avatar::export_vrma(&tgt, &tm, &[&baked()?])
+                .map_err(|e| JobError::Other(format!("cannot write the VRMA: {e}")))?,
+        ],
+    };
+    let slices: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
+    crate::save::write_output(req.out, &slices)
         .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", req.out.display())))?;
-    let quality = req.measure.then(|| measure(req, (&src, &sm, clip), (&tgt, &tm), (&rt, &poses), &bytes));
+    let quality = req.measure.then(|| {
+        let bytes = slices.concat();
+        measure(req, (&src, &sm, clip), (&tgt, &tm), (&rt, &poses), &bytes)
+    });
     Ok(TransferOutcome::Whole(Box::new(WholeTransfer {
         clip: clip.name().to_string(),
-        frames: baked.frame_count(),
-        frame_rate: baked.frame_rate(),
+        frames: poses.len(),
+        frame_rate: 1.0 / period,
         root_scale: rt.root_scale(),
         stride_scale: rt.stride_scale(),
         quality,
     })))
+}
+
+/// BVH text of `poses` (see `io::bvh::write_poses`) in parts to be written one after another:
+/// the header, then the frames formatted in runs on all cores (clones of one writer write the
+/// same channels, so the runs join in order).
+fn bvh_parts(skeleton: &retarget_core::Skeleton, poses: &[Vec<retarget_core::Transform>], period: f32) -> Vec<Vec<u8>> {
+    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get).min(8);
+    // Short clips are not worth a thread.
+    let run = poses.len().div_ceil(threads).max(512);
+    if poses.len() <= run {
+        return vec![retarget_core::io::bvh::write_poses(skeleton, poses, period).into_bytes()];
+    }
+    let (writer, header) = retarget_core::io::bvh::StreamWriter::for_poses(skeleton, poses, period);
+    let format = |mut w: retarget_core::io::bvh::StreamWriter, frames: &[Vec<retarget_core::Transform>]| {
+        let mut out = String::with_capacity(frames.len() * w.line_bytes());
+        for p in frames {
+            w.frame(skeleton, p, &mut out);
+        }
+        out.into_bytes()
+    };
+    let mut parts = vec![header.into_bytes()];
+    std::thread::scope(|s| {
+        let runs: Vec<_> = poses.chunks(run).map(|c| (c, s.spawn(|| format(writer.clone(), c)))).collect();
+        // A run whose thread failed is formatted again here, so the file is never missing one.
+        parts.extend(runs.into_iter().map(|(c, h)| h.join().unwrap_or_else(|_| format(writer.clone(), c))));
+    });
+    parts
 }
 
 /// The quality of a whole transfer, read from `bytes` as written, and of the same transfer

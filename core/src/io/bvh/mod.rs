@@ -1,12 +1,13 @@
 //! BVH (Biovision Hierarchy) text format.
 
 mod euler;
+mod number;
 mod parse;
 mod write;
 
 pub use euler::euler_degrees;
 pub use parse::{BvhError, BvhFile, Channel, parse, parse_header, sparse_clip};
-pub use write::{StreamWriter, write};
+pub use write::{StreamWriter, write, write_poses};
 
 #[cfg(test)]
 mod tests {
@@ -87,6 +88,40 @@ mod tests {
         assert_eq!(e.line, 9);
         assert!(parse(b"", "x").unwrap_err().message.contains("empty"));
         assert!(parse(b"\x89PNG\r\n\x1a\n", "x").unwrap_err().message.contains("expected HIERARCHY"));
+    }
+
+    /// Poses written directly read back as the clip they make, written by `write`: the same
+    /// hierarchy and channels, the same numbers up to the last digit.
+    #[test]
+    fn poses_write_as_their_clip_writes() {
+        let f = parse(SMALL.as_bytes(), "small").unwrap();
+        let clip = f.clip.as_ref().unwrap();
+        let mut poses = Vec::new();
+        for fr in 0..clip.frame_count() {
+            let mut p = f.skeleton.rest_local().to_vec();
+            clip.sample(&f.skeleton, clip.frame_time(fr), &mut p);
+            // A turn near gimbal lock for the common order, so the order choice shows.
+            p[1].rotation = Quat::from_rotation_x(1.5) * p[1].rotation;
+            poses.push(p);
+        }
+        let made = crate::retarget::poses_to_clip("small", clip.frame_period(), &f.skeleton, &poses).unwrap();
+        let (a, b) = (write(&f.skeleton, Some(&made), None), write_poses(&f.skeleton, &poses, clip.frame_period()));
+        let (ha, hb) = (a.split("MOTION").next().unwrap(), b.split("MOTION").next().unwrap());
+        assert_eq!(ha, hb);
+        assert!(ha.matches("Zrotation Xrotation Yrotation").count() < ha.matches("CHANNELS").count(), "{ha}");
+        let nums = |t: &str| -> Vec<f32> {
+            t.lines()
+                .skip_while(|l| !l.starts_with("Frame Time"))
+                .skip(1)
+                .flat_map(|l| l.split_whitespace().map(|x| x.parse::<f32>().unwrap()).collect::<Vec<_>>())
+                .collect()
+        };
+        let (na, nb) = (nums(&a), nums(&b));
+        assert_eq!(na.len(), nb.len());
+        for (x, y) in na.iter().zip(&nb) {
+            assert!((x - y).abs() <= 1e-4 * x.abs().max(1.0), "{x} against {y}");
+        }
+        assert!(write_poses(&f.skeleton, &[], 0.1).contains("Frames: 1"));
     }
 
     #[test]

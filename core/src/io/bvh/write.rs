@@ -36,8 +36,7 @@ pub fn write(skeleton: &Skeleton, clip: Option<&Clip>, frame_rate: Option<f32>) 
     let (mut w, mut out) = StreamWriter::with_orders(skeleton, &moving, orders, frames, period);
     // One allocation for the whole text: about 10 bytes a channel (growing a string of hundreds
     // of megabytes by doubling copies it again and again).
-    let channels = 3 * n + 3 * w.moving.iter().filter(|m| **m).count();
-    out.reserve(frames.saturating_mul(channels * 10 + 1));
+    out.reserve(frames.saturating_mul(w.line_bytes()));
     let mut pose = skeleton.rest_local().to_vec();
     for f in 0..frames {
         if let Some(c) = clip {
@@ -48,10 +47,28 @@ pub fn write(skeleton: &Skeleton, clip: Option<&Clip>, frame_rate: Option<f32>) 
     out
 }
 
+/// Writes `poses` (local transforms, one vector per frame, `period` seconds apart) as BVH text,
+/// as [`write`] writes the clip they make: the same channels and orders, without building the
+/// clip. Each pose holds every joint of `skeleton`; no poses write the rest pose as one frame.
+#[must_use]
+pub fn write_poses(skeleton: &Skeleton, poses: &[Vec<Transform>], period: f32) -> String {
+    let (mut w, mut out) = StreamWriter::for_poses(skeleton, poses, period);
+    out.reserve(poses.len().max(1).saturating_mul(w.line_bytes()));
+    if poses.is_empty() {
+        w.frame(skeleton, skeleton.rest_local(), &mut out);
+    }
+    for p in poses {
+        w.frame(skeleton, p, &mut out);
+    }
+    out
+}
+
 /// Writes BVH motion a frame at a time, for motion too long to hold as a clip and one string
 /// (an hour of mocap): the header comes from [`StreamWriter::new`], then each [`StreamWriter::frame`]
 /// appends one line. Rotations use the common ZXY channel order; no allocation per frame
-/// beyond the caller's string.
+/// beyond the caller's string. A clone writes the same channels, so frames may be formatted in
+/// parts (on several threads) and joined in order.
+#[derive(Clone, Debug)]
 pub struct StreamWriter {
     moving: Vec<bool>,
     orders: Vec<[u8; 3]>,
@@ -65,6 +82,35 @@ impl StreamWriter {
     #[must_use]
     pub fn new(skeleton: &Skeleton, translating: &[bool], frames: usize, period: f32) -> (Self, String) {
         Self::with_orders(skeleton, translating, vec![ORDERS[0]; skeleton.len()], frames, period)
+    }
+
+    /// A writer and the header for `poses` (see [`write_poses`]): position channels on the root
+    /// and on every joint whose translation leaves its rest, channel orders chosen per joint away
+    /// from gimbal lock over the poses.
+    #[must_use]
+    pub fn for_poses(skeleton: &Skeleton, poses: &[Vec<Transform>], period: f32) -> (Self, String) {
+        let n = skeleton.len();
+        let rest = skeleton.rest_local();
+        let mut orders = OrderChooser::new(n);
+        let mut translating = vec![false; n];
+        for p in poses {
+            for (j, (t, r)) in p.iter().zip(rest).enumerate().take(n) {
+                orders.note(j, t.rotation);
+                translating[j] |= t.translation != r.translation;
+            }
+        }
+        if poses.is_empty() {
+            for (j, r) in rest.iter().enumerate() {
+                orders.note(j, r.rotation);
+            }
+        }
+        Self::with_orders(skeleton, &translating, orders.finish(), poses.len().max(1), period)
+    }
+
+    /// About how many bytes one frame line takes (for reserving).
+    #[must_use]
+    pub fn line_bytes(&self) -> usize {
+        (3 * self.moving.len() + 3 * self.moving.iter().filter(|m| **m).count()) * 10 + 1
     }
 
     fn with_orders(
@@ -159,35 +205,67 @@ fn push_num(out: &mut String, v: f32, first: &mut bool) {
 fn choose_orders(skeleton: &Skeleton, clip: Option<&Clip>, period: f32, frames: usize) -> Vec<[u8; 3]> {
     let n = skeleton.len();
     let Some(c) = clip else { return vec![ORDERS[0]; n] };
-    // For q = R_a(α) R_b(β) R_c(γ) (channels a, b, c), sin β = ±M[a][c] of q's matrix: the
-    // middle angle of every order from one matrix, without the full Euler decomposition. Kept as
-    // |sin β|, which orders as |β| does.
-    let mut worst = vec![[0.0f32; 6]; n];
-    let mut pose = skeleton.rest_local().to_vec();
-    for f in 0..frames {
-        c.sample(skeleton, (f as f32 * period).min(c.duration()), &mut pose);
-        for (j, w) in worst.iter_mut().enumerate() {
-            let m = glam::Mat3::from_quat(pose[j].rotation);
-            for (k, [a, _, c]) in ORDERS.iter().enumerate() {
-                let sin_mid = m.col(usize::from(*c))[usize::from(*a)].abs();
-                w[k] = w[k].max(sin_mid);
-            }
+    let mut orders = OrderChooser::new(n);
+    // Only rotations matter: the rest rotation where no track turns a joint, else each frame's
+    // sample of its track (the frames the writer writes).
+    let mut turned = vec![false; n];
+    let tracks: Vec<_> =
+        c.tracks().iter().filter(|t| t.joint < n).filter_map(|t| Some((t.joint, t.rotation.as_ref()?))).collect();
+    for &(j, _) in &tracks {
+        turned[j] = true;
+    }
+    for (j, rest) in skeleton.rest_local().iter().enumerate().take(n) {
+        if !turned[j] {
+            orders.note(j, rest.rotation);
         }
     }
-    // Keep the common order unless it comes within 30° of the lock and another is better.
-    let near_lock = 60f32.to_radians().sin();
-    worst
-        .iter()
-        .map(|w| {
-            let mut best = 0;
-            for k in 1..6 {
-                if w[0] > near_lock && w[k] < w[best] {
-                    best = k;
+    for f in 0..frames {
+        let t = (f as f32 * period).min(c.duration());
+        for &(j, r) in &tracks {
+            orders.note(j, r.sample(t));
+        }
+    }
+    orders.finish()
+}
+
+/// The rotations each joint takes, noted one by one, and the channel order chosen from them.
+struct OrderChooser {
+    /// Per joint and order, the largest |sin| of the middle angle seen.
+    worst: Vec<[f32; 6]>,
+}
+
+impl OrderChooser {
+    fn new(joints: usize) -> Self {
+        Self { worst: vec![[0.0; 6]; joints] }
+    }
+
+    /// For q = R_a(α) R_b(β) R_c(γ) (channels a, b, c), sin β = ±M[a][c] of q's matrix: the
+    /// middle angle of every order from one matrix, without the full Euler decomposition. Kept
+    /// as |sin β|, which orders as |β| does.
+    fn note(&mut self, joint: usize, q: glam::Quat) {
+        let m = glam::Mat3::from_quat(q);
+        let w = &mut self.worst[joint];
+        for (k, [a, _, c]) in ORDERS.iter().enumerate() {
+            w[k] = w[k].max(m.col(usize::from(*c))[usize::from(*a)].abs());
+        }
+    }
+
+    /// Keep the common order unless it comes within 30° of the lock and another is better.
+    fn finish(self) -> Vec<[u8; 3]> {
+        let near_lock = 60f32.to_radians().sin();
+        self.worst
+            .iter()
+            .map(|w| {
+                let mut best = 0;
+                for k in 1..6 {
+                    if w[0] > near_lock && w[k] < w[best] {
+                        best = k;
+                    }
                 }
-            }
-            ORDERS[best]
-        })
-        .collect()
+                ORDERS[best]
+            })
+            .collect()
+    }
 }
 
 /// Deepest indentation written (deeper joints keep it; BVH readers ignore whitespace), so a
