@@ -1,4 +1,4 @@
-//! An hour of 120 Hz mocap (issue [9]): generated as BVH (streamed to a file), then loaded and
+//! An hour of 120 Hz mocap on a 71-joint body with fingers (issues [9], [18]): generated as BVH (streamed to a file), then loaded and
 //! retargeted onto the demo character by `retarget transfer`'s own code path, with the time
 //! and the peak resident memory of each step. Not criterion: one run of each step takes
 //! seconds, and peak memory is the point. `cargo bench -p retarget-app --bench long_mocap`
@@ -39,7 +39,9 @@ fn main() {
     std::fs::write(&target, retarget_core::behavior::demo::glb()).expect("write demo");
     let t = Instant::now();
     let mut f = std::io::BufWriter::new(std::fs::File::create(&source).expect("create"));
-    let frames = retarget_core::behavior::synth::long::write_walk_bvh(seconds, 120.0, &mut f).expect("generate");
+    // Fingers included: 71 joints, more than the 65 of a Mixamo rig.
+    let frames =
+        retarget_core::behavior::synth::long::write_walk_bvh_with(seconds, 120.0, true, &mut f).expect("generate");
     f.flush().expect("flush");
     drop(f);
     let size = std::fs::metadata(&source).map_or(0, |m| m.len());

@@ -57,6 +57,15 @@ pub fn body_skeleton() -> (Skeleton, Vec<usize>) {
 /// # Errors
 /// The writer's.
 pub fn write_walk_bvh(seconds: f32, rate: f32, out: &mut dyn Write) -> std::io::Result<usize> {
+    write_walk_bvh_with(seconds, rate, false, out)
+}
+
+/// [`write_walk_bvh`], on the whole canonical skeleton (fingers included, 71 joints: more
+/// than a Mixamo rig's 65) when `fingers`, else on [`body_skeleton`].
+///
+/// # Errors
+/// The writer's.
+pub fn write_walk_bvh_with(seconds: f32, rate: f32, fingers: bool, out: &mut dyn Write) -> std::io::Result<usize> {
     let spec = Spec::Locomotion {
         speed: 1.3,
         turn_rate: 0.0,
@@ -66,7 +75,13 @@ pub fn write_walk_bvh(seconds: f32, rate: f32, out: &mut dyn Write) -> std::io::
         stop: false,
     };
     let walk = synthesize(&spec, rate).map_err(|e| std::io::Error::other(e.to_string()))?;
-    let (body, from) = body_skeleton();
+    let (body, from) = if fingers {
+        let c = canonical::skeleton();
+        let all = (0..c.len()).collect();
+        (c, all)
+    } else {
+        body_skeleton()
+    };
     let cycle = walk.poses.len().saturating_sub(1).max(1);
     // The hips travel this far per repetition of the cycle.
     let hips_of = |p: &[Transform]| p.first().map_or(Vec3::ZERO, |t| t.translation);
@@ -112,5 +127,10 @@ mod tests {
         let d = b[0].translation - a[0].translation;
         let speed = Vec3::new(d.x, 0.0, d.z).length() / clip.duration();
         assert!((speed - 1.3).abs() < 0.15, "{speed} m/s");
+        // With fingers: every canonical joint, the hands included.
+        let mut bytes = Vec::new();
+        write_walk_bvh_with(2.0, 30.0, true, &mut bytes).expect("write");
+        let im = crate::io::import(&bytes, Some(crate::Format::Bvh), "walk", &|_| None).expect("import");
+        assert!(im.skeleton.len() >= 65 && im.skeleton.find("leftIndexProximal").is_some(), "{}", im.skeleton.len());
     }
 }
