@@ -167,6 +167,16 @@ pub fn import(
 }
 
 /// Sizes (metres, rest height) beyond which an import warns that its unit may be wrong.
+/// Memory an importer may decode `input` bytes of a file into: 48 bytes per byte, at least
+/// 256 MB and at most 1.5 GB. The FBX parser allocates within it (ufbx's allocator limit); a
+/// glTF whose accessors, as its meshes use them, claim more is refused before anything is
+/// decoded. A real file decodes to a few times its size (Draco's to a few tens); a header that
+/// claims more is corrupt or hostile.
+#[must_use]
+pub(crate) fn memory_limit(input: usize) -> usize {
+    input.saturating_mul(48).clamp(256 << 20, 1536 << 20)
+}
+
 const IMPLAUSIBLE_BELOW_M: f32 = 0.1;
 const IMPLAUSIBLE_ABOVE_M: f32 = 10.0;
 

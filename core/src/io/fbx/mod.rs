@@ -34,11 +34,6 @@ fn err(place: &str, message: impl Into<String>) -> ImportError {
     ImportError::Gltf { place: place.into(), message: message.into() }
 }
 
-/// Memory the FBX parser may use per byte of input, and its floor and ceiling.
-const FBX_MEMORY_PER_BYTE: usize = 48;
-const FBX_MEMORY_MIN: usize = 256 << 20;
-const FBX_MEMORY_MAX: usize = 1536 << 20;
-
 /// The version a binary FBX header (`Kaydara FBX Binary`, then a u32 at byte 23) or an ASCII
 /// one (`; FBX 7.4.0 project file`) declares, as 7400.
 fn header_version(bytes: &[u8]) -> Option<u32> {
@@ -131,7 +126,7 @@ pub fn import(
 fn load_scene(bytes: &[u8]) -> Result<ufbx::SceneRoot, ImportError> {
     // A hostile header can declare arrays far larger than the file could hold (compressed
     // arrays say how large they inflate): ufbx refuses to allocate past this.
-    let limit = bytes.len().saturating_mul(FBX_MEMORY_PER_BYTE).clamp(FBX_MEMORY_MIN, FBX_MEMORY_MAX);
+    let limit = crate::io::memory_limit(bytes.len());
     let allocator = || ufbx::AllocatorOpts { memory_limit: limit, ..Default::default() };
     let opts = ufbx::LoadOpts {
         temp_allocator: allocator(),

@@ -53,10 +53,21 @@ pub(super) fn read_buffers(
         buffers.push(data);
     }
     // Decoded data is a bounded multiple of the compressed data, so a fallback buffer that
-    // claims more is refused before it is allocated.
+    // claims more, or more than the file may decode to, is refused before it is allocated.
     let present: usize = buffers.iter().map(Vec::len).sum();
+    let limit = crate::io::memory_limit(present);
     for i in fallbacks {
         let len = doc.buffers().nth(i).map_or(0, |b| b.length());
+        if len > limit {
+            return Err(ImportError::gltf(
+                format!("buffers[{i}]"),
+                format!(
+                    "a fallback buffer of {} MB is more than this file may decode to ({} MB)",
+                    len >> 20,
+                    limit >> 20
+                ),
+            ));
+        }
         if len > present.saturating_mul(1024).saturating_add(1 << 20) {
             return Err(ImportError::gltf(
                 format!("buffers[{i}]"),
@@ -81,6 +92,58 @@ pub(super) fn check_views_and_accessors(doc: &gltf::Document, buffers: &[Vec<u8>
     }
     for a in doc.accessors() {
         check_accessor(&a)?;
+    }
+    Ok(())
+}
+
+/// Refuses a document whose data, as read, would take more than `limit` bytes (see
+/// `io::memory_limit`): one accessor that claims more, or the meshes' attributes, indices and
+/// morph targets summed over every node that shows them (a primitive is read once per node).
+/// Zero-filled, sparse and Draco accessors claim a count that no buffer view bounds, and one
+/// accessor may serve many morph targets, primitives and nodes: these are the ways a small file
+/// could ask for gigabytes.
+pub(super) fn check_decoded_size(doc: &gltf::Document, limit: usize) -> Result<(), ImportError> {
+    let size = |a: &gltf::Accessor| a.count().saturating_mul(a.size());
+    let mb = |b: usize| format!("{} MB", b.div_ceil(1 << 20));
+    for a in doc.accessors() {
+        if size(&a) > limit {
+            return Err(ImportError::gltf(
+                format!("accessors[{}]", a.index()),
+                format!(
+                    "claims {} elements of {} bytes ({}), more than this file may decode to ({}): it is corrupt or hostile",
+                    a.count(),
+                    a.size(),
+                    mb(size(&a)),
+                    mb(limit)
+                ),
+            ));
+        }
+    }
+    let mut total = 0usize;
+    for node in doc.nodes() {
+        let Some(mesh) = node.mesh() else { continue };
+        for p in mesh.primitives() {
+            let mut bytes = p.attributes().map(|(_, a)| size(&a)).fold(0, usize::saturating_add);
+            bytes = bytes.saturating_add(p.indices().map_or(0, |a| size(&a)));
+            let targets = p.morph_targets().count();
+            for t in p.morph_targets() {
+                for a in [t.positions(), t.normals(), t.tangents()].into_iter().flatten() {
+                    bytes = bytes.saturating_add(size(&a));
+                }
+            }
+            total = total.saturating_add(bytes);
+            if total > limit {
+                return Err(ImportError::gltf(
+                    format!("meshes[{}].primitives[{}]", mesh.index(), p.index()),
+                    format!(
+                        "its attributes and {targets} morph targets take {}, and with the meshes before it (node {}) more than this file may decode to ({}): it is corrupt or hostile",
+                        mb(bytes),
+                        node.index(),
+                        mb(limit)
+                    ),
+                ));
+            }
+        }
     }
     Ok(())
 }

@@ -46,6 +46,16 @@ fn import_inner(
     let mut warnings = Vec::new();
     let mut buffers = document::read_buffers(&doc, &blob, resolve)?;
     document::check_views_and_accessors(&doc, &buffers)?;
+    // What the file holds: its own bytes, or its buffers where they are larger (external
+    // files), not the fallback buffers that decoding fills.
+    let held = bytes.len().max(
+        doc.buffers()
+            .filter(|b| !compressed::is_fallback(b))
+            .filter_map(|b| buffers.get(b.index()))
+            .map(Vec::len)
+            .sum(),
+    );
+    document::check_decoded_size(&doc, crate::io::memory_limit(held))?;
     if compressed::decode(&mut json, &mut buffers, &mut warnings)? {
         // The decoded document is plain glTF: read (and checked) again.
         let decoded = serde_json::to_vec(&json).map_err(|e| ImportError::gltf("JSON", e.to_string()))?;

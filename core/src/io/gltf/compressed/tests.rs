@@ -285,3 +285,16 @@ fn every_corrupted_byte_of_compressed_data_opens_or_leaves_the_primitive_out() {
         assert_eq!(im.skeleton.len(), 1);
     }
 }
+
+/// A Draco stream that holds more points than its accessors declare is decoded no further than
+/// they allow (the decoder's limits come from the accessors): the primitive is left out with a
+/// warning naming it, and the file opens.
+#[test]
+fn a_draco_stream_holding_more_points_than_its_accessors_declare_is_left_out() {
+    let bytes = draco_quad(draco_bitstream());
+    let (mut doc, bin) = split(&bytes);
+    doc["accessors"][0]["count"] = 2.into();
+    let im = open(&glb(&doc, bin));
+    assert_eq!(triangles(&im), 0);
+    assert!(im.warnings.iter().any(|w| w.starts_with("meshes[0].primitives[0]: KHR_draco")), "{:?}", im.warnings);
+}
