@@ -316,6 +316,12 @@ fn fuzzer_findings_stay_fixed() {
         &write(d.path(), "node.gltf", bad_node.as_bytes()),
         &["animations[0].channels[0].target.node", "index that does not exist"],
     );
+    // gltf (meshopt target): 12-byte positions in a view whose byteStride is 4 made the gltf
+    // crate's reader assert.
+    let narrow = gltf(
+        r#""nodes":[{"name":"a","mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA"}],"bufferViews":[{"buffer":0,"byteLength":36,"byteStride":4}],"accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}]"#,
+    );
+    rejects(&write(d.path(), "stride.gltf", narrow.as_bytes()), &["accessors[0]", "byteStride is 4"]);
     assert_bounded_memory();
 }
 

@@ -9,7 +9,7 @@ use retarget_core::io::{self, Format};
 
 const EXT: &str = "EXT_meshopt_compression";
 /// 36 zero bytes: three positions for the index modes.
-const ZEROS: &str = "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA";
+const ZEROS: &str = "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA";
 
 fuzz_target!(|data: &[u8]| {
     let [pick, lo, hi, stream @ ..] = data else { return };

@@ -254,6 +254,14 @@ fn check_accessor(a: &gltf::Accessor) -> Result<(), ImportError> {
     let size = a.size();
     if let Some(view) = a.view() {
         let stride = view.stride().unwrap_or(size);
+        // Elements may not overlap (the readers slice one element per stride; found by the
+        // meshopt fuzz target, where the gltf crate's reader asserted).
+        if stride < size {
+            return Err(ImportError::gltf(
+                &place,
+                format!("elements of {size} bytes in bufferViews[{}], whose byteStride is {stride}", view.index()),
+            ));
+        }
         if a.count() > 0 {
             let need = (a.count() - 1)
                 .checked_mul(stride)
