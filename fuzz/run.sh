@@ -19,7 +19,7 @@ case "${1:-}" in
   *) limit=(-max_total_time="$1"); shift ;;
 esac
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(bvh gltf fbx draco meshopt map_json manifest bml)
+[ ${#targets[@]} -eq 0 ] && targets=(bvh gltf fbx bvh_structured gltf_structured fbx_structured draco meshopt map_json manifest bml)
 corpus="${RETARGET_CORPUS:-../shared/corpus}"
 case "$corpus" in /*) ;; *) corpus="$(cd .. && cd "$corpus" 2>/dev/null && pwd || echo "$corpus")" ;; esac
 seeds() {
