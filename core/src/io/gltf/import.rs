@@ -44,6 +44,15 @@ fn import_inner(
         .document;
     document::validate(&doc)?;
     let mut warnings = Vec::new();
+    if let Some(w) = nodes::add_scene_root(&mut json, &doc) {
+        // The document with the added root node, read (and checked) again.
+        warnings.push(w);
+        let rooted = serde_json::to_vec(&json).map_err(|e| ImportError::gltf("JSON", e.to_string()))?;
+        doc = gltf::Gltf::from_slice_without_validation(&rooted)
+            .map_err(|e| ImportError::gltf("JSON", e.to_string()))?
+            .document;
+        document::validate(&doc)?;
+    }
     let mut buffers = document::read_buffers(&doc, &blob, resolve)?;
     document::check_views_and_accessors(&doc, &buffers)?;
     // What the file holds: its own bytes, or its buffers where they are larger (external

@@ -86,6 +86,55 @@ fn check_acyclic(parent: &[Option<usize>]) -> Result<(), ImportError> {
     Ok(())
 }
 
+/// Name of the node added above joint trees that sit under separate scene roots.
+pub(super) const SCENE_ROOT: &str = "scene root";
+
+/// When the joints (as [`choose_joints`] picks them) lie in separate trees with no common parent
+/// node, as a VRM 0.x avatar's hair and secondary roots beside its body, or a VRMA's expression
+/// and lookAt nodes beside its hips: the scene is their common root, so a node [`SCENE_ROOT`]
+/// (identity transform) is added to `json` above those trees' roots, in place of them in every
+/// scene that shows them. Node indices do not change (the node is appended). Returns the
+/// warning, or `None` when the joints share a root (or the hierarchy is broken, which
+/// [`read_tree`] reports).
+pub(super) fn add_scene_root(json: &mut serde_json::Value, doc: &gltf::Document) -> Option<String> {
+    use serde_json::{Value, json};
+    let nodes: Vec<gltf::Node> = doc.nodes().collect();
+    let parent = node_parents(&nodes).ok()?;
+    check_acyclic(&parent).ok()?;
+    let mut joints: Vec<usize> = doc.skins().flat_map(|s| s.joints().map(|j| j.index()).collect::<Vec<_>>()).collect();
+    if joints.is_empty() {
+        joints = nodes.iter().filter(|n| n.mesh().is_none() && n.camera().is_none()).map(gltf::Node::index).collect();
+    }
+    let top = |mut n: usize| {
+        while let Some(p) = parent[n] {
+            n = p;
+        }
+        n
+    };
+    let mut tops: Vec<usize> = joints.iter().map(|&j| top(j)).collect();
+    tops.sort_unstable();
+    tops.dedup();
+    if tops.len() < 2 {
+        return None;
+    }
+    let added = nodes.len();
+    json.get_mut("nodes")?.as_array_mut()?.push(json!({"name": SCENE_ROOT, "children": tops}));
+    for scene in json.get_mut("scenes").and_then(Value::as_array_mut).into_iter().flatten() {
+        let Some(list) = scene.get_mut("nodes").and_then(Value::as_array_mut) else { continue };
+        let is_top = |v: &Value| v.as_u64().and_then(|i| usize::try_from(i).ok()).is_some_and(|i| tops.contains(&i));
+        if list.iter().any(is_top) {
+            list.retain(|v| !is_top(v));
+            list.push(json!(added));
+        }
+    }
+    let names: Vec<String> = tops.iter().map(|&t| node_name(&nodes[t])).collect();
+    Some(format!(
+        "the joints form {} separate trees ({}) under the scene; a node {SCENE_ROOT:?} was added above them as the skeleton root",
+        tops.len(),
+        names.join(", ")
+    ))
+}
+
 /// Which nodes are skeleton joints.
 pub(super) struct Joints {
     /// Per node: is it a joint.
@@ -162,12 +211,15 @@ fn add_common_root(tree: &NodeTree, joints: &mut Joints, warnings: &mut Vec<Stri
         ));
     };
     let names: Vec<String> = roots.iter().map(|&r| node_name(&nodes[r])).collect();
-    warnings.push(format!(
-        "the skin's joints have {} roots ({}); their common parent node {:?} was added as the skeleton root",
-        roots.len(),
-        names.join(", "),
-        node_name(&nodes[lca])
-    ));
+    // The scene root added above separate trees has said so already (`add_scene_root`).
+    if lca != tree.nodes.len() - 1 || node_name(&nodes[lca]) != SCENE_ROOT {
+        warnings.push(format!(
+            "the skin's joints have {} roots ({}); their common parent node {:?} was added as the skeleton root",
+            roots.len(),
+            names.join(", "),
+            node_name(&nodes[lca])
+        ));
+    }
     joints.is_joint[lca] = true;
     joints.joint_nodes.push(lca);
     joints.added_root = Some(node_name(&nodes[lca]));
@@ -330,4 +382,43 @@ pub(super) fn nearest_joint(parent: &[Option<usize>], is_joint: &[bool], n: usiz
         p = parent[x];
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use serde_json::json;
+
+    /// Joints under separate scene roots (a skin over a body and its hair; a VRMA-like file with
+    /// a lookAt node beside the hips, no skin) open with the scene as their common root: a node
+    /// "scene root" above them, said once in the warnings.
+    #[test]
+    fn joints_under_separate_scene_roots_get_the_scene_as_their_root() {
+        let ibm: Vec<u8> = [1.0f32, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+            .repeat(2)
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64::Engine::encode(&base64::engine::general_purpose::STANDARD, &ibm)
+        );
+        let skinned = json!({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 1]}],
+            "nodes": [{"name": "Hips", "translation": [0, 1, 0], "children": [2]}, {"name": "Hair", "translation": [0, 1.7, 0]},
+                      {"name": "Spine", "translation": [0, 0.3, 0]}],
+            "skins": [{"joints": [0, 1], "inverseBindMatrices": 0}],
+            "accessors": [{"bufferView": 0, "componentType": 5126, "count": 2, "type": "MAT4"}],
+            "bufferViews": [{"buffer": 0, "byteLength": 128}], "buffers": [{"byteLength": 128, "uri": uri}]});
+        let unskinned = json!({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 2]}],
+            "nodes": [{"name": "Hips", "children": [1]}, {"name": "Spine", "translation": [0, 0.3, 0]},
+                      {"name": "lookAt", "translation": [0, 1.6, 0]}]});
+        for doc in [skinned, unskinned] {
+            let bytes = serde_json::to_vec(&doc).unwrap();
+            let im = crate::io::import(&bytes, Some(crate::Format::Gltf), "t", &|_| None).unwrap();
+            let root = im.skeleton.name(0);
+            assert_eq!(root, super::SCENE_ROOT, "{:?}", im.skeleton.names());
+            assert!(im.skeleton.find("Hips").is_some() && im.skeleton.len() >= 3);
+            let said: Vec<&String> = im.warnings.iter().filter(|w| w.contains("scene root")).collect();
+            assert_eq!(said.len(), 1, "{:?}", im.warnings);
+        }
+    }
 }
