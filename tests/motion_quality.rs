@@ -190,8 +190,10 @@ fn foot_plants_add_no_pops() {
     assert!(failures.is_empty(), "{failures:#?}");
     assert!(pairs.len() >= 500, "{} pairs", pairs.len());
     // Pairs over each bar (jerk, p99.9, slide): 222, 585 and 13 of 901 when the test was written,
-    // 50, 134 and 1 with continuous foot plants (closed-form IK with a soft reach, C¹ plant edges).
-    let known = [50, 134, 1];
+    // 50, 134 and 1 with continuous foot plants (closed-form IK with a soft reach, C¹ plant edges),
+    // 6, 62 and 0 with plant blends timed in seconds (0.1 s) and a foot keeping its plant's rate
+    // for 0.25 s as it lifts off.
+    let known = [6, 62, 0];
     assert!(over.iter().zip(known).all(|(o, k)| *o <= k), "pairs over the bars {over:?}, were at most {known:?}");
 }
 

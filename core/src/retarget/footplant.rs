@@ -48,8 +48,14 @@ use crate::{
     skeleton::Skeleton,
 };
 
-/// Frames over which a plant blends in and out.
-const BLEND_FRAMES: usize = 4;
+/// How long a plant takes to blend in and out, and one pin to hand over to the other, seconds: a
+/// time, not a count of frames, so a 120 Hz take blends as smoothly as a 30 Hz one.
+const BLEND_SECONDS: f32 = 0.1;
+
+/// [`BLEND_SECONDS`] in frames of `period` seconds (at least one).
+fn blend_frames(period: f32) -> usize {
+    ((BLEND_SECONDS / period.max(1e-6)).round() as usize).max(1)
+}
 
 /// About the length of a walking step's swing: the time over which a foot eases back to the
 /// transferred path after the last plant of a clip (and into the first).
@@ -57,7 +63,7 @@ const SWING_SECONDS: f32 = 0.3;
 
 /// How long a foot keeps its plant's rate as it lifts off (and takes on the next plant's before
 /// it touches down), seconds.
-const RATE_SECONDS: f32 = 0.05;
+const RATE_SECONDS: f32 = 0.25;
 
 /// The standard deviation of the Gaussian that smooths the ankle offsets and the pelvis drop over
 /// time, seconds: long enough to round the corners where plants start and end, short beside a
@@ -94,16 +100,16 @@ fn legs(rt: &Retargeter, src_map: &JointMap, tgt_map: &JointMap) -> Vec<Leg> {
 }
 
 /// Smooth weight 0..1 of frame `f` for a set of pinned frames: 1 inside, easing to 0 over
-/// [`BLEND_FRAMES`] outside.
-fn weight(pinned: &[Option<Vec3>], f: usize) -> (f32, Option<Vec3>) {
+/// `blend` frames outside.
+fn weight(pinned: &[Option<Vec3>], f: usize, blend: usize) -> (f32, Option<Vec3>) {
     if let Some(p) = pinned[f] {
         return (1.0, Some(p));
     }
     let mut best: (f32, Option<Vec3>) = (0.0, None);
-    for d in 1..=BLEND_FRAMES {
+    for d in 1..=blend {
         for g in [f.checked_sub(d), f.checked_add(d).filter(|&x| x < pinned.len())].into_iter().flatten() {
             if let Some(p) = pinned[g] {
-                let w = crate::math::smoothstep(1.0 - d as f32 / (BLEND_FRAMES + 1) as f32);
+                let w = crate::math::smoothstep(1.0 - d as f32 / (blend + 1) as f32);
                 if w > best.0 {
                     best = (w, Some(p));
                 }
@@ -284,18 +290,19 @@ fn leg_goals(
     rest_toe_h: f32,
 ) -> (Vec<Vec3>, Vec<bool>) {
     let src_size = rt.src.leg_length;
+    let blend = blend_frames(period);
     let [heel, toes] = foot_contacts(&track.src[0], &track.src[1], src_size, period);
     // Pins: the warped trajectory from each touch-down, held exactly while planted.
     let mut heel_pin = warped_pins(rt, &heel, &track.src[0], &track.tgt[0], floor, rest_ankle_h * 0.7);
     let mut toe_pin = warped_pins(rt, &toes, &track.src[1], &track.tgt[1], floor, rest_toe_h.min(0.0));
     let toe_pref = toe_preference(&track.src[0], &track.src[1], src_size, &toe_pin);
-    let toe_carries = hand_over(&mut heel_pin, &mut toe_pin, &toe_pref, &track.tgt);
-    let offset = plant_offsets(&heel_pin, &toe_pin, &toe_pref, &toe_carries, &track.tgt);
+    let toe_carries = hand_over(&mut heel_pin, &mut toe_pin, &toe_pref, &track.tgt, blend);
+    let offset = plant_offsets(&heel_pin, &toe_pin, &toe_pref, &toe_carries, &track.tgt, blend);
     let planted: Vec<bool> = offset.iter().map(Option::is_some).collect();
     // Before the first and after the last plant the offset eases out over about a swing's
     // length, so the clip's last lift-off moves like the others instead of hurrying back to
     // the transferred path.
-    let span = ((SWING_SECONDS / period).round() as usize).max(BLEND_FRAMES + 1);
+    let span = ((SWING_SECONDS / period).round() as usize).max(blend + 1);
     let offset = fill_swing(&offset, span, RATE_SECONDS / period);
     (ankle_goals(&offset, &track.tgt, floor, rest_ankle_h, rt.tgt.leg_length), planted)
 }
@@ -383,6 +390,7 @@ fn hand_over(
     toe_pin: &mut [Option<Vec3>],
     toe_pref: &[f32],
     tgt: &[Vec<Vec3>; 2],
+    blend: usize,
 ) -> Vec<bool> {
     let frames = toe_pin.len();
     // A toe plant that overlaps a heel plant continues it: the ball is held where the
@@ -419,7 +427,7 @@ fn hand_over(
                 heel_pin[g] = None;
                 g += 1;
             }
-            for c in toe_carries.iter_mut().take((f + BLEND_FRAMES).min(frames)).skip(switch + 1) {
+            for c in toe_carries.iter_mut().take((f + blend).min(frames)).skip(switch + 1) {
                 *c = true;
             }
         }
@@ -429,7 +437,7 @@ fn hand_over(
 
 /// Per planted frame (a heel or toe pin), the offset from the transferred ankle to its goal: the
 /// heel pin, or the toe pin carried back to the ankle along the foot, whichever carries the plant
-/// (`toe_pref`, `toe_carries`), blended in and out over [`BLEND_FRAMES`]. `None` on the other
+/// (`toe_pref`, `toe_carries`), blended in and out over `blend` frames. `None` on the other
 /// frames. `tgt` are the target ankle and toe tracks.
 fn plant_offsets(
     heel_pin: &[Option<Vec3>],
@@ -437,6 +445,7 @@ fn plant_offsets(
     toe_pref: &[f32],
     toe_carries: &[bool],
     tgt: &[Vec<Vec3>; 2],
+    blend: usize,
 ) -> Vec<Option<Vec3>> {
     let frames = toe_pin.len();
     // Planted frames: the goal from the pins.
@@ -447,8 +456,8 @@ fn plant_offsets(
         }
         let ankle = tgt[0][f];
         let toe = tgt[1][f];
-        let (wh, ph) = weight(heel_pin, f);
-        let (wt, pt) = weight(toe_pin, f);
+        let (wh, ph) = weight(heel_pin, f, blend);
+        let (wt, pt) = weight(toe_pin, f, blend);
         // Goal for the ankle: the heel pin, or the toe pin carried back to the ankle along
         // the foot as it is oriented in the transferred pose.
         let from_heel = ph.map(|p| ankle.lerp(p, wh));
@@ -588,7 +597,7 @@ fn pelvis_drop(
     }
     // Each frame's need held over the Gaussian's reach on either side, then smoothed: the result
     // is never below what a frame needs, and has no corner.
-    let sigma = (SMOOTH_SECONDS / period).max(BLEND_FRAMES as f32);
+    let sigma = (SMOOTH_SECONDS / period).max(blend_frames(period) as f32);
     let window = (sigma * 3.0).ceil() as usize;
     let peak: Vec<f32> = (0..frames)
         .map(|f| drop[f.saturating_sub(window)..(f + window + 1).min(frames)].iter().copied().fold(0.0, f32::max))
