@@ -3,7 +3,7 @@
 //! JSON object (the contract other tools rely on) or as the text the CLI prints.
 
 use retarget_core::{
-    Imported,
+    Imported, face,
     io::{Format, MeshKind},
     mapping, retarget,
 };
@@ -50,7 +50,40 @@ pub fn map_json(path: &std::path::Path, im: &Imported, r: &mapping::MappingRepor
             "cost": retarget::missing_bone_cost(mapping::HUMANOID[b].name),
         })).collect::<Vec<_>>(),
         "warnings": warnings,
+        "face": face_json(&face_map(im, r)),
     })
+}
+
+/// The automatic face map of a character with its joint map's jaw.
+#[must_use]
+pub fn face_map(im: &Imported, r: &mapping::MappingReport) -> face::FaceMap {
+    let map = mapping::JointMap::from_report(r);
+    face::auto_face_map(&face::FaceSources::from_imported(im, &map))
+}
+
+/// The `face` section of `map --json`: a summary and one entry per canonical shape found.
+#[must_use]
+pub fn face_json(m: &face::FaceMap) -> serde_json::Value {
+    let round = |x: f32| (f64::from(x) * 1000.0).round() / 1000.0;
+    let entries: Vec<serde_json::Value> = m
+        .entries
+        .iter()
+        .map(|e| {
+            json!({
+                "shape": e.shape,
+                "group": e.group.name(),
+                "found": e.found,
+                "expression": e.expression,
+                "morphs": e.binds.iter().map(|b| json!({"mesh": b.mesh, "target": b.target, "weight": round(b.weight)})).collect::<Vec<_>>(),
+                "jaw": e.jaw.map(round),
+                "confidence": round(e.confidence),
+                "derived": e.derived,
+                "reason": e.reason,
+                "runnerUp": e.runner_up,
+            })
+        })
+        .collect();
+    json!({"summary": m.summary, "entries": entries})
 }
 
 /// `map` table: one row per bone, ambiguous rows marked.
@@ -106,6 +139,17 @@ pub fn map_text(path: &std::path::Path, im: &Imported, r: &mapping::MappingRepor
     for b in missing(r) {
         let name = mapping::HUMANOID[b].name;
         let _ = writeln!(o, "  {name}: {}", retarget::missing_bone_cost(name));
+    }
+    let face = face_map(im, r);
+    let _ = writeln!(o, "\nFace: {}", face.summary);
+    for e in &face.entries {
+        let flag = if e.derived { "~" } else { " " };
+        let runner = e.runner_up.as_deref().unwrap_or("-");
+        let _ = writeln!(
+            o,
+            "{flag} {:<12} {:<44} {:>5.2}  {} (runner-up: {runner})",
+            e.shape, e.found, e.confidence, e.reason
+        );
     }
     for w in &r.warnings {
         let _ = writeln!(o, "warning: {w}");

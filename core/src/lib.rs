@@ -25,8 +25,10 @@ pub mod skeleton;
 pub mod avatar;
 pub mod io;
 
-// The stages: map (§3), retarget (§4), behaviors (§5), and how a transfer is measured.
+// The stages: map (§3), retarget (§4), behaviors (§5), the face (what §5.4 left to artists),
+// and how a transfer is measured.
 pub mod behavior;
+pub mod face;
 pub mod mapping;
 pub mod metrics;
 pub mod retarget;

@@ -36,11 +36,17 @@ pub fn morphs(json: &Value) -> Morphs {
         if targets == 0 {
             continue;
         }
-        let names = m
-            .pointer("/extras/targetNames")
-            .and_then(Value::as_array)
-            .map(|a| a.iter().filter_map(|n| n.as_str().map(str::to_string)).collect())
-            .unwrap_or_default();
+        // The mesh's names, else its first primitive's that has them (as some exporters write).
+        let names_at = |v: &Value| -> Vec<String> {
+            v.pointer("/extras/targetNames")
+                .and_then(Value::as_array)
+                .map(|a| a.iter().filter_map(|n| n.as_str().map(str::to_string)).collect())
+                .unwrap_or_default()
+        };
+        let mut names = names_at(m);
+        if names.is_empty() {
+            names = list(m, "primitives").iter().map(names_at).find(|n| !n.is_empty()).unwrap_or_default();
+        }
         let mesh = m.get("name").and_then(Value::as_str).map_or_else(|| format!("meshes[{i}]"), str::to_string);
         out.sets.push(MorphSet { mesh, targets, names });
     }

@@ -30,7 +30,10 @@ impl Mapper<'_> {
                     _ => {}
                 }
             }
-            if n.says(Part::Jaw) && !n.is_helper() && self.s.parent(c) == Some(head) {
+            // Under the head, or under a helper of the head (MakeHuman's `Head/__Jaw/Jaw`).
+            // A chin is a face bone (Rigify's, a robot's), not the jaw's pivot.
+            let chin = self.s.name(c).to_ascii_lowercase().contains("chin");
+            if n.says(Part::Jaw) && !n.is_helper() && near_head && !chin {
                 found.push(("jaw", c, "named jaw, under the head"));
             }
         }

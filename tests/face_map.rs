@@ -1,0 +1,174 @@
+//! Acceptance (issue 24, point 1): every character of the corpus gets a face map with what it has
+//! and no wrong entry. The table below lists, per file, each canonical shape found (not
+//! approximated) and what drives it: a VRM expression or a morph target by name, or the jaw joint.
+//! Every file not in the table has no face, and says so.
+
+use std::collections::BTreeMap;
+
+use retarget_core::{face, mapping};
+use retarget_tests::{character_files, corpus, files_with, in_parallel, load, run_cli};
+
+/// (file, [(shape, what drives it)]): `expr:NAME`, `morph:NAME` (`+` joins two), `jaw:JOINT`.
+const EXPECTED: &[(&str, &[(&str, &str)])] = &[
+    (
+        "vrm0-godette__Godette_vrm_v4.vrm",
+        &[
+            ("aa", "expr:A"),
+            ("E", "expr:E"),
+            ("I", "expr:I"),
+            ("O", "expr:O"),
+            ("U", "expr:U"),
+            ("blink", "expr:Blink"),
+            ("blinkLeft", "expr:Blink_L"),
+            ("blinkRight", "expr:Blink_R"),
+            ("happy", "expr:Joy"),
+            ("angry", "expr:Angry"),
+            ("sad", "expr:Sorrow"),
+            ("relaxed", "expr:Fun"),
+            ("lookUp", "expr:LookUp"),
+            ("lookDown", "expr:LookDown"),
+            ("lookLeft", "expr:LookLeft"),
+            ("lookRight", "expr:LookRight"),
+        ],
+    ),
+    (
+        "vrm0-addon-test__armature_transform.vrm",
+        &[
+            ("aa", "expr:A"),
+            ("E", "expr:E"),
+            ("I", "expr:I"),
+            ("O", "expr:O"),
+            ("U", "expr:U"),
+            ("blink", "expr:Blink"),
+            ("blinkLeft", "expr:Blink_L"),
+            ("blinkRight", "expr:Blink_R"),
+            ("happy", "expr:Joy"),
+            ("angry", "expr:Angry"),
+            ("sad", "expr:Sorrow"),
+            ("relaxed", "expr:Fun"),
+            ("lookUp", "expr:LookUp"),
+            ("lookDown", "expr:LookDown"),
+            ("lookLeft", "expr:LookLeft"),
+            ("lookRight", "expr:LookRight"),
+        ],
+    ),
+    (
+        "vrm1-addon-test__multi_root_armature_vrm1.vrm",
+        &[
+            ("aa", "expr:aa"),
+            ("E", "expr:ee"),
+            ("I", "expr:ih"),
+            ("O", "expr:oh"),
+            ("U", "expr:ou"),
+            ("blink", "expr:blink"),
+            ("blinkLeft", "expr:blinkLeft"),
+            ("blinkRight", "expr:blinkRight"),
+            ("happy", "expr:happy"),
+            ("angry", "expr:angry"),
+            ("sad", "expr:sad"),
+            ("relaxed", "expr:relaxed"),
+            ("surprised", "expr:surprised"),
+            ("lookUp", "expr:lookUp"),
+            ("lookDown", "expr:lookDown"),
+            ("lookLeft", "expr:lookLeft"),
+            ("lookRight", "expr:lookRight"),
+        ],
+    ),
+    ("vrm1-minimal__VRMC_vrm_expressions_isBinary_Overridden.vrm", &[("blink", "expr:blink"), ("happy", "expr:happy")]),
+    (
+        "rpm__PreviewMesh.glb",
+        &[
+            ("jawOpen", "morph:mouthOpen"),
+            ("happy", "morph:mouthSmile"),
+            ("blink", "morph:eyesClosed"),
+            ("lookUp", "morph:eyesLookUp"),
+            ("lookDown", "morph:eyesLookDown"),
+        ],
+    ),
+    ("rpm-draco__readyplayer.glb", &[("jawOpen", "morph:mouthOpen"), ("happy", "morph:mouthSmile")]),
+    ("rpm-draco__readyplayer2.glb", &[("jawOpen", "morph:mouthOpen"), ("happy", "morph:mouthSmile")]),
+    (
+        "threejs-robotexpressive__RobotExpressive.glb",
+        &[("angry", "morph:Angry"), ("sad", "morph:Sad"), ("surprised", "morph:Surprised")],
+    ),
+    ("makehuman_legacy_game_rig_walk.bvh", &[("jawOpen", "jaw:Jaw")]),
+    ("makehuman_default_173_zup_tpose.bvh", &[("jawOpen", "jaw:jaw")]),
+];
+
+/// What drives an entry, in the table's terms.
+fn drive(im: &retarget_core::Imported, src: &face::FaceSources, e: &face::FaceEntry) -> String {
+    if let Some(x) = &e.expression {
+        return format!("expr:{x}");
+    }
+    if e.jaw.is_some() {
+        return format!("jaw:{}", src.jaw.map_or("?", |j| im.skeleton.name(j)));
+    }
+    let mut names: Vec<String> = e
+        .binds
+        .iter()
+        .filter_map(|b| src.targets.iter().find(|t| t.mesh == b.mesh && t.index == b.target)?.name.clone())
+        .collect();
+    names.dedup();
+    format!("morph:{}", names.join("+"))
+}
+
+#[test]
+fn every_corpus_character_gets_its_face_and_no_wrong_entry() {
+    let Some(c) = corpus("every_corpus_character_gets_its_face_and_no_wrong_entry") else { return };
+    let mut files = files_with(&c.join("bvh"), &["bvh"]);
+    files.extend(character_files(&c));
+    let results = in_parallel(&files, |f| {
+        let im = load(f);
+        let report = mapping::auto_map_imported(&im);
+        let src = face::FaceSources::from_imported(&im, &mapping::JointMap::from_report(&report));
+        let m = face::auto_face_map(&src);
+        let found: BTreeMap<String, String> =
+            m.entries.iter().filter(|e| !e.derived).map(|e| (e.shape.to_string(), drive(&im, &src, e))).collect();
+        (m, found)
+    });
+    let mut failures = Vec::new();
+    let mut seen = 0;
+    for (i, (m, found)) in results {
+        let file = files[i].file_name().and_then(|n| n.to_str()).unwrap_or("?");
+        let want: BTreeMap<String, String> = EXPECTED
+            .iter()
+            .find(|(f, _)| *f == file)
+            .map(|(_, e)| e.iter().map(|(s, d)| ((*s).to_string(), (*d).to_string())).collect())
+            .unwrap_or_default();
+        seen += usize::from(!want.is_empty());
+        println!("{file:<64} {}", m.summary);
+        if found != want {
+            failures.push(format!("{file}: found {found:?}, expected {want:?}"));
+        }
+        if want.is_empty() && !(m.is_empty() && m.summary.starts_with("no face")) {
+            failures.push(format!("{file}: no face expected, got {:?}", m.summary));
+        }
+        // Derived entries are flagged and weaker than what they come from.
+        for e in m.entries.iter().filter(|e| e.derived) {
+            if e.confidence > 0.9 {
+                failures.push(format!("{file}: {} approximated at confidence {}", e.shape, e.confidence));
+            }
+        }
+    }
+    assert_eq!(seen, EXPECTED.len(), "every listed file is in the corpus");
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn map_json_has_a_face_section() {
+    let Some(c) = corpus("map_json_has_a_face_section") else { return };
+    let godette = c.join("models/vrm0-godette__Godette_vrm_v4.vrm");
+    let (code, out, err) = run_cli(&["map".as_ref(), godette.as_os_str(), "--json".as_ref()]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    let entries = v["face"]["entries"].as_array().expect("face.entries");
+    let aa = entries.iter().find(|e| e["shape"] == "aa").expect("aa");
+    assert_eq!(aa["expression"], "A");
+    assert_eq!(aa["morphs"][0]["target"], 5, "Godette's A binds FaceMesh target 5 ('ah')");
+    assert_eq!(aa["confidence"], 1.0);
+    assert!(entries.iter().any(|e| e["shape"] == "SS" && e["derived"] == true));
+    let bot = c.join("models/mixamo-xbot__Xbot.glb");
+    let (_, out, _) = run_cli(&["map".as_ref(), bot.as_os_str(), "--json".as_ref()]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert!(v["face"]["summary"].as_str().is_some_and(|s| s.starts_with("no face")), "{}", v["face"]);
+}
