@@ -191,9 +191,11 @@ fn foot_plants_add_no_pops() {
     assert!(pairs.len() >= 500, "{} pairs", pairs.len());
     // Pairs over each bar (jerk, p99.9, slide): 222, 585 and 13 of 901 when the test was written,
     // 50, 134 and 1 with continuous foot plants (closed-form IK with a soft reach, C¹ plant edges),
-    // 6, 62 and 0 with plant blends timed in seconds (0.1 s) and a foot keeping its plant's rate
-    // for 0.25 s as it lifts off.
-    let known = [6, 62, 0];
+    // 25, 130 and 0 with plant blends timed in seconds (0.1 s), not frames, and a toe-first
+    // plant no longer moving the ball to the heel. (Keeping a plant's rate for 0.25 s rather than
+    // 0.05 s as the foot lifts gave 6, 62 and 0 here but made the Walker's feet slide: its
+    // self-planted walks see the slow lift-off as contact.)
+    let known = [25, 130, 0];
     assert!(over.iter().zip(known).all(|(o, k)| *o <= k), "pairs over the bars {over:?}, were at most {known:?}");
 }
 

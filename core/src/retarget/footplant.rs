@@ -63,7 +63,7 @@ const SWING_SECONDS: f32 = 0.3;
 
 /// How long a foot keeps its plant's rate as it lifts off (and takes on the next plant's before
 /// it touches down), seconds.
-const RATE_SECONDS: f32 = 0.25;
+const RATE_SECONDS: f32 = 0.05;
 
 /// The standard deviation of the Gaussian that smooths the ankle offsets and the pelvis drop over
 /// time, seconds: long enough to round the corners where plants start and end, short beside a
@@ -383,7 +383,9 @@ fn toe_preference(src_heel: &[Vec3], src_toe: &[Vec3], src_size: f32, toe_pin: &
 
 /// The hand-over from heel to ball within each toe plant that overlaps a heel plant: the toe
 /// pin re-anchored where the heel-pinned foot puts the ball, the heel pin cleared from the
-/// hand-over on. Returns, per frame, whether the ball alone carries the plant. `tgt` are the
+/// hand-over on. Where the ball came down first (by more than `blend` frames) it is the heel's
+/// plant that is re-anchored, to where the ball-pinned foot puts the heel as it comes down: a
+/// planted point is never moved. Returns, per frame, whether the ball alone carries the plant. `tgt` are the
 /// target ankle and toe tracks.
 fn hand_over(
     heel_pin: &mut [Option<Vec3>],
@@ -414,10 +416,23 @@ fn hand_over(
         // the heel plant holds it), so the hand-over starts without a jump.
         let first_toe = overlap.iter().copied().find(|&g| toe_pref[g] >= 0.5).unwrap_or(last);
         let switch = overlap.iter().copied().rev().find(|&g| g < first_toe).unwrap_or(first_toe);
-        if let Some(hp) = heel_pin[switch] {
-            let anchor = hp + (tgt[1][switch] - tgt[0][switch]);
+        let heel_down = overlap[0];
+        if heel_down > start + blend {
+            // The ball came down first (a toe strike, a shuffle) and has carried the foot since:
+            // the heel's plant is anchored where the ball-pinned foot puts the heel as it comes
+            // down, and the ball stays where it is.
+            if let (Some(hp), Some(tp)) = (heel_pin[heel_down], toe_pin[heel_down]) {
+                let shift = tp - (tgt[1][heel_down] - tgt[0][heel_down]) - hp;
+                let mut g = heel_down;
+                while g < frames && heel_pin[g].is_some() {
+                    heel_pin[g] = heel_pin[g].map(|p| p + shift);
+                    g += 1;
+                }
+            }
+        } else if let (Some(hp), Some(tp)) = (heel_pin[switch], toe_pin[switch]) {
+            let shift = hp + (tgt[1][switch] - tgt[0][switch]) - tp;
             for p in toe_pin.iter_mut().take(f).skip(start) {
-                *p = Some(anchor);
+                *p = p.map(|p| p + shift);
             }
         }
         // From the hand-over on, the heel is off the ground for the rest of its plant.
