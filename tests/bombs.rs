@@ -21,8 +21,9 @@ struct Counting;
 static LIVE: AtomicUsize = AtomicUsize::new(0);
 static PEAK: AtomicUsize = AtomicUsize::new(0);
 
-// The one unsafe code of the project, in a test: a global allocator is an unsafe trait. SAFETY:
-// every call is passed on to the system allocator unchanged; only counters are kept.
+// Unsafe code in a test (the project's only other is app/src/espeak.rs, the espeak-ng calls): a
+// global allocator is an unsafe trait. SAFETY: every call is passed on to the system allocator
+// unchanged; only counters are kept.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {

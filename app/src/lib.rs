@@ -4,6 +4,7 @@ pub mod battery;
 pub mod behaviors;
 pub mod bml;
 pub mod cli;
+pub mod espeak;
 pub mod framing;
 pub mod job;
 pub mod library;

@@ -9,6 +9,7 @@ mod bml;
 mod inspect;
 mod map;
 mod render;
+mod speak;
 mod test_behaviors;
 mod transfer;
 mod vrm;
@@ -23,6 +24,7 @@ pub use self::{
     inspect::InspectArgs,
     map::MapArgs,
     render::RenderArgs,
+    speak::SpeakArgs,
     test_behaviors::TestBehaviorsArgs,
     transfer::{RootScaleArg, TransferArgs},
     vrm::{VrmArgs, parse_meta},
@@ -75,6 +77,9 @@ pub enum Command {
     Bml(BmlArgs),
     /// Write a character as a VRM 1.0 avatar (humanoid table from its map, T-pose facing +Z).
     Vrm(VrmArgs),
+    /// Make a character say a text (espeak-ng): its own mouth shapes and blinks as a GLB, the
+    /// voice as a WAV beside it.
+    Speak(SpeakArgs),
 }
 
 /// Unit and axis overrides shared by subcommands.
@@ -137,6 +142,7 @@ pub fn run(command: &Command, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         Command::TestBehaviors(a) => test_behaviors::run(a, out, err),
         Command::Bml(a) => bml::run(a, out, err),
         Command::Vrm(a) => vrm::run(a, out, err),
+        Command::Speak(a) => speak::run(a, out, err),
     }
 }
 

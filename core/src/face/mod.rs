@@ -10,6 +10,11 @@
 //!   -> sources::FaceSources   what the file has, morph targets grouped by name
 //!   -> map::auto_face_map     one FaceEntry per canonical shape: its morph binds (or the jaw),
 //!                             a confidence, the reason and a runner-up
+//!
+//! speech::Utterance (phonemes and words with their times, from a synthesiser)
+//!   -> speech::viseme_curves  canonical viseme weights over time, coarticulated; add_blinks
+//!   -> animate::animate       the character's own morph weights (io::gltf::MorphWeights) and
+//!                             jaw opening through its face map; jaw_poses for the skeleton
 //! ```
 //!
 //! The canonical set ([`FACE_SHAPES`]) is the Oculus viseme set (15 mouth shapes), blinks, the
@@ -17,8 +22,10 @@
 //! approximated from those it has (a consonant viseme from the vowels, a vowel from the jaw)
 //! with a lower confidence, and said to be so.
 
+pub mod animate;
 pub mod map;
 pub mod sources;
+pub mod speech;
 
 pub use map::{FaceEntry, FaceMap, auto_face_map};
 pub use sources::{Expression, FaceSources, MorphBind, MorphTarget};

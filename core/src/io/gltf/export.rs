@@ -41,6 +41,104 @@ pub fn export_glb_library(imported: &Imported, clips: &[(&Clip, Value)]) -> Resu
     build(imported, clips, None)?.pack()
 }
 
+/// Morph-target weights over time, to play with a clip: per mesh of the character's glTF
+/// document (its index there), the weight of every one of its targets at each of the clip's
+/// frames, frame-major (`frames × targets`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MorphWeights {
+    /// `(mesh, targets, weights)` per animated mesh.
+    pub meshes: Vec<(usize, usize, Vec<f32>)>,
+}
+
+/// [`export_glb`] with one clip whose animation also sets morph weights (`weights` channels on
+/// every node that shows an animated mesh), as a talking face plays with its head and jaw. A
+/// mesh whose target count does not match is left out; so is a character without a glTF
+/// document (there are no morph targets to animate).
+pub fn export_glb_with_morphs(imported: &Imported, clip: &Clip, morphs: &MorphWeights) -> Result<Vec<u8>, ExportError> {
+    let mut built = build(imported, &[(clip, Value::Null)], None)?;
+    if let Some(doc) = &imported.gltf {
+        add_morph_channels(&mut built, &doc.json, clip, morphs)?;
+    }
+    let obj = built.root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
+    // An animation must have a channel: a clip with no track and no morphs is not written.
+    if let Some(anims) = obj.get_mut("animations").and_then(Value::as_array_mut) {
+        anims.retain(|a| a.get("channels").and_then(Value::as_array).is_some_and(|c| !c.is_empty()));
+        if anims.is_empty() {
+            obj.remove("animations");
+        }
+    }
+    built.pack()
+}
+
+/// Adds the `weights` channels of `morphs` to the last animation of `built` (the clip's), on
+/// every node of the source document `source` that shows an animated mesh and still does in
+/// `built`.
+fn add_morph_channels(
+    built: &mut Built,
+    source: &Value,
+    clip: &Clip,
+    morphs: &MorphWeights,
+) -> Result<(), ExportError> {
+    let frames = clip.frame_count();
+    let obj = built.root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
+    let src_nodes = source.get("nodes").and_then(Value::as_array).cloned().unwrap_or_default();
+    let out_targets = |obj: &serde_json::Map<String, Value>, node: usize| -> Option<usize> {
+        let mesh = obj.get("nodes")?.get(node)?.get("mesh")?.as_u64()? as usize;
+        let prims = obj.get("meshes")?.get(mesh)?.get("primitives")?.as_array()?;
+        prims.first()?.get("targets").and_then(Value::as_array).map(Vec::len)
+    };
+    let mut channels: Vec<(usize, usize)> = Vec::new(); // (node, morph entry)
+    for (k, (mesh, targets, weights)) in morphs.meshes.iter().enumerate() {
+        if weights.len() != frames * targets || *targets == 0 {
+            continue;
+        }
+        for (node, n) in src_nodes.iter().enumerate() {
+            if n.get("mesh").and_then(Value::as_u64) == Some(*mesh as u64) && out_targets(obj, node) == Some(*targets) {
+                channels.push((node, k));
+            }
+        }
+    }
+    if channels.is_empty() || frames == 0 {
+        return Ok(());
+    }
+    // The clip's key times, else new ones.
+    let last = obj.get("animations").and_then(Value::as_array).and_then(|a| a.last()).cloned();
+    let input = last.as_ref().and_then(|a| a.pointer("/samplers/0/input")).and_then(Value::as_u64).map(|i| i as usize);
+    let input = match input {
+        Some(i) => i,
+        None => {
+            let times: Vec<f32> = (0..frames).map(|f| clip.frame_time(f)).collect();
+            let (lo, hi) = (times[0], times[frames - 1]);
+            push_accessor(obj, &mut built.bin, &times, frames, "SCALAR", Some((json!([lo]), json!([hi]))))
+        }
+    };
+    let mut outputs = vec![None; morphs.meshes.len()];
+    let mut samplers = Vec::new();
+    let mut new_channels = Vec::new();
+    let first_sampler = last.as_ref().and_then(|a| a.get("samplers")).and_then(Value::as_array).map_or(0, Vec::len);
+    for (node, k) in channels {
+        let (_, targets, weights) = &morphs.meshes[k];
+        let out = *outputs[k]
+            .get_or_insert_with(|| push_accessor(obj, &mut built.bin, weights, frames * targets, "SCALAR", None));
+        samplers.push(json!({"input": input, "output": out, "interpolation": "LINEAR"}));
+        new_channels
+            .push(json!({"sampler": first_sampler + samplers.len() - 1, "target": {"node": node, "path": "weights"}}));
+    }
+    let anims = obj.entry("animations").or_insert_with(|| json!([]));
+    let anims = anims.as_array_mut().ok_or_else(|| ExportError::Document("animations is not a list".into()))?;
+    if anims.is_empty() {
+        anims.push(json!({"name": clip.name(), "samplers": [], "channels": []}));
+    }
+    let anim = anims.last_mut().ok_or_else(|| ExportError::Document("no animation".into()))?;
+    for (key, items) in [("samplers", samplers), ("channels", new_channels)] {
+        let list = anim.as_object_mut().map(|o| o.entry(key).or_insert_with(|| json!([])));
+        if let Some(Value::Array(l)) = list {
+            l.extend(items);
+        }
+    }
+    Ok(())
+}
+
 /// A glTF document being written: its JSON, its one binary buffer, and the node of every joint.
 pub(crate) struct Built {
     /// The document JSON.

@@ -18,7 +18,7 @@ use crate::skeleton::JointIndex;
 use glam::Mat4;
 
 pub use document::split_container as glb_chunks;
-pub use export::{ExportError, export_glb, export_glb_library, glb};
+pub use export::{ExportError, MorphWeights, export_glb, export_glb_library, export_glb_with_morphs, glb};
 pub(crate) use export::{build, push_accessor};
 pub use import::import;
 pub use morphs::{MorphSet, Morphs, morphs};

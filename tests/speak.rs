@@ -1,0 +1,189 @@
+//! Acceptance (issue 24, speech): `retarget speak` on Godette (VRM 0.x) and on the Ready Player
+//! Me PreviewMesh writes a GLB that passes the glTF validator, whose morph-weight animation names
+//! the character's own targets, and whose mouth-open shapes peak within 40 ms of the vowels'
+//! times that espeak-ng reports, on a fixed sentence.
+//!
+//! The GLB is read back here by a few lines of its own (chunks, accessors, floats), not by the
+//! tool's importer.
+
+use std::path::Path;
+
+use retarget_core::{
+    face::{self, FaceSources},
+    mapping::{self, JointMap},
+};
+use retarget_tests::{Validation, corpus, load, run_cli, validate_gltf};
+use serde_json::Value;
+
+const SENTENCE: &str = "Hello, my name is Ada, and I am glad to talk to you today.";
+
+/// The JSON and binary chunks of a GLB.
+fn chunks(bytes: &[u8]) -> (Value, Vec<u8>) {
+    assert_eq!(&bytes[..4], b"glTF");
+    let u32_at = |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]) as usize;
+    let json_len = u32_at(12);
+    let json: Value = serde_json::from_slice(&bytes[20..20 + json_len]).expect("GLB JSON");
+    let bin_at = 20 + json_len;
+    let bin =
+        if bin_at + 8 <= bytes.len() { bytes[bin_at + 8..bin_at + 8 + u32_at(bin_at)].to_vec() } else { Vec::new() };
+    (json, bin)
+}
+
+/// A float accessor's values (tightly packed, as the writer writes them).
+fn floats(json: &Value, bin: &[u8], accessor: usize) -> Vec<f32> {
+    let a = &json["accessors"][accessor];
+    assert_eq!(a["componentType"], 5126, "float accessor");
+    let view = &json["bufferViews"][a["bufferView"].as_u64().expect("view") as usize];
+    let width = match a["type"].as_str() {
+        Some("SCALAR") => 1,
+        Some("VEC3") => 3,
+        Some("VEC4") => 4,
+        t => panic!("type {t:?}"),
+    };
+    let start = view["byteOffset"].as_u64().unwrap_or(0) as usize + a["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let n = a["count"].as_u64().expect("count") as usize * width;
+    (0..n).map(|i| f32::from_le_bytes(bin[start + 4 * i..start + 4 * i + 4].try_into().expect("4 bytes"))).collect()
+}
+
+/// Whether espeak-ng can be loaded here (in CI it must be: `.ci/run` installs it).
+fn espeak_here() -> bool {
+    match retarget_app::espeak::speak("a", "en") {
+        Ok(_) => true,
+        Err(e) => {
+            assert!(std::env::var_os("CI").is_none(), "{e}");
+            eprintln!("speak: skipped: {e}");
+            false
+        }
+    }
+}
+
+fn check(c: &Path, file: &str) {
+    let path = c.join(file);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("talk.glb");
+    let (code, stdout, stderr) = run_cli(&[
+        "speak".as_ref(),
+        "--target".as_ref(),
+        path.as_os_str(),
+        "--text".as_ref(),
+        SENTENCE.as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    assert_eq!(code, 0, "{file}: {stderr}");
+    let report: Value = serde_json::from_str(&stdout).expect("JSON report");
+    assert!(dir.path().join("talk.wav").is_file(), "{file}: the WAV beside the GLB");
+    match validate_gltf(&out) {
+        Validation::Report(errors, r) => assert_eq!(errors, 0, "{file}: validator: {r}"),
+        Validation::Unavailable(why) => eprintln!("{file}: not validated: {why}"),
+    }
+    let bytes = std::fs::read(&out).expect("read the GLB");
+    let (json, bin) = chunks(&bytes);
+
+    // The character's own targets: the source's names, and the face map's mouth-open shape.
+    let src = load(&path);
+    let map = JointMap::from_report(&mapping::auto_map_imported(&src));
+    let sources = FaceSources::from_imported(&src, &map);
+    let face_map = face::auto_face_map(&sources);
+    let aa = face_map.get("aa").unwrap_or_else(|| panic!("{file}: no aa"));
+    assert!(!aa.binds.is_empty(), "{file}: aa binds morphs");
+    let names = report["morphTargets"].as_array().expect("morphTargets");
+    assert!(!names.is_empty(), "{file}: drives no morph target");
+    for n in names {
+        let n = n.as_str().unwrap_or_default();
+        let (mesh, target) = n.split_once('/').unwrap_or(("", n));
+        assert!(
+            sources.targets.iter().any(|t| t.mesh_name == mesh && t.name.as_deref() == Some(target)),
+            "{file}: {n} is not one of the character's targets"
+        );
+    }
+
+    // The animation: weights channels on the nodes of the character's meshes.
+    let anim = json["animations"].as_array().and_then(|a| a.last()).expect("an animation");
+    let weights: Vec<&Value> =
+        anim["channels"].as_array().expect("channels").iter().filter(|c| c["target"]["path"] == "weights").collect();
+    assert!(!weights.is_empty(), "{file}: no weights channel");
+    let bind = aa.binds[0];
+    let channel = weights
+        .iter()
+        .find(|c| json["nodes"][c["target"]["node"].as_u64().unwrap_or(0) as usize]["mesh"] == bind.mesh as u64)
+        .unwrap_or_else(|| panic!("{file}: no channel on the mesh of aa"));
+    let sampler = &anim["samplers"][channel["sampler"].as_u64().expect("sampler") as usize];
+    let times = floats(&json, &bin, sampler["input"].as_u64().expect("input") as usize);
+    let values = floats(&json, &bin, sampler["output"].as_u64().expect("output") as usize);
+    let targets = values.len() / times.len();
+    assert_eq!(values.len(), targets * times.len());
+    // The mouth opening: aa's binds on that mesh, weighted.
+    let open: Vec<f32> = (0..times.len())
+        .map(|f| {
+            aa.binds.iter().filter(|b| b.mesh == bind.mesh).map(|b| values[f * targets + b.target] * b.weight).sum()
+        })
+        .collect();
+    // Peaks that open the mouth at least a quarter of the way (not a ripple between consonants).
+    let peaks: Vec<f32> = (1..open.len() - 1)
+        .filter(|&f| open[f] >= open[f - 1] && open[f] > open[f + 1] && open[f] >= 0.25)
+        .map(|f| times[f])
+        .collect();
+    let vowels: Vec<f64> = report["phonemes"]
+        .as_array()
+        .expect("phonemes")
+        .iter()
+        .filter(|p| p["viseme"] == "aa")
+        .map(|p| p["start"].as_f64().unwrap_or(0.0))
+        .collect();
+    assert!(vowels.len() >= 4, "{file}: open vowels {vowels:?}");
+    for v in &vowels {
+        let near = peaks.iter().map(|p| (f64::from(*p) - v).abs()).fold(f64::INFINITY, f64::min);
+        assert!(near <= 0.040, "{file}: the vowel at {v:.3} s: nearest mouth-open peak {near:.3} s away ({peaks:?})");
+    }
+    let max = open.iter().copied().fold(0.0, f32::max);
+    assert!(max > 0.5, "{file}: the mouth opens to {max}");
+    println!(
+        "{file}: {} open vowels, each with a mouth-open peak within 40 ms; {} targets moved",
+        vowels.len(),
+        names.len()
+    );
+}
+
+#[test]
+fn speak_writes_a_valid_talking_glb_with_the_characters_own_mouth_shapes() {
+    let Some(c) = corpus("speak") else { return };
+    if !espeak_here() {
+        return;
+    }
+    for file in ["models/vrm0-godette__Godette_vrm_v4.vrm", "models/rpm__PreviewMesh.glb"] {
+        check(&c, file);
+    }
+}
+
+#[test]
+fn speak_refuses_a_character_without_a_face_and_a_bad_output_name() {
+    let Some(c) = corpus("speak") else { return };
+    let bvh = c.join("bvh/biovision_mocapbank.bvh");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("x.glb");
+    let (code, _, err) = run_cli(&[
+        "speak".as_ref(),
+        "--target".as_ref(),
+        bvh.as_os_str(),
+        "--text".as_ref(),
+        "hi".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no face") || err.contains("no mouth"), "{err}");
+    let bad = dir.path().join("x.bvh");
+    let (code, _, err) = run_cli(&[
+        "speak".as_ref(),
+        "--target".as_ref(),
+        bvh.as_os_str(),
+        "--text".as_ref(),
+        "hi".as_ref(),
+        "--out".as_ref(),
+        bad.as_os_str(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("GLB"), "{err}");
+}
