@@ -12,7 +12,7 @@ use retarget_core::{
     face::{self, FaceSources},
     mapping::{self, JointMap},
 };
-use retarget_tests::{Validation, corpus, load, run_cli, validate_gltf};
+use retarget_tests::{Validation, corpus, load, positions_at, run_cli, validate_gltf};
 use serde_json::Value;
 
 const SENTENCE: &str = "Hello, my name is Ada, and I am glad to talk to you today.";
@@ -186,4 +186,55 @@ fn speak_refuses_a_character_without_a_face_and_a_bad_output_name() {
     ]);
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("GLB"), "{err}");
+}
+
+/// Every joint's position per frame of a written BVH (its first clip).
+fn positions(bytes: &[u8]) -> Vec<Vec<glam::Vec3>> {
+    let im = retarget_core::io::import(bytes, Some(retarget_core::io::Format::Bvh), "out.bvh", &|_| None)
+        .expect("the BVH reads");
+    let clip = &im.clips[0];
+    (0..clip.frame_count()).map(|f| positions_at(&im, clip, clip.frame_time(f))).collect()
+}
+
+#[test]
+fn a_gesture_synced_to_a_word_begins_within_a_frame_of_that_word() {
+    let Some(c) = corpus("speak") else { return };
+    if !espeak_here() {
+        return;
+    }
+    let text = "Hello there, I am going to wave at you now.";
+    let (start, fps) = (0.5, 30.0);
+    let target = c.join("models/vrm0-godette__Godette_vrm_v4.vrm");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let run = |name: &str, gesture: &str| -> Vec<Vec<glam::Vec3>> {
+        let script = dir.path().join(format!("{name}.bml"));
+        let bml = format!(
+            "<bml id=\"t\"><speech id=\"s1\" start=\"{start}\"><text>Hello there, I am going to <sync id=\"w1\"/>wave at you now.</text></speech>{gesture}</bml>"
+        );
+        std::fs::write(&script, bml).expect("write the script");
+        let out = dir.path().join(format!("{name}.bvh"));
+        let (code, _, err) = run_cli(&[
+            "bml".as_ref(),
+            "--target".as_ref(),
+            target.as_os_str(),
+            "--script".as_ref(),
+            script.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        assert!(dir.path().join(format!("{name}.wav")).is_file(), "the voice beside the output");
+        positions(&std::fs::read(&out).expect("read the BVH"))
+    };
+    let with = run("with", r#"<gesture id="g1" lexeme="WAVE" start="s1:w1"/>"#);
+    let without = run("without", "");
+    // The word's time as espeak-ng reports it: "wave" is the seventh word.
+    let spoken = retarget_app::espeak::speak(text, "en").expect("espeak-ng");
+    let word = spoken.utterance.words.iter().find(|w| w.text == "wave").expect("the word 'wave'");
+    let expected = (start + word.start) * fps;
+    let first = (0..with.len().min(without.len()))
+        .find(|&f| with[f].iter().zip(&without[f]).any(|(a, b)| a.distance(*b) > 1e-4))
+        .expect("the gesture changes the motion");
+    println!("'wave' at {:.3} s (frame {expected:.1}); the gesture's first frame {first}", start + word.start);
+    assert!((first as f32 - expected).abs() <= 1.0, "the gesture begins at frame {first}, the word at {expected:.2}");
 }

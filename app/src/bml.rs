@@ -1,6 +1,8 @@
 //! `retarget bml` as a job: read and schedule a BML script, move the behavior set's clips it
-//! names (and the idle, as the base) onto the character, perform it with core's controllers,
-//! bake the poses into a clip and write it as BVH or GLB.
+//! names (and the idle, as the base) onto the character, speak its speeches (espeak-ng, whose
+//! word times place the speech marks), perform it with core's controllers, put the speech on
+//! the character's face (its morph targets and jaw, through its face map), bake the poses into a
+//! clip and write it as BVH or GLB, the voice as a WAV beside it.
 
 use std::path::Path;
 
@@ -12,6 +14,8 @@ use retarget_core::{
         controllers::Body,
         locomotion::{self, Walker},
     },
+    face::{self, FaceSources, animate, speech},
+    io::gltf::MorphWeights,
     retarget::{self, RetargetOptions},
 };
 
@@ -48,7 +52,15 @@ pub struct Performance {
     pub frames: usize,
     /// The script's behaviors with their sync points in seconds.
     pub timed: Vec<Timed>,
+    /// The voice, where the script speaks: the WAV written beside the output.
+    pub voice: Option<std::path::PathBuf>,
+    /// Where the script speaks: how many of the character's morph targets its face moves and
+    /// whether the jaw does.
+    pub face: Option<(usize, bool)>,
 }
+
+/// Each speech of the script (by behavior index), spoken.
+type Spoken = Vec<(usize, crate::espeak::Speech)>;
 
 /// Reads, schedules and performs the script on the character and writes the result to
 /// `req.out` (atomically).
@@ -71,16 +83,97 @@ pub fn perform_script(req: &BmlRequest<'_>) -> Result<Performance, JobError> {
     let moved = moved_clips(&set, &script, &target);
     let walks = script.behaviors.iter().any(|b| matches!(b.kind, Kind::Locomotion { .. }));
     let walker = if walks { behaviors::walker(&set, &target) } else { None };
-    let (timed, poses) = perform(req, &script, &body, &target, &moved, walker.as_ref())?;
+    let spoken = speak(&script)?;
+    let (timed, mut poses) = perform(req, &script, &body, &target, &moved, walker.as_ref(), &spoken)?;
+    let (morphs, face) = if spoken.is_empty() {
+        (MorphWeights::default(), None)
+    } else {
+        talk(req, &target, &timed, &spoken, &mut poses)
+    };
     let skel = &target.imported.skeleton;
     let name = req.script.file_stem().and_then(|s| s.to_str()).unwrap_or("bml");
     let baked = retarget::poses_to_clip(name, 1.0 / req.fps.max(1.0), skel, &poses)
         .map_err(|e| JobError::Other(format!("cannot build the clip: {e}")))?;
-    let bytes = behaviors::encode(&target.imported, &target.map, &baked, req.format)
-        .map_err(|e| JobError::Other(format!("cannot write the output: {e}")))?;
+    let bytes = if morphs.meshes.is_empty() || req.format != ExportFormat::Glb {
+        behaviors::encode(&target.imported, &target.map, &baked, req.format)
+    } else {
+        retarget_core::io::gltf::export_glb_with_morphs(&target.imported, &baked, &morphs).map_err(|e| e.to_string())
+    }
+    .map_err(|e| JobError::Other(format!("cannot write the output: {e}")))?;
     crate::save::write_atomic(req.out, &bytes)
         .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", req.out.display())))?;
-    Ok(Performance { frames: poses.len(), timed })
+    let voice = if spoken.is_empty() {
+        None
+    } else {
+        let path = req.out.with_extension("wav");
+        let (rate, samples) = mix(&timed, &spoken, poses.len() as f32 / req.fps.max(1.0));
+        crate::save::write_atomic(&path, &crate::espeak::wav(&samples, rate))
+            .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", path.display())))?;
+        Some(path)
+    };
+    Ok(Performance { frames: poses.len(), timed, voice, face })
+}
+
+/// Speaks every `<speech>` of the script (espeak-ng, English).
+fn speak(script: &Script) -> Result<Spoken, JobError> {
+    let mut out = Vec::new();
+    for (i, b) in script.behaviors.iter().enumerate() {
+        if let Kind::Speech { text, .. } = &b.kind {
+            let s = crate::espeak::speak(text, "en")
+                .map_err(|e| JobError::Other(format!("<speech id={:?}>: {e}", b.id)))?;
+            out.push((i, s));
+        }
+    }
+    Ok(out)
+}
+
+/// The script's speech on the character's face: the speeches' phonemes on one timeline (each
+/// at its scheduled start), coarticulated, with blinks, onto its own morph targets (returned)
+/// and its jaw (turned in `poses`). Also what moved: the targets and whether the jaw did.
+fn talk(
+    req: &BmlRequest<'_>,
+    target: &Mapped,
+    timed: &[Timed],
+    spoken: &Spoken,
+    poses: &mut [Vec<Transform>],
+) -> (MorphWeights, Option<(usize, bool)>) {
+    let fps = req.fps.max(1.0);
+    let duration = poses.len() as f32 / fps;
+    let parts: Vec<(f32, &speech::Utterance)> =
+        spoken.iter().map(|(i, s)| (timed[*i].times[0], &s.utterance)).collect();
+    let u = speech::merge(&parts, duration);
+    let mut curves = speech::viseme_curves_over(&u, fps, poses.len());
+    speech::add_blinks(&mut curves, &speech::blink_times(duration, poses.len() as u64));
+    let im = &target.imported;
+    let sources = FaceSources::from_imported(im, &target.map);
+    let face_map = face::auto_face_map(&sources);
+    let anim = animate::animate(&curves, &face_map, &sources);
+    let jaw = match (sources.jaw, anim.jaw.as_deref()) {
+        (Some(j), Some(opening)) => {
+            animate::open_jaw(&im.skeleton, &im.frame, j, opening, poses);
+            true
+        }
+        _ => false,
+    };
+    let moved =
+        anim.morphs.meshes.iter().map(|(_, n, w)| (0..*n).filter(|t| w.chunks(*n).any(|c| c[*t] > 1e-4)).count()).sum();
+    (anim.morphs, Some((moved, jaw)))
+}
+
+/// The voices of the speeches, each at its scheduled start, mixed into one mono track `duration`
+/// seconds long (at the first speech's sample rate).
+fn mix(timed: &[Timed], spoken: &Spoken, duration: f32) -> (u32, Vec<i16>) {
+    let rate = spoken.first().map_or(22_050, |(_, s)| s.sample_rate);
+    let mut out = vec![0i32; (duration * rate as f32).ceil() as usize];
+    for (i, s) in spoken {
+        let at = (timed[*i].times[0] * rate as f32).round() as usize;
+        for (k, v) in s.samples.iter().enumerate() {
+            if let Some(o) = out.get_mut(at + k) {
+                *o += i32::from(*v);
+            }
+        }
+    }
+    (rate, out.into_iter().map(|v| v.clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16).collect())
 }
 
 /// The clips the script names, and the idle, moved onto the character (those that fail to
@@ -108,7 +201,15 @@ fn perform(
     target: &Mapped,
     moved: &[Transferred],
     walker: Option<&Walker>,
+    spoken: &Spoken,
 ) -> Result<(Vec<Timed>, Vec<Vec<Transform>>), JobError> {
+    let said = |k: &Kind| match k {
+        Kind::Speech { text, .. } => spoken
+            .iter()
+            .find(|(i, _)| matches!(&script.behaviors[*i].kind, Kind::Speech { text: t, .. } if t == text))
+            .map(|(_, s)| s),
+        _ => None,
+    };
     let clip = |name: &str| moved.iter().find(|t| t.name == name).map(|t| &t.clip);
     let objects = |name: &str| req.objects.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
     let skel = &target.imported.skeleton;
@@ -116,27 +217,33 @@ fn perform(
         Some(c) if c.duration() > 0.0 => c.sample(skel, t % c.duration(), p),
         _ => p.copy_from_slice(skel.rest_local()),
     };
-    let timed = bml::schedule(script, &|k| match k {
-        Kind::Animation { name } => clip(name).map(Clip::duration),
-        Kind::Locomotion { target, speed } => {
-            let to = match target {
-                bml::Target::Point(p) => Some(*p),
-                bml::Target::Object(name) => objects(name),
-            };
-            // How long the walk from where the character stands takes.
-            Some(match (walker, to) {
-                (Some(w), Some(to)) => {
-                    let mut standing = skel.rest_local().to_vec();
-                    base(0.0, &mut standing);
-                    let (at, heading) = w.rig.placement(skel, &standing);
-                    let walk = locomotion::Walk { waypoints: vec![to], speed: *speed, fps: req.fps };
-                    locomotion::duration(&w.gaits, at, heading, &walk)
-                }
-                _ => 4.0,
-            })
-        }
-        _ => None,
-    })
+    let word_start = |k: &Kind, at: usize| said(k).and_then(|s| s.utterance.time_at_char(at));
+    let timed = bml::schedule_with(
+        script,
+        &|k| match k {
+            Kind::Speech { .. } => said(k).map(|s| s.utterance.duration),
+            Kind::Animation { name } => clip(name).map(Clip::duration),
+            Kind::Locomotion { target, speed } => {
+                let to = match target {
+                    bml::Target::Point(p) => Some(*p),
+                    bml::Target::Object(name) => objects(name),
+                };
+                // How long the walk from where the character stands takes.
+                Some(match (walker, to) {
+                    (Some(w), Some(to)) => {
+                        let mut standing = skel.rest_local().to_vec();
+                        base(0.0, &mut standing);
+                        let (at, heading) = w.rig.placement(skel, &standing);
+                        let walk = locomotion::Walk { waypoints: vec![to], speed: *speed, fps: req.fps };
+                        locomotion::duration(&w.gaits, at, heading, &walk)
+                    }
+                    _ => 4.0,
+                })
+            }
+            _ => None,
+        },
+        &word_start,
+    )
     .map_err(|e| JobError::Input(format!("{}: {e}", req.script.display())))?;
     let animation = |name: &str, t: f32, p: &mut [Transform]| match clip(name) {
         Some(c) => {

@@ -192,7 +192,7 @@ pub fn speak(text: &str, voice: &str) -> Result<Speech, String> {
     let mut words: Vec<Word> = c
         .words
         .iter()
-        .map(|&(at, len, start)| Word { text: chars.iter().skip(at).take(len).collect(), start, end: duration })
+        .map(|&(at, len, start)| Word { text: chars.iter().skip(at).take(len).collect(), at, start, end: duration })
         .collect();
     for i in 1..words.len() {
         let next = words[i].start;

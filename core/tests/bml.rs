@@ -218,3 +218,65 @@ fn nothing_runs_when_a_target_or_clip_is_missing_or_the_script_walks() {
         assert!(e.message.contains(needle), "{e}");
     }
 }
+
+#[test]
+fn speech_marks_place_behaviors_at_their_words() {
+    let text = r#"<bml id="talk">
+  <speech id="s1" start="1"><text>Hello <sync id="w1"/>there, how <sync id="w2"/>are you?<sync id="end_mark"/></text></speech>
+  <gesture id="g1" lexeme="WAVE" start="s1:w1"/>
+  <head id="h1" lexeme="NOD" start="s1:w2+0.1"/>
+  <gaze id="z1" target="0 1.6 2" start="s1:end"/>
+</bml>"#;
+    let script = bml::parse(text).expect("parses");
+    let Kind::Speech { text: said, marks } = &script.behaviors[0].kind else { panic!("a speech") };
+    assert_eq!(said, "Hello there, how are you?");
+    // Each mark at the character where the word after it starts.
+    assert_eq!(marks, &vec![("w1".to_string(), 6), ("w2".to_string(), 17), ("end_mark".to_string(), 25)]);
+    assert_eq!(script.behaviors[1].kind, Kind::Animation { name: "wave".into() }, "a gesture plays its clip");
+    // The synthesiser said the speech in 2 s, a character every 0.08 s.
+    let length = |k: &Kind| match k {
+        Kind::Speech { .. } => Some(2.0),
+        Kind::Animation { .. } => Some(3.0),
+        _ => None,
+    };
+    let word_start = |_: &Kind, at: usize| Some(at as f32 * 0.08);
+    let t = bml::schedule_with(&script, &length, &word_start).expect("schedules");
+    let start = |id: &str| t.iter().find(|b| b.id == id).expect("behavior").times[0];
+    assert!((start("g1") - (1.0 + 6.0 * 0.08)).abs() < 1e-5, "{}", start("g1"));
+    assert!((start("h1") - (1.0 + 17.0 * 0.08 + 0.1)).abs() < 1e-5, "{}", start("h1"));
+    assert!((start("z1") - 3.0).abs() < 1e-5, "the speech ends when it has been said");
+    // Without word times (no synthesiser), a mark cannot be placed.
+    let e = bml::schedule(&script, &length).expect_err("no word times");
+    assert!(e.message.contains("s1:w1"), "{e}");
+}
+
+#[test]
+fn bad_speech_is_refused_with_its_place() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "mark unknown",
+            r#"<bml><speech id="s"><text>hi</text></speech><head id="h" lexeme="NOD" start="s:w9"/></bml>"#,
+            &["no mark \"w9\""],
+        ),
+        (
+            "mark of no speech",
+            r#"<bml><head id="a" lexeme="NOD"/><head id="h" lexeme="NOD" start="a:w1"/></bml>"#,
+            &["is no speech"],
+        ),
+        ("no text", r#"<bml><speech id="s"/></bml>"#, &["needs one <text>"]),
+        ("empty text", r#"<bml><speech id="s"><text>  </text></speech></bml>"#, &["no text to say"]),
+        (
+            "other element in text",
+            r#"<bml><speech id="s"><text>hi <b>there</b></text></speech></bml>"#,
+            &["only <sync"],
+        ),
+        ("gesture without lexeme", r#"<bml><gesture id="g"/></bml>"#, &["needs lexeme or name"]),
+        ("speech not synthesised", r#"<bml><speech id="s"><text>hi</text></speech></bml>"#, &["not synthesised"]),
+    ];
+    for (what, text, needles) in cases {
+        let e = bml::parse(text).and_then(|s| bml::schedule(&s, &length).map(|_| ())).expect_err(what);
+        for n in *needles {
+            assert!(e.message.contains(n), "{what}: {:?} lacks {n:?}", e.message);
+        }
+    }
+}

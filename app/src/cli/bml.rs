@@ -79,5 +79,14 @@ pub(super) fn run(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 
         let _ =
             writeln!(out, "  {:12} start {s0:6.2}  ready {r:6.2}  stroke {st:6.2}  relax {re:6.2}  end {e:6.2}", t.id);
     }
+    if let Some(voice) = &done.voice {
+        let (morphs, jaw) = done.face.unwrap_or((0, false));
+        let face = match (morphs, jaw) {
+            (0, false) => "the character has no mouth shape or jaw to move".to_string(),
+            (n, true) => format!("{n} morph targets and the jaw move"),
+            (n, false) => format!("{n} morph targets move"),
+        };
+        let _ = writeln!(out, "speech: {face}; the voice is {}", voice.display());
+    }
     EXIT_OK
 }

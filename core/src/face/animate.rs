@@ -82,8 +82,7 @@ pub fn animate(curves: &FaceCurves, map: &FaceMap, sources: &FaceSources) -> Fac
 }
 
 /// `frames` poses of the character standing at rest with its `jaw` joint opened by `opening`
-/// (0..1 of [`JAW_OPEN_DEGREES`] per sample) about the character's side-to-side axis, the chin
-/// going down.
+/// (see [`open_jaw`]).
 #[must_use]
 pub fn jaw_poses(
     skeleton: &Skeleton,
@@ -92,24 +91,38 @@ pub fn jaw_poses(
     opening: Option<&[f32]>,
     frames: usize,
 ) -> Vec<Vec<Transform>> {
-    let rest = skeleton.rest_local();
-    let mut poses = vec![rest.to_vec(); frames];
-    let (Some(jaw), Some(opening)) = (jaw, opening) else { return poses };
+    let mut poses = vec![skeleton.rest_local().to_vec(); frames];
+    if let (Some(jaw), Some(opening)) = (jaw, opening) {
+        open_jaw(skeleton, frame, jaw, opening, &mut poses);
+    }
+    poses
+}
+
+/// Opens the `jaw` joint of each pose by `opening` (0..1 of [`JAW_OPEN_DEGREES`], per pose) on
+/// top of the pose's own jaw rotation, about the character's side-to-side axis, the chin going
+/// down.
+pub fn open_jaw(
+    skeleton: &Skeleton,
+    frame: &CoordinateFrame,
+    jaw: usize,
+    opening: &[f32],
+    poses: &mut [Vec<Transform>],
+) {
     if jaw >= skeleton.len() {
-        return poses;
+        return;
     }
     let model = skeleton.rest_model();
     let up = frame.up.vector();
     let forward = frame.forward.vector();
     let side = up.cross(forward).normalize_or_zero();
     if side == Vec3::ZERO {
-        return poses;
+        return;
     }
     // Where the jaw points: to its first child, else forward.
     let at = model[jaw].w_axis.truncate();
     let tip = skeleton.children(jaw).next().map_or(at + forward, |c| model[c].w_axis.truncate());
     let dir = (tip - at).normalize_or(forward);
-    // The turn about `side` that takes the chin down (towards -up, or back where it points down).
+    // The turn about `side` that takes the chin down.
     let sign = if Quat::from_axis_angle(side, 0.1).mul_vec3(dir).dot(up) < dir.dot(up) { 1.0 } else { -1.0 };
     let parent_rot = skeleton.parent(jaw).map_or(Quat::IDENTITY, |p| {
         let (_, r, _) = model[p].to_scale_rotation_translation();
@@ -117,10 +130,11 @@ pub fn jaw_poses(
     });
     let local_axis = (parent_rot.inverse() * side).normalize_or(Vec3::X);
     for (pose, w) in poses.iter_mut().zip(opening) {
-        let turn = Quat::from_axis_angle(local_axis, sign * w * JAW_OPEN_DEGREES.to_radians());
-        pose[jaw].rotation = (turn * rest[jaw].rotation).normalize();
+        if let Some(j) = pose.get_mut(jaw) {
+            let turn = Quat::from_axis_angle(local_axis, sign * w * JAW_OPEN_DEGREES.to_radians());
+            j.rotation = (turn * j.rotation).normalize();
+        }
     }
-    poses
 }
 
 #[cfg(test)]

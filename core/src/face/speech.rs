@@ -27,6 +27,8 @@ pub struct Phone {
 pub struct Word {
     /// The word as written.
     pub text: String,
+    /// Where it starts in the text, in characters.
+    pub at: usize,
     /// Start, seconds.
     pub start: f32,
     /// End, seconds.
@@ -59,6 +61,46 @@ impl Utterance {
             .collect();
         Self { phones, words, duration }
     }
+}
+
+impl Utterance {
+    /// When the text at character `pos` is said: the start of the word that starts there, else
+    /// between the words before and after it in proportion to the characters (a synthesiser may
+    /// say two short words as one); `None` without words.
+    #[must_use]
+    pub fn time_at_char(&self, pos: usize) -> Option<f32> {
+        let before = self.words.iter().filter(|w| w.at <= pos).max_by_key(|w| w.at);
+        let after = self.words.iter().filter(|w| w.at > pos).min_by_key(|w| w.at);
+        match (before, after) {
+            (Some(b), _) if b.at == pos => Some(b.start),
+            (Some(b), Some(a)) => Some(b.start + (a.start - b.start) * (pos - b.at) as f32 / (a.at - b.at) as f32),
+            (Some(b), None) => Some(b.end.max(b.start)),
+            (None, Some(a)) => Some(a.start),
+            (None, None) => None,
+        }
+    }
+}
+
+/// Utterances placed one after another on one timeline: each part's phonemes and words moved
+/// by its start (seconds), a pause filling the time between parts, over `duration` seconds.
+#[must_use]
+pub fn merge(parts: &[(f32, &Utterance)], duration: f32) -> Utterance {
+    let mut order: Vec<&(f32, &Utterance)> = parts.iter().collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out = Utterance { duration, ..Utterance::default() };
+    for (at, u) in order {
+        let last = out.phones.last().map_or(0.0, |p| p.end);
+        if *at > last {
+            out.phones.push(Phone { symbol: "_".into(), start: last, end: *at });
+        }
+        out.phones.extend(u.phones.iter().map(|p| Phone {
+            symbol: p.symbol.clone(),
+            start: p.start + at,
+            end: p.end + at,
+        }));
+        out.words.extend(u.words.iter().map(|w| Word { start: w.start + at, end: w.end + at, ..w.clone() }));
+    }
+    out
 }
 
 /// The canonical viseme of a phoneme (`sil` for a pause), or `None` for a sound with no mouth
@@ -143,7 +185,14 @@ fn dominance(viseme: &str, dur: f32) -> (f32, f32) {
 pub fn viseme_curves(u: &Utterance, fps: f32) -> FaceCurves {
     let fps = fps.max(1.0);
     let end = u.duration.max(u.phones.last().map_or(0.0, |p| p.end)) + 0.2;
-    let frames = (end * fps).ceil() as usize + 1;
+    viseme_curves_over(u, fps, (end * fps).ceil() as usize + 1)
+}
+
+/// [`viseme_curves`] over exactly `frames` samples (to play with a performance of that length).
+#[must_use]
+pub fn viseme_curves_over(u: &Utterance, fps: f32, frames: usize) -> FaceCurves {
+    let fps = fps.max(1.0);
+    let end = (frames.saturating_sub(1) as f32 / fps).max(u.phones.last().map_or(0.0, |p| p.end) + 0.2);
     // (viseme, target time, strength, time constant)
     let mut targets: Vec<(&'static str, f32, f32, f32)> = Vec::with_capacity(u.phones.len() + 2);
     targets.push(("sil", -0.2, 1.0, 0.1));

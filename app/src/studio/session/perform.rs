@@ -142,20 +142,44 @@ impl Session {
                 None
             };
             let clip = |name: &str| clips.iter().find(|c| c.0 == name);
-            let timed = bml::schedule(&script, &|k| match k {
-                bml::Kind::Animation { name } => clip(name).map(|c| c.1.len().saturating_sub(1) as f32 * c.2),
-                bml::Kind::Locomotion { target: bml::Target::Point(p), speed } => Some(match &walker {
-                    Some(w) => {
-                        let (at, heading) = w.rig.placement(t, t.rest_local());
-                        let walk =
-                            retarget_core::behavior::locomotion::Walk { waypoints: vec![*p], speed: *speed, fps: 30.0 };
-                        retarget_core::behavior::locomotion::duration(&w.gaits, at, heading, &walk)
-                    }
-                    None => 4.0,
-                }),
-                bml::Kind::Locomotion { .. } => Some(4.0),
+            // Speech is said (espeak-ng) so its length and its marks' times are known.
+            let mut spoken: Vec<(String, retarget_core::face::speech::Utterance)> = Vec::new();
+            for b in &script.behaviors {
+                if let bml::Kind::Speech { text, .. } = &b.kind
+                    && !spoken.iter().any(|(t, _)| t == text)
+                {
+                    let s =
+                        crate::espeak::speak(text, "en").map_err(|e| format!("BML: <speech id={:?}>: {e}", b.id))?;
+                    spoken.push((text.clone(), s.utterance));
+                }
+            }
+            let said = |k: &bml::Kind| match k {
+                bml::Kind::Speech { text, .. } => spoken.iter().find(|(t, _)| t == text).map(|(_, u)| u),
                 _ => None,
-            })
+            };
+            let word_start = |k: &bml::Kind, at: usize| said(k).and_then(|u| u.time_at_char(at));
+            let timed = bml::schedule_with(
+                &script,
+                &|k| match k {
+                    bml::Kind::Speech { .. } => said(k).map(|u| u.duration),
+                    bml::Kind::Animation { name } => clip(name).map(|c| c.1.len().saturating_sub(1) as f32 * c.2),
+                    bml::Kind::Locomotion { target: bml::Target::Point(p), speed } => Some(match &walker {
+                        Some(w) => {
+                            let (at, heading) = w.rig.placement(t, t.rest_local());
+                            let walk = retarget_core::behavior::locomotion::Walk {
+                                waypoints: vec![*p],
+                                speed: *speed,
+                                fps: 30.0,
+                            };
+                            retarget_core::behavior::locomotion::duration(&w.gaits, at, heading, &walk)
+                        }
+                        None => 4.0,
+                    }),
+                    bml::Kind::Locomotion { .. } => Some(4.0),
+                    _ => None,
+                },
+                &word_start,
+            )
             .map_err(|e| format!("BML: {e}"))?;
             let sample = |c: &(String, Vec<Vec<Transform>>, f32), t: f32, looped: bool, out: &mut [Transform]| {
                 let n = c.1.len().max(1);

@@ -15,10 +15,14 @@
 //! `speed` scale), `head` (`lexeme` NOD|SHAKE|TILT, `repeats`, `amount` 0..1 of 30°),
 //! `animation` (`name`: a clip of the behavior set), `reach` and `pointing` (`target`, `hand`
 //! LEFT|RIGHT, default the nearer), `locomotion` (`target`, `speed` m/s; performed by the
-//! stage's [`crate::behavior::locomotion::Walker`]). Every element has
+//! stage's [`crate::behavior::locomotion::Walker`]), `gesture` (`lexeme` or `name`: a clip of
+//! the behavior set, `lexeme="WAVE"` plays `wave`, as `animation` does) and `speech`
+//! (`<speech id="s1"><text>Hello <sync id="w1"/>there</text></speech>`: the text is spoken by
+//! the caller's synthesiser, whose word times place the marks, so `start="s1:w1"` starts a
+//! behavior as the word after the mark begins). Every element has
 //! an `id` and may set its `start`, `ready`, `stroke`, `relax` or `end` sync point to seconds
 //! (`1.5`) or to another behavior's sync point with an offset (`g1:ready`, `h1:end+0.2`,
-//! `a1:start-0.5`). A behavior with neither starts at 0. Targets are `x y z` points (world
+//! `a1:start-0.5`) or a speech mark (`s1:w1+0.1`). A behavior with neither starts at 0. Targets are `x y z` points (world
 //! metres) or names of scene objects the caller knows. Unknown elements or attributes, bad
 //! values, unknown or circular references are errors with their line and column; nothing of a
 //! script runs unless all of it schedules.
@@ -35,7 +39,7 @@ use glam::Vec3;
 
 pub use parse::parse;
 pub use perform::perform;
-pub use schedule::schedule;
+pub use schedule::{schedule, schedule_with};
 
 use crate::{
     behavior::controllers::{Body, GazeRange, HeadKind},
@@ -109,6 +113,15 @@ pub enum Kind {
         /// Metres per second.
         speed: f32,
     },
+    /// Say a text (its words' times come from the synthesiser, through the scheduler's
+    /// `word_start`).
+    Speech {
+        /// The text, without its marks.
+        text: String,
+        /// Each `<sync id=…/>` mark in the text and where the word after it starts in `text`,
+        /// in characters (the text's length for a mark at the end).
+        marks: Vec<(String, usize)>,
+    },
 }
 
 /// A sync constraint.
@@ -122,6 +135,15 @@ pub enum Sync {
         id: String,
         /// Index into [`SYNC_POINTS`].
         point: usize,
+        /// Seconds added.
+        offset: f32,
+    },
+    /// A mark in a speech's text (the start of the word after it) plus an offset in seconds.
+    Mark {
+        /// The speech's id.
+        id: String,
+        /// The mark's id.
+        mark: String,
         /// Seconds added.
         offset: f32,
     },

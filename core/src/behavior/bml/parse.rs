@@ -68,11 +68,15 @@ fn parse_behavior<'a, 'input>(
         "animation" => &["name"],
         "reach" | "pointing" => &["target", "hand", "mode"],
         "locomotion" => &["target", "speed"],
+        "gesture" => &["lexeme", "name"],
+        "speech" => &[],
         other => {
             return Err(at(
                 doc,
                 n,
-                format!("unknown behavior <{other}> (known: gaze, head, animation, reach, pointing, locomotion)"),
+                format!(
+                    "unknown behavior <{other}> (known: gaze, head, animation, gesture, reach, pointing, locomotion, speech)"
+                ),
             ));
         }
     };
@@ -164,6 +168,12 @@ impl<'a> Element<'a, '_> {
             "gaze" => self.gaze()?,
             "head" => self.head()?,
             "animation" => Kind::Animation { name: self.need("name")?.to_string() },
+            "gesture" => match (n.attribute("name"), n.attribute("lexeme")) {
+                (Some(name), _) => Kind::Animation { name: name.to_string() },
+                (None, Some(lexeme)) => Kind::Animation { name: lexeme.to_ascii_lowercase() },
+                (None, None) => return Err(self.error(format!("<gesture id={:?}> needs lexeme or name", self.id))),
+            },
+            "speech" => self.speech()?,
             "reach" | "pointing" => Kind::Reach {
                 target: self.target(self.need("target")?)?,
                 hand: self.hand(n.attribute("hand").or(n.attribute("mode")))?,
@@ -174,6 +184,58 @@ impl<'a> Element<'a, '_> {
                 speed: self.number("speed", 1.3, 0.3..=4.0)?,
             },
         })
+    }
+
+    /// A `speech`: its `<text>`, with the `<sync id>` marks in it placed before the next word.
+    fn speech(&self) -> Result<Kind, BmlError> {
+        let id = &self.id;
+        let mut texts = self.n.children().filter(roxmltree::Node::is_element);
+        let Some(t) = texts.next().filter(|t| t.tag_name().name() == "text") else {
+            return Err(self.error(format!("<speech id={id:?}> needs one <text> element")));
+        };
+        if texts.next().is_some() {
+            return Err(self.error(format!("<speech id={id:?}> has more than its <text>")));
+        }
+        let mut text = String::new();
+        let mut marks: Vec<(String, usize)> = Vec::new();
+        for c in t.children() {
+            if c.is_text() {
+                text.push_str(c.text().unwrap_or_default());
+            } else if c.is_element() {
+                let mark = c.attribute("id").filter(|_| c.tag_name().name() == "sync");
+                let Some(mark) = mark else {
+                    let tag = c.tag_name().name();
+                    return Err(at(
+                        self.doc,
+                        c,
+                        format!("<text> of {id:?} holds <{tag}>; only <sync id=\"…\"/> marks"),
+                    ));
+                };
+                if marks.iter().any(|(m, _)| m == mark) || SYNC_POINTS.contains(&mark) {
+                    return Err(at(
+                        self.doc,
+                        c,
+                        format!("the mark {mark:?} of {id:?} is used twice or is a sync point's name"),
+                    ));
+                }
+                marks.push((mark.to_string(), text.split_whitespace().count()));
+                text.push(' ');
+            }
+        }
+        let words: Vec<&str> = text.split_whitespace().collect();
+        let text = words.join(" ");
+        if text.is_empty() {
+            return Err(self.error(format!("<speech id={id:?}> has no text to say")));
+        }
+        // Word counts to character positions in the text as it is said.
+        let marks = marks
+            .into_iter()
+            .map(|(m, n)| {
+                let at = if n == 0 { 0 } else { words[..n.min(words.len())].join(" ").chars().count() + 1 };
+                (m, at.min(text.chars().count()))
+            })
+            .collect();
+        Ok(Kind::Speech { text, marks })
     }
 
     /// A `gaze`: its influence, target and speed.
@@ -235,22 +297,43 @@ impl<'a> Element<'a, '_> {
 /// References must name behaviors of the script.
 fn check_references(behaviors: &[Behavior]) -> Result<(), BmlError> {
     for b in behaviors {
-        for s in b.sync.iter().flatten() {
-            if let Sync::Ref { id, .. } = s
-                && !behaviors.iter().any(|x| &x.id == id)
-            {
-                return Err(BmlError {
-                    line: b.line,
-                    column: b.column,
-                    message: format!("{:?} refers to {id:?}, which is not a behavior of this script", b.id),
-                });
+        let error = |message: String| BmlError { line: b.line, column: b.column, message };
+        for (k, s) in b.sync.iter().enumerate() {
+            let Some(s) = s else { continue };
+            let point = SYNC_POINTS[k];
+            match s {
+                Sync::Ref { id, .. } if !behaviors.iter().any(|x| &x.id == id) => {
+                    return Err(error(format!("{:?} refers to {id:?}, which is not a behavior of this script", b.id)));
+                }
+                Sync::Mark { id, mark, .. } => match behaviors.iter().find(|x| &x.id == id).map(|x| &x.kind) {
+                    None => {
+                        return Err(error(format!(
+                            "{:?} refers to {id:?}, which is not a behavior of this script",
+                            b.id
+                        )));
+                    }
+                    Some(Kind::Speech { marks, .. }) if marks.iter().any(|(m, _)| m == mark) => {}
+                    Some(Kind::Speech { .. }) => {
+                        return Err(error(format!(
+                            "{point}=\"{id}:{mark}\" on {:?}: the speech {id:?} has no mark {mark:?}",
+                            b.id
+                        )));
+                    }
+                    Some(_) => {
+                        return Err(error(format!(
+                            "{point}=\"{id}:{mark}\" on {:?}: {mark:?} is not a sync point (start, ready, stroke, relax, end) and {id:?} is no speech",
+                            b.id
+                        )));
+                    }
+                },
+                _ => {}
             }
         }
     }
     Ok(())
 }
 
-/// `1.5`, `g1:ready`, `h1:end+0.2`, `a1:start - 0.5`.
+/// `1.5`, `g1:ready`, `h1:end+0.2`, `a1:start - 0.5`, `s1:w2` (a speech's mark).
 fn parse_sync(v: &str) -> Option<Sync> {
     let v = v.trim();
     if let Ok(t) = v.parse::<f32>() {
@@ -265,6 +348,11 @@ fn parse_sync(v: &str) -> Option<Sync> {
         }
         None => (rest.trim(), 0.0),
     };
-    let point = SYNC_POINTS.iter().position(|p| *p == point)?;
-    (!id.trim().is_empty() && offset.is_finite()).then(|| Sync::Ref { id: id.trim().to_string(), point, offset })
+    let (id, ok) = (id.trim().to_string(), !id.trim().is_empty() && offset.is_finite());
+    match SYNC_POINTS.iter().position(|p| *p == point) {
+        Some(point) => ok.then_some(Sync::Ref { id, point, offset }),
+        // A speech's mark: a name.
+        None => (ok && !point.is_empty() && point.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '.'))
+            .then(|| Sync::Mark { id, mark: point.to_string(), offset }),
+    }
 }

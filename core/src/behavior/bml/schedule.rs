@@ -16,13 +16,14 @@ fn template(kind: &Kind, d: f32) -> [f32; 5] {
             [0.0, b, b, d - b, d]
         }
         Kind::Head { .. } => [0.0, 0.2 * d, 0.25 * d, 0.8 * d, d],
-        Kind::Animation { .. } | Kind::Locomotion { .. } => [0.0, 0.1 * d, 0.5 * d, 0.9 * d, d],
+        Kind::Animation { .. } | Kind::Locomotion { .. } | Kind::Speech { .. } => [0.0, 0.1 * d, 0.5 * d, 0.9 * d, d],
     }
 }
 
 /// Natural length of a behavior in seconds (before `start`/`end` constraints stretch it):
-/// gaze 2 s (held), head 0.6 s per swing, reach 2.2 s; `length` gives animations (the clip)
-/// and locomotion (distance over speed), or `None` when it cannot (an unknown clip).
+/// gaze 2 s (held), head 0.6 s per swing, reach 2.2 s; `length` gives animations (the clip),
+/// locomotion (distance over speed) and speech (the synthesised audio), or `None` when it
+/// cannot (an unknown clip).
 fn natural(kind: &Kind, length: &dyn Fn(&Kind) -> Option<f32>) -> Option<f32> {
     match kind {
         Kind::Gaze { .. } => Some(2.0),
@@ -39,6 +40,20 @@ fn natural(kind: &Kind, length: &dyn Fn(&Kind) -> Option<f32>) -> Option<f32> {
 /// An unknown clip, more than start and end (or one other point) constrained, an end before
 /// its start, or references that go round in a circle — at the behavior's line and column.
 pub fn schedule(script: &Script, length: &dyn Fn(&Kind) -> Option<f32>) -> Result<Vec<Timed>, BmlError> {
+    schedule_with(script, length, &|_, _| None)
+}
+
+/// [`schedule`] for scripts with speech: `word_start` gives the time at which a speech says its
+/// text at a character position (where a mark's word starts), from the speech's start, as its
+/// synthesiser said it, for references to its marks.
+///
+/// # Errors
+/// As [`schedule`]; and a mark whose word has no time.
+pub fn schedule_with(
+    script: &Script,
+    length: &dyn Fn(&Kind) -> Option<f32>,
+    word_start: &dyn Fn(&Kind, usize) -> Option<f32>,
+) -> Result<Vec<Timed>, BmlError> {
     let n = script.behaviors.len();
     let mut times: Vec<Option<[f32; 5]>> = vec![None; n];
     let err = |b: &Behavior, message: String| BmlError { line: b.line, column: b.column, message };
@@ -61,6 +76,25 @@ pub fn schedule(script: &Script, length: &dyn Fn(&Kind) -> Option<f32>) -> Resul
                         Some(t) => fixed.push((k, t[*point] + offset)),
                         None => waiting = true,
                     },
+                    Some(Sync::Mark { id, mark, offset }) => {
+                        let Some(j) = index(id) else { continue };
+                        let Some(t) = times[j] else {
+                            waiting = true;
+                            continue;
+                        };
+                        let speech = &script.behaviors[j].kind;
+                        let word = match speech {
+                            Kind::Speech { marks, .. } => marks.iter().find(|(m, _)| m == mark).map(|(_, w)| *w),
+                            _ => None,
+                        };
+                        let at = word.and_then(|w| word_start(speech, w)).ok_or_else(|| {
+                            err(
+                                b,
+                                format!("{:?}: the time of {id}:{mark} is not known (no word follows the mark?)", b.id),
+                            )
+                        })?;
+                        fixed.push((k, t[0] + at + offset));
+                    }
                 }
             }
             if waiting {
@@ -70,6 +104,7 @@ pub fn schedule(script: &Script, length: &dyn Fn(&Kind) -> Option<f32>) -> Resul
                 Kind::Animation { name } => {
                     err(b, format!("<animation id={:?}>: the behavior set has no clip {name:?}", b.id))
                 }
+                Kind::Speech { .. } => err(b, format!("<speech id={:?}>: it was not synthesised", b.id)),
                 _ => err(b, format!("{:?}: its length is not known", b.id)),
             })?;
             let t = match fixed.as_slice() {
