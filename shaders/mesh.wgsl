@@ -1,7 +1,9 @@
 // Linear-blend skinned triangle meshes: up to four joints per vertex, the skinning matrices
-// (world from bind pose, per joint) in a storage buffer, a base colour and simple lighting
-// (a light from above the camera plus ambient, both sides lit), times the base-colour texture.
-// Keep in sync with `MeshVertexGpu` and `MeshUniformGpu` in renderer/src/mesh.rs.
+// (world from bind pose, per joint) in a storage buffer, morph targets added to the bind-pose
+// position before skinning (each active target's offsets, weighted), a base colour and simple
+// lighting (a light from above the camera plus ambient, both sides lit), times the base-colour
+// texture. Keep in sync with `MeshVertexGpu`, `MeshUniformGpu` and `MorphGpu` in
+// renderer/src/mesh.rs.
 
 struct Globals {
     clip_from_world: mat4x4<f32>,
@@ -23,6 +25,12 @@ struct Vertex {
     @location(4) uv: vec2<f32>,
 };
 
+struct Morph {
+    // Offset of the target's first vertex in `morphs`.
+    base: u32,
+    weight: f32,
+};
+
 struct VertexOut {
     @builtin(position) position: vec4<f32>,
     @location(0) normal: vec3<f32>,
@@ -35,10 +43,22 @@ struct VertexOut {
 // Base-colour texture (display values; a 1x1 white texture when the material has none).
 @group(1) @binding(2) var base_color: texture_2d<f32>;
 @group(1) @binding(3) var base_sampler: sampler;
+// Every morph target's position offsets, target-major, and the draw's active targets.
+@group(1) @binding(4) var<storage, read> morphs: array<vec4<f32>>;
+@group(1) @binding(5) var<storage, read> active_morphs: array<Morph>;
 
 @vertex
-fn vs_main(v: Vertex) -> VertexOut {
+fn vs_main(v: Vertex, @builtin(vertex_index) vid: u32) -> VertexOut {
     let n = arrayLength(&skin);
+    var position = v.position;
+    let offsets = arrayLength(&morphs);
+    for (var k = 0u; k < arrayLength(&active_morphs); k = k + 1u) {
+        let a = active_morphs[k];
+        let i = a.base + vid;
+        if (a.weight != 0.0 && i < offsets) {
+            position = position + morphs[i].xyz * a.weight;
+        }
+    }
     var m = mat4x4<f32>(vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0), vec4<f32>(0.0));
     var total = 0.0;
     for (var i = 0u; i < 4u; i = i + 1u) {
@@ -55,7 +75,7 @@ fn vs_main(v: Vertex) -> VertexOut {
     } else {
         m = m * (1.0 / total);
     }
-    let world = m * vec4<f32>(v.position, 1.0);
+    let world = m * vec4<f32>(position, 1.0);
     var out: VertexOut;
     out.position = globals.clip_from_world * world;
     out.normal = (m * vec4<f32>(v.normal, 0.0)).xyz;

@@ -172,3 +172,68 @@ fn map_json_has_a_face_section() {
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     assert!(v["face"]["summary"].as_str().is_some_and(|s| s.starts_with("no face")), "{}", v["face"]);
 }
+
+/// Acceptance 3 (issue 24): a character rendered with a viseme at weight 1 and at 0 differs in
+/// the mouth and nowhere else: the pixels that differ are many, on the face's mid-line, in a
+/// small box below the eyes; every other pixel is the same. Rendered by the CLI (GPU skinning
+/// with morph targets), compared here.
+#[test]
+fn a_viseme_changes_the_mouth_and_nothing_else() {
+    let Some(c) = corpus("a_viseme_changes_the_mouth_and_nothing_else") else { return };
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (file, shape) in [("models/vrm0-godette__Godette_vrm_v4.vrm", "aa=1"), ("models/rpm__PreviewMesh.glb", "aa=1")]
+    {
+        let path = c.join(file);
+        let render = |name: &str, face: Option<&str>| -> image::RgbaImage {
+            let out = dir.path().join(name);
+            let mut args: Vec<&std::ffi::OsStr> = vec![
+                "render".as_ref(),
+                path.as_os_str(),
+                "--view".as_ref(),
+                "face".as_ref(),
+                "--size".as_ref(),
+                "400x400".as_ref(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ];
+            if let Some(f) = face {
+                args.extend::<[&std::ffi::OsStr; 2]>(["--face".as_ref(), f.as_ref()]);
+            }
+            let (code, _, err) = run_cli(&args);
+            if code != 0 && err.contains("adapter") && std::env::var_os("CI").is_none() {
+                return image::RgbaImage::new(1, 1);
+            }
+            assert_eq!(code, 0, "{file}: {err}");
+            image::open(&out).expect("the PNG").to_rgba8()
+        };
+        let (rest, open) = (render("rest.png", None), render("open.png", Some(shape)));
+        if rest.width() == 1 {
+            eprintln!("a_viseme_changes_the_mouth_and_nothing_else: skipped: no graphics adapter");
+            return;
+        }
+        let differs: Vec<(u32, u32)> = rest
+            .enumerate_pixels()
+            .filter(|(x, y, p)| {
+                let q = open.get_pixel(*x, *y);
+                p.0.iter().zip(q.0).any(|(a, b)| a.abs_diff(b) > 8)
+            })
+            .map(|(x, y, _)| (x, y))
+            .collect();
+        assert!(differs.len() >= 30, "{file}: {shape} changes {} pixels", differs.len());
+        let (x0, x1) = (differs.iter().map(|p| p.0).min().unwrap_or(0), differs.iter().map(|p| p.0).max().unwrap_or(0));
+        let (y0, y1) = (differs.iter().map(|p| p.1).min().unwrap_or(0), differs.iter().map(|p| p.1).max().unwrap_or(0));
+        let (w, h) = (rest.width() as f32, rest.height() as f32);
+        let area = ((x1 - x0 + 1) * (y1 - y0 + 1)) as f32 / (w * h);
+        let centre = (x0 + x1) as f32 / 2.0 / w;
+        println!(
+            "{file}: {shape}: {} pixels differ, all in x {x0}..{x1}, y {y0}..{y1} ({:.1} % of the image)",
+            differs.len(),
+            area * 100.0
+        );
+        assert!(area <= 0.04, "{file}: the change spreads over {:.1} % of the image", area * 100.0);
+        assert!(
+            (centre - 0.5).abs() <= 0.08,
+            "{file}: the change is off the face's mid-line (at {centre:.2} of the width)"
+        );
+    }
+}

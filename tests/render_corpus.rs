@@ -28,7 +28,7 @@ fn context() -> Option<RenderContext> {
 }
 
 fn render(ctx: &RenderContext, im: &Imported, pose: &[Transform], camera: OrbitCamera) -> RgbaImage {
-    let uploaded: Vec<_> = skinned_meshes(im).into_iter().map(|(d, ibm)| (ctx.upload_mesh(&d), ibm)).collect();
+    let uploaded = retarget_app::render::upload(ctx, im);
     let mut scene = Scene::default();
     add_meshes(&mut scene, im, pose, &uploaded);
     let view = View { camera, rect: [0, 0, SIZE, SIZE] };
@@ -55,7 +55,7 @@ fn every_humanoid_character_renders_with_plausible_coverage() {
             continue;
         }
         let im = load(&f);
-        let triangles: usize = skinned_meshes(&im).iter().map(|(d, _)| d.indices.len() / 3).sum();
+        let triangles: usize = skinned_meshes(&im).iter().map(|(d, _, _)| d.indices.len() / 3).sum();
         if triangles < 100 {
             continue;
         }

@@ -82,7 +82,7 @@ fn render_trials(dir: &Path, tgt: &Imported, trials: &[Trial]) -> Result<(), Job
             (None, Some(target)) => (ViewPreset::ThreeQuarter, vec![target], Vec::new()),
             _ => (ViewPreset::Side, Vec::new(), Vec::new()),
         };
-        let req = RenderRequest { out: &path, size: (640, 480), view, frame: 0, skeleton_only: false };
+        let req = RenderRequest { out: &path, size: (640, 480), view, frame: 0, skeleton_only: false, face: &[] };
         render::render_pose(&ctx, tgt, &t.pose, &markers, &rays, &req).map_err(JobError::Other)?;
     }
     Ok(())

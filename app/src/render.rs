@@ -22,6 +22,9 @@ pub enum ViewPreset {
     /// From the front left, a little above.
     #[default]
     ThreeQuarter,
+    /// A close-up of the face from the front (the head and what hangs from it), without the
+    /// skeleton over it.
+    Face,
 }
 
 impl ViewPreset {
@@ -31,6 +34,7 @@ impl ViewPreset {
             Self::Side => (std::f32::consts::FRAC_PI_2, 0.05),
             Self::Top => (0.0, 1.5),
             Self::ThreeQuarter => (0.6, 0.3),
+            Self::Face => (0.0, 0.0),
         };
         OrbitCamera { yaw, pitch, ..Default::default() }
     }
@@ -71,10 +75,11 @@ pub(crate) fn bind_matrices(im: &Imported, mesh: &retarget_core::io::Mesh) -> Op
     Some((ibm, rigid))
 }
 
-/// The skinned and rigid meshes of a character as renderer data (one per primitive), each with
-/// the inverse bind matrix of every skeleton joint (identity for joints outside its skin).
+/// The skinned and rigid meshes of a character as renderer data (one per primitive, with its
+/// morph targets), each with the inverse bind matrix of every skeleton joint (identity for joints
+/// outside its skin) and the glTF mesh it shows (what face binds name).
 #[must_use]
-pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<glam::Mat4>)> {
+pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<glam::Mat4>, Option<usize>)> {
     let n = im.skeleton.len();
     let mut out = Vec::new();
     // Decode each texture once (a character often shares one atlas between meshes).
@@ -116,9 +121,11 @@ pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<gl
             let c = prim.base_color;
             let srgb = |x: f32| if x <= 0.003_130_8 { x * 12.92 } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
             let color = [srgb(c[0]), srgb(c[1]), srgb(c[2]), 1.0];
+            let morphs = prim.morph_positions.clone();
             out.push((
-                retarget_renderer::MeshData { vertices, indices: prim.indices.clone(), color, texture },
+                retarget_renderer::MeshData { vertices, indices: prim.indices.clone(), color, texture, morphs },
                 ibm.clone(),
+                mesh.gltf_mesh,
             ));
         }
     }
@@ -139,13 +146,32 @@ pub fn skin_matrices(im: &Imported, pose: &[Transform], inverse_bind: &[glam::Ma
     model.iter().zip(inverse_bind).map(|(m, ibm)| (world * *m * *ibm).to_cols_array()).collect()
 }
 
-/// A mesh on the GPU with the inverse bind matrix of every skeleton joint.
-pub type UploadedMesh = (std::sync::Arc<retarget_renderer::GpuMesh>, Vec<glam::Mat4>);
+/// A mesh on the GPU with the inverse bind matrix of every skeleton joint and the glTF mesh it
+/// shows.
+pub type UploadedMesh = (std::sync::Arc<retarget_renderer::GpuMesh>, Vec<glam::Mat4>, Option<usize>);
+
+/// Uploads a character's meshes.
+#[must_use]
+pub fn upload(ctx: &RenderContext, im: &Imported) -> Vec<UploadedMesh> {
+    skinned_meshes(im).into_iter().map(|(data, ibm, m)| (ctx.upload_mesh(&data), ibm, m)).collect()
+}
 
 /// Adds a character's skinned meshes, posed, to a scene.
 pub fn add_meshes(scene: &mut Scene, im: &Imported, pose: &[Transform], uploaded: &[UploadedMesh]) {
-    for (mesh, ibm) in uploaded {
-        scene.add_mesh(mesh, skin_matrices(im, pose, ibm));
+    add_faced_meshes(scene, im, pose, uploaded, &retarget_core::io::gltf::MorphWeights::default());
+}
+
+/// [`add_meshes`] with morph-target weights per glTF mesh (a face's shapes).
+pub fn add_faced_meshes(
+    scene: &mut Scene,
+    im: &Imported,
+    pose: &[Transform],
+    uploaded: &[UploadedMesh],
+    weights: &retarget_core::io::gltf::MorphWeights,
+) {
+    for (mesh, ibm, source) in uploaded {
+        let w = source.and_then(|m| weights.meshes.iter().find(|(wm, _, _)| *wm == m)).map_or(&[][..], |(_, _, w)| w);
+        scene.add_morphed_mesh(mesh, skin_matrices(im, pose, ibm), w);
     }
 }
 
@@ -198,6 +224,24 @@ fn floor_of(points: &[Vec3]) -> f32 {
     points.iter().map(|p| p.y).fold(f32::INFINITY, f32::min)
 }
 
+/// The corners of a box around the head (as large as the neck is long, and holding the joints
+/// that hang from the head), for the face close-up; `None` without a mapped head.
+fn face_box(im: &Imported, map: &JointMap, p: &[Vec3]) -> Option<Vec<Vec3>> {
+    let head = mapping::bone("head").and_then(|b| map.get(b)).filter(|&h| h < p.len())?;
+    let below = mapping::bone("neck").or(mapping::bone("upperChest")).and_then(|b| map.get(b)).filter(|&j| j < p.len());
+    let neck = below.map_or(0.1, |n| p[n].distance(p[head]));
+    let mut reach = neck.max(0.05);
+    for (j, q) in p.iter().enumerate() {
+        if std::iter::successors(Some(j), |&k| im.skeleton.parent(k)).any(|k| k == head) {
+            reach = reach.max(q.distance(p[head]));
+        }
+    }
+    // The face is a little above and in front of the head joint.
+    let c = p[head] + Vec3::Y * reach * 0.4;
+    let r = reach * 0.9;
+    Some([-1.0f32, 1.0].iter().flat_map(|&x| [-1.0f32, 1.0].map(move |y| c + Vec3::new(x * r, y * r, 0.0))).collect())
+}
+
 fn framed(preset: ViewPreset, points: &[Vec3], rect: [u32; 4]) -> View {
     let mut camera = preset.camera();
     camera.frame_all(points);
@@ -224,10 +268,56 @@ pub struct RenderRequest<'a> {
     pub frame: usize,
     /// Skeletons only, no meshes.
     pub skeleton_only: bool,
+    /// Face shapes to show and their weights (canonical names: `aa`, `blink`, `happy`, …).
+    pub face: &'a [(String, f32)],
 }
 
-fn upload(ctx: &RenderContext, im: &Imported) -> Vec<UploadedMesh> {
-    skinned_meshes(im).into_iter().map(|(data, ibm)| (ctx.upload_mesh(&data), ibm)).collect()
+/// The morph weights and the pose (its jaw opened) that show `shapes` on a character through its
+/// automatic face map.
+///
+/// # Errors
+/// A name that is no canonical face shape, or one the character cannot make.
+pub fn face_pose(
+    im: &Imported,
+    map: &JointMap,
+    pose: &[Transform],
+    shapes: &[(String, f32)],
+) -> Result<(retarget_core::io::gltf::MorphWeights, Vec<Transform>), String> {
+    use retarget_core::face::{self, FaceSources, animate, speech::FaceCurves};
+    let mut pose = pose.to_vec();
+    if shapes.is_empty() {
+        return Ok((retarget_core::io::gltf::MorphWeights::default(), pose));
+    }
+    let sources = FaceSources::from_imported(im, map);
+    let face_map = face::auto_face_map(&sources);
+    let mut curves = FaceCurves { fps: 1.0, frames: 1, curves: Vec::new() };
+    for (name, w) in shapes {
+        let Some(shape) = face::face_shape(name) else {
+            let known: Vec<&str> = face::FACE_SHAPES.iter().map(|s| s.name).collect();
+            return Err(format!("{name:?} is not a face shape (known: {})", known.join(", ")));
+        };
+        if face_map.get(shape.name).is_none() {
+            return Err(format!("the character cannot make {name:?}: {}", face_map.summary));
+        }
+        curves.curves.push((shape.name, vec![*w]));
+    }
+    let anim = animate::animate(&curves, &face_map, &sources);
+    if let (Some(jaw), Some(opening)) = (sources.jaw, anim.jaw.as_deref()) {
+        animate::open_jaw(&im.skeleton, &im.frame, jaw, opening, std::slice::from_mut(&mut pose));
+    }
+    Ok((anim.morphs, pose))
+}
+
+/// `NAME=WEIGHT` (weight 0 to 1; `NAME` alone is 1).
+///
+/// # Errors
+/// A weight that is not a number in 0..=1.
+pub fn parse_face(s: &str) -> Result<(String, f32), String> {
+    let (name, w) = s.split_once('=').unwrap_or((s, "1"));
+    match w.trim().parse::<f32>() {
+        Ok(w) if (0.0..=1.0).contains(&w) => Ok((name.trim().to_string(), w)),
+        _ => Err(format!("{s:?}: the weight is not a number from 0 to 1")),
+    }
 }
 
 /// Renders one file at a frame of a clip (or its rest pose).
@@ -251,6 +341,9 @@ pub fn render_pose(
     rays: &[(Vec3, Vec3)],
     req: &RenderRequest<'_>,
 ) -> Result<(), String> {
+    let map = JointMap::from_report(&mapping::auto_map_imported(im));
+    let (morphs, pose) = face_pose(im, &map, pose, req.face)?;
+    let pose = pose.as_slice();
     let p = world_positions(im, pose);
     let floor = floor_of(&p);
     let mut scene = Scene::default();
@@ -258,11 +351,12 @@ pub fn render_pose(
     scene.add_grid(Vec3::new(center.x, floor, center.z), 1.5, 0.25, floor, GRID);
     if !req.skeleton_only {
         let uploaded = upload(ctx, im);
-        add_meshes(&mut scene, im, pose, &uploaded);
+        add_faced_meshes(&mut scene, im, pose, &uploaded, &morphs);
     }
-    let map = JointMap::from_report(&mapping::auto_map_imported(im));
     add_foot_shadows(&mut scene, &p, &map, floor);
-    scene.add_skeleton(&p, im.skeleton.parents(), &SkeletonStyle::default());
+    if req.view != ViewPreset::Face || req.skeleton_only {
+        scene.add_skeleton(&p, im.skeleton.parents(), &SkeletonStyle::default());
+    }
     for m in markers {
         scene.add_disc(*m, 7.0, MARKER);
     }
@@ -273,6 +367,9 @@ pub fn render_pose(
     framed_points.extend_from_slice(markers);
     if !req.skeleton_only {
         crate::framing::MeshBoxes::of(im).add_corners(im, pose, &mut framed_points);
+    }
+    if req.view == ViewPreset::Face {
+        framed_points = face_box(im, &map, &p).unwrap_or(framed_points);
     }
     let view = framed(req.view, &framed_points, [0, 0, req.size.0, req.size.1]);
     let img = ctx.render_to_image(&[(&scene, view)], req.size.0, req.size.1, BACKGROUND).map_err(|e| e.to_string())?;

@@ -36,7 +36,7 @@ fn tube(tris: usize) -> MeshData {
             indices.extend_from_slice(&[a, c, b, b, c, d]);
         }
     }
-    MeshData { vertices, indices, color: [0.7, 0.7, 0.75, 1.0], texture: None }
+    MeshData { vertices, indices, color: [0.7, 0.7, 0.75, 1.0], texture: None, morphs: Vec::new() }
 }
 
 fn bench(c: &mut Criterion) {

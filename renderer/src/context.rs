@@ -8,7 +8,7 @@
 use wgpu::util::DeviceExt as _;
 
 use crate::{
-    mesh::{GpuMesh, MeshData, MeshUniformGpu, MeshVertexGpu},
+    mesh::{GpuMesh, MeshData, MeshUniformGpu, MeshVertexGpu, MorphGpu},
     scene::{DiscGpu, Scene, SegmentGpu, View},
     shaders,
 };
@@ -195,6 +195,9 @@ impl RenderContext {
                     ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
                     count: None,
                 },
+                // Morph-target offsets of the mesh, and the draw's active targets.
+                storage_entry(4),
+                storage_entry(5),
             ],
         });
         let mesh_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -331,6 +334,21 @@ impl RenderContext {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
+        // Morph offsets, target-major; targets whose length does not match are left out.
+        let n = data.vertices.len();
+        let targets: Vec<&Vec<[f32; 3]>> = data.morphs.iter().filter(|t| t.len() == n && n > 0).collect();
+        let mut offsets: Vec<[f32; 4]> = Vec::with_capacity(targets.len() * n);
+        for t in &targets {
+            offsets.extend(t.iter().map(|d| [d[0], d[1], d[2], 0.0]));
+        }
+        if offsets.is_empty() {
+            offsets.push([0.0; 4]);
+        }
+        let morphs = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("retarget_mesh_morphs"),
+            contents: bytemuck::cast_slice(&offsets),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
         std::sync::Arc::new(GpuMesh {
             vertices,
             indices,
@@ -338,6 +356,9 @@ impl RenderContext {
             color: data.color,
             texture: texture.create_view(&wgpu::TextureViewDescriptor::default()),
             sampler,
+            morphs,
+            vertex_count: n as u32,
+            target_count: targets.len() as u32,
         })
     }
 
@@ -461,12 +482,29 @@ impl RenderContext {
                             contents: bytemuck::bytes_of(&uniform),
                             usage: wgpu::BufferUsages::UNIFORM,
                         });
+                        // The active morph targets (one with weight zero where none is).
+                        let mut active: Vec<MorphGpu> = m
+                            .morphs
+                            .iter()
+                            .filter(|(t, _)| *t < m.mesh.target_count)
+                            .map(|&(t, weight)| MorphGpu { base: t * m.mesh.vertex_count, weight })
+                            .collect();
+                        if active.is_empty() {
+                            active.push(MorphGpu { base: 0, weight: 0.0 });
+                        }
+                        let active = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some("retarget_mesh_active_morphs"),
+                            contents: bytemuck::cast_slice(&active),
+                            usage: wgpu::BufferUsages::STORAGE,
+                        });
                         let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                             label: Some("retarget_mesh_bind"),
                             layout: &self.pipelines.mesh_layout,
                             entries: &[
                                 wgpu::BindGroupEntry { binding: 0, resource: skin.as_entire_binding() },
                                 wgpu::BindGroupEntry { binding: 1, resource: uni.as_entire_binding() },
+                                wgpu::BindGroupEntry { binding: 4, resource: m.mesh.morphs.as_entire_binding() },
+                                wgpu::BindGroupEntry { binding: 5, resource: active.as_entire_binding() },
                                 wgpu::BindGroupEntry {
                                     binding: 2,
                                     resource: wgpu::BindingResource::TextureView(&m.mesh.texture),
@@ -616,5 +654,19 @@ impl RenderContext {
         drop(data);
         buffer.unmap();
         Ok(RgbaImage { width, height, pixels })
+    }
+}
+
+/// A read-only storage buffer the vertex stage reads.
+fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::VERTEX,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
     }
 }

@@ -1,7 +1,8 @@
 //! Skinned meshes: vertex data uploaded once per mesh ([`crate::RenderContext::upload_mesh`]),
 //! then drawn each frame with that frame's skinning matrices (world from bind pose, one per
-//! joint the vertices name). The renderer knows nothing of skins or skeletons: the caller gives
-//! plain arrays.
+//! joint the vertices name) and morph-target weights (the targets' position offsets, uploaded
+//! with the mesh, are added before skinning, in the same vertex shader). The renderer knows
+//! nothing of skins, skeletons or faces: the caller gives plain arrays.
 
 use std::sync::Arc;
 
@@ -47,6 +48,8 @@ pub struct MeshData {
     pub color: [f32; 4],
     /// Base-colour texture: width, height and RGBA8 pixels (display values), rows top first.
     pub texture: Option<(u32, u32, Vec<u8>)>,
+    /// Morph targets: per target, the bind-pose position offset of every vertex.
+    pub morphs: Vec<Vec<[f32; 3]>>,
 }
 
 /// A mesh on the GPU.
@@ -58,6 +61,19 @@ pub struct GpuMesh {
     pub(crate) color: [f32; 4],
     pub(crate) texture: wgpu::TextureView,
     pub(crate) sampler: wgpu::Sampler,
+    /// Every target's offsets, target-major (`vec4` per vertex); one zero entry without targets.
+    pub(crate) morphs: wgpu::Buffer,
+    /// Number of vertices and of morph targets.
+    pub(crate) vertex_count: u32,
+    pub(crate) target_count: u32,
+}
+
+impl GpuMesh {
+    /// How many morph targets it has.
+    #[must_use]
+    pub fn target_count(&self) -> usize {
+        self.target_count as usize
+    }
 }
 
 /// One mesh drawn in a view with this frame's skinning matrices (column-major 4x4).
@@ -67,10 +83,22 @@ pub struct MeshInstance {
     pub mesh: Arc<GpuMesh>,
     /// World-from-bind matrix per joint index the vertices use.
     pub skin: Vec<[f32; 16]>,
+    /// Morph-target weights that are not zero: `(target, weight)`.
+    pub morphs: Vec<(u32, f32)>,
 }
 
 impl PartialEq for MeshInstance {
     fn eq(&self, other: &Self) -> bool {
-        Arc::ptr_eq(&self.mesh, &other.mesh) && self.skin == other.skin
+        Arc::ptr_eq(&self.mesh, &other.mesh) && self.skin == other.skin && self.morphs == other.morphs
     }
+}
+
+/// One active morph target of a draw. Keep in sync with `struct Morph` in `mesh.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct MorphGpu {
+    /// Offset of the target's first vertex in the mesh's morph buffer.
+    pub base: u32,
+    /// Its weight.
+    pub weight: f32,
 }

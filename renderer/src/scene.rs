@@ -149,7 +149,26 @@ impl Scene {
 
     /// A skinned mesh with this frame's world-from-bind matrices.
     pub fn add_mesh(&mut self, mesh: &std::sync::Arc<crate::mesh::GpuMesh>, skin: Vec<[f32; 16]>) {
-        self.meshes.push(crate::mesh::MeshInstance { mesh: std::sync::Arc::clone(mesh), skin });
+        self.add_morphed_mesh(mesh, skin, &[]);
+    }
+
+    /// A skinned mesh with this frame's world-from-bind matrices and morph-target weights (one
+    /// per target of the mesh; missing ones are zero, weights that are zero or not finite are
+    /// left out).
+    pub fn add_morphed_mesh(
+        &mut self,
+        mesh: &std::sync::Arc<crate::mesh::GpuMesh>,
+        skin: Vec<[f32; 16]>,
+        weights: &[f32],
+    ) {
+        let morphs = weights
+            .iter()
+            .enumerate()
+            .take(mesh.target_count())
+            .filter(|(_, w)| w.is_finite() && **w != 0.0)
+            .map(|(t, w)| (t as u32, *w))
+            .collect();
+        self.meshes.push(crate::mesh::MeshInstance { mesh: std::sync::Arc::clone(mesh), skin, morphs });
     }
 
     /// One marker.

@@ -112,6 +112,32 @@ fn square(color: [f32; 4]) -> retarget_renderer::MeshData {
         indices: vec![0, 1, 2, 0, 2, 3],
         color,
         texture: None,
+        morphs: Vec::new(),
+    }
+}
+
+#[test]
+fn morph_targets_move_vertices_by_their_weights() {
+    let Some(ctx) = context() else { return };
+    let color = [0.8, 0.4, 0.2, 1.0];
+    let mut data = square(color);
+    // Target 0 does nothing; target 1 raises the top edge by 0.4.
+    data.morphs = vec![vec![[0.0; 3]; 4], vec![[0.0; 3], [0.0; 3], [0.0, 0.4, 0.0], [0.0, 0.4, 0.0]]];
+    let mesh = ctx.upload_mesh(&data);
+    assert_eq!(mesh.target_count(), 2);
+    let skin = vec![glam::Mat4::IDENTITY.to_cols_array(); 2];
+    let camera = OrbitCamera { target: Vec3::new(0.0, 1.2, 0.0), distance: 2.5, ..Default::default() };
+    let view = View { camera, rect: [0, 0, 240, 240] };
+    let above = view.project(Vec3::new(0.0, 1.4, 0.0)).expect("visible");
+    let inside = view.project(Vec3::new(0.0, 1.0, 0.0)).expect("visible");
+    for (weights, raised) in [(vec![], false), (vec![1.0, 0.0], false), (vec![0.0, 1.0], true), (vec![0.0, 0.75], true)]
+    {
+        let mut scene = Scene::default();
+        scene.add_morphed_mesh(&mesh, skin.clone(), &weights);
+        let img = ctx.render_to_image(&[(&scene, view)], 240, 240, BACKGROUND).expect("render");
+        let covered = img.pixel(above.x as u32, above.y as u32) != Some(to_u8(BACKGROUND));
+        assert_eq!(covered, raised, "weights {weights:?}: 1.4 m high covered {covered}");
+        assert_ne!(img.pixel(inside.x as u32, inside.y as u32), Some(to_u8(BACKGROUND)), "the square is there");
     }
 }
 

@@ -40,11 +40,22 @@ pub struct RenderArgs {
     /// Draw only the skeleton, not the skinned meshes.
     #[arg(long)]
     pub skeleton_only: bool,
+    /// A face shape to show, `NAME=WEIGHT` (weight 0 to 1; may be repeated): `aa`, `O`, `blink`,
+    /// `happy`, `jawOpen`, … through the character's automatic face map (see `retarget map`).
+    #[arg(long, value_name = "SHAPE=WEIGHT", value_parser = crate::render::parse_face, conflicts_with = "source")]
+    pub face: Vec<(String, f32)>,
 }
 
 /// `render`: pick the input (a file, or a source and a target), render, print what was written.
 pub(super) fn run(a: &RenderArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
-    let req = RenderRequest { out: &a.out, size: a.size, view: a.view, frame: a.frame, skeleton_only: a.skeleton_only };
+    let req = RenderRequest {
+        out: &a.out,
+        size: a.size,
+        view: a.view,
+        frame: a.frame,
+        skeleton_only: a.skeleton_only,
+        face: &a.face,
+    };
     let input = match (&a.file, &a.source, &a.target) {
         (Some(f), None, None) => RenderInput::File(f),
         (None, Some(source), Some(target)) => RenderInput::Pair { source, target },

@@ -410,10 +410,7 @@ impl StudioApp {
                 && let Some(doc) = self.session.doc(*slot)
             {
                 if !gpu.meshes.iter().any(|(id, _)| *id == doc.id) {
-                    let up = crate::render::skinned_meshes(&doc.imported)
-                        .into_iter()
-                        .map(|(data, ibm)| (gpu.ctx.upload_mesh(&data), ibm))
-                        .collect();
+                    let up = crate::render::upload(&gpu.ctx, &doc.imported);
                     gpu.meshes.push((doc.id, up));
                 }
                 if let Some((_, up)) = gpu.meshes.iter().find(|(id, _)| *id == doc.id) {

@@ -109,7 +109,7 @@ pub(super) fn read_meshes(
                 MeshKind::Skinned { skin: skins.len() - 1 }
             }
         };
-        meshes.push(Mesh { name, kind, primitives: vec![primitive] });
+        meshes.push(Mesh { name, kind, primitives: vec![primitive], gltf_mesh: None });
     }
     (skins, meshes)
 }
@@ -253,6 +253,7 @@ impl Corners {
             indices,
             base_color,
             base_color_texture: base_color_texture.filter(|_| has_uvs),
+            morph_positions: Vec::new(),
         }
     }
 }

@@ -102,12 +102,18 @@ pub(super) fn read_meshes(
                 continue;
             }
             match read_primitive(&p, buffers, skin_joints.as_deref(), (textures, texture_image)) {
-                Ok(prim) => primitives.push(prim),
+                Ok(mut prim) => {
+                    match read_morphs(&p, buffers, prim.positions.len()) {
+                        Ok(m) => prim.morph_positions = m,
+                        Err(m) => warnings.push(format!("{place}: {m}; its morph targets are left out")),
+                    }
+                    primitives.push(prim);
+                }
                 Err(m) => warnings.push(format!("{place}: {m}; the primitive is left out")),
             }
         }
         let name = n.name().or(mesh.name()).map_or_else(|| format!("mesh{}", mesh.index()), str::to_string);
-        meshes.push(Mesh { name, kind, primitives });
+        meshes.push(Mesh { name, kind, primitives, gltf_mesh: Some(mesh.index()) });
     }
     meshes
 }
@@ -208,7 +214,28 @@ fn read_primitive(
         indices,
         base_color: pbr.base_color_factor(),
         base_color_texture,
+        morph_positions: Vec::new(),
     })
+}
+
+/// The position offsets of a primitive's morph targets, one list of `n` per target (zeros for a
+/// target without positions).
+fn read_morphs(p: &gltf::Primitive, buffers: &[Vec<u8>], n: usize) -> Result<Vec<Vec<[f32; 3]>>, String> {
+    let mut out = Vec::new();
+    for (k, t) in p.morph_targets().enumerate() {
+        let d = match t.positions() {
+            Some(a) => read_f32::<3>(&a, buffers).map_err(|e| format!("targets[{k}].POSITION: {e}"))?,
+            None => vec![[0.0; 3]; n],
+        };
+        if d.len() != n {
+            return Err(format!("targets[{k}].POSITION has {} entries for {n} vertices", d.len()));
+        }
+        if d.iter().any(|v| !v.iter().all(|x| x.is_finite())) {
+            return Err(format!("targets[{k}].POSITION holds NaN or infinity"));
+        }
+        out.push(d);
+    }
+    Ok(out)
 }
 
 /// MIME type of encoded image bytes, from their signature.

@@ -88,6 +88,8 @@ pub struct Primitive {
     pub base_color: [f32; 4],
     /// Base colour texture, index into [`crate::io::Imported::textures`].
     pub base_color_texture: Option<usize>,
+    /// Morph targets: per target, the offset of every vertex's position (empty without targets).
+    pub morph_positions: Vec<Vec<[f32; 3]>>,
 }
 
 /// A mesh as placed on one node.
@@ -99,6 +101,9 @@ pub struct Mesh {
     pub kind: MeshKind,
     /// Triangle lists.
     pub primitives: Vec<Primitive>,
+    /// The glTF mesh it shows (what morph-target binds and `weights` animations name), where the
+    /// file is a glTF.
+    pub gltf_mesh: Option<usize>,
 }
 
 impl Mesh {
