@@ -202,18 +202,18 @@ fn a_gesture_synced_to_a_word_begins_within_a_frame_of_that_word() {
     if !espeak_here() {
         return;
     }
-    let text = "Hello there, I am going to wave at you now.";
     let (start, fps) = (0.5, 30.0);
     let target = c.join("models/vrm0-godette__Godette_vrm_v4.vrm");
     let dir = tempfile::tempdir().expect("temp dir");
-    let run = |name: &str, gesture: &str| -> Vec<Vec<glam::Vec3>> {
+    // The positions per frame and what the run printed.
+    let run = |name: &str, gesture: &str| -> (Vec<Vec<glam::Vec3>>, String) {
         let script = dir.path().join(format!("{name}.bml"));
         let bml = format!(
             "<bml id=\"t\"><speech id=\"s1\" start=\"{start}\"><text>Hello there, I am going to <sync id=\"w1\"/>wave at you now.</text></speech>{gesture}</bml>"
         );
         std::fs::write(&script, bml).expect("write the script");
         let out = dir.path().join(format!("{name}.bvh"));
-        let (code, _, err) = run_cli(&[
+        let (code, stdout, err) = run_cli(&[
             "bml".as_ref(),
             "--target".as_ref(),
             target.as_os_str(),
@@ -224,17 +224,88 @@ fn a_gesture_synced_to_a_word_begins_within_a_frame_of_that_word() {
         ]);
         assert_eq!(code, 0, "{err}");
         assert!(dir.path().join(format!("{name}.wav")).is_file(), "the voice beside the output");
-        positions(&std::fs::read(&out).expect("read the BVH"))
+        (positions(&std::fs::read(&out).expect("read the BVH")), stdout)
     };
-    let with = run("with", r#"<gesture id="g1" lexeme="WAVE" start="s1:w1"/>"#);
-    let without = run("without", "");
-    // The word's time as espeak-ng reports it: "wave" is the seventh word.
-    let spoken = retarget_app::espeak::speak(text, "en").expect("espeak-ng");
-    let word = spoken.utterance.words.iter().find(|w| w.text == "wave").expect("the word 'wave'");
-    let expected = (start + word.start) * fps;
+    let (with, printed) = run("with", r#"<gesture id="g1" lexeme="WAVE" start="s1:w1"/>"#);
+    let (without, _) = run("without", "");
+    // The word's time as espeak-ng reported it in that run ("wave 2.024" in the words line).
+    // (espeak-ng says a text a little differently the second time in a process, so the time is
+    // the run's own, not a second synthesis.)
+    let words = printed.lines().find(|l| l.contains("words:")).unwrap_or_else(|| panic!("no words line: {printed}"));
+    let wave: f32 = words
+        .split(", ")
+        .find_map(|w| w.trim().rsplit_once(' ').filter(|(t, _)| t.ends_with("wave")).map(|(_, s)| s))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no time for 'wave': {words}"));
+    let expected = wave * fps;
+    // The arms (the gesture waves; the head's speech nods may differ between the runs).
+    let src = load(&target);
+    let map = JointMap::from_report(&mapping::auto_map_imported(&src));
+    let arms: Vec<usize> = ["leftUpperArm", "leftLowerArm", "leftHand", "rightUpperArm", "rightLowerArm", "rightHand"]
+        .iter()
+        .filter_map(|b| mapping::bone(b).and_then(|b| map.get(b)))
+        .collect();
+    assert_eq!(arms.len(), 6);
     let first = (0..with.len().min(without.len()))
-        .find(|&f| with[f].iter().zip(&without[f]).any(|(a, b)| a.distance(*b) > 1e-4))
+        .find(|&f| arms.iter().any(|&j| with[f][j].distance(without[f][j]) > 1e-4))
         .expect("the gesture changes the motion");
-    println!("'wave' at {:.3} s (frame {expected:.1}); the gesture's first frame {first}", start + word.start);
+    println!("'wave' at {wave:.3} s (frame {expected:.1}); the gesture's first frame {first}");
     assert!((first as f32 - expected).abs() <= 1.0, "the gesture begins at frame {first}, the word at {expected:.2}");
+}
+
+#[test]
+fn a_face_lexeme_eases_the_characters_own_expression_in_and_out() {
+    let Some(c) = corpus("speak") else { return };
+    let target = c.join("models/vrm0-godette__Godette_vrm_v4.vrm");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let script = dir.path().join("smile.bml");
+    std::fs::write(
+        &script,
+        r#"<bml id="smile"><faceLexeme id="f" lexeme="SMILE" amount="0.8" start="0.5" end="2.5" attack="0.4" release="0.6"/></bml>"#,
+    )
+    .expect("write the script");
+    let out = dir.path().join("smile.glb");
+    let (code, _, err) = run_cli(&[
+        "bml".as_ref(),
+        "--target".as_ref(),
+        target.as_os_str(),
+        "--script".as_ref(),
+        script.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    match validate_gltf(&out) {
+        Validation::Report(errors, r) => assert_eq!(errors, 0, "validator: {r}"),
+        Validation::Unavailable(why) => eprintln!("not validated: {why}"),
+    }
+    let (json, bin) = chunks(&std::fs::read(&out).expect("read the GLB"));
+    let src = load(&target);
+    let sources = FaceSources::from_imported(&src, &JointMap::from_report(&mapping::auto_map_imported(&src)));
+    let happy = face::auto_face_map(&sources).get("happy").cloned().expect("Godette has happy (Joy)");
+    let bind = happy.binds[0];
+    let anim = json["animations"].as_array().and_then(|a| a.last()).expect("an animation");
+    let channel = anim["channels"]
+        .as_array()
+        .expect("channels")
+        .iter()
+        .find(|c| {
+            c["target"]["path"] == "weights"
+                && json["nodes"][c["target"]["node"].as_u64().unwrap_or(0) as usize]["mesh"] == bind.mesh as u64
+        })
+        .expect("a weights channel on the face");
+    let sampler = &anim["samplers"][channel["sampler"].as_u64().expect("sampler") as usize];
+    let times = floats(&json, &bin, sampler["input"].as_u64().expect("input") as usize);
+    let values = floats(&json, &bin, sampler["output"].as_u64().expect("output") as usize);
+    let n = values.len() / times.len();
+    let at = |t: f32| {
+        let f = times.iter().position(|x| *x >= t - 1e-4).expect("a key at that time");
+        values[f * n + bind.target]
+    };
+    let full = 0.8 * bind.weight;
+    assert!(at(0.3).abs() < 1e-4, "before: {}", at(0.3));
+    assert!((at(0.7) - full * 0.5).abs() < 0.05 * full, "halfway through the attack: {} of {full}", at(0.7));
+    assert!((at(1.5) - full).abs() < 1e-3, "held: {} of {full}", at(1.5));
+    assert!(at(2.2) < full && at(2.2) > 0.0, "releasing: {}", at(2.2));
+    assert!(at(2.7).abs() < 1e-4, "after: {}", at(2.7));
 }

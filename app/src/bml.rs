@@ -11,7 +11,7 @@ use retarget_core::{
     Clip, Transform,
     behavior::{
         bml::{self, Kind, Script, Timed},
-        controllers::Body,
+        controllers::{Body, HeadKind, HeadMotion},
         locomotion::{self, Walker},
     },
     face::{self, FaceSources, animate, speech},
@@ -57,6 +57,8 @@ pub struct Performance {
     /// Where the script speaks: how many of the character's morph targets its face moves and
     /// whether the jaw does.
     pub face: Option<(usize, bool)>,
+    /// Each speech's words with the times (seconds into the performance) they were said.
+    pub words: Vec<(String, Vec<(String, f32)>)>,
 }
 
 /// Each speech of the script (by behavior index), spoken.
@@ -85,10 +87,11 @@ pub fn perform_script(req: &BmlRequest<'_>) -> Result<Performance, JobError> {
     let walker = if walks { behaviors::walker(&set, &target) } else { None };
     let spoken = speak(&script)?;
     let (timed, mut poses) = perform(req, &script, &body, &target, &moved, walker.as_ref(), &spoken)?;
-    let (morphs, face) = if spoken.is_empty() {
+    let faces = timed.iter().any(|b| matches!(b.kind, Kind::Face { .. }));
+    let (morphs, face) = if spoken.is_empty() && !faces {
         (MorphWeights::default(), None)
     } else {
-        talk(req, &target, &timed, &spoken, &mut poses)
+        talk(req, (&target, &body), &timed, &spoken, &mut poses)
     };
     let skel = &target.imported.skeleton;
     let name = req.script.file_stem().and_then(|s| s.to_str()).unwrap_or("bml");
@@ -111,7 +114,14 @@ pub fn perform_script(req: &BmlRequest<'_>) -> Result<Performance, JobError> {
             .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", path.display())))?;
         Some(path)
     };
-    Ok(Performance { frames: poses.len(), timed, voice, face })
+    let words = spoken
+        .iter()
+        .map(|(i, sp)| {
+            let at = timed[*i].times[0];
+            (timed[*i].id.clone(), sp.utterance.words.iter().map(|w| (w.text.clone(), at + w.start)).collect())
+        })
+        .collect();
+    Ok(Performance { frames: poses.len(), timed, voice, face, words })
 }
 
 /// Speaks every `<speech>` of the script (espeak-ng, English).
@@ -127,12 +137,16 @@ fn speak(script: &Script) -> Result<Spoken, JobError> {
     Ok(out)
 }
 
-/// The script's speech on the character's face: the speeches' phonemes on one timeline (each
-/// at its scheduled start), coarticulated, with blinks, onto its own morph targets (returned)
-/// and its jaw (turned in `poses`). Also what moved: the targets and whether the jaw did.
+/// How far the head nods at the start of a spoken phrase, degrees, and how long the nod takes.
+const SPEECH_NOD: (f32, f32) = (4.0, 0.5);
+
+/// The script's face: the speeches' phonemes on one timeline (each at its scheduled start),
+/// coarticulated, its `faceLexeme`s eased in and out, and blinks, onto the character's own morph
+/// targets (returned) and its jaw (turned in `poses`); a small nod of the head at each spoken
+/// phrase. Also what moved: the targets and whether the jaw did.
 fn talk(
     req: &BmlRequest<'_>,
-    target: &Mapped,
+    (target, body): (&Mapped, &Body),
     timed: &[Timed],
     spoken: &Spoken,
     poses: &mut [Vec<Transform>],
@@ -143,8 +157,17 @@ fn talk(
         spoken.iter().map(|(i, s)| (timed[*i].times[0], &s.utterance)).collect();
     let u = speech::merge(&parts, duration);
     let mut curves = speech::viseme_curves_over(&u, fps, poses.len());
+    add_expressions(&mut curves, timed);
     speech::add_blinks(&mut curves, &speech::blink_times(duration, poses.len() as u64));
     let im = &target.imported;
+    let mut scratch = body.scratch();
+    for t in speech::nod_times(&u) {
+        let nod = HeadMotion { kind: HeadKind::Nod, amount: SPEECH_NOD.0, repeats: 1.0, duration: SPEECH_NOD.1 };
+        let first = (t * fps).ceil() as usize;
+        for (f, pose) in poses.iter_mut().enumerate().skip(first).take((SPEECH_NOD.1 * fps) as usize + 1) {
+            nod.apply(body, &im.skeleton, f as f32 / fps - t, pose, &mut scratch);
+        }
+    }
     let sources = FaceSources::from_imported(im, &target.map);
     let face_map = face::auto_face_map(&sources);
     let anim = animate::animate(&curves, &face_map, &sources);
@@ -158,6 +181,42 @@ fn talk(
     let moved =
         anim.morphs.meshes.iter().map(|(_, n, w)| (0..*n).filter(|t| w.chunks(*n).any(|c| c[*t] > 1e-4)).count()).sum();
     (anim.morphs, Some((moved, jaw)))
+}
+
+/// Adds each `faceLexeme` of the script to `curves`: its amount, eased in from its start to its
+/// ready point and out from its relax point to its end.
+fn add_expressions(curves: &mut speech::FaceCurves, timed: &[Timed]) {
+    let ease = |x: f32| {
+        let x = x.clamp(0.0, 1.0);
+        x * x * (3.0 - 2.0 * x)
+    };
+    for b in timed {
+        let Kind::Face { shape, amount, .. } = b.kind else { continue };
+        let [s, ready, _, relax, e] = b.times;
+        let env = |t: f32| {
+            if t <= s || t >= e {
+                0.0
+            } else if t < ready {
+                ease((t - s) / (ready - s).max(1e-6))
+            } else if t > relax {
+                ease((e - t) / (e - relax).max(1e-6))
+            } else {
+                1.0
+            }
+        };
+        let frames = curves.frames;
+        let at = match curves.curves.iter().position(|(n, _)| *n == shape) {
+            Some(i) => i,
+            None => {
+                curves.curves.push((shape, vec![0.0; frames]));
+                curves.curves.len() - 1
+            }
+        };
+        let fps = curves.fps;
+        for (f, w) in curves.curves[at].1.iter_mut().enumerate() {
+            *w += amount * env(f as f32 / fps);
+        }
+    }
 }
 
 /// The voices of the speeches, each at its scheduled start, mixed into one mono track `duration`

@@ -7,6 +7,10 @@
 //! returns; it collects the samples and the events (phonemes with their audio times, words with
 //! their place in the text) into a thread-local buffer.
 //!
+//! espeak-ng keeps some state between texts: the same text said again in one process can come
+//! out some tens of milliseconds longer (a clause's pause). Everything that must agree with the
+//! voice (marks, mouth shapes) is therefore taken from one synthesis, never from a second.
+//!
 //! This is the project's only unsafe code outside tests: the foreign calls and the callback that
 //! reads espeak-ng's event list. Each block says what it relies on.
 #![allow(unsafe_code)]
@@ -136,9 +140,10 @@ unsafe extern "C" fn callback(wav: *mut c_short, count: c_int, events: *mut Even
                     let end = ev.id.iter().position(|b| *b == 0).unwrap_or(8);
                     c.phonemes.push((String::from_utf8_lossy(&ev.id[..end]).into_owned(), time));
                 }
-                EVENT_WORD => {
-                    let (at, len) = (ev.text_position.max(1) as usize - 1, ev.length.max(0) as usize);
-                    c.words.push((at, len, time));
+                // A word event at text position 0 names no word (espeak-ng sends one after a
+                // clause's pause).
+                EVENT_WORD if ev.text_position > 0 => {
+                    c.words.push((ev.text_position as usize - 1, ev.length.max(0) as usize, time));
                 }
                 _ => {}
             }
@@ -159,6 +164,28 @@ pub fn speak(text: &str, voice: &str) -> Result<Speech, String> {
         Ok(l) => l,
         Err(e) => return Err(e.clone()),
     };
+    let c = synthesize(lib, text, voice)?;
+    let rate = lib.sample_rate;
+    let duration = c.samples.len() as f32 / rate as f32;
+    let chars: Vec<char> = text.chars().collect();
+    let mut words: Vec<Word> = c
+        .words
+        .iter()
+        .map(|&(at, len, start)| Word { text: chars.iter().skip(at).take(len).collect(), at, start, end: duration })
+        .collect();
+    for i in 1..words.len() {
+        let next = words[i].start;
+        words[i - 1].end = next.max(words[i - 1].start);
+    }
+    Ok(Speech {
+        sample_rate: rate,
+        samples: c.samples,
+        utterance: Utterance::from_starts(&c.phonemes, words, duration),
+    })
+}
+
+/// Synthesises `text` with `voice` and returns what the callback collected.
+fn synthesize(lib: &Lib, text: &str, voice: &str) -> Result<Collected, String> {
     let voice_c = CString::new(voice).map_err(|_| format!("the voice name {voice:?} contains a NUL"))?;
     let text_c = CString::new(text).map_err(|_| "the text contains a NUL character".to_string())?;
     COLLECTED.with(|c| *c.borrow_mut() = Collected::default());
@@ -185,24 +212,7 @@ pub fn speak(text: &str, voice: &str) -> Result<Speech, String> {
         }
         (lib.synchronize)();
     }
-    let c = COLLECTED.with(|c| std::mem::take(&mut *c.borrow_mut()));
-    let rate = lib.sample_rate;
-    let duration = c.samples.len() as f32 / rate as f32;
-    let chars: Vec<char> = text.chars().collect();
-    let mut words: Vec<Word> = c
-        .words
-        .iter()
-        .map(|&(at, len, start)| Word { text: chars.iter().skip(at).take(len).collect(), at, start, end: duration })
-        .collect();
-    for i in 1..words.len() {
-        let next = words[i].start;
-        words[i - 1].end = next.max(words[i - 1].start);
-    }
-    Ok(Speech {
-        sample_rate: rate,
-        samples: c.samples,
-        utterance: Utterance::from_starts(&c.phonemes, words, duration),
-    })
+    Ok(COLLECTED.with(|c| std::mem::take(&mut *c.borrow_mut())))
 }
 
 /// A mono 16-bit PCM WAV file of `samples`.

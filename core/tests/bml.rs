@@ -280,3 +280,22 @@ fn bad_speech_is_refused_with_its_place() {
         }
     }
 }
+
+#[test]
+fn face_lexemes_ease_in_and_out_at_their_sync_points() {
+    let script = bml::parse(
+        r#"<bml><faceLexeme id="f1" lexeme="SMILE" amount="0.8" attack="0.4" release="0.6" start="1"/>
+        <face id="f2" lexeme="aa" start="f1:relax" end="f1:end+1"/></bml>"#,
+    )
+    .expect("parses");
+    assert_eq!(script.behaviors[0].kind, Kind::Face { shape: "happy", amount: 0.8, attack: 0.4, release: 0.6 });
+    let t = bml::schedule(&script, &length).expect("schedules");
+    // Held for a second between the attack and the release.
+    let f1 = t[0].times;
+    for (got, want) in f1.iter().zip([1.0, 1.4, 1.4, 2.4, 3.0]) {
+        assert!((got - want).abs() < 1e-5, "{f1:?}");
+    }
+    assert!((t[1].times[0] - 2.4).abs() < 1e-5 && (t[1].times[4] - 4.0).abs() < 1e-5, "{:?}", t[1].times);
+    let e = bml::parse(r#"<bml><faceLexeme id="f" lexeme="GRIMACE_OF_DOOM"/></bml>"#).expect_err("unknown lexeme");
+    assert!(e.message.contains("no face expression"), "{e}");
+}

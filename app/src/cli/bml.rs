@@ -79,6 +79,10 @@ pub(super) fn run(a: &BmlArgs, out: &mut dyn Write, err: &mut dyn Write) -> i32 
         let _ =
             writeln!(out, "  {:12} start {s0:6.2}  ready {r:6.2}  stroke {st:6.2}  relax {re:6.2}  end {e:6.2}", t.id);
     }
+    for (id, words) in &done.words {
+        let said: Vec<String> = words.iter().map(|(w, t)| format!("{w} {t:.3}")).collect();
+        let _ = writeln!(out, "  {id:12} words: {}", said.join(", "));
+    }
     if let Some(voice) = &done.voice {
         let (morphs, jaw) = done.face.unwrap_or((0, false));
         let face = match (morphs, jaw) {

@@ -8,6 +8,7 @@ use std::{io::Write, path::PathBuf};
 
 use clap::Args;
 use retarget_core::{
+    behavior::controllers::{Body, HeadKind, HeadMotion},
     face::{self, FaceSources, animate, speech},
     io::gltf,
     mapping::{self, JointMap},
@@ -77,8 +78,24 @@ pub(super) fn run(a: &SpeakArgs, out: &mut dyn Write, err: &mut dyn Write) -> i3
     let seed = a.text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
     speech::add_blinks(&mut curves, &speech::blink_times(u.duration, seed));
     let anim = animate::animate(&curves, &face_map, &sources);
-    let poses =
+    let mut poses =
         animate::jaw_poses(&imported.skeleton, &imported.frame, sources.jaw, anim.jaw.as_deref(), curves.frames);
+    // A humanoid nods at each phrase (the head controller's nod, small).
+    let nods = match Body::new(&imported.skeleton, &imported.frame, &map) {
+        Ok(body) => {
+            let times = speech::nod_times(u);
+            let mut scratch = body.scratch();
+            let nod = HeadMotion { kind: HeadKind::Nod, amount: 4.0, repeats: 1.0, duration: 0.5 };
+            for &t in &times {
+                let first = (t * a.fps).ceil() as usize;
+                for (f, pose) in poses.iter_mut().enumerate().skip(first).take((0.5 * a.fps) as usize + 1) {
+                    nod.apply(&body, &imported.skeleton, f as f32 / a.fps - t, pose, &mut scratch);
+                }
+            }
+            times.len()
+        }
+        Err(_) => 0,
+    };
     let clip = match retarget::poses_to_clip("speak", 1.0 / a.fps, &imported.skeleton, &poses) {
         Ok(c) => c,
         Err(e) => return fail(err, EXIT_OTHER, format!("cannot build the animation: {e}")),
@@ -126,6 +143,7 @@ pub(super) fn run(a: &SpeakArgs, out: &mut dyn Write, err: &mut dyn Write) -> i3
                 "words": words,
                 "morphTargets": driven,
                 "jaw": sources.jaw_name,
+                "nods": nods,
                 "face": face_map.summary,
                 "glb": a.out.display().to_string(),
                 "wav": wav_path.display().to_string(),
@@ -134,7 +152,7 @@ pub(super) fn run(a: &SpeakArgs, out: &mut dyn Write, err: &mut dyn Write) -> i3
     } else {
         writeln!(
             out,
-            "{}: {:.2} s, {} phonemes, {} words; face: {}\nMoves {} morph targets{}\nWrote {} and {}",
+            "{}: {:.2} s, {} phonemes, {} words; face: {}\nMoves {} morph targets{}; the head nods {} times\nWrote {} and {}",
             a.target.display(),
             u.duration,
             u.phones.len(),
@@ -144,6 +162,7 @@ pub(super) fn run(a: &SpeakArgs, out: &mut dyn Write, err: &mut dyn Write) -> i3
             anim.jaw
                 .as_ref()
                 .map_or(String::new(), |_| format!(" and the jaw ({})", sources.jaw_name.as_deref().unwrap_or("?"))),
+            nods,
             a.out.display(),
             wav_path.display()
         )

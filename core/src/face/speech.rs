@@ -237,6 +237,38 @@ pub fn viseme_curves_over(u: &Utterance, fps: f32, frames: usize) -> FaceCurves 
     FaceCurves { fps, frames, curves }
 }
 
+/// Where the head nods as it speaks: at the first word of each phrase (the utterance's first,
+/// and each after a pause of at least 0.15 s), the way a speaker marks a new thought.
+#[must_use]
+pub fn nod_times(u: &Utterance) -> Vec<f32> {
+    let mut out: Vec<f32> = Vec::new();
+    let mut pause_end = Some(0.0f32);
+    let mut pause_len = f32::INFINITY;
+    let mut words = u.words.iter().peekable();
+    for p in &u.phones {
+        if viseme_of(&p.symbol) == Some("sil") {
+            if pause_end.is_none() {
+                pause_len = 0.0;
+            }
+            pause_len += p.end - p.start;
+            pause_end = Some(p.end);
+            continue;
+        }
+        if let Some(end) = pause_end.take()
+            && pause_len >= 0.15
+        {
+            // The first word that starts from here on.
+            while words.peek().is_some_and(|w| w.start + 1e-3 < end.min(p.start)) {
+                words.next();
+            }
+            if let Some(w) = words.next() {
+                out.push(w.start);
+            }
+        }
+    }
+    out
+}
+
 /// Blink times (seconds) over `duration`: the first within about a second and a half, then every
 /// 2 to 6 seconds, irregularly but the same for the same `seed`.
 #[must_use]
@@ -330,6 +362,31 @@ mod tests {
         // The pause brings the mouth to rest.
         let rest: f32 = c.curves.iter().map(|(_, v)| v[75]).sum();
         assert!(rest < 0.2, "{rest}");
+    }
+
+    #[test]
+    fn the_head_nods_at_each_phrase() {
+        let mut u = utterance(
+            &[
+                ("h", 0.0),
+                ("@", 0.05),
+                ("l", 0.1),
+                ("oU", 0.15),
+                ("_:", 0.3),
+                ("D", 0.6),
+                ("e@", 0.7),
+                ("_", 0.9),
+                ("w", 0.95),
+            ],
+            1.1,
+        );
+        u.words = [("hello", 0.0), ("there", 0.6), ("we", 0.95)]
+            .iter()
+            .enumerate()
+            .map(|(i, (t, s))| Word { text: (*t).into(), at: i * 6, start: *s, end: *s + 0.2 })
+            .collect();
+        // A nod at the first word and after the 0.3 s pause, not after the 0.05 s one.
+        assert_eq!(nod_times(&u), vec![0.0, 0.6]);
     }
 
     #[test]

@@ -19,7 +19,10 @@
 //! the behavior set, `lexeme="WAVE"` plays `wave`, as `animation` does) and `speech`
 //! (`<speech id="s1"><text>Hello <sync id="w1"/>there</text></speech>`: the text is spoken by
 //! the caller's synthesiser, whose word times place the marks, so `start="s1:w1"` starts a
-//! behavior as the word after the mark begins). Every element has
+//! behavior as the word after the mark begins), `faceLexeme` or `face` (`lexeme` SMILE, FROWN,
+//! SAD, RELAXED, SURPRISED, RAISE_BROWS, BLINK, WINK_LEFT, WINK_RIGHT or a canonical face shape,
+//! `amount` 0..1, `attack` and `release` seconds: the expression eases in and out on the
+//! character's face map). Every element has
 //! an `id` and may set its `start`, `ready`, `stroke`, `relax` or `end` sync point to seconds
 //! (`1.5`) or to another behavior's sync point with an offset (`g1:ready`, `h1:end+0.2`,
 //! `a1:start-0.5`) or a speech mark (`s1:w1+0.1`). A behavior with neither starts at 0. Targets are `x y z` points (world
@@ -112,6 +115,18 @@ pub enum Kind {
         target: Target,
         /// Metres per second.
         speed: f32,
+    },
+    /// Show a face shape (a canonical one of [`crate::face::FACE_SHAPES`]) at `amount`, easing in
+    /// over `attack` seconds and out over `release`.
+    Face {
+        /// The canonical shape.
+        shape: &'static str,
+        /// Its weight while held, 0..1.
+        amount: f32,
+        /// Seconds to reach it.
+        attack: f32,
+        /// Seconds to let it go.
+        release: f32,
     },
     /// Say a text (its words' times come from the synthesiser, through the scheduler's
     /// `word_start`).

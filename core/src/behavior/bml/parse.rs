@@ -69,13 +69,14 @@ fn parse_behavior<'a, 'input>(
         "reach" | "pointing" => &["target", "hand", "mode"],
         "locomotion" => &["target", "speed"],
         "gesture" => &["lexeme", "name"],
+        "faceLexeme" | "face" => &["lexeme", "amount", "attack", "release"],
         "speech" => &[],
         other => {
             return Err(at(
                 doc,
                 n,
                 format!(
-                    "unknown behavior <{other}> (known: gaze, head, animation, gesture, reach, pointing, locomotion, speech)"
+                    "unknown behavior <{other}> (known: gaze, head, animation, gesture, reach, pointing, locomotion, speech, faceLexeme)"
                 ),
             ));
         }
@@ -174,6 +175,7 @@ impl<'a> Element<'a, '_> {
                 (None, None) => return Err(self.error(format!("<gesture id={:?}> needs lexeme or name", self.id))),
             },
             "speech" => self.speech()?,
+            "faceLexeme" | "face" => self.face()?,
             "reach" | "pointing" => Kind::Reach {
                 target: self.target(self.need("target")?)?,
                 hand: self.hand(n.attribute("hand").or(n.attribute("mode")))?,
@@ -183,6 +185,34 @@ impl<'a> Element<'a, '_> {
                 target: self.target(self.need("target")?)?,
                 speed: self.number("speed", 1.3, 0.3..=4.0)?,
             },
+        })
+    }
+
+    /// A `faceLexeme`: its shape, amount, attack and release.
+    fn face(&self) -> Result<Kind, BmlError> {
+        let id = &self.id;
+        let lexeme = self.need("lexeme")?;
+        let shape = match lexeme.to_ascii_uppercase().as_str() {
+            "SMILE" | "HAPPY" | "JOY" => Some("happy"),
+            "FROWN" | "ANGRY" | "ANGER" => Some("angry"),
+            "SAD" | "SORROW" => Some("sad"),
+            "RELAXED" | "CALM" | "CONTENT" => Some("relaxed"),
+            "SURPRISED" | "SURPRISE" | "RAISE_BROWS" | "SHOCK" => Some("surprised"),
+            "BLINK" => Some("blink"),
+            "WINK_LEFT" => Some("blinkLeft"),
+            "WINK_RIGHT" => Some("blinkRight"),
+            _ => crate::face::FACE_SHAPES.iter().find(|s| s.name.eq_ignore_ascii_case(lexeme)).map(|s| s.name),
+        };
+        let Some(shape) = shape else {
+            return Err(self.error(format!(
+                "lexeme {lexeme:?} on <faceLexeme id={id:?}> is no face expression (SMILE, FROWN, SAD, RELAXED, SURPRISED, RAISE_BROWS, BLINK, WINK_LEFT, WINK_RIGHT, or a face shape such as aa or happy)"
+            )));
+        };
+        Ok(Kind::Face {
+            shape,
+            amount: self.number("amount", 1.0, 0.0..=1.0)?,
+            attack: self.number("attack", 0.3, 0.0..=5.0)?,
+            release: self.number("release", 0.3, 0.0..=5.0)?,
         })
     }
 

@@ -84,7 +84,7 @@ fn resolve_targets(stage: &Stage, timed: &[Timed]) -> Result<Vec<Option<Vec3>>, 
                 }
                 None
             }
-            Kind::Head { .. } | Kind::Speech { .. } => None,
+            Kind::Head { .. } | Kind::Speech { .. } | Kind::Face { .. } => None,
         });
     }
     Ok(targets)

@@ -16,6 +16,10 @@ fn template(kind: &Kind, d: f32) -> [f32; 5] {
             [0.0, b, b, d - b, d]
         }
         Kind::Head { .. } => [0.0, 0.2 * d, 0.25 * d, 0.8 * d, d],
+        Kind::Face { attack, release, .. } => {
+            let (a, r) = (attack.min(d * 0.5), release.min(d * 0.5));
+            [0.0, a, a, d - r, d]
+        }
         Kind::Animation { .. } | Kind::Locomotion { .. } | Kind::Speech { .. } => [0.0, 0.1 * d, 0.5 * d, 0.9 * d, d],
     }
 }
@@ -29,6 +33,7 @@ fn natural(kind: &Kind, length: &dyn Fn(&Kind) -> Option<f32>) -> Option<f32> {
         Kind::Gaze { .. } => Some(2.0),
         Kind::Head { repeats, .. } => Some(0.6 * repeats),
         Kind::Reach { .. } => Some(2.2),
+        Kind::Face { attack, release, .. } => Some((attack + release + 1.0).max(0.2)),
         _ => length(kind),
     }
 }
