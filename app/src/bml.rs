@@ -14,7 +14,7 @@ use retarget_core::{
         controllers::{Body, HeadKind, HeadMotion},
         locomotion::{self, Walker},
     },
-    face::{self, FaceSources, animate, speech},
+    face::{self, animate, speech},
     io::gltf::MorphWeights,
     retarget::{self, RetargetOptions},
 };
@@ -168,8 +168,7 @@ fn talk(
             nod.apply(body, &im.skeleton, f as f32 / fps - t, pose, &mut scratch);
         }
     }
-    let sources = FaceSources::from_imported(im, &target.map);
-    let face_map = face::auto_face_map(&sources);
+    let (sources, face_map) = face::face_map_of(im, &target.map);
     let anim = animate::animate(&curves, &face_map, &sources);
     let jaw = match (sources.jaw, anim.jaw.as_deref()) {
         (Some(j), Some(opening)) => {

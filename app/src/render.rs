@@ -283,13 +283,12 @@ pub fn face_pose(
     pose: &[Transform],
     shapes: &[(String, f32)],
 ) -> Result<(retarget_core::io::gltf::MorphWeights, Vec<Transform>), String> {
-    use retarget_core::face::{self, FaceSources, animate, speech::FaceCurves};
+    use retarget_core::face::{self, animate, speech::FaceCurves};
     let mut pose = pose.to_vec();
     if shapes.is_empty() {
         return Ok((retarget_core::io::gltf::MorphWeights::default(), pose));
     }
-    let sources = FaceSources::from_imported(im, map);
-    let face_map = face::auto_face_map(&sources);
+    let (sources, face_map) = face::face_map_of(im, map);
     let mut curves = FaceCurves { fps: 1.0, frames: 1, curves: Vec::new() };
     for (name, w) in shapes {
         let Some(shape) = face::face_shape(name) else {

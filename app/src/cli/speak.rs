@@ -9,7 +9,7 @@ use std::{io::Write, path::PathBuf};
 use clap::Args;
 use retarget_core::{
     behavior::controllers::{Body, HeadKind, HeadMotion},
-    face::{self, FaceSources, animate, speech},
+    face::{self, animate, speech},
     io::gltf,
     mapping::{self, JointMap},
     retarget,
@@ -59,8 +59,7 @@ pub(super) fn run(a: &SpeakArgs, out: &mut dyn Write, err: &mut dyn Write) -> i3
         Err(e) => return report_load_error(&e, err),
     };
     let map = JointMap::from_report(&mapping::auto_map_imported(&imported));
-    let sources = FaceSources::from_imported(&imported, &map);
-    let face_map = face::auto_face_map(&sources);
+    let (sources, face_map) = face::face_map_of(&imported, &map);
     let visemes = face_map.entries.iter().filter(|e| e.group == face::FaceGroup::Viseme && !e.binds.is_empty()).count();
     if face_map.is_empty() || (visemes == 0 && sources.jaw.is_none()) {
         return fail(

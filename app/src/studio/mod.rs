@@ -29,6 +29,7 @@ use retarget_renderer::{OrbitCamera, View};
 mod behaviors;
 mod body;
 mod export;
+mod face_table;
 mod insight;
 mod library_jobs;
 mod library_panel;

@@ -1,7 +1,8 @@
 //! The side panel: the slot switcher and, for the slot shown, its file facts, the body
-//! silhouette, the joint map and the joint tree.
+//! silhouette, the joint map, the face map and the joint tree.
 
 use super::body::silhouette_ui;
+use super::face_table::face_table_ui;
 use super::map_table::map_table_ui;
 use super::{Command, Slot, StudioApp};
 
@@ -83,6 +84,10 @@ impl StudioApp {
             }
             egui::CollapsingHeader::new("Joint map").id_salt(("map", slot.label())).default_open(true).show(ui, |ui| {
                 map_table_ui(ui, &self.session, doc, slot, &mut self.map_view, cmds);
+            });
+            let has_face = !doc.face.1.is_empty();
+            egui::CollapsingHeader::new("Face").id_salt(("face", slot.label())).default_open(has_face).show(ui, |ui| {
+                face_table_ui(ui, doc, slot, cmds);
             });
             egui::CollapsingHeader::new("Joints").id_salt(("joints", slot.label())).default_open(false).show(
                 ui,

@@ -324,6 +324,55 @@ fn candidates(src: &FaceSources) -> Vec<Vec<Cand>> {
     cands
 }
 
+/// Puts the entries set by hand over `face`: each canonical shape in `overrides` is made by the
+/// morph targets of that name (every mesh's), confidence 1, or left out where the name is empty
+/// (the artist says the character has no such shape). A name the character has no target of
+/// leaves the automatic entry and says so in its reason.
+pub fn apply_overrides(face: &mut FaceMap, src: &FaceSources, overrides: &std::collections::BTreeMap<String, String>) {
+    if overrides.is_empty() {
+        return;
+    }
+    let named = src.named_targets();
+    for (shape, name) in overrides {
+        let Some(s) = face_shape(shape) else { continue };
+        let at = face.entries.iter().position(|e| e.shape == s.name);
+        if name.is_empty() {
+            if let Some(i) = at {
+                face.entries.remove(i);
+            }
+            continue;
+        }
+        let Some((_, binds)) = named.iter().find(|(n, _)| n == name) else {
+            if let Some(i) = at {
+                face.entries[i].reason += &format!(" (the hand-set target '{name}' is not on this character)");
+            }
+            continue;
+        };
+        let runner_up = at.map(|i| format!("{} ({:.2})", face.entries[i].found, face.entries[i].confidence));
+        let entry = FaceEntry {
+            shape: s.name,
+            group: s.group,
+            binds: binds.clone(),
+            jaw: None,
+            expression: None,
+            found: describe_binds(name, binds),
+            confidence: 1.0,
+            reason: "set by hand".into(),
+            runner_up,
+            derived: false,
+        };
+        match at {
+            Some(i) => face.entries[i] = entry,
+            None => {
+                // In canonical order.
+                let order = |n: &str| FACE_SHAPES.iter().position(|x| x.name == n).unwrap_or(usize::MAX);
+                let i = face.entries.iter().position(|e| order(e.shape) > order(s.name)).unwrap_or(face.entries.len());
+                face.entries.insert(i, entry);
+            }
+        }
+    }
+}
+
 /// Fills the missing shapes from the found ones (step 4 of the module notes).
 fn derive(chosen: &mut [Option<Cand>]) {
     let at = |shape: &str| FACE_SHAPES.iter().position(|s| s.name == shape).unwrap_or(0);
@@ -520,5 +569,28 @@ mod tests {
         assert_eq!(m.get("SS").unwrap().binds[0].target, 4);
         assert!(!m.get("SS").unwrap().derived);
         assert_eq!(m.get("blink").unwrap().binds.len(), 2);
+    }
+
+    #[test]
+    fn hand_set_entries_go_over_the_automatic_ones() {
+        let src = FaceSources { targets: targets(&["Angry", "Surprised", "Sad"]), ..Default::default() };
+        let mut face = auto_face_map(&src);
+        assert!(face.get("sad").is_some() && face.get("happy").is_none());
+        let overrides: std::collections::BTreeMap<String, String> = [
+            ("happy".to_string(), "Surprised".to_string()),
+            ("sad".to_string(), String::new()),
+            ("angry".to_string(), "NoSuchTarget".to_string()),
+        ]
+        .into_iter()
+        .collect();
+        apply_overrides(&mut face, &src, &overrides);
+        let happy = face.get("happy").expect("set by hand");
+        assert_eq!((happy.reason.as_str(), happy.confidence, happy.binds.len()), ("set by hand", 1.0, 1));
+        assert_eq!(face.get("sad"), None, "none, by hand");
+        assert!(face.get("angry").is_some_and(|e| e.reason.contains("not on this character")));
+        // Still in canonical order.
+        let order: Vec<usize> =
+            face.entries.iter().map(|e| FACE_SHAPES.iter().position(|s| s.name == e.shape).unwrap_or(0)).collect();
+        assert!(order.windows(2).all(|w| w[0] < w[1]), "{order:?}");
     }
 }

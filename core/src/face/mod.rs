@@ -106,6 +106,16 @@ pub const FACE_SHAPES: &[FaceShape] = &[
     shape("lookRight", FaceGroup::Look, "eyes to the character's right"),
 ];
 
+/// What a character offers a face and its face map: the automatic one with the entries set by
+/// hand in `map` ([`crate::mapping::JointMap::face`]) over it.
+#[must_use]
+pub fn face_map_of(imported: &crate::Imported, map: &crate::mapping::JointMap) -> (FaceSources, FaceMap) {
+    let sources = FaceSources::from_imported(imported, map);
+    let mut face = auto_face_map(&sources);
+    map::apply_overrides(&mut face, &sources, &map.face);
+    (sources, face)
+}
+
 /// The canonical shape of a name (exact).
 #[must_use]
 pub fn face_shape(name: &str) -> Option<&'static FaceShape> {

@@ -2,8 +2,11 @@
 //!
 //! ```json
 //! {"version": 1, "skeleton": {"joints": 65, "hash": "9f1c..."},
-//!  "map": {"hips": "mixamorig:Hips", ...}, "locked": ["leftHand"]}
+//!  "map": {"hips": "mixamorig:Hips", ...}, "locked": ["leftHand"],
+//!  "face": {"aa": "mouthOpen", "blink": ""}}
 //! ```
+//! `face` (optional) holds the face-map entries the artist set by hand: canonical face shape ->
+//! the morph target name that makes it (`""`: the character has no such shape).
 //! `hash` is FNV-1a (64 bit, hex) over the joint names and parent indices, so a map is known to
 //! belong to a skeleton; loading onto a skeleton that lacks some mapped joints is an error that
 //! lists them.
@@ -25,11 +28,14 @@ pub struct JointMap {
     pub joints: Vec<Option<JointIndex>>,
     /// Bones set by hand (kept when the automatic map is run again).
     pub locked: Vec<bool>,
+    /// Face shapes set by hand: canonical shape -> morph target name (`""`: none), over the
+    /// automatic face map (see [`crate::face::face_map_of`]).
+    pub face: BTreeMap<String, String>,
 }
 
 impl Default for JointMap {
     fn default() -> Self {
-        Self { joints: vec![None; HUMANOID.len()], locked: vec![false; HUMANOID.len()] }
+        Self { joints: vec![None; HUMANOID.len()], locked: vec![false; HUMANOID.len()], face: BTreeMap::new() }
     }
 }
 
@@ -97,6 +103,9 @@ pub struct MapFile {
     /// Bones set by hand.
     #[serde(default)]
     pub locked: Vec<String>,
+    /// Face shapes set by hand: canonical shape -> morph target name (`""`: none).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub face: BTreeMap<String, String>,
 }
 
 /// FNV-1a over joint names and parent indices.
@@ -131,7 +140,7 @@ impl MapFile {
                 locked.push(def.name.to_string());
             }
         }
-        Self { version: 1, skeleton: skeleton_id(s), map, locked }
+        Self { version: 1, skeleton: skeleton_id(s), map, locked, face: m.face.clone() }
     }
 
     /// Pretty JSON text.
@@ -170,6 +179,13 @@ impl MapFile {
                 m.locked[b] = true;
             }
         }
+        // Face entries for shapes that are not canonical are dropped.
+        m.face = self
+            .face
+            .iter()
+            .filter(|(k, _)| crate::face::face_shape(k).is_some())
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
         Ok(m)
     }
 
@@ -222,5 +238,23 @@ mod tests {
         assert!(matches!(MapFile::from_json("{}").unwrap_err(), MapFileError::Malformed(_)));
         let v2 = text.replace("\"version\": 1", "\"version\": 2");
         assert_eq!(MapFile::from_json(&v2).unwrap_err(), MapFileError::Version(2));
+    }
+
+    #[test]
+    fn hand_set_face_entries_are_saved_and_read_back() {
+        let s = skel(&["Hips", "Spine"]);
+        let mut m = JointMap::default();
+        m.face.insert("aa".into(), "mouthOpen".into());
+        m.face.insert("blink".into(), String::new());
+        let text = MapFile::new(&s, &m).to_json();
+        assert!(text.contains("\"face\""), "{text}");
+        let back = MapFile::from_json(&text).unwrap().apply(&s).unwrap();
+        assert_eq!(back.face, m.face);
+        // A file without a face section (and one naming a shape that is not canonical) reads too.
+        let plain = MapFile::new(&s, &JointMap::default()).to_json();
+        assert!(!plain.contains("face"), "{plain}");
+        let odd = text.replace("\"blink\"", "\"wiggle\"");
+        let back = MapFile::from_json(&odd).unwrap().apply(&s).unwrap();
+        assert_eq!(back.face.len(), 1);
     }
 }

@@ -46,6 +46,27 @@ impl Session {
         self.change_map(slot, label, m);
     }
 
+    /// Sets the morph target of a canonical face shape (`Some("")`: none) or gives it back to the
+    /// automatic face map (`None`).
+    pub(super) fn set_face(&mut self, slot: Slot, shape: &'static str, target: Option<String>) {
+        let Some(doc) = self.doc(slot) else { return };
+        let mut m = doc.map.clone();
+        let label = match &target {
+            None => format!("face {shape}: automatic"),
+            Some(t) if t.is_empty() => format!("face {shape}: none"),
+            Some(t) => format!("face {shape} = {t}"),
+        };
+        match target {
+            None => {
+                m.face.remove(shape);
+            }
+            Some(t) => {
+                m.face.insert(shape.to_string(), t);
+            }
+        }
+        self.change_map(slot, label, m);
+    }
+
     /// Runs the automatic map again, keeping hand-set bones (and their joints).
     pub(super) fn rerun(&mut self, slot: Slot) {
         let Some(doc) = self.doc(slot) else { return };
@@ -193,6 +214,7 @@ impl Session {
         };
         let Some(doc) = doc else { return };
         doc.map = map;
+        doc.face = retarget_core::face::face_map_of(&doc.imported, &doc.map);
         if let Some(sc) = &doc.sidecar {
             let text = mapping::MapFile::new(&doc.imported.skeleton, &doc.map).to_json();
             if let Err(e) = crate::save::write_atomic(sc, text.as_bytes()) {

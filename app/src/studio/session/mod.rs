@@ -68,6 +68,9 @@ pub struct Document {
     pub id: u64,
     /// The mesh's extent around each joint, so views frame the whole mesh.
     pub mesh_boxes: crate::framing::MeshBoxes,
+    /// What the file offers a face, and its face map (the automatic one with the map's
+    /// hand-set entries over it), kept up to date with the map.
+    pub face: (retarget_core::face::FaceSources, retarget_core::face::FaceMap),
 }
 
 impl Document {
@@ -181,6 +184,16 @@ pub enum Command {
         bone: mapping::Bone,
         /// The joint, or `None` to clear.
         joint: Option<usize>,
+    },
+    /// Set which morph target makes a canonical face shape (`Some("")`: none), or give it back
+    /// to the automatic face map (`None`); one edit of the map, undone like the others.
+    SetFace {
+        /// Which slot's map.
+        slot: Slot,
+        /// The canonical face shape.
+        shape: &'static str,
+        /// The morph target's name.
+        target: Option<String>,
     },
     /// Run the automatic map again, keeping hand-set bones.
     Rerun(Slot),
@@ -418,7 +431,8 @@ impl Session {
         self.pick_mode = false;
         let id = NEXT_DOC_ID.fetch_add(1, Ordering::Relaxed);
         let mesh_boxes = crate::framing::MeshBoxes::of(&imported);
-        let doc = Document { path, imported, report, map, sidecar, id, mesh_boxes };
+        let face = retarget_core::face::face_map_of(&imported, &map);
+        let doc = Document { path, imported, report, map, sidecar, id, mesh_boxes, face };
         let note = note.map(|(text, is_error)| Status { text, is_error });
         // A source from outside the library leaves no row previewed.
         if slot == Slot::Source
@@ -479,6 +493,7 @@ impl Session {
             }
             Command::SetPickMode(on) => self.pick_mode = on && self.selected_bone.is_some(),
             Command::Assign { slot, bone, joint } => self.assign(slot, bone, joint),
+            Command::SetFace { slot, shape, target } => self.set_face(slot, shape, target),
             Command::Rerun(slot) => self.rerun(slot),
             Command::MirrorLeftToRight(slot) => self.mirror_left_to_right(slot),
             Command::SwapSides(slot) => self.swap_sides(slot),

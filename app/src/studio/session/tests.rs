@@ -504,3 +504,40 @@ fn an_engine_preset_exports_and_imports_back_showing_where_it_disagrees() {
     assert!(st.is_error && st.text.contains("bad.tres") && st.text.contains("line 3"), "{st:?}");
     assert_eq!(map(&s), before);
 }
+
+#[test]
+fn a_face_shape_set_by_hand_is_one_undoable_edit_saved_with_the_map() {
+    let Some(corpus) = std::env::var_os("RETARGET_CORPUS") else {
+        eprintln!("a_face_shape_set_by_hand…: skipped (RETARGET_CORPUS not set)");
+        return;
+    };
+    // RobotExpressive: morph targets Angry, Surprised, Sad on its head.
+    let d = tempfile::tempdir().expect("tempdir");
+    let path = d.path().join("robot.glb");
+    std::fs::copy(Path::new(&corpus).join("models/threejs-robotexpressive__RobotExpressive.glb"), &path)
+        .expect("copy the robot");
+    let mut s = session_with_demo(&path);
+    let face = |s: &Session| s.target.as_ref().expect("target").face.1.clone();
+    let found = |s: &Session, shape: &str| face(s).get(shape).map(|e| e.found.clone());
+    assert!(found(&s, "angry").is_some_and(|f| f.contains("Angry")), "{:?}", face(&s));
+    assert_eq!(found(&s, "happy"), None);
+    // The artist says the robot's Surprised is its happy face, and that it has no sad one.
+    s.apply(Command::SetFace { slot: Slot::Target, shape: "happy", target: Some("Surprised".into()) });
+    s.apply(Command::SetFace { slot: Slot::Target, shape: "sad", target: Some(String::new()) });
+    let e = face(&s).get("happy").cloned().expect("happy set");
+    assert!(e.found.contains("Surprised") && e.reason == "set by hand" && (e.confidence - 1.0).abs() < 1e-6, "{e:?}");
+    assert_eq!(found(&s, "sad"), None);
+    // Saved with the map, and read back as the studio reopens the file.
+    let saved = sidecar(&path);
+    assert_eq!(saved.face.get("happy").map(String::as_str), Some("Surprised"));
+    assert_eq!(saved.face.get("sad").map(String::as_str), Some(""));
+    let reopened = session_with_demo(&path);
+    assert!(found(&reopened, "happy").is_some_and(|f| f.contains("Surprised")));
+    // Each was one edit.
+    s.apply(Command::Undo);
+    assert!(found(&s, "sad").is_some_and(|f| f.contains("Sad")), "undo gives the automatic sad back");
+    s.apply(Command::Undo);
+    assert_eq!(found(&s, "happy"), None);
+    s.apply(Command::Redo);
+    assert!(found(&s, "happy").is_some_and(|f| f.contains("Surprised")));
+}
