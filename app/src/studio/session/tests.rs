@@ -514,8 +514,9 @@ fn a_face_shape_set_by_hand_is_one_undoable_edit_saved_with_the_map() {
     // RobotExpressive: morph targets Angry, Surprised, Sad on its head.
     let d = tempfile::tempdir().expect("tempdir");
     let path = d.path().join("robot.glb");
-    std::fs::copy(Path::new(&corpus).join("models/threejs-robotexpressive__RobotExpressive.glb"), &path)
-        .expect("copy the robot");
+    // A relative corpus path is the repository root's (as CI sets it), not this crate's.
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(corpus);
+    std::fs::copy(corpus.join("models/threejs-robotexpressive__RobotExpressive.glb"), &path).expect("copy the robot");
     let mut s = session_with_demo(&path);
     let face = |s: &Session| s.target.as_ref().expect("target").face.1.clone();
     let found = |s: &Session, shape: &str| face(s).get(shape).map(|e| e.found.clone());
