@@ -272,8 +272,29 @@ fn big_library(dir: &Path, n: usize) {
     for i in 0..n {
         let c = &set.clips[i % set.clips.len()];
         let text = retarget_core::io::bvh::write(&skeleton, Some(c.clip()), None);
-        std::fs::write(dir.join(format!("{:02}_{}.bvh", i, c.name)), text).expect("write");
+        std::fs::write(dir.join(format!("{:02}_{}.bvh", i, c.name)), repeated(&text, 8)).expect("write");
     }
+}
+
+/// A BVH whose motion plays `times` times over: a library that takes a while to load (and to
+/// measure) even where the studio's first frame is slow, as under a loaded CI machine.
+fn repeated(bvh: &str, times: usize) -> String {
+    let (head, motion) = bvh.split_once("Frame Time:").expect("a MOTION section");
+    let (period, rows) = motion.split_once('\n').expect("rows");
+    let rows: Vec<&str> = rows.lines().filter(|l| !l.trim().is_empty()).collect();
+    let frames = rows.len() * times;
+    let head = match head.rsplit_once("Frames:") {
+        Some((before, _)) => format!("{before}Frames: {frames}\n"),
+        None => head.to_string(),
+    };
+    let mut out = format!("{head}Frame Time:{period}\n");
+    for _ in 0..times {
+        for r in &rows {
+            out.push_str(r);
+            out.push('\n');
+        }
+    }
+    out
 }
 
 #[test]
