@@ -8,50 +8,30 @@ use std::collections::BTreeMap;
 use retarget_core::{face, mapping};
 use retarget_tests::{character_files, corpus, files_with, in_parallel, load, run_cli};
 
+/// What a VRM 0.x file with the full preset set (UniVRM's and the Blender add-on's) has.
+const VRM0_PRESETS: &[(&str, &str)] = &[
+    ("aa", "expr:A"),
+    ("E", "expr:E"),
+    ("I", "expr:I"),
+    ("O", "expr:O"),
+    ("U", "expr:U"),
+    ("blink", "expr:Blink"),
+    ("blinkLeft", "expr:Blink_L"),
+    ("blinkRight", "expr:Blink_R"),
+    ("happy", "expr:Joy"),
+    ("angry", "expr:Angry"),
+    ("sad", "expr:Sorrow"),
+    ("relaxed", "expr:Fun"),
+    ("lookUp", "expr:LookUp"),
+    ("lookDown", "expr:LookDown"),
+    ("lookLeft", "expr:LookLeft"),
+    ("lookRight", "expr:LookRight"),
+];
+
 /// (file, [(shape, what drives it)]): `expr:NAME`, `morph:NAME` (`+` joins two), `jaw:JOINT`.
 const EXPECTED: &[(&str, &[(&str, &str)])] = &[
-    (
-        "vrm0-godette__Godette_vrm_v4.vrm",
-        &[
-            ("aa", "expr:A"),
-            ("E", "expr:E"),
-            ("I", "expr:I"),
-            ("O", "expr:O"),
-            ("U", "expr:U"),
-            ("blink", "expr:Blink"),
-            ("blinkLeft", "expr:Blink_L"),
-            ("blinkRight", "expr:Blink_R"),
-            ("happy", "expr:Joy"),
-            ("angry", "expr:Angry"),
-            ("sad", "expr:Sorrow"),
-            ("relaxed", "expr:Fun"),
-            ("lookUp", "expr:LookUp"),
-            ("lookDown", "expr:LookDown"),
-            ("lookLeft", "expr:LookLeft"),
-            ("lookRight", "expr:LookRight"),
-        ],
-    ),
-    (
-        "vrm0-addon-test__armature_transform.vrm",
-        &[
-            ("aa", "expr:A"),
-            ("E", "expr:E"),
-            ("I", "expr:I"),
-            ("O", "expr:O"),
-            ("U", "expr:U"),
-            ("blink", "expr:Blink"),
-            ("blinkLeft", "expr:Blink_L"),
-            ("blinkRight", "expr:Blink_R"),
-            ("happy", "expr:Joy"),
-            ("angry", "expr:Angry"),
-            ("sad", "expr:Sorrow"),
-            ("relaxed", "expr:Fun"),
-            ("lookUp", "expr:LookUp"),
-            ("lookDown", "expr:LookDown"),
-            ("lookLeft", "expr:LookLeft"),
-            ("lookRight", "expr:LookRight"),
-        ],
-    ),
+    ("vrm0-godette__Godette_vrm_v4.vrm", VRM0_PRESETS),
+    ("vrm0-addon-test__armature_transform.vrm", VRM0_PRESETS),
     (
         "vrm1-addon-test__multi_root_armature_vrm1.vrm",
         &[

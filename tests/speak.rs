@@ -188,6 +188,19 @@ fn speak_refuses_a_character_without_a_face_and_a_bad_output_name() {
     assert!(err.contains("GLB"), "{err}");
 }
 
+/// `retarget bml --target TARGET --script SCRIPT --out OUT`: exit code, stdout, stderr.
+fn bml_cli(target: &Path, script: &Path, out: &Path) -> (i32, String, String) {
+    run_cli(&[
+        "bml".as_ref(),
+        "--target".as_ref(),
+        target.as_os_str(),
+        "--script".as_ref(),
+        script.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ])
+}
+
 /// Every joint's position per frame of a written BVH (its first clip).
 fn positions(bytes: &[u8]) -> Vec<Vec<glam::Vec3>> {
     let im = retarget_core::io::import(bytes, Some(retarget_core::io::Format::Bvh), "out.bvh", &|_| None)
@@ -213,15 +226,7 @@ fn a_gesture_synced_to_a_word_begins_within_a_frame_of_that_word() {
         );
         std::fs::write(&script, bml).expect("write the script");
         let out = dir.path().join(format!("{name}.bvh"));
-        let (code, stdout, err) = run_cli(&[
-            "bml".as_ref(),
-            "--target".as_ref(),
-            target.as_os_str(),
-            "--script".as_ref(),
-            script.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-        ]);
+        let (code, stdout, err) = bml_cli(&target, &script, &out);
         assert_eq!(code, 0, "{err}");
         assert!(dir.path().join(format!("{name}.wav")).is_file(), "the voice beside the output");
         (positions(&std::fs::read(&out).expect("read the BVH")), stdout)
@@ -265,15 +270,7 @@ fn a_face_lexeme_eases_the_characters_own_expression_in_and_out() {
     )
     .expect("write the script");
     let out = dir.path().join("smile.glb");
-    let (code, _, err) = run_cli(&[
-        "bml".as_ref(),
-        "--target".as_ref(),
-        target.as_os_str(),
-        "--script".as_ref(),
-        script.as_os_str(),
-        "--out".as_ref(),
-        out.as_os_str(),
-    ]);
+    let (code, _, err) = bml_cli(&target, &script, &out);
     assert_eq!(code, 0, "{err}");
     match validate_gltf(&out) {
         Validation::Report(errors, r) => assert_eq!(errors, 0, "validator: {r}"),

@@ -140,6 +140,27 @@ fn speak(script: &Script) -> Result<Spoken, JobError> {
 /// How far the head nods at the start of a spoken phrase, degrees, and how long the nod takes.
 const SPEECH_NOD: (f32, f32) = (4.0, 0.5);
 
+/// The head controller's small nod at each phrase of `u` ([`speech::nod_times`]), on `poses`
+/// (`fps` apart); returns how many nods.
+pub fn speech_nods(
+    body: &Body,
+    skeleton: &retarget_core::Skeleton,
+    u: &speech::Utterance,
+    fps: f32,
+    poses: &mut [Vec<Transform>],
+) -> usize {
+    let times = speech::nod_times(u);
+    let mut scratch = body.scratch();
+    let nod = HeadMotion { kind: HeadKind::Nod, amount: SPEECH_NOD.0, repeats: 1.0, duration: SPEECH_NOD.1 };
+    for &t in &times {
+        let first = (t * fps).ceil() as usize;
+        for (f, pose) in poses.iter_mut().enumerate().skip(first).take((SPEECH_NOD.1 * fps) as usize + 1) {
+            nod.apply(body, skeleton, f as f32 / fps - t, pose, &mut scratch);
+        }
+    }
+    times.len()
+}
+
 /// The script's face: the speeches' phonemes on one timeline (each at its scheduled start),
 /// coarticulated, its `faceLexeme`s eased in and out, and blinks, onto the character's own morph
 /// targets (returned) and its jaw (turned in `poses`); a small nod of the head at each spoken
@@ -160,14 +181,7 @@ fn talk(
     add_expressions(&mut curves, timed);
     speech::add_blinks(&mut curves, &speech::blink_times(duration, poses.len() as u64));
     let im = &target.imported;
-    let mut scratch = body.scratch();
-    for t in speech::nod_times(&u) {
-        let nod = HeadMotion { kind: HeadKind::Nod, amount: SPEECH_NOD.0, repeats: 1.0, duration: SPEECH_NOD.1 };
-        let first = (t * fps).ceil() as usize;
-        for (f, pose) in poses.iter_mut().enumerate().skip(first).take((SPEECH_NOD.1 * fps) as usize + 1) {
-            nod.apply(body, &im.skeleton, f as f32 / fps - t, pose, &mut scratch);
-        }
-    }
+    speech_nods(body, &im.skeleton, &u, fps, poses);
     let (sources, face_map) = face::face_map_of(im, &target.map);
     let anim = animate::animate(&curves, &face_map, &sources);
     let jaw = match (sources.jaw, anim.jaw.as_deref()) {
@@ -185,10 +199,7 @@ fn talk(
 /// Adds each `faceLexeme` of the script to `curves`: its amount, eased in from its start to its
 /// ready point and out from its relax point to its end.
 fn add_expressions(curves: &mut speech::FaceCurves, timed: &[Timed]) {
-    let ease = |x: f32| {
-        let x = x.clamp(0.0, 1.0);
-        x * x * (3.0 - 2.0 * x)
-    };
+    let ease = retarget_core::math::smoothstep;
     for b in timed {
         let Kind::Face { shape, amount, .. } = b.kind else { continue };
         let [s, ready, _, relax, e] = b.times;

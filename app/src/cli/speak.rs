@@ -8,7 +8,7 @@ use std::{io::Write, path::PathBuf};
 
 use clap::Args;
 use retarget_core::{
-    behavior::controllers::{Body, HeadKind, HeadMotion},
+    behavior::controllers::Body,
     face::{self, animate, speech},
     io::gltf,
     mapping::{self, JointMap},
@@ -81,18 +81,7 @@ pub(super) fn run(a: &SpeakArgs, out: &mut dyn Write, err: &mut dyn Write) -> i3
         animate::jaw_poses(&imported.skeleton, &imported.frame, sources.jaw, anim.jaw.as_deref(), curves.frames);
     // A humanoid nods at each phrase (the head controller's nod, small).
     let nods = match Body::new(&imported.skeleton, &imported.frame, &map) {
-        Ok(body) => {
-            let times = speech::nod_times(u);
-            let mut scratch = body.scratch();
-            let nod = HeadMotion { kind: HeadKind::Nod, amount: 4.0, repeats: 1.0, duration: 0.5 };
-            for &t in &times {
-                let first = (t * a.fps).ceil() as usize;
-                for (f, pose) in poses.iter_mut().enumerate().skip(first).take((0.5 * a.fps) as usize + 1) {
-                    nod.apply(&body, &imported.skeleton, f as f32 / a.fps - t, pose, &mut scratch);
-                }
-            }
-            times.len()
-        }
+        Ok(body) => crate::bml::speech_nods(&body, &imported.skeleton, u, a.fps, &mut poses),
         Err(_) => 0,
     };
     let clip = match retarget::poses_to_clip("speak", 1.0 / a.fps, &imported.skeleton, &poses) {
