@@ -161,9 +161,15 @@ fn map_json_has_a_face_section() {
 fn a_viseme_changes_the_mouth_and_nothing_else() {
     let Some(c) = corpus("a_viseme_changes_the_mouth_and_nothing_else") else { return };
     let dir = tempfile::tempdir().expect("temp dir");
-    for (file, shape) in [("models/vrm0-godette__Godette_vrm_v4.vrm", "aa=1"), ("models/rpm__PreviewMesh.glb", "aa=1")]
-    {
-        let path = c.join(file);
+    // And an FBX character's blend shapes (its face a small grid on the head).
+    let fbx = dir.path().join("talking.fbx");
+    std::fs::write(&fbx, retarget_tests::talking_fbx()).expect("write");
+    for (file, shape) in [
+        ("models/vrm0-godette__Godette_vrm_v4.vrm", "aa=1"),
+        ("models/rpm__PreviewMesh.glb", "aa=1"),
+        ("talking.fbx", "aa=1"),
+    ] {
+        let path = if file.ends_with(".fbx") { fbx.clone() } else { c.join(file) };
         let render = |name: &str, face: Option<&str>| -> image::RgbaImage {
             let out = dir.path().join(name);
             let mut args: Vec<&std::ffi::OsStr> = vec![

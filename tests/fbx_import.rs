@@ -377,3 +377,62 @@ fn fbx_takes_default_to_the_longest_that_moves() {
     assert!(line("Take 001").contains("still"), "{text}");
     assert!(text.contains("Clips:     3 (takes"), "{text}");
 }
+
+#[test]
+fn fbx_blend_shapes_are_morph_targets_with_their_names_and_a_face() {
+    use retarget_tests::{TALKING_FBX_SHAPES, talking_fbx};
+    let d = tempfile::tempdir().expect("tempdir");
+    let fbx = d.path().join("talking.fbx");
+    std::fs::write(&fbx, talking_fbx()).expect("write");
+    let im = load(&fbx);
+    assert_eq!(im.meshes.len(), 1, "{:?}", im.warnings);
+    let mesh = &im.meshes[0];
+    let names: Vec<&str> = TALKING_FBX_SHAPES.iter().map(|s| s.0).collect();
+    assert_eq!(mesh.morph_names, names);
+    let p = &mesh.primitives[0];
+    assert_eq!(p.indices.len(), 24, "4 quads as 8 triangles");
+    assert_eq!(p.morph_positions.len(), 4);
+    // Each corner carries its vertex's offset: the grid vertex is found by its position.
+    for (t, (name, offsets)) in TALKING_FBX_SHAPES.iter().enumerate() {
+        for (c, q) in p.positions.iter().enumerate() {
+            let (col, row) = (((q[0] + 0.04) / 0.04).round() as usize, ((0.04 - q[1]) / 0.04).round() as usize);
+            let want = offsets[row * 3 + col];
+            let got = p.morph_positions[t][c];
+            assert!(
+                (0..3).all(|k| (got[k] - want[k]).abs() < 1e-6),
+                "{name}: corner {c} at {q:?}: {got:?}, not {want:?}"
+            );
+        }
+    }
+    // The face map finds them (the Maya-style prefix is no part of the shape's name).
+    use retarget_core::mapping::{self, JointMap};
+    let map = JointMap::from_report(&mapping::auto_map_imported(&im));
+    let (sources, face) = retarget_core::face::face_map_of(&im, &map);
+    assert_eq!(sources.targets.len(), 4);
+    for (shape, found) in [
+        ("jawOpen", "jawOpen"),
+        ("blinkLeft", "eyeBlinkLeft"),
+        ("blinkRight", "eyeBlinkRight"),
+        ("happy", "mouthSmile"),
+    ] {
+        let e = face.get(shape).unwrap_or_else(|| panic!("no {shape}: {}", face.summary));
+        assert!(e.found.contains(found), "{shape}: {}", e.found);
+    }
+    assert!(face.get("aa").is_some(), "the vowels from the jaw: {}", face.summary);
+    // Kept through export: the GLB has the targets with their names, offsets in metres.
+    let glb = retarget_core::io::gltf::export_glb(&im, &[]).expect("export");
+    let out = d.path().join("talking.glb");
+    std::fs::write(&out, &glb).expect("write");
+    match retarget_tests::validate_gltf(&out) {
+        retarget_tests::Validation::Report(errors, r) => assert_eq!(errors, 0, "validator: {r}"),
+        retarget_tests::Validation::Unavailable(why) => eprintln!("not validated: {why}"),
+    }
+    let back = load(&out);
+    let m =
+        back.meshes.iter().find(|m| m.primitives.iter().any(|p| p.morph_positions.len() == 4)).expect("targets kept");
+    let json = &back.gltf.as_ref().expect("a glTF").json;
+    let names_back = json["meshes"][m.gltf_mesh.expect("glTF mesh")]["extras"]["targetNames"].clone();
+    assert_eq!(names_back, serde_json::json!(names));
+    let down: f32 = m.primitives[0].morph_positions[0].iter().map(|o| o[1]).fold(0.0, f32::min);
+    assert!((down + 0.03).abs() < 1e-4, "the jaw opens 3 cm: {down}");
+}

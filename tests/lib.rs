@@ -365,3 +365,83 @@ pub fn rejects(path: &Path, needles: &[&str]) {
         assert!(err.contains(n), "message for {} should contain {n:?}: {err}", path.display());
     }
 }
+
+/// The morph targets of [`talking_fbx`]: name and the offset of each of its face grid's 3×3
+/// vertices (row-major from the top left, as the character sees it from the front).
+pub const TALKING_FBX_SHAPES: [(&str, [[f32; 3]; 9]); 4] = {
+    const Z: [f32; 3] = [0.0, 0.0, 0.0];
+    const DOWN: [f32; 3] = [0.0, -0.03, 0.0];
+    const LID: [f32; 3] = [0.0, -0.012, 0.0];
+    const UP: [f32; 3] = [0.0, 0.01, 0.0];
+    [
+        ("jawOpen", [Z, Z, Z, Z, Z, Z, DOWN, DOWN, DOWN]),
+        ("eyeBlinkLeft", [Z, Z, LID, Z, Z, Z, Z, Z, Z]),
+        ("eyeBlinkRight", [LID, Z, Z, Z, Z, Z, Z, Z, Z]),
+        ("blendShape1.mouthSmile", [Z, Z, Z, UP, Z, UP, Z, Z, Z]),
+    ]
+};
+
+/// An ASCII FBX 7.4 written here: the canonical humanoid skeleton as limb nodes (metres, Y up),
+/// and a face on its head, a 3×3 grid of vertices (8 triangles as 4 quads) 12 cm in front of
+/// the head joint, with the blend shapes [`TALKING_FBX_SHAPES`] (a blend-shape deformer, one
+/// channel and one shape geometry each, as Maya and Blender write them).
+#[must_use]
+pub fn talking_fbx() -> String {
+    use std::fmt::Write as _;
+    let s = retarget_core::canonical::skeleton();
+    let list = |v: &[f32]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(",");
+    let mut objects = String::new();
+    let mut connections = String::new();
+    for j in 0..s.len() {
+        let t = s.rest_local()[j].translation;
+        let (model, attr) = (1000 + j, 5000 + j);
+        let _ = write!(
+            objects,
+            "\tNodeAttribute: {attr}, \"NodeAttribute::\", \"LimbNode\" {{\n\t\tTypeFlags: \"Skeleton\"\n\t}}\n\tModel: {model}, \"Model::{name}\", \"LimbNode\" {{\n\t\tVersion: 232\n\t\tProperties70:  {{\n\t\t\tP: \"Lcl Translation\", \"Lcl Translation\", \"\", \"A\",{x},{y},{z}\n\t\t}}\n\t}}\n",
+            name = s.name(j),
+            x = t.x,
+            y = t.y,
+            z = t.z
+        );
+        let parent = s.parent(j).map_or(0, |p| 1000 + p);
+        let _ = writeln!(connections, "\tC: \"OO\",{model},{parent}\n\tC: \"OO\",{attr},{model}");
+    }
+    // The face grid: x from the character's right to its left (+x is its left, facing +z).
+    let mut grid = Vec::new();
+    for row in 0..3 {
+        for col in 0..3 {
+            grid.extend([-0.04 + 0.04 * col as f32, 0.04 - 0.04 * row as f32, 0.0]);
+        }
+    }
+    let quads = [[0, 3, 4, 1], [1, 4, 5, 2], [3, 6, 7, 4], [4, 7, 8, 5]];
+    let polygon: Vec<String> = quads
+        .iter()
+        .flat_map(|q| [q[0].to_string(), q[1].to_string(), q[2].to_string(), format!("{}", -q[3] - 1)])
+        .collect();
+    let head = s.find("head").expect("the canonical skeleton has a head");
+    let _ = write!(
+        objects,
+        "\tModel: 20, \"Model::Face\", \"Mesh\" {{\n\t\tVersion: 232\n\t\tProperties70:  {{\n\t\t\tP: \"Lcl Translation\", \"Lcl Translation\", \"\", \"A\",0,0.08,0.12\n\t\t}}\n\t}}\n\tGeometry: 30, \"Geometry::Face\", \"Mesh\" {{\n\t\tVertices: *27 {{\n\t\t\ta: {}\n\t\t}}\n\t\tPolygonVertexIndex: *16 {{\n\t\t\ta: {}\n\t\t}}\n\t}}\n\tDeformer: 40, \"Deformer::Face\", \"BlendShape\" {{\n\t\tVersion: 100\n\t}}\n",
+        list(&grid),
+        polygon.join(",")
+    );
+    let _ = write!(connections, "\tC: \"OO\",20,{}\n\tC: \"OO\",30,20\n\tC: \"OO\",40,30\n", 1000 + head);
+    for (k, (name, offsets)) in TALKING_FBX_SHAPES.iter().enumerate() {
+        let moved: Vec<usize> = (0..9).filter(|&v| offsets[v] != [0.0; 3]).collect();
+        let idx: Vec<String> = moved.iter().map(ToString::to_string).collect();
+        let off: Vec<f32> = moved.iter().flat_map(|&v| offsets[v]).collect();
+        let (channel, shape) = (50 + k, 60 + k);
+        let _ = write!(
+            objects,
+            "\tDeformer: {channel}, \"SubDeformer::{name}\", \"BlendShapeChannel\" {{\n\t\tVersion: 100\n\t\tDeformPercent: 0\n\t\tFullWeights: *1 {{\n\t\t\ta: 100\n\t\t}}\n\t}}\n\tGeometry: {shape}, \"Geometry::{name}\", \"Shape\" {{\n\t\tVersion: 100\n\t\tIndexes: *{n} {{\n\t\t\ta: {idx}\n\t\t}}\n\t\tVertices: *{n3} {{\n\t\t\ta: {off}\n\t\t}}\n\t}}\n",
+            n = idx.len(),
+            n3 = off.len(),
+            idx = idx.join(","),
+            off = list(&off)
+        );
+        let _ = write!(connections, "\tC: \"OO\",{channel},40\n\tC: \"OO\",{shape},{channel}\n");
+    }
+    format!(
+        "; FBX 7.4.0 project file\nFBXHeaderExtension:  {{\n\tFBXHeaderVersion: 1003\n\tFBXVersion: 7400\n}}\nGlobalSettings:  {{\n\tVersion: 1000\n\tProperties70:  {{\n\t\tP: \"UpAxis\", \"int\", \"Integer\", \"\",1\n\t\tP: \"UpAxisSign\", \"int\", \"Integer\", \"\",1\n\t\tP: \"FrontAxis\", \"int\", \"Integer\", \"\",2\n\t\tP: \"FrontAxisSign\", \"int\", \"Integer\", \"\",1\n\t\tP: \"CoordAxis\", \"int\", \"Integer\", \"\",0\n\t\tP: \"CoordAxisSign\", \"int\", \"Integer\", \"\",1\n\t\tP: \"UnitScaleFactor\", \"double\", \"Number\", \"\",100\n\t}}\n}}\nObjects:  {{\n{objects}}}\nConnections:  {{\n{connections}}}\n"
+    )
+}

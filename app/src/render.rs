@@ -77,7 +77,7 @@ pub(crate) fn bind_matrices(im: &Imported, mesh: &retarget_core::io::Mesh) -> Op
 
 /// The skinned and rigid meshes of a character as renderer data (one per primitive, with its
 /// morph targets), each with the inverse bind matrix of every skeleton joint (identity for joints
-/// outside its skin) and the glTF mesh it shows (what face binds name).
+/// outside its skin) and the mesh's morph key (what face binds name: [`Imported::morph_key`]).
 #[must_use]
 pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<glam::Mat4>, Option<usize>)> {
     let n = im.skeleton.len();
@@ -92,7 +92,7 @@ pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<gl
             (w <= 8192 && h <= 8192).then(|| (w, h, img.into_raw()))
         })
         .collect();
-    for mesh in &im.meshes {
+    for (mesh_index, mesh) in im.meshes.iter().enumerate() {
         let Some((ibm, rigid)) = bind_matrices(im, mesh) else { continue };
         for prim in &mesh.primitives {
             let count = prim.positions.len();
@@ -125,7 +125,7 @@ pub fn skinned_meshes(im: &Imported) -> Vec<(retarget_renderer::MeshData, Vec<gl
             out.push((
                 retarget_renderer::MeshData { vertices, indices: prim.indices.clone(), color, texture, morphs },
                 ibm.clone(),
-                mesh.gltf_mesh,
+                im.morph_key(mesh_index),
             ));
         }
     }
@@ -146,7 +146,7 @@ pub fn skin_matrices(im: &Imported, pose: &[Transform], inverse_bind: &[glam::Ma
     model.iter().zip(inverse_bind).map(|(m, ibm)| (world * *m * *ibm).to_cols_array()).collect()
 }
 
-/// A mesh on the GPU with the inverse bind matrix of every skeleton joint and the glTF mesh it
+/// A mesh on the GPU with the inverse bind matrix of every skeleton joint and the morph key it
 /// shows.
 pub type UploadedMesh = (std::sync::Arc<retarget_renderer::GpuMesh>, Vec<glam::Mat4>, Option<usize>);
 
@@ -158,19 +158,26 @@ pub fn upload(ctx: &RenderContext, im: &Imported) -> Vec<UploadedMesh> {
 
 /// Adds a character's skinned meshes, posed, to a scene.
 pub fn add_meshes(scene: &mut Scene, im: &Imported, pose: &[Transform], uploaded: &[UploadedMesh]) {
-    add_faced_meshes(scene, im, pose, uploaded, &retarget_core::io::gltf::MorphWeights::default());
+    add_faced_meshes(scene, im, pose, uploaded, (&retarget_core::io::gltf::MorphWeights::default(), 0));
 }
 
-/// [`add_meshes`] with morph-target weights per glTF mesh (a face's shapes).
+/// [`add_meshes`] with morph-target weights per morph key (a face's shapes): frame `frame` of
+/// `weights` (0 for a single set; past the last frame, the last).
 pub fn add_faced_meshes(
     scene: &mut Scene,
     im: &Imported,
     pose: &[Transform],
     uploaded: &[UploadedMesh],
-    weights: &retarget_core::io::gltf::MorphWeights,
+    (weights, frame): (&retarget_core::io::gltf::MorphWeights, usize),
 ) {
     for (mesh, ibm, source) in uploaded {
-        let w = source.and_then(|m| weights.meshes.iter().find(|(wm, _, _)| *wm == m)).map_or(&[][..], |(_, _, w)| w);
+        let w = source
+            .and_then(|m| weights.meshes.iter().find(|(wm, _, _)| *wm == m))
+            .filter(|(_, n, w)| *n > 0 && w.len() >= *n)
+            .map_or(&[][..], |(_, n, w)| {
+                let f = frame.min(w.len() / n - 1);
+                &w[f * n..(f + 1) * n]
+            });
         scene.add_morphed_mesh(mesh, skin_matrices(im, pose, ibm), w);
     }
 }
@@ -350,7 +357,7 @@ pub fn render_pose(
     scene.add_grid(Vec3::new(center.x, floor, center.z), 1.5, 0.25, floor, GRID);
     if !req.skeleton_only {
         let uploaded = upload(ctx, im);
-        add_faced_meshes(&mut scene, im, pose, &uploaded, &morphs);
+        add_faced_meshes(&mut scene, im, pose, &uploaded, (&morphs, 0));
     }
     add_foot_shadows(&mut scene, &p, &map, floor);
     if req.view != ViewPreset::Face || req.skeleton_only {

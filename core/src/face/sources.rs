@@ -79,7 +79,11 @@ impl FaceSources {
     /// jaw joint of `map`.
     #[must_use]
     pub fn from_imported(imported: &crate::Imported, map: &JointMap) -> Self {
-        let mut s = imported.gltf.as_ref().map(|g| Self::from_gltf_json(&g.json)).unwrap_or_default();
+        let mut s = match &imported.gltf {
+            Some(g) => Self::from_gltf_json(&g.json),
+            // Without a document (FBX), the meshes name their own targets.
+            None => Self { targets: mesh_targets(imported), ..Self::default() },
+        };
         s.jaw = crate::mapping::bone("jaw").and_then(|b| map.get(b));
         s.jaw_name = s.jaw.map(|j| imported.skeleton.name(j).to_string());
         s
@@ -106,6 +110,23 @@ impl FaceSources {
     pub fn is_empty(&self) -> bool {
         self.targets.is_empty() && self.expressions.is_empty() && self.jaw.is_none()
     }
+}
+
+/// The morph targets the imported meshes name themselves (FBX blend shapes), keyed by
+/// [`crate::Imported::morph_key`].
+fn mesh_targets(imported: &crate::Imported) -> Vec<MorphTarget> {
+    let mut out = Vec::new();
+    for (i, m) in imported.meshes.iter().enumerate() {
+        let Some(key) = imported.morph_key(i) else { continue };
+        let count = m.primitives.iter().map(|p| p.morph_positions.len()).max().unwrap_or(0);
+        out.extend((0..count).map(|t| MorphTarget {
+            mesh: key,
+            mesh_name: m.name.clone(),
+            index: t,
+            name: m.morph_names.get(t).cloned(),
+        }));
+    }
+    out
 }
 
 fn list<'a>(v: &'a Value, key: &str) -> &'a [Value] {

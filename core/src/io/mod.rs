@@ -427,6 +427,19 @@ pub struct ReferencePose {
 }
 
 impl Imported {
+    /// The key that face binds ([`crate::face::MorphBind`]) and morph weights
+    /// ([`gltf::MorphWeights`]) use for `meshes[mesh]`: its glTF mesh where the file is a glTF
+    /// document, else its own index where it has morph targets (an FBX mesh with blend shapes).
+    #[must_use]
+    pub fn morph_key(&self, mesh: usize) -> Option<usize> {
+        let m = self.meshes.get(mesh)?;
+        if self.gltf.is_some() {
+            m.gltf_mesh
+        } else {
+            m.primitives.iter().any(|p| !p.morph_positions.is_empty()).then_some(mesh)
+        }
+    }
+
     /// The pose that best shows the body: the rest pose, unless a frame of the first clip looks
     /// much more like a standing body (files whose zero-rotation rest is built from rotated
     /// local frames).

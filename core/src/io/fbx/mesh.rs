@@ -101,7 +101,9 @@ pub(super) fn read_meshes(
                 })
             })
         });
-        let primitive = corners.into_primitive(base_color, base_color_texture);
+        let (morph_names, morphs) = blend_shapes(mesh, &corners.vertices, &name, warnings);
+        let mut primitive = corners.into_primitive(base_color, base_color_texture);
+        primitive.morph_positions = morphs;
         let kind = match rigid {
             Some((joint, joint_from_mesh)) => MeshKind::Rigid { joint, joint_from_mesh },
             None => {
@@ -109,7 +111,7 @@ pub(super) fn read_meshes(
                 MeshKind::Skinned { skin: skins.len() - 1 }
             }
         };
-        meshes.push(Mesh { name, kind, primitives: vec![primitive], gltf_mesh: None });
+        meshes.push(Mesh { name, kind, primitives: vec![primitive], gltf_mesh: None, morph_names });
     }
     (skins, meshes)
 }
@@ -169,6 +171,8 @@ struct Corners {
     uvs: Vec<[f32; 2]>,
     joints: Vec<[u16; 4]>,
     weights: Vec<[f32; 4]>,
+    /// The mesh vertex each corner is.
+    vertices: Vec<u32>,
 }
 
 /// Triangulates every face. Each corner gets its position, normal (up when the file has none),
@@ -185,6 +189,7 @@ fn triangulate(
     let mut joints = Vec::with_capacity(mesh.num_triangles * 3);
     let mut weights = Vec::with_capacity(mesh.num_triangles * 3);
     let mut uvs = Vec::with_capacity(if mesh.vertex_uv.exists { mesh.num_triangles * 3 } else { 0 });
+    let mut vertices = Vec::with_capacity(mesh.num_triangles * 3);
     let mut tri = vec![0u32; mesh.max_face_triangles * 3];
     for face in mesh.faces.iter() {
         let n = ufbx::triangulate_face(&mut tri, mesh, *face) as usize;
@@ -201,9 +206,10 @@ fn triangulate(
                 uvs.push([uv.x as f32, 1.0 - uv.y as f32]);
             }
             let (mut js, mut ws) = ([0u16; 4], [0f32; 4]);
+            let vertex = mesh.vertex_indices.get(ix).copied().unwrap_or(0);
+            vertices.push(vertex);
             if let Some(d) = deformer {
-                let v = mesh.vertex_indices.get(ix).copied().unwrap_or(0) as usize;
-                if let Some(sv) = d.vertices.get(v) {
+                if let Some(sv) = d.vertices.get(vertex as usize) {
                     (js, ws) = heaviest_four(d, sv, slot_of_cluster);
                 }
             } else if let Some(j) = rigid {
@@ -214,7 +220,54 @@ fn triangulate(
             weights.push(ws);
         }
     }
-    Corners { positions, normals, uvs, joints, weights }
+    Corners { positions, normals, uvs, joints, weights, vertices }
+}
+
+/// Most morph-target offsets read from one mesh (targets × corners); beyond it its blend shapes
+/// are left out.
+const MAX_MORPH_OFFSETS: usize = 16_000_000;
+
+/// The mesh's blend shapes as morph targets: per blend-shape channel (of every blend deformer),
+/// its name as the file gives it (Maya's `blendShape1.jawOpen` too) and the position offset of every corner from the channel's full-weight shape (in-between shapes are not read).
+fn blend_shapes(
+    mesh: &ufbx::Mesh,
+    corner_vertex: &[u32],
+    mesh_name: &str,
+    warnings: &mut Vec<String>,
+) -> (Vec<String>, Vec<Vec<[f32; 3]>>) {
+    let channels: Vec<&ufbx::BlendChannel> =
+        mesh.blend_deformers.iter().flat_map(|d| d.channels.iter().map(|c| &**c)).collect();
+    if channels.len().saturating_mul(corner_vertex.len().max(mesh.num_vertices)) > MAX_MORPH_OFFSETS {
+        warnings.push(format!(
+            "{mesh_name}: {} blend shapes over {} corners (more than {MAX_MORPH_OFFSETS} offsets); its blend shapes are left out",
+            channels.len(),
+            corner_vertex.len()
+        ));
+        return (Vec::new(), Vec::new());
+    }
+    let (mut names, mut targets) = (Vec::new(), Vec::new());
+    let mut dense = vec![[0f32; 3]; mesh.num_vertices];
+    for ch in channels {
+        let shape = ch.target_shape.as_deref().or_else(|| ch.keyframes.iter().last().map(|k| &*k.shape));
+        let Some(shape) = shape else { continue };
+        dense.fill([0.0; 3]);
+        for (v, o) in shape.offset_vertices.iter().zip(shape.position_offsets.iter()) {
+            if let Some(d) = dense.get_mut(*v as usize) {
+                *d = [o.x as f32, o.y as f32, o.z as f32];
+            }
+        }
+        if dense.iter().flatten().any(|x| !x.is_finite()) {
+            warnings.push(format!(
+                "{mesh_name}: blend shape {:?} has offsets that are not numbers; left out",
+                ch.element.name
+            ));
+            continue;
+        }
+        targets.push(corner_vertex.iter().map(|&v| dense.get(v as usize).copied().unwrap_or([0.0; 3])).collect());
+        let full = if ch.element.name.is_empty() { shape.element.name.as_ref() } else { ch.element.name.as_ref() };
+        names.push(full.to_string());
+    }
+    (names, targets)
 }
 
 /// A skin vertex's four heaviest joints (clusters whose bone is no joint are skipped), the

@@ -41,8 +41,8 @@ pub fn export_glb_library(imported: &Imported, clips: &[(&Clip, Value)]) -> Resu
     build(imported, clips, None)?.pack()
 }
 
-/// Morph-target weights over time, to play with a clip: per mesh of the character's glTF
-/// document (its index there), the weight of every one of its targets at each of the clip's
+/// Morph-target weights over time, to play with a clip: per mesh with morph targets (by its
+/// [`Imported::morph_key`]: its index in the character's glTF document, if it has one), the weight of every one of its targets at each of the clip's
 /// frames, frame-major (`frames × targets`).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MorphWeights {
@@ -52,13 +52,10 @@ pub struct MorphWeights {
 
 /// [`export_glb`] with one clip whose animation also sets morph weights (`weights` channels on
 /// every node that shows an animated mesh), as a talking face plays with its head and jaw. A
-/// mesh whose target count does not match is left out; so is a character without a glTF
-/// document (there are no morph targets to animate).
+/// mesh whose target count does not match is left out.
 pub fn export_glb_with_morphs(imported: &Imported, clip: &Clip, morphs: &MorphWeights) -> Result<Vec<u8>, ExportError> {
     let mut built = build(imported, &[(clip, Value::Null)], None)?;
-    if let Some(doc) = &imported.gltf {
-        add_morph_channels(&mut built, &doc.json, clip, morphs)?;
-    }
+    add_morph_channels(&mut built, imported.gltf.as_ref().map(|d| &d.json), clip, morphs)?;
     let obj = built.root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
     // An animation must have a channel: a clip with no track and no morphs is not written.
     if let Some(anims) = obj.get_mut("animations").and_then(Value::as_array_mut) {
@@ -72,16 +69,26 @@ pub fn export_glb_with_morphs(imported: &Imported, clip: &Clip, morphs: &MorphWe
 
 /// Adds the `weights` channels of `morphs` to the last animation of `built` (the clip's), on
 /// every node of the source document `source` that shows an animated mesh and still does in
-/// `built`.
+/// `built`; without a source document, on the nodes `built` made for the meshes.
 fn add_morph_channels(
     built: &mut Built,
-    source: &Value,
+    source: Option<&Value>,
     clip: &Clip,
     morphs: &MorphWeights,
 ) -> Result<(), ExportError> {
     let frames = clip.frame_count();
+    // (morph key, node) of every node that shows a mesh.
+    let mesh_nodes: Vec<(usize, usize)> = match source {
+        Some(src) => src
+            .get("nodes")
+            .and_then(Value::as_array)
+            .map(|nodes| {
+                nodes.iter().enumerate().filter_map(|(i, n)| Some((n.get("mesh")?.as_u64()? as usize, i))).collect()
+            })
+            .unwrap_or_default(),
+        None => built.morph_nodes.clone(),
+    };
     let obj = built.root.as_object_mut().ok_or_else(|| ExportError::Document("root is not an object".into()))?;
-    let src_nodes = source.get("nodes").and_then(Value::as_array).cloned().unwrap_or_default();
     let out_targets = |obj: &serde_json::Map<String, Value>, node: usize| -> Option<usize> {
         let mesh = obj.get("nodes")?.get(node)?.get("mesh")?.as_u64()? as usize;
         let prims = obj.get("meshes")?.get(mesh)?.get("primitives")?.as_array()?;
@@ -92,8 +99,8 @@ fn add_morph_channels(
         if weights.len() != frames * targets || *targets == 0 {
             continue;
         }
-        for (node, n) in src_nodes.iter().enumerate() {
-            if n.get("mesh").and_then(Value::as_u64) == Some(*mesh as u64) && out_targets(obj, node) == Some(*targets) {
+        for &(key, node) in &mesh_nodes {
+            if key == *mesh && out_targets(obj, node) == Some(*targets) {
                 channels.push((node, k));
             }
         }
@@ -147,6 +154,9 @@ pub(crate) struct Built {
     pub bin: Vec<u8>,
     /// glTF node of every skeleton joint.
     pub joint_nodes: Vec<usize>,
+    /// For a document built without a source document: the node of each mesh with morph targets,
+    /// by its morph key.
+    pub morph_nodes: Vec<(usize, usize)>,
 }
 
 impl Built {
@@ -176,6 +186,7 @@ pub(crate) fn build(
 ) -> Result<Built, ExportError> {
     let skeleton = &imported.skeleton;
     let mut bin: Vec<u8> = Vec::new();
+    let mut morph_nodes = Vec::new();
     let (mut root, joint_nodes, joint_pre): (Value, Vec<usize>, Vec<Mat4>) = match &imported.gltf {
         Some(doc) => {
             let mut root = doc.json.clone();
@@ -256,7 +267,7 @@ pub(crate) fn build(
             });
             // The character's meshes (an FBX character's, say), skinned to the joint nodes.
             if let Some(obj) = root.as_object_mut() {
-                super::export_meshes::add_meshes(obj, &mut bin, imported);
+                morph_nodes = super::export_meshes::add_meshes(obj, &mut bin, imported);
             }
             (root, (0..skeleton.len()).collect(), vec![Mat4::IDENTITY; skeleton.len()])
         }
@@ -271,7 +282,7 @@ pub(crate) fn build(
         }
         add_animation(&mut root, &mut bin, imported, clip, extras, &joint_nodes, &joint_pre)?;
     }
-    Ok(Built { root, bin, joint_nodes })
+    Ok(Built { root, bin, joint_nodes, morph_nodes })
 }
 
 /// Sets every joint's node to `rest` (joint-local), through the node's `joint_pre`.

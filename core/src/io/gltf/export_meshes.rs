@@ -16,10 +16,13 @@ use super::{
 use crate::io::Imported;
 
 /// Adds the meshes, skins, materials, textures and mesh nodes of `imported` to a document whose
-/// nodes `0..n` are the skeleton's joints.
-pub(super) fn add_meshes(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, imported: &Imported) {
+/// nodes `0..n` are the skeleton's joints (morph targets with their names in `extras.targetNames`,
+/// as Blender and three.js read them). Returns the node of each mesh that has morph targets, by
+/// its [`Imported::morph_key`].
+pub(super) fn add_meshes(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, imported: &Imported) -> Vec<(usize, usize)> {
+    let mut morph_nodes = Vec::new();
     if imported.meshes.iter().all(|m| m.primitives.is_empty()) {
-        return;
+        return morph_nodes;
     }
     let skeleton = &imported.skeleton;
     let images = add_images(obj, bin, imported);
@@ -28,7 +31,8 @@ pub(super) fn add_meshes(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, import
     let mut meshes = Vec::new();
     let mut materials = Vec::new();
     let mut new_nodes: Vec<(Value, Option<usize>)> = Vec::new();
-    for mesh in &imported.meshes {
+    let first = obj.get("nodes").and_then(Value::as_array).map_or(0, Vec::len);
+    for (mesh_index, mesh) in imported.meshes.iter().enumerate() {
         if mesh.primitives.is_empty() {
             continue;
         }
@@ -52,7 +56,18 @@ pub(super) fn add_meshes(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, import
                 primitive(obj, bin, p, skinned, model_from_mesh, materials.len() - 1)
             })
             .collect();
-        meshes.push(json!({"name": mesh.name, "primitives": prims}));
+        let mut m = json!({"name": mesh.name, "primitives": prims});
+        let targets = mesh.primitives[0].morph_positions.len();
+        if targets > 0 && mesh.primitives.iter().all(|p| p.morph_positions.len() == targets) {
+            m["weights"] = json!(vec![0.0; targets]);
+            if mesh.morph_names.len() == targets {
+                m["extras"] = json!({"targetNames": mesh.morph_names});
+            }
+            if let Some(key) = imported.morph_key(mesh_index) {
+                morph_nodes.push((key, first + new_nodes.len()));
+            }
+        }
+        meshes.push(m);
         let mut node = json!({"name": mesh.name, "mesh": meshes.len() - 1});
         let parent = match &mesh.kind {
             MeshKind::Skinned { .. } => {
@@ -88,7 +103,6 @@ pub(super) fn add_meshes(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, import
         }
         new_nodes.push((node, parent));
     }
-    let first = obj.get("nodes").and_then(Value::as_array).map_or(0, Vec::len);
     for (k, (node, parent)) in new_nodes.into_iter().enumerate() {
         let index = first + k;
         match parent {
@@ -120,6 +134,7 @@ pub(super) fn add_meshes(obj: &mut Map<String, Value>, bin: &mut Vec<u8>, import
     if !skins.is_empty() {
         obj.insert("skins".into(), json!(skins));
     }
+    morph_nodes
 }
 
 /// The PNG and JPEG textures as images, textures and one sampler; returns the glTF texture index
@@ -216,5 +231,22 @@ fn primitive(
     }
     let ib: Vec<u8> = p.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
     let indices = push_data(obj, bin, &ib, UNSIGNED_INT, p.indices.len(), "SCALAR", None);
-    json!({"attributes": attributes, "indices": indices, "material": material})
+    let mut prim = json!({"attributes": attributes, "indices": indices, "material": material});
+    // Morph targets: offsets are directions, moved by the linear part of the placement.
+    let linear = model_from_mesh.map_or(glam::Mat3::IDENTITY, glam::Mat3::from_mat4);
+    let targets: Vec<Value> = p
+        .morph_positions
+        .iter()
+        .map(|offsets| {
+            let moved: Vec<Vec3> =
+                (0..n).map(|v| linear * offsets.get(v).map_or(Vec3::ZERO, |o| Vec3::from(*o))).collect();
+            let (lo, hi) = moved.iter().fold((Vec3::ZERO, Vec3::ZERO), |(lo, hi), q| (lo.min(*q), hi.max(*q)));
+            let bytes = floats(&mut moved.iter().flat_map(|q| q.to_array()));
+            json!({"POSITION": push_data(obj, bin, &bytes, FLOAT, n, "VEC3", Some((json!(lo.to_array()), json!(hi.to_array()))))})
+        })
+        .collect();
+    if !targets.is_empty() {
+        prim["targets"] = json!(targets);
+    }
+    prim
 }

@@ -113,7 +113,7 @@ pub(super) fn read_meshes(
             }
         }
         let name = n.name().or(mesh.name()).map_or_else(|| format!("mesh{}", mesh.index()), str::to_string);
-        meshes.push(Mesh { name, kind, primitives, gltf_mesh: Some(mesh.index()) });
+        meshes.push(Mesh { name, kind, primitives, gltf_mesh: Some(mesh.index()), morph_names: Vec::new() });
     }
     meshes
 }

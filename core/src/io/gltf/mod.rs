@@ -104,6 +104,9 @@ pub struct Mesh {
     /// The glTF mesh it shows (what morph-target binds and `weights` animations name), where the
     /// file is a glTF.
     pub gltf_mesh: Option<usize>,
+    /// Names of its morph targets where the importer reads them with the mesh (FBX blend-shape
+    /// channels); empty for glTF, whose document names them (`extras.targetNames`).
+    pub morph_names: Vec<String>,
 }
 
 impl Mesh {
