@@ -57,8 +57,7 @@ fn espeak_here() -> bool {
     }
 }
 
-fn check(c: &Path, file: &str) {
-    let path = c.join(file);
+fn check(path: &Path, file: &str) {
     let dir = tempfile::tempdir().expect("temp dir");
     let out = dir.path().join("talk.glb");
     let (code, stdout, stderr) = run_cli(&[
@@ -82,7 +81,7 @@ fn check(c: &Path, file: &str) {
     let (json, bin) = chunks(&bytes);
 
     // The character's own targets: the source's names, and the face map's mouth-open shape.
-    let src = load(&path);
+    let src = load(path);
     let map = JointMap::from_report(&mapping::auto_map_imported(&src));
     let sources = FaceSources::from_imported(&src, &map);
     let face_map = face::auto_face_map(&sources);
@@ -105,9 +104,17 @@ fn check(c: &Path, file: &str) {
         anim["channels"].as_array().expect("channels").iter().filter(|c| c["target"]["path"] == "weights").collect();
     assert!(!weights.is_empty(), "{file}: no weights channel");
     let bind = aa.binds[0];
+    // The output mesh that is aa's: the same glTF mesh where the character is a glTF document,
+    // else the mesh of the same name (a document made for an FBX character).
+    let bind_mesh_name = sources.targets.iter().find(|t| t.mesh == bind.mesh).map(|t| t.mesh_name.as_str());
+    let is_aa_mesh = |mesh: Option<u64>| match (&src.gltf, mesh) {
+        (Some(_), Some(m)) => m == bind.mesh as u64,
+        (None, Some(m)) => json["meshes"][m as usize]["name"].as_str() == bind_mesh_name,
+        _ => false,
+    };
     let channel = weights
         .iter()
-        .find(|c| json["nodes"][c["target"]["node"].as_u64().unwrap_or(0) as usize]["mesh"] == bind.mesh as u64)
+        .find(|c| is_aa_mesh(json["nodes"][c["target"]["node"].as_u64().unwrap_or(0) as usize]["mesh"].as_u64()))
         .unwrap_or_else(|| panic!("{file}: no channel on the mesh of aa"));
     let sampler = &anim["samplers"][channel["sampler"].as_u64().expect("sampler") as usize];
     let times = floats(&json, &bin, sampler["input"].as_u64().expect("input") as usize);
@@ -153,8 +160,19 @@ fn speak_writes_a_valid_talking_glb_with_the_characters_own_mouth_shapes() {
         return;
     }
     for file in ["models/vrm0-godette__Godette_vrm_v4.vrm", "models/rpm__PreviewMesh.glb"] {
-        check(&c, file);
+        check(&c.join(file), file);
     }
+}
+
+#[test]
+fn speak_drives_an_fbx_characters_blend_shapes() {
+    if !espeak_here() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let fbx = dir.path().join("talking.fbx");
+    std::fs::write(&fbx, retarget_tests::talking_fbx()).expect("write");
+    check(&fbx, "talking.fbx");
 }
 
 #[test]
@@ -305,4 +323,50 @@ fn a_face_lexeme_eases_the_characters_own_expression_in_and_out() {
     assert!((at(1.5) - full).abs() < 1e-3, "held: {} of {full}", at(1.5));
     assert!(at(2.2) < full && at(2.2) > 0.0, "releasing: {}", at(2.2));
     assert!(at(2.7).abs() < 1e-4, "after: {}", at(2.7));
+}
+
+#[test]
+fn a_face_shape_set_by_hand_in_the_map_file_is_what_speak_drives() {
+    if !espeak_here() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let fbx = dir.path().join("talking.fbx");
+    std::fs::write(&fbx, retarget_tests::talking_fbx()).expect("write");
+    let im = load(&fbx);
+    // The artist says the open vowel is the smile shape (as the studio's Face section saves it).
+    let mut map = JointMap::from_report(&mapping::auto_map_imported(&im));
+    map.face.insert("aa".into(), "blendShape1.mouthSmile".into());
+    let map_file = dir.path().join("talking.map.json");
+    std::fs::write(&map_file, retarget_core::mapping::MapFile::new(&im.skeleton, &map).to_json()).expect("write");
+    let driven = |with_map: bool| -> Vec<String> {
+        let out = dir.path().join("talk.glb");
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "speak".as_ref(),
+            "--target".as_ref(),
+            fbx.as_os_str(),
+            "--text".as_ref(),
+            SENTENCE.as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--json".as_ref(),
+        ];
+        if with_map {
+            args.extend::<[&std::ffi::OsStr; 2]>(["--target-map".as_ref(), map_file.as_os_str()]);
+        }
+        let (code, stdout, stderr) = run_cli(&args);
+        assert_eq!(code, 0, "{stderr}");
+        let report: Value = serde_json::from_str(&stdout).expect("JSON report");
+        report["morphTargets"]
+            .as_array()
+            .expect("morphTargets")
+            .iter()
+            .filter_map(|n| n.as_str().map(String::from))
+            .collect()
+    };
+    let smile = |names: &[String]| names.iter().any(|n| n.ends_with("/blendShape1.mouthSmile"));
+    assert!(!smile(&driven(false)), "speech alone does not smile");
+    let with_map = driven(true);
+    println!("driven with the map: {with_map:?}");
+    assert!(smile(&with_map), "the hand-set aa is the smile");
 }

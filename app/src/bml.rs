@@ -62,7 +62,7 @@ pub struct Performance {
 }
 
 /// Each speech of the script (by behavior index), spoken.
-type Spoken = Vec<(usize, crate::espeak::Speech)>;
+pub type Spoken = Vec<(usize, crate::espeak::Speech)>;
 
 /// Reads, schedules and performs the script on the character and writes the result to
 /// `req.out` (atomically).
@@ -85,13 +85,13 @@ pub fn perform_script(req: &BmlRequest<'_>) -> Result<Performance, JobError> {
     let moved = moved_clips(&set, &script, &target);
     let walks = script.behaviors.iter().any(|b| matches!(b.kind, Kind::Locomotion { .. }));
     let walker = if walks { behaviors::walker(&set, &target) } else { None };
-    let spoken = speak(&script)?;
+    let spoken = speak(&script).map_err(JobError::Other)?;
     let (timed, mut poses) = perform(req, &script, &body, &target, &moved, walker.as_ref(), &spoken)?;
     let faces = timed.iter().any(|b| matches!(b.kind, Kind::Face { .. }));
     let (morphs, face) = if spoken.is_empty() && !faces {
         (MorphWeights::default(), None)
     } else {
-        talk(req, (&target, &body), &timed, &spoken, &mut poses)
+        face_track((&target.imported, &target.map, &body), &timed, &spoken, req.fps, &mut poses)
     };
     let skel = &target.imported.skeleton;
     let name = req.script.file_stem().and_then(|s| s.to_str()).unwrap_or("bml");
@@ -125,16 +125,28 @@ pub fn perform_script(req: &BmlRequest<'_>) -> Result<Performance, JobError> {
 }
 
 /// Speaks every `<speech>` of the script (espeak-ng, English).
-fn speak(script: &Script) -> Result<Spoken, JobError> {
+///
+/// # Errors
+/// Where espeak-ng is missing or fails: which speech, and why.
+pub fn speak(script: &Script) -> Result<Spoken, String> {
     let mut out = Vec::new();
     for (i, b) in script.behaviors.iter().enumerate() {
         if let Kind::Speech { text, .. } = &b.kind {
-            let s = crate::espeak::speak(text, "en")
-                .map_err(|e| JobError::Other(format!("<speech id={:?}>: {e}", b.id)))?;
+            let s = crate::espeak::speak(text, "en").map_err(|e| format!("<speech id={:?}>: {e}", b.id))?;
             out.push((i, s));
         }
     }
     Ok(out)
+}
+
+/// The speech of behavior `kind` (its text's first speaking), where the script said it.
+#[must_use]
+pub fn said<'s>(script: &Script, spoken: &'s Spoken, kind: &Kind) -> Option<&'s crate::espeak::Speech> {
+    let Kind::Speech { text, .. } = kind else { return None };
+    spoken
+        .iter()
+        .find(|(i, _)| matches!(&script.behaviors[*i].kind, Kind::Speech { text: t, .. } if t == text))
+        .map(|(_, s)| s)
 }
 
 /// How far the head nods at the start of a spoken phrase, degrees, and how long the nod takes.
@@ -165,14 +177,14 @@ pub fn speech_nods(
 /// coarticulated, its `faceLexeme`s eased in and out, and blinks, onto the character's own morph
 /// targets (returned) and its jaw (turned in `poses`); a small nod of the head at each spoken
 /// phrase. Also what moved: the targets and whether the jaw did.
-fn talk(
-    req: &BmlRequest<'_>,
-    (target, body): (&Mapped, &Body),
+pub fn face_track(
+    (im, map, body): (&retarget_core::Imported, &retarget_core::mapping::JointMap, &Body),
     timed: &[Timed],
     spoken: &Spoken,
+    fps: f32,
     poses: &mut [Vec<Transform>],
 ) -> (MorphWeights, Option<(usize, bool)>) {
-    let fps = req.fps.max(1.0);
+    let fps = fps.max(1.0);
     let duration = poses.len() as f32 / fps;
     let parts: Vec<(f32, &speech::Utterance)> =
         spoken.iter().map(|(i, s)| (timed[*i].times[0], &s.utterance)).collect();
@@ -180,9 +192,8 @@ fn talk(
     let mut curves = speech::viseme_curves_over(&u, fps, poses.len());
     add_expressions(&mut curves, timed);
     speech::add_blinks(&mut curves, &speech::blink_times(duration, poses.len() as u64));
-    let im = &target.imported;
     speech_nods(body, &im.skeleton, &u, fps, poses);
-    let (sources, face_map) = face::face_map_of(im, &target.map);
+    let (sources, face_map) = face::face_map_of(im, map);
     let anim = animate::animate(&curves, &face_map, &sources);
     let jaw = match (sources.jaw, anim.jaw.as_deref()) {
         (Some(j), Some(opening)) => {
@@ -231,7 +242,8 @@ fn add_expressions(curves: &mut speech::FaceCurves, timed: &[Timed]) {
 
 /// The voices of the speeches, each at its scheduled start, mixed into one mono track `duration`
 /// seconds long (at the first speech's sample rate).
-fn mix(timed: &[Timed], spoken: &Spoken, duration: f32) -> (u32, Vec<i16>) {
+#[must_use]
+pub fn mix(timed: &[Timed], spoken: &Spoken, duration: f32) -> (u32, Vec<i16>) {
     let rate = spoken.first().map_or(22_050, |(_, s)| s.sample_rate);
     let mut out = vec![0i32; (duration * rate as f32).ceil() as usize];
     for (i, s) in spoken {
@@ -272,13 +284,7 @@ fn perform(
     walker: Option<&Walker>,
     spoken: &Spoken,
 ) -> Result<(Vec<Timed>, Vec<Vec<Transform>>), JobError> {
-    let said = |k: &Kind| match k {
-        Kind::Speech { text, .. } => spoken
-            .iter()
-            .find(|(i, _)| matches!(&script.behaviors[*i].kind, Kind::Speech { text: t, .. } if t == text))
-            .map(|(_, s)| s),
-        _ => None,
-    };
+    let said = |k: &Kind| said(script, spoken, k);
     let clip = |name: &str| moved.iter().find(|t| t.name == name).map(|t| &t.clip);
     let objects = |name: &str| req.objects.iter().find(|(n, _)| n == name).map(|(_, p)| *p);
     let skel = &target.imported.skeleton;

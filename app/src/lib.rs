@@ -1,5 +1,6 @@
 //! Retarget Studio application: the egui studio and the headless CLI behind the `retarget` binary.
 
+pub mod audio;
 pub mod battery;
 pub mod behaviors;
 pub mod bml;

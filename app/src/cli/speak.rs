@@ -41,6 +41,10 @@ pub struct SpeakArgs {
     /// Print one JSON object (phonemes, words, the morph targets driven, the files written).
     #[arg(long)]
     pub json: bool,
+    /// Mapping file for the target: `.map.json` (its `face` section sets face shapes by hand, as
+    /// the studio saves them), a Unity `.ht`, a Godot `.tres` (default: the automatic map).
+    #[arg(long, value_name = "MAP")]
+    pub target_map: Option<PathBuf>,
     /// Unit and axis overrides.
     #[command(flatten)]
     pub frame: FrameArgs,
@@ -58,7 +62,13 @@ pub(super) fn run(a: &SpeakArgs, out: &mut dyn Write, err: &mut dyn Write) -> i3
         Ok(i) => i,
         Err(e) => return report_load_error(&e, err),
     };
-    let map = JointMap::from_report(&mapping::auto_map_imported(&imported));
+    let map = match a.target_map.as_deref() {
+        Some(_) => match crate::job::joint_map(&imported, &a.target, a.target_map.as_deref()) {
+            Ok(m) => m,
+            Err(e) => return super::fail_job(err, e),
+        },
+        None => JointMap::from_report(&mapping::auto_map_imported(&imported)),
+    };
     let (sources, face_map) = face::face_map_of(&imported, &map);
     let visemes = face_map.entries.iter().filter(|e| e.group == face::FaceGroup::Viseme && !e.binds.is_empty()).count();
     if face_map.is_empty() || (visemes == 0 && sources.jaw.is_none()) {

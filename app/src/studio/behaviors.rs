@@ -72,6 +72,14 @@ impl StudioApp {
                 if self.session.performance.is_some() && ui.button("Stop").clicked() {
                     cmds.push(Command::StopPerformance);
                 }
+                if self.session.performance.as_ref().is_some_and(|p| p.voice.is_some()) {
+                    ui.checkbox(&mut self.voice.muted, "Mute").on_hover_text("Play the performance silently");
+                    if let Some(why) = &self.voice.unavailable {
+                        ui.label(egui::RichText::new("no sound").weak()).on_hover_text(format!(
+                            "The voice cannot be played here: {why}."
+                        ));
+                    }
+                }
             });
             if let Some(p) = &self.session.performance {
                 egui::ScrollArea::vertical().id_salt("schedule_scroll").max_height(90.0).show(ui, |ui| {

@@ -42,6 +42,7 @@ mod smoke;
 mod timeline;
 mod top_bar;
 mod viewport;
+mod voice;
 
 pub use prefs::Prefs;
 pub use session::{
@@ -109,6 +110,8 @@ pub struct StudioApp {
     /// The studio's own time per frame on the CPU (building the UI and the draw data), ms,
     /// smoothed over about 30 frames; shown in the status bar.
     pub frame_ms: f32,
+    /// A performance's voice on the sound device.
+    pub voice: voice::VoiceOut,
 }
 
 impl StudioApp {
@@ -165,6 +168,7 @@ impl StudioApp {
             last_views: Vec::new(),
             export_summary: None,
             frame_ms: 0.0,
+            voice: voice::VoiceOut::default(),
         };
         if let Some(dir) = library {
             app.open_library(dir);
@@ -268,6 +272,7 @@ impl eframe::App for StudioApp {
         for c in cmds {
             self.session.apply(c);
         }
+        self.sync_voice();
         if self.config.is_some() && self.prefs() != self.saved_prefs {
             self.save_settings();
         }

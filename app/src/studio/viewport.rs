@@ -14,6 +14,9 @@ use super::{Command, Document, Slot, StudioApp};
 use crate::render::world_positions;
 
 /// One view of the viewport: the slot, its scene, camera, world joint positions and local pose.
+/// No face shapes.
+static NO_MORPHS: retarget_core::io::gltf::MorphWeights = retarget_core::io::gltf::MorphWeights { meshes: Vec::new() };
+
 type SlotScene = (Slot, Scene, View, Vec<Vec3>, Vec<Transform>);
 
 /// The viewport texture and the renderer drawing into it.
@@ -414,7 +417,14 @@ impl StudioApp {
                     gpu.meshes.push((doc.id, up));
                 }
                 if let Some((_, up)) = gpu.meshes.iter().find(|(id, _)| *id == doc.id) {
-                    crate::render::add_meshes(&mut scene, &doc.imported, pose, up);
+                    // A performance's face moves with its body.
+                    let face = match (slot, &self.session.performance) {
+                        (Slot::Target, Some(p)) if self.session.shown_trial.is_none() => {
+                            (&p.morphs, (self.session.time / p.period).round() as usize)
+                        }
+                        _ => (&NO_MORPHS, 0),
+                    };
+                    crate::render::add_faced_meshes(&mut scene, &doc.imported, pose, up, face);
                 }
             }
             with_meshes.push(scene);

@@ -4,6 +4,7 @@
 use glam::Vec3;
 use retarget_core::{
     Clip, Transform,
+    io::gltf::MorphWeights,
     retarget::{self, Retargeter},
 };
 
@@ -19,6 +20,20 @@ pub struct Performance {
     pub schedule: Vec<retarget_core::behavior::bml::Timed>,
     /// The scene objects it may look at or reach for (name, world point).
     pub objects: Vec<(String, Vec3)>,
+    /// The face's morph-target weights, one set per frame (empty where the script neither
+    /// speaks nor makes a face).
+    pub morphs: MorphWeights,
+    /// The voice, where the script speaks.
+    pub voice: Option<Voice>,
+}
+
+/// A performance's voice: mono 16-bit samples from its start.
+#[derive(Clone, Debug)]
+pub struct Voice {
+    /// Samples per second.
+    pub rate: u32,
+    /// The samples (shared with the player that plays them).
+    pub samples: std::sync::Arc<[i16]>,
 }
 
 /// The script the BML box starts with.
@@ -143,20 +158,8 @@ impl Session {
             };
             let clip = |name: &str| clips.iter().find(|c| c.0 == name);
             // Speech is said (espeak-ng) so its length and its marks' times are known.
-            let mut spoken: Vec<(String, retarget_core::face::speech::Utterance)> = Vec::new();
-            for b in &script.behaviors {
-                if let bml::Kind::Speech { text, .. } = &b.kind
-                    && !spoken.iter().any(|(t, _)| t == text)
-                {
-                    let s =
-                        crate::espeak::speak(text, "en").map_err(|e| format!("BML: <speech id={:?}>: {e}", b.id))?;
-                    spoken.push((text.clone(), s.utterance));
-                }
-            }
-            let said = |k: &bml::Kind| match k {
-                bml::Kind::Speech { text, .. } => spoken.iter().find(|(t, _)| t == text).map(|(_, u)| u),
-                _ => None,
-            };
+            let spoken = crate::bml::speak(&script).map_err(|e| format!("BML: {e}"))?;
+            let said = |k: &bml::Kind| crate::bml::said(&script, &spoken, k).map(|s| &s.utterance);
             let word_start = |k: &bml::Kind, at: usize| said(k).and_then(|u| u.time_at_char(at));
             let timed = bml::schedule_with(
                 &script,
@@ -210,8 +213,21 @@ impl Session {
                 objects: &find,
                 walker: walker.as_ref(),
             };
-            let poses = bml::perform(&stage, &timed, 30.0).map_err(|e| format!("BML: {e}"))?;
-            Ok(Performance { poses, period: 1.0 / 30.0, schedule: timed, objects })
+            let mut poses = bml::perform(&stage, &timed, 30.0).map_err(|e| format!("BML: {e}"))?;
+            // The face (speech, expressions, blinks) and the voice, as `retarget bml` makes them.
+            let faces = timed.iter().any(|b| matches!(b.kind, bml::Kind::Face { .. }));
+            let (morphs, voice) = if spoken.is_empty() && !faces {
+                (MorphWeights::default(), None)
+            } else {
+                let (morphs, _) =
+                    crate::bml::face_track((&tgt.imported, &tgt.map, &body), &timed, &spoken, 30.0, &mut poses);
+                let voice = (!spoken.is_empty()).then(|| {
+                    let (rate, samples) = crate::bml::mix(&timed, &spoken, poses.len() as f32 / 30.0);
+                    Voice { rate, samples: samples.into() }
+                });
+                (morphs, voice)
+            };
+            Ok(Performance { poses, period: 1.0 / 30.0, schedule: timed, objects, morphs, voice })
         })();
         match result {
             Ok(p) => {
