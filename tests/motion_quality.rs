@@ -194,8 +194,13 @@ fn foot_plants_add_no_pops() {
     // 25, 130 and 0 with plant blends timed in seconds (0.1 s), not frames, and a toe-first
     // plant no longer moving the ball to the heel. (Keeping a plant's rate for 0.25 s rather than
     // 0.05 s as the foot lifts gave 6, 62 and 0 here but made the Walker's feet slide: its
-    // self-planted walks see the slow lift-off as contact.)
-    let known = [25, 130, 0];
+    // self-planted walks see the slow lift-off as contact.) 6, 58 and 0 with planted points that
+    // follow the warped source up and down and a quarter second of the plant's rate at lift-off
+    // and touch-down in transfers (the Walker keeps held plants and 0.05 s): what is left is the
+    // two corpus walks whose own feet slide (animdrawings 0.058 and pymo's figure eight 0.091
+    // leg lengths a second, which the plants take out) and one turn onto a rig whose legs stand
+    // straight.
+    let known = [6, 58, 0];
     assert!(over.iter().zip(known).all(|(o, k)| *o <= k), "pairs over the bars {over:?}, were at most {known:?}");
 }
 

@@ -7,7 +7,8 @@
 //! 2. The target foot trajectory is warped from the source's,
 //!    `p'(t + dt) = p'(t) + s_r (p_s(t + dt) − p_s(t))` (`s_r` horizontally the retargeter's
 //!    stride scale, vertically its root scale), starting from the transferred pose at
-//!    each touch-down; a planted point is pinned at its touch-down position exactly.
+//!    each touch-down; a planted point stands at that trajectory's mean over the plant,
+//!    following it only up and down (a heel peeling off), or held still ([`Pins`]).
 //! 3. Where heel and ball are both down the heel carries the plant until the ball takes over,
 //!    then the ball alone (the foot pivots about it). Between plants the foot follows the
 //!    transferred swing plus an offset that moves smoothly (smootherstep) from where the last
@@ -62,8 +63,15 @@ fn blend_frames(period: f32) -> usize {
 const SWING_SECONDS: f32 = 0.3;
 
 /// How long a foot keeps its plant's rate as it lifts off (and takes on the next plant's before
-/// it touches down), seconds.
+/// it touches down), seconds, in motion made here ([`Pins::Held`]).
 const RATE_SECONDS: f32 = 0.05;
+
+/// How long a foot keeps a transferred plant's rate as it lifts off, seconds (within half the
+/// swing): about a quarter of a step, so the knee does not race where the leg leaves the floor.
+const LIFT_SECONDS: f32 = 0.25;
+
+/// How long a transferred foot takes on the next plant's rate before it touches down, seconds.
+const APPROACH_SECONDS: f32 = 0.25;
 
 /// The standard deviation of the Gaussian that smooths the ankle offsets and the pelvis drop over
 /// time, seconds: long enough to round the corners where plants start and end, short beside a
@@ -119,6 +127,22 @@ fn weight(pinned: &[Option<Vec3>], f: usize, blend: usize) -> (f32, Option<Vec3>
     best
 }
 
+/// How plants treat the motion they fix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pins {
+    /// A transfer, whose source is the truth: a planted point stands where the warped source
+    /// trajectory (paper §4.2) puts it on average over the plant and follows that trajectory up
+    /// and down (a heel that peels off rises as the source's does, so it does not leave the floor
+    /// all at once), and at lift-off and touch-down the foot keeps the plant's rate for
+    /// [`LIFT_SECONDS`] and [`APPROACH_SECONDS`], so it leaves and reaches the floor gently.
+    Warped,
+    /// Motion made here (a walk blended from clips) that the plants clean up: every planted point
+    /// held still, the plant's rate kept for only [`RATE_SECONDS`] at its edges (the walk is
+    /// judged by the same contact test as its clips, which counts a slow lift-off as a sliding
+    /// contact).
+    Held,
+}
+
 /// Enforces foot plants in place on the transferred target poses (one per source frame).
 pub fn enforce(
     rt: &Retargeter,
@@ -130,6 +154,19 @@ pub fn enforce(
     poses: &mut [Vec<Transform>],
 ) {
     enforce_from(rt, source, clip, 0, target, src_map, tgt_map, poses);
+}
+
+/// [`enforce`] with every plant held where it touched down ([`Pins::Held`]).
+pub fn enforce_held(
+    rt: &Retargeter,
+    source: &Skeleton,
+    clip: &Clip,
+    target: &Skeleton,
+    src_map: &JointMap,
+    tgt_map: &JointMap,
+    poses: &mut [Vec<Transform>],
+) {
+    enforce_pins(rt, (source, clip, 0), target, (src_map, tgt_map), poses, Pins::Held);
 }
 
 /// [`enforce`] on a window of the clip: `poses[i]` is the transfer of source frame `first + i`.
@@ -148,6 +185,18 @@ pub fn enforce_from(
     tgt_map: &JointMap,
     poses: &mut [Vec<Transform>],
 ) {
+    enforce_pins(rt, (source, clip, first), target, (src_map, tgt_map), poses, Pins::Warped);
+}
+
+/// The steps of [`enforce_from`], with plants that follow `pins`.
+fn enforce_pins(
+    rt: &Retargeter,
+    (source, clip, first): (&Skeleton, &Clip, usize),
+    target: &Skeleton,
+    (src_map, tgt_map): (&JointMap, &JointMap),
+    poses: &mut [Vec<Transform>],
+    pins: Pins,
+) {
     let frames = poses.len();
     let legs = legs(rt, src_map, tgt_map);
     if frames == 0 || legs.is_empty() {
@@ -165,7 +214,7 @@ pub fn enforce_from(
     let mut goals: Vec<Vec<Vec3>> = Vec::with_capacity(legs.len());
     let mut planted: Vec<Vec<bool>> = Vec::with_capacity(legs.len());
     for (k, track) in tracks.iter().enumerate() {
-        let (g, p) = leg_goals(rt, clip.frame_period(), track, floor, rest_ankle_h[k], rest_toe_h[k]);
+        let (g, p) = leg_goals(rt, (clip.frame_period(), pins), track, floor, rest_ankle_h[k], rest_toe_h[k]);
         goals.push(g);
         planted.push(p);
     }
@@ -280,10 +329,11 @@ fn foot_tracks(
 /// One leg's ankle goal per frame (`None` where the transferred pose stands) and whether the
 /// frame is planted: contacts on the source, pins warped from it, the heel-to-ball hand-over,
 /// the planted offsets, the swing between plants and the floor. `period` is the frame time,
-/// `rest_ankle_h` and `rest_toe_h` the target's rest heights above the `floor`.
+/// `pins` what a plant follows, `rest_ankle_h` and `rest_toe_h` the target's rest heights above
+/// the `floor`.
 fn leg_goals(
     rt: &Retargeter,
-    period: f32,
+    (period, pins): (f32, Pins),
     track: &LegTrack,
     floor: f32,
     rest_ankle_h: f32,
@@ -293,8 +343,8 @@ fn leg_goals(
     let blend = blend_frames(period);
     let [heel, toes] = foot_contacts(&track.src[0], &track.src[1], src_size, period);
     // Pins: the warped trajectory from each touch-down, held exactly while planted.
-    let mut heel_pin = warped_pins(rt, &heel, &track.src[0], &track.tgt[0], floor, rest_ankle_h * 0.7);
-    let mut toe_pin = warped_pins(rt, &toes, &track.src[1], &track.tgt[1], floor, rest_toe_h.min(0.0));
+    let mut heel_pin = warped_pins(rt, pins, &heel, (&track.src[0], &track.tgt[0]), floor, rest_ankle_h * 0.7);
+    let mut toe_pin = warped_pins(rt, pins, &toes, (&track.src[1], &track.tgt[1]), floor, rest_toe_h.min(0.0));
     let toe_pref = toe_preference(&track.src[0], &track.src[1], src_size, &toe_pin);
     let toe_carries = hand_over(&mut heel_pin, &mut toe_pin, &toe_pref, &track.tgt, blend);
     let offset = plant_offsets(&heel_pin, &toe_pin, &toe_pref, &toe_carries, &track.tgt, blend);
@@ -303,24 +353,29 @@ fn leg_goals(
     // length, so the clip's last lift-off moves like the others instead of hurrying back to
     // the transferred path.
     let span = ((SWING_SECONDS / period).round() as usize).max(blend + 1);
-    let offset = fill_swing(&offset, span, RATE_SECONDS / period);
+    let (lift, approach) = match pins {
+        Pins::Warped => (LIFT_SECONDS, APPROACH_SECONDS),
+        Pins::Held => (RATE_SECONDS, RATE_SECONDS),
+    };
+    let offset = fill_swing(&offset, span, (lift / period, approach / period));
     (ankle_goals(&offset, &track.tgt, floor, rest_ankle_h, rt.tgt.leg_length), planted)
 }
 
 /// Pins of one point (heel or toes) per frame from its contact `flags`: over each plant the
 /// warped trajectory from the touch-down, `p'(t) = p'(t0) + s_r (p_s(t) - p_s(t0))`, averaged and
-/// held, at least `min_h` above the `floor`. `src` and `tgt` are the point's source and
-/// transferred target positions.
+/// held (horizontally only for [`Pins::Warped`], which follows it up and down), at least `min_h`
+/// above the `floor`.
+/// `src` and `tgt` are the point's source and transferred target positions.
 fn warped_pins(
     rt: &Retargeter,
+    pins: Pins,
     flags: &[bool],
-    src: &[Vec3],
-    tgt: &[Vec3],
+    (src, tgt): (&[Vec3], &[Vec3]),
     floor: f32,
     min_h: f32,
 ) -> Vec<Option<Vec3>> {
     let frames = src.len();
-    let mut pins: Vec<Option<Vec3>> = vec![None; frames];
+    let mut out: Vec<Option<Vec3>> = vec![None; frames];
     let mut f = 0;
     while f < frames {
         if !flags[f] {
@@ -331,19 +386,20 @@ fn warped_pins(
         while f < frames && flags[f] {
             f += 1;
         }
-        // Warp: p'(t) = p'(t0) + s_r (p_s(t) - p_s(t0)); planted, the source barely moves,
-        // and the pin is its mean over the plant, held constant.
-        let mut mean = Vec3::ZERO;
-        for g in start..f {
-            mean += tgt[start] + rt.scale_travel(src[g] - src[start]);
-        }
-        let mut pin = mean / (f - start) as f32;
-        pin.y = pin.y.max(floor + min_h);
-        for p in pins.iter_mut().take(f).skip(start) {
+        let warped = |g: usize| tgt[start] + rt.scale_travel(src[g] - src[start]);
+        let held = (start..f).map(warped).sum::<Vec3>() / (f - start) as f32;
+        for (g, p) in out.iter_mut().enumerate().take(f).skip(start) {
+            let mut pin = match pins {
+                Pins::Held => held,
+                // Held where it stands on the floor, following the source up and down (a heel
+                // that rises as it peels off rises the same).
+                Pins::Warped => Vec3::new(held.x, warped(g).y, held.z),
+            };
+            pin.y = pin.y.max(floor + min_h);
             *p = Some(pin);
         }
     }
-    pins
+    out
 }
 
 /// Per frame, 0..1, how much the ball rather than the heel should carry the plant: the heel's
@@ -505,7 +561,7 @@ fn plant_offsets(
 /// each edge of a plant the fill also carries the plant's rate on for about `rate_len` frames,
 /// fading, so the foot leaves a plant from rest and comes to rest as it touches down: its path
 /// has no corner at lift-off or touch-down.
-fn fill_swing(offset: &[Option<Vec3>], span: usize, rate_len: f32) -> Vec<Vec3> {
+fn fill_swing(offset: &[Option<Vec3>], span: usize, (rate_len, approach_len): (f32, f32)) -> Vec<Vec3> {
     let frames = offset.len();
     let at = |f: Option<usize>| f.and_then(|f| offset.get(f).copied().flatten());
     // Value and rate (per frame) of the planted offsets at frame `f`, looking back (`dir` = -1,
@@ -519,10 +575,11 @@ fn fill_swing(offset: &[Option<Vec3>], span: usize, rate_len: f32) -> Vec<Vec3> 
     let mut fill = |a: f32, sa: (Vec3, Vec3), b: f32, sb: (Vec3, Vec3), from: usize, to: usize| {
         let len = (b - a).max(1.0);
         let tau = rate_len.min(len * 0.5).max(1.0);
+        let tau_b = approach_len.min(len * 0.5).max(1.0);
         for (g, o) in out.iter_mut().enumerate().take(to.min(frames)).skip(from) {
             let t = g as f32;
             *o = sa.0.lerp(sb.0, smootherstep((t - a) / len)) + sa.1 * (tau * rate_ease((t - a) / tau))
-                - sb.1 * (tau * rate_ease((b - t) / tau));
+                - sb.1 * (tau_b * rate_ease((b - t) / tau_b));
         }
     };
     let rest = (Vec3::ZERO, Vec3::ZERO);

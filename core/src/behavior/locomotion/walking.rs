@@ -448,7 +448,7 @@ fn plant_feet(
     let mut best = poses.clone();
     for _ in 0..PLANT_PASSES {
         let Ok(clip) = retarget::poses_to_clip("walk", period, skeleton, &poses) else { break };
-        footplant::enforce(&rig.identity, skeleton, &clip, skeleton, map, map, &mut poses);
+        footplant::enforce_held(&rig.identity, skeleton, &clip, skeleton, map, map, &mut poses);
         let Ok(planted) = retarget::poses_to_clip("walk", period, skeleton, &poses) else { break };
         let m = metrics::evaluate(&rig.identity, skeleton, &planted, map, skeleton, &poses, map);
         if m.foot_slide < foot_slide {
