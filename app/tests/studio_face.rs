@@ -125,10 +125,15 @@ fn the_voice_plays_from_the_playhead_and_stops_on_pause() {
     while h.state().voice.is_playing() && t0.elapsed().as_secs() < 10 {
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
+    if let Some(why) = &h.state().voice.unavailable {
+        // ALSA's library (with its `null` device) comes with espeak-ng, which CI installs.
+        assert!(std::env::var_os("CI").is_none(), "{why}");
+        eprintln!("skipped: {why}");
+        return;
+    }
     let played = h.state().voice.played();
     let half = len - (duration / 2.0 * rate as f32) as usize;
     assert!(played.abs_diff(half) < rate as usize / 5, "played {played} of the {half} samples after the playhead");
-    assert!(h.state().voice.unavailable.is_none());
     // Paused, nothing plays; muted, nothing starts.
     h.state_mut().session.apply(Command::SetPlaying(false));
     h.run_steps(1);

@@ -44,9 +44,12 @@ fn import_inner(
         .document;
     document::validate(&doc)?;
     let mut warnings = Vec::new();
-    if let Some(w) = nodes::add_scene_root(&mut json, &doc) {
-        // The document with the added root node, read (and checked) again.
+    let scene_root = nodes::add_scene_root(&mut json, &doc).map(|(root, w)| {
         warnings.push(w);
+        root
+    });
+    if scene_root.is_some() {
+        // The document with the added root node, read (and checked) again.
         let rooted = serde_json::to_vec(&json).map_err(|e| ImportError::gltf("JSON", e.to_string()))?;
         doc = gltf::Gltf::from_slice_without_validation(&rooted)
             .map_err(|e| ImportError::gltf("JSON", e.to_string()))?
@@ -77,7 +80,7 @@ fn import_inner(
 
     let tree = nodes::read_tree(&doc)?;
     let skins_doc: Vec<gltf::Skin> = doc.skins().collect();
-    let joints = nodes::choose_joints(&skins_doc, &tree, &mut warnings)?;
+    let joints = nodes::choose_joints(&skins_doc, &tree, scene_root, &mut warnings)?;
     let bind = skins::read_bind_pose(&skins_doc, &tree, &joints.roots, &buffers, &mut warnings)?;
     let mut rig = nodes::raw_skeleton(&tree, &joints, &bind.world, &mut warnings);
     let rest = skins::choose_rest(&mut rig, &mut warnings);

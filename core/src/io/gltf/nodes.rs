@@ -93,18 +93,15 @@ pub(super) const SCENE_ROOT: &str = "scene root";
 /// node, as a VRM 0.x avatar's hair and secondary roots beside its body, or a VRMA's expression
 /// and lookAt nodes beside its hips: the scene is their common root, so a node [`SCENE_ROOT`]
 /// (identity transform) is added to `json` above those trees' roots, in place of them in every
-/// scene that shows them. Node indices do not change (the node is appended). Returns the
-/// warning, or `None` when the joints share a root (or the hierarchy is broken, which
-/// [`read_tree`] reports).
-pub(super) fn add_scene_root(json: &mut serde_json::Value, doc: &gltf::Document) -> Option<String> {
+/// scene that shows them. Node indices do not change (the node is appended). Returns the added
+/// node's index and the warning, or `None` when the joints share a root (or the hierarchy is
+/// broken, which [`read_tree`] reports).
+pub(super) fn add_scene_root(json: &mut serde_json::Value, doc: &gltf::Document) -> Option<(usize, String)> {
     use serde_json::{Value, json};
     let nodes: Vec<gltf::Node> = doc.nodes().collect();
     let parent = node_parents(&nodes).ok()?;
     check_acyclic(&parent).ok()?;
-    let mut joints: Vec<usize> = doc.skins().flat_map(|s| s.joints().map(|j| j.index()).collect::<Vec<_>>()).collect();
-    if joints.is_empty() {
-        joints = nodes.iter().filter(|n| n.mesh().is_none() && n.camera().is_none()).map(gltf::Node::index).collect();
-    }
+    let joints = joint_candidates(doc.skins(), &nodes);
     let top = |mut n: usize| {
         while let Some(p) = parent[n] {
             n = p;
@@ -128,11 +125,35 @@ pub(super) fn add_scene_root(json: &mut serde_json::Value, doc: &gltf::Document)
         }
     }
     let names: Vec<String> = tops.iter().map(|&t| node_name(&nodes[t])).collect();
-    Some(format!(
-        "the joints form {} separate trees ({}) under the scene; a node {SCENE_ROOT:?} was added above them as the skeleton root",
-        tops.len(),
-        names.join(", ")
+    Some((
+        added,
+        format!(
+            "the joints form {} separate trees ({}) under the scene; a node {SCENE_ROOT:?} was added above them as the skeleton root",
+            tops.len(),
+            names.join(", ")
+        ),
     ))
+}
+
+/// The nodes a skeleton is made of, before its roots are settled: every skin's joints (in skin
+/// order, each once); without skins, every node that holds no mesh and no camera.
+fn joint_candidates<'a>(skins: impl IntoIterator<Item = gltf::Skin<'a>>, nodes: &[gltf::Node]) -> Vec<usize> {
+    let mut seen = vec![false; nodes.len()];
+    let mut out = Vec::new();
+    for s in skins {
+        for j in s.joints() {
+            if let Some(x) = seen.get_mut(j.index())
+                && !*x
+            {
+                *x = true;
+                out.push(j.index());
+            }
+        }
+    }
+    if out.is_empty() {
+        out = nodes.iter().filter(|n| n.mesh().is_none() && n.camera().is_none()).map(gltf::Node::index).collect();
+    }
+    out
 }
 
 /// Which nodes are skeleton joints.
@@ -149,29 +170,18 @@ pub(super) struct Joints {
 
 /// The joint set: the union of all skins' joints; without skins, every node that holds no mesh
 /// (and no camera); without those, the first root node (as an added root). Joints with several
-/// roots get their common ancestor added as the root.
+/// roots get their common ancestor added as the root; `scene_root` is the node
+/// [`add_scene_root`] added, if it did (which has said so already).
 pub(super) fn choose_joints(
     skins: &[gltf::Skin],
     tree: &NodeTree,
+    scene_root: Option<usize>,
     warnings: &mut Vec<String>,
 ) -> Result<Joints, ImportError> {
+    let mut joint_nodes = joint_candidates(skins.iter().cloned(), &tree.nodes);
     let mut is_joint = vec![false; tree.nodes.len()];
-    let mut joint_nodes: Vec<usize> = Vec::new();
-    for s in skins {
-        for j in s.joints() {
-            if !is_joint[j.index()] {
-                is_joint[j.index()] = true;
-                joint_nodes.push(j.index());
-            }
-        }
-    }
-    if joint_nodes.is_empty() {
-        for n in &tree.nodes {
-            if n.mesh().is_none() && n.camera().is_none() {
-                is_joint[n.index()] = true;
-                joint_nodes.push(n.index());
-            }
-        }
+    for &j in &joint_nodes {
+        is_joint[j] = true;
     }
     let mut added_root = None;
     if joint_nodes.is_empty() {
@@ -193,14 +203,19 @@ pub(super) fn choose_joints(
         joint_nodes.iter().copied().filter(|&n| nearest_joint(&tree.parent, &is_joint, n).is_none()).collect();
     let mut joints = Joints { is_joint, joint_nodes, roots, added_root };
     if joints.roots.len() > 1 {
-        add_common_root(tree, &mut joints, warnings)?;
+        add_common_root(tree, &mut joints, scene_root, warnings)?;
     }
     Ok(joints)
 }
 
 /// Adds the nearest common ancestor of several joint roots as the skeleton root (with a
-/// warning); roots with none are an error.
-fn add_common_root(tree: &NodeTree, joints: &mut Joints, warnings: &mut Vec<String>) -> Result<(), ImportError> {
+/// warning, unless it is the `scene_root` added for them); roots with none are an error.
+fn add_common_root(
+    tree: &NodeTree,
+    joints: &mut Joints,
+    scene_root: Option<usize>,
+    warnings: &mut Vec<String>,
+) -> Result<(), ImportError> {
     let roots = &joints.roots;
     let nodes = &tree.nodes;
     let Some(lca) = common_ancestor(&tree.parent, roots) else {
@@ -212,7 +227,7 @@ fn add_common_root(tree: &NodeTree, joints: &mut Joints, warnings: &mut Vec<Stri
     };
     let names: Vec<String> = roots.iter().map(|&r| node_name(&nodes[r])).collect();
     // The scene root added above separate trees has said so already (`add_scene_root`).
-    if lca != tree.nodes.len() - 1 || node_name(&nodes[lca]) != SCENE_ROOT {
+    if scene_root != Some(lca) {
         warnings.push(format!(
             "the skin's joints have {} roots ({}); their common parent node {:?} was added as the skeleton root",
             roots.len(),
