@@ -4,7 +4,10 @@
 
 use std::path::{Path, PathBuf};
 
-use egui_kittest::{Harness, kittest::Queryable as _};
+use egui_kittest::{
+    Harness,
+    kittest::{NodeT as _, Queryable as _},
+};
 use retarget_app::studio::{Command, Slot, StudioApp};
 
 /// The canonical skeleton with a short arm wave, written as BVH, and a copy whose joints are
@@ -797,4 +800,36 @@ fn a_partial_map_is_shown_and_completed_by_hand() {
     assert!(h.state().session.target.as_ref().is_some_and(|t| t.is_humanoid()));
     assert!(h.state().session.preview.is_some(), "{:?}", h.state().session.status.as_ref().map(|s| &s.text));
     h.get_by_label("yes, completed by hand");
+}
+
+#[test]
+fn the_status_bar_shows_the_cpu_and_gpu_time_per_frame() {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .wgpu_setup(retarget_app::studio::with_gpu_timing(egui_kittest::wgpu::default_wgpu_setup()))
+        .build_eframe(|_cc| StudioApp::new(&[], None));
+    // A frame's GPU time comes back a frame or two after it was drawn.
+    h.run_steps(12);
+    assert!(h.state().gpu_frames > 0, "the viewport is drawn with wgpu");
+    // A label's text is its accesskit value.
+    let label = h.query_by_label_contains("CPU ").and_then(|n| n.accesskit_node().value());
+    let label = label.expect("the frame times in the status bar");
+    assert!(label.starts_with("CPU "), "{label}");
+    match h.state().gpu_ms {
+        Some(ms) => {
+            // The label was laid out a frame before the latest time came back.
+            let shown: f32 = label
+                .split("GPU ")
+                .nth(1)
+                .and_then(|t| t.strip_suffix(" ms"))
+                .and_then(|t| t.parse().ok())
+                .unwrap_or_else(|| panic!("no GPU time in {label:?}"));
+            assert!(ms > 0.0 && shown > 0.0, "{ms} ms: {label}");
+        }
+        // lavapipe (CI) has timestamp queries; another adapter may not.
+        None => {
+            assert!(std::env::var_os("CI").is_none(), "no GPU time on CI: {label}");
+            assert!(label.ends_with("GPU –"), "{label}");
+        }
+    }
 }

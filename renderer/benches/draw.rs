@@ -1,11 +1,12 @@
 //! Frames per second of the studio's viewport (issue [4/6]): two 50k-triangle skinned
 //! characters side by side with skeletons, a grid, foot paths and contact shadows, at
 //! 1280×720, drawn, submitted and waited for, on whatever adapter `RenderContext::headless`
-//! finds (lavapipe on the CI machine). Throughput is in frames.
+//! finds (lavapipe on the CI machine). Throughput is in frames. Where the adapter has
+//! timestamp queries, the GPU's own time per frame is printed too.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{Mat4, Quat, Vec3};
-use retarget_renderer::{MeshData, MeshVertexGpu, OrbitCamera, RenderContext, Scene, SkeletonStyle, View};
+use retarget_renderer::{GpuTimer, MeshData, MeshVertexGpu, OrbitCamera, RenderContext, Scene, SkeletonStyle, View};
 
 /// A bent tube of about `tris` triangles skinned to two joints (bottom half, top half).
 fn tube(tris: usize) -> MeshData {
@@ -69,38 +70,64 @@ fn bench(c: &mut Criterion) {
     for (label, ctx, mesh) in
         [(format!("frame_{}x_msaa", ctx.samples), &ctx, &mesh), ("frame_1x_msaa".to_string(), &single, &mesh1)]
     {
+        let frame = |t: f32, timer: Option<&mut GpuTimer>| {
+            let skin =
+                [Mat4::IDENTITY, Mat4::from_rotation_translation(Quat::from_rotation_z(0.4 * t.sin()), Vec3::Y * 0.2)]
+                    .map(|m| m.to_cols_array())
+                    .to_vec();
+            let scenes: Vec<Scene> = (0..2)
+                .map(|_| {
+                    let mut s = Scene::default();
+                    s.add_grid(Vec3::ZERO, 2.0, 0.25, 0.0, [0.3, 0.3, 0.3, 1.0]);
+                    s.add_polyline(&path, 2.0, [0.3, 0.9, 0.5, 1.0]);
+                    s.add_shadow(Vec3::ZERO, 0.2, [0.0, 0.0, 0.0, 0.5]);
+                    s.add_mesh(mesh, skin.clone());
+                    s.add_skeleton(&skeleton, &parents, &SkeletonStyle::default());
+                    s
+                })
+                .collect();
+            let cam = OrbitCamera { target: Vec3::Y, distance: 3.0, ..Default::default() };
+            let views =
+                [View { camera: cam, rect: [0, 0, w / 2, h] }, View { camera: cam, rect: [w / 2, 0, w / 2, h] }];
+            let list: Vec<(&Scene, View)> = scenes.iter().zip(views).collect();
+            let mut encoder =
+                ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("bench") });
+            let mut timer = timer;
+            if let Some(t) = timer.as_deref_mut() {
+                t.begin(&mut encoder);
+            }
+            ctx.draw(&mut encoder, &target, [w, h], &list, Some([0.1, 0.1, 0.1, 1.0]));
+            if let Some(t) = timer.as_deref_mut() {
+                t.end(&mut encoder);
+            }
+            let index = ctx.queue.submit(std::iter::once(encoder.finish()));
+            if let Some(t) = timer {
+                t.submitted();
+            }
+            let _ = ctx.device.poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: None });
+        };
         let mut t = 0.0f32;
-        g.bench_function(label, |b| {
+        g.bench_function(&label, |b| {
             b.iter(|| {
                 t += 0.05;
-                let skin = [
-                    Mat4::IDENTITY,
-                    Mat4::from_rotation_translation(Quat::from_rotation_z(0.4 * t.sin()), Vec3::Y * 0.2),
-                ]
-                .map(|m| m.to_cols_array())
-                .to_vec();
-                let scenes: Vec<Scene> = (0..2)
-                    .map(|_| {
-                        let mut s = Scene::default();
-                        s.add_grid(Vec3::ZERO, 2.0, 0.25, 0.0, [0.3, 0.3, 0.3, 1.0]);
-                        s.add_polyline(&path, 2.0, [0.3, 0.9, 0.5, 1.0]);
-                        s.add_shadow(Vec3::ZERO, 0.2, [0.0, 0.0, 0.0, 0.5]);
-                        s.add_mesh(mesh, skin.clone());
-                        s.add_skeleton(&skeleton, &parents, &SkeletonStyle::default());
-                        s
-                    })
-                    .collect();
-                let cam = OrbitCamera { target: Vec3::Y, distance: 3.0, ..Default::default() };
-                let views =
-                    [View { camera: cam, rect: [0, 0, w / 2, h] }, View { camera: cam, rect: [w / 2, 0, w / 2, h] }];
-                let list: Vec<(&Scene, View)> = scenes.iter().zip(views).collect();
-                let mut encoder =
-                    ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("bench") });
-                ctx.draw(&mut encoder, &target, [w, h], &list, Some([0.1, 0.1, 0.1, 1.0]));
-                let index = ctx.queue.submit(std::iter::once(encoder.finish()));
-                let _ = ctx.device.poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: None });
+                frame(t, None);
             });
         });
+        // The GPU's own time per frame, from timestamps around the frame's passes.
+        match GpuTimer::new(&ctx.device, &ctx.queue) {
+            Some(mut timer) => {
+                let mut times = Vec::new();
+                for k in 0..20 {
+                    frame(k as f32 * 0.05, Some(&mut timer));
+                    if let Some(ms) = timer.poll(&ctx.device) {
+                        times.push(ms);
+                    }
+                }
+                let mean = times.iter().sum::<f32>() / times.len().max(1) as f32;
+                println!("{label}: GPU time {mean:.1} ms per frame (timestamps, {} frames)", times.len());
+            }
+            None => println!("{label}: the adapter has no timestamp queries; GPU time not measured"),
+        }
     }
     g.finish();
 }

@@ -371,6 +371,8 @@ impl RenderContext {
         let name = format!("{:?} {}", info.backend, info.name);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("retarget_headless"),
+            // GPU timing where the adapter has it (`crate::timer`).
+            required_features: adapter.features() & crate::timer::TIMER_FEATURES,
             required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
             ..Default::default()
         }))

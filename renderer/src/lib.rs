@@ -16,11 +16,13 @@ pub mod context;
 pub mod mesh;
 pub mod scene;
 pub mod shaders;
+pub mod timer;
 
 pub use camera::OrbitCamera;
 pub use context::{DEPTH_FORMAT, FORMAT, RenderContext, RenderError, RgbaImage};
 pub use mesh::{GpuMesh, MeshData, MeshInstance, MeshVertexGpu};
 pub use scene::{Scene, SkeletonStyle, View, pick};
+pub use timer::{GpuTimer, TIMER_FEATURES};
 
 /// The wgpu this crate is built against, so dependents never pull a second version.
 pub mod external {

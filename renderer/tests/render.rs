@@ -257,3 +257,44 @@ fn base_colour_texture_is_sampled_by_uv() {
     assert!(left[0] > 150 && left[2] < 60, "left quarter samples red: {left:?}");
     assert!(right[2] > 150 && right[0] < 60, "right quarter samples blue: {right:?}");
 }
+
+#[test]
+fn the_gpu_timer_times_a_frame_where_the_adapter_has_timestamps() {
+    let Some(ctx) = context() else { return };
+    let Some(mut timer) = retarget_renderer::GpuTimer::new(&ctx.device, &ctx.queue) else {
+        eprintln!("skipped: {} has no timestamp queries", ctx.adapter);
+        return;
+    };
+    let (p, parents, colors) = test_skeleton();
+    let mut scene = Scene::default();
+    scene.add_skeleton(&p, &parents, &SkeletonStyle { joint_colors: Some(colors), ..SkeletonStyle::default() });
+    let view =
+        View { camera: OrbitCamera { target: Vec3::Y, distance: 4.0, ..Default::default() }, rect: [0, 0, 320, 240] };
+    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("timer_target"),
+        size: wgpu::Extent3d { width: 320, height: 240, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: retarget_renderer::FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+        view_formats: &[],
+    });
+    let target = texture.create_view(&wgpu::TextureViewDescriptor::default());
+    // Nothing is known before a frame is timed; a frame's time arrives once the GPU is done.
+    assert_eq!(timer.poll(&ctx.device), None);
+    let mut got = None;
+    for _ in 0..5 {
+        let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("timed") });
+        timer.begin(&mut encoder);
+        ctx.draw(&mut encoder, &target, [320, 240], &[(&scene, view)], Some(BACKGROUND));
+        timer.end(&mut encoder);
+        let index = ctx.queue.submit(std::iter::once(encoder.finish()));
+        timer.submitted();
+        let _ = ctx.device.poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: None });
+        got = timer.poll(&ctx.device).or(got);
+    }
+    let ms = got.expect("a timed frame");
+    println!("{}: a frame took {ms:.3} ms on the GPU", ctx.adapter);
+    assert!(ms > 0.0 && ms < 10_000.0, "{ms} ms");
+}

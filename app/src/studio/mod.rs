@@ -110,6 +110,8 @@ pub struct StudioApp {
     /// The studio's own time per frame on the CPU (building the UI and the draw data), ms,
     /// smoothed over about 30 frames; shown in the status bar.
     pub frame_ms: f32,
+    /// The GPU's time per frame for the viewport, ms (smoothed), where the device can time it.
+    pub gpu_ms: Option<f32>,
     /// A performance's voice on the sound device.
     pub voice: voice::VoiceOut,
 }
@@ -168,6 +170,7 @@ impl StudioApp {
             last_views: Vec::new(),
             export_summary: None,
             frame_ms: 0.0,
+            gpu_ms: None,
             voice: voice::VoiceOut::default(),
         };
         if let Some(dir) = library {
@@ -233,13 +236,16 @@ impl eframe::App for StudioApp {
             ctx.request_repaint_after(std::time::Duration::from_millis(50));
         }
         egui::Panel::top("top_bar").show(ui, |ui| self.top_bar(ui, &mut cmds));
-        let frame_ms = self.frame_ms;
+        let (frame_ms, gpu_ms) = (self.frame_ms, self.gpu_ms);
         egui::Panel::bottom("status_bar").show(ui, |ui| {
             ui.horizontal(|ui| {
-                // The frame time on the right, the message in what is left.
+                // The frame times on the right, the message in what is left.
                 ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                    ui.label(egui::RichText::new(format!("{frame_ms:.1} ms/frame")).small().weak().monospace())
-                        .on_hover_text("The studio's CPU time per frame (UI and draw data), smoothed");
+                    let gpu = gpu_ms.map_or_else(|| "GPU –".to_string(), |g| format!("GPU {g:.1} ms"));
+                    ui.label(egui::RichText::new(format!("CPU {frame_ms:.1} ms · {gpu}")).small().weak().monospace())
+                        .on_hover_text(
+                            "Time per frame, smoothed: the studio's CPU time (UI and draw data) and the GPU's time drawing the viewport (timestamp queries; – where the device has none)",
+                        );
                     ui.with_layout(egui::Layout::left_to_right(egui::Align::Center), |ui| match &self.session.status {
                         Some(s) if s.is_error => {
                             ui.add(
@@ -289,6 +295,24 @@ impl eframe::App for StudioApp {
     }
 }
 
+/// `setup` with the device asking for timestamp queries where the adapter has them, so the
+/// status bar can show the GPU's time per frame.
+#[must_use]
+pub fn with_gpu_timing(setup: egui_wgpu::WgpuSetup) -> egui_wgpu::WgpuSetup {
+    match setup {
+        egui_wgpu::WgpuSetup::CreateNew(mut create) => {
+            let base = Arc::clone(&create.device_descriptor);
+            create.device_descriptor = Arc::new(move |adapter| {
+                let mut d = base(adapter);
+                d.required_features |= adapter.features() & retarget_renderer::TIMER_FEATURES;
+                d
+            });
+            egui_wgpu::WgpuSetup::CreateNew(create)
+        }
+        other => other,
+    }
+}
+
 /// Opens the studio window; returns the process exit code.
 #[must_use]
 pub fn run(files: &[PathBuf], smoke: Option<&Path>) -> i32 {
@@ -304,6 +328,8 @@ pub fn run(files: &[PathBuf], smoke: Option<&Path>) -> i32 {
         persistence_path: smoke.map(|_| std::env::temp_dir().join(format!("retarget-smoke-{}", std::process::id()))),
         ..Default::default()
     };
+    let mut options = options;
+    options.wgpu_options.wgpu_setup = with_gpu_timing(options.wgpu_options.wgpu_setup.clone());
     let smoke_dir = options.persistence_path.clone();
     let files = files.to_vec();
     let smoke_path = smoke.map(Path::to_path_buf);

@@ -25,6 +25,8 @@ pub(super) struct GpuView {
     /// Uploaded skinned meshes per document id.
     meshes: Vec<(u64, Vec<crate::render::UploadedMesh>)>,
     target: Option<(wgpu::Texture, wgpu::TextureView, egui::TextureId, [u32; 2])>,
+    /// Times the viewport's GPU work, where the device has timestamp queries.
+    timer: Option<retarget_renderer::GpuTimer>,
 }
 
 const COL_JOINT: [f32; 4] = [0.86, 0.88, 0.92, 1.0];
@@ -378,7 +380,11 @@ impl StudioApp {
             ),
             target: None,
             meshes: Vec::new(),
+            timer: retarget_renderer::GpuTimer::new(&rs.device, &rs.queue),
         });
+        if let Some(ms) = gpu.timer.as_mut().and_then(|t| t.poll(&rs.device)) {
+            self.gpu_ms = Some(self.gpu_ms.map_or(ms, |g| g + (ms - g) / 30.0));
+        }
         let size = [((rect.width() * ppp) as u32).max(1), ((rect.height() * ppp) as u32).max(1)];
         if gpu.target.as_ref().is_none_or(|t| t.3 != size) {
             let texture = rs.device.create_texture(&wgpu::TextureDescriptor {
@@ -434,8 +440,17 @@ impl StudioApp {
 
         let mut encoder =
             rs.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("studio_viewport") });
+        if let Some(t) = &mut gpu.timer {
+            t.begin(&mut encoder);
+        }
         gpu.ctx.draw(&mut encoder, view, size, &list, Some(BACKGROUND));
+        if let Some(t) = &mut gpu.timer {
+            t.end(&mut encoder);
+        }
         rs.queue.submit(std::iter::once(encoder.finish()));
+        if let Some(t) = &mut gpu.timer {
+            t.submitted();
+        }
         painter.image(*id, rect, egui::Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
         true
     }
