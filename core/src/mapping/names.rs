@@ -285,11 +285,20 @@ fn cjk_parts(raw: &str) -> Vec<Part> {
         ("ＩＫ", Helper),
         ("先", Helper),
     ];
+    // Every word of the table is written in CJK (or full-width) characters.
+    if raw.is_ascii() {
+        return Vec::new();
+    }
+    // Longest words first, sorted once.
+    static SORTED: std::sync::OnceLock<Vec<&'static (&'static str, Part)>> = std::sync::OnceLock::new();
+    let table = SORTED.get_or_init(|| {
+        let mut t: Vec<&(&str, Part)> = TABLE.iter().collect();
+        t.sort_by_cached_key(|(w, _)| std::cmp::Reverse(w.chars().count()));
+        t
+    });
     let mut rest = raw.to_string();
     let mut out = Vec::new();
-    let mut table: Vec<&(&str, Part)> = TABLE.iter().collect();
-    table.sort_by_key(|(w, _)| std::cmp::Reverse(w.chars().count()));
-    for (word, part) in table {
+    for (word, part) in table.iter().copied() {
         if rest.contains(word) {
             if !out.contains(part) {
                 out.push(*part);
