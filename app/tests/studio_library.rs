@@ -327,7 +327,7 @@ fn a_40_clip_library_loads_in_the_background_with_progress_while_frames_keep_com
     assert!(saw_progress, "the progress was not shown");
     // The status bar shows the studio's time per frame.
     assert!(h.state().frame_ms > 0.0);
-    h.get_by_label_contains("ms/frame");
+    h.get_by_label_contains("CPU ");
     assert!(counts.len() >= 2, "the count did not move while frames came: {counts:?}");
     // The first clip read played as soon as it was ready; categories are guessed from motion.
     assert!(h.state().session.source.is_some());
