@@ -1,22 +1,11 @@
 //! A BML performance that speaks, in the studio (egui_kittest on wgpu, lavapipe in CI): the
 //! face moves in the viewport with the body, and the voice plays with the preview.
 
-use std::path::{Path, PathBuf};
-
 use egui_kittest::{Harness, kittest::Queryable as _};
 use retarget_app::studio::{Command, Slot, StudioApp};
 
-fn corpus_file(rel: &str) -> Option<PathBuf> {
-    let Some(dir) = std::env::var_os("RETARGET_CORPUS") else {
-        eprintln!("skipped: RETARGET_CORPUS is not set");
-        return None;
-    };
-    let dir = PathBuf::from(dir);
-    let dir = if dir.is_absolute() { dir } else { Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(dir) };
-    let f = dir.join(rel);
-    assert!(f.is_file(), "{} is in the corpus", f.display());
-    Some(f)
-}
+mod common;
+use common::corpus_file;
 
 const SCRIPT: &str = r#"<bml>
   <speech id="s"><text>Hello there, how are you today?</text></speech>

@@ -2,13 +2,16 @@
 //! query the accessibility tree, click widgets by label and joints where they are drawn. Without
 //! an adapter (outside CI) the viewport falls back to egui's painter.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use egui_kittest::{
     Harness,
     kittest::{NodeT as _, Queryable as _},
 };
 use retarget_app::studio::{Command, Slot, StudioApp};
+
+mod common;
+use common::corpus_file;
 
 /// The canonical skeleton with a short arm wave, written as BVH, and a copy whose joints are
 /// renamed Biped-style: a source and a target that both map.
@@ -268,18 +271,6 @@ fn swap_left_and_right_is_one_undoable_edit() {
 }
 
 /// A corpus file, or `None` (after saying so) when `RETARGET_CORPUS` is unset.
-fn corpus_file(rel: &str) -> Option<PathBuf> {
-    let Some(dir) = std::env::var_os("RETARGET_CORPUS") else {
-        eprintln!("skipped: RETARGET_CORPUS is not set");
-        return None;
-    };
-    let dir = PathBuf::from(dir);
-    // Relative to the repository root (CI sets ../shared/corpus), as the end-to-end tests read it.
-    let dir = if dir.is_absolute() { dir } else { Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(dir) };
-    let f = dir.join(rel);
-    assert!(f.is_file(), "{} is in the corpus", f.display());
-    Some(f)
-}
 
 #[test]
 fn the_view_frames_the_whole_mesh_of_a_big_headed_character() {
