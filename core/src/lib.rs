@@ -17,6 +17,7 @@ pub mod canonical;
 pub mod frame;
 pub mod math;
 pub mod motion;
+pub mod par;
 pub mod pose;
 pub mod rest_pose;
 pub mod skeleton;
@@ -34,7 +35,7 @@ pub mod metrics;
 pub mod retarget;
 
 pub use frame::{Axis, CoordinateFrame};
-pub use io::{Format, ImportError, Imported, import};
+pub use io::{Format, ImportError, Imported, import, import_on};
 pub use math::Transform;
 pub use motion::Clip;
 pub use skeleton::{JointIndex, RawSkeleton, Skeleton, SkeletonError};

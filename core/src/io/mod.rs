@@ -148,6 +148,18 @@ pub fn import(
     name: &str,
     resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
 ) -> Result<Imported, ImportError> {
+    import_on(&crate::par::Serial, bytes, hint, name, resolve)
+}
+
+/// [`import`] with the work that splits (a BVH's frame lines) run as pieces of `par`; the result
+/// is the same.
+pub fn import_on(
+    par: &dyn crate::par::Parallel,
+    bytes: &[u8],
+    hint: Option<Format>,
+    name: &str,
+    resolve: &dyn Fn(&str) -> Option<Vec<u8>>,
+) -> Result<Imported, ImportError> {
     if bytes.is_empty() {
         return Err(ImportError::Empty);
     }
@@ -158,7 +170,7 @@ pub fn import(
         (None, _) => return Err(ImportError::UnknownFormat(describe_unknown(bytes))),
     };
     let mut im = match format {
-        Format::Bvh => import_bvh(bytes, name),
+        Format::Bvh => import_bvh(par, bytes, name),
         Format::Fbx => fbx::import(bytes, name, resolve),
         _ => gltf::import(bytes, format, name, resolve),
     }?;
@@ -279,8 +291,8 @@ fn size_warning(im: &mut Imported) {
     }
 }
 
-fn import_bvh(bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
-    let f = bvh::parse(bytes, name)?;
+fn import_bvh(par: &dyn crate::par::Parallel, bytes: &[u8], name: &str) -> Result<Imported, ImportError> {
+    let f = bvh::parse_on(par, bytes, name)?;
     let frame = detect_frame(&f.skeleton, f.clip.as_ref());
     let mut warnings = f.warnings;
     if frame.unit == "unknown" {

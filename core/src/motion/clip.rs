@@ -181,7 +181,17 @@ impl Clip {
     pub fn sample(&self, skeleton: &Skeleton, t: f32, out: &mut [Transform]) {
         let n = out.len().min(skeleton.len());
         out[..n].copy_from_slice(&skeleton.rest_local()[..n]);
-        for track in &self.tracks {
+        self.sample_tracks(t, out, |_| true);
+    }
+
+    /// [`Self::sample`] of the joints marked in `wanted` alone: the others' entries in `out`
+    /// are left as they were (the caller fills them once, with the rest pose).
+    pub(crate) fn sample_only(&self, t: f32, wanted: &[bool], out: &mut [Transform]) {
+        self.sample_tracks(t, out, |j| wanted.get(j).copied().unwrap_or(false));
+    }
+
+    fn sample_tracks(&self, t: f32, out: &mut [Transform], wanted: impl Fn(usize) -> bool) {
+        for track in self.tracks.iter().filter(|t| wanted(t.joint)) {
             let Some(o) = out.get_mut(track.joint) else { continue };
             if let Some(tr) = &track.translation {
                 o.translation = tr.sample(t);

@@ -8,6 +8,7 @@ use crate::{
     mapping::JointMap,
     math::Transform,
     motion::{Clip, ClipError, Interpolation, JointTrack, Timeline, Track},
+    par::{self, Parallel, Serial},
     skeleton::Skeleton,
 };
 
@@ -22,20 +23,39 @@ pub fn bake_poses(
     src_map: &JointMap,
     tgt_map: &JointMap,
 ) -> Vec<Vec<Transform>> {
+    bake_poses_on(&Serial, rt, (source, clip, src_map), (target, tgt_map))
+}
+
+/// Frames per piece of a transfer worth handing to another thread.
+const FRAMES_PER_PIECE: usize = 128;
+
+/// [`bake_poses`] with its frames (and the per-frame steps of the foot plants) run as pieces of
+/// `par`; the poses are the same.
+#[must_use]
+pub fn bake_poses_on(
+    par: &dyn Parallel,
+    rt: &Retargeter,
+    (source, clip, src_map): (&Skeleton, &Clip, &JointMap),
+    (target, tgt_map): (&Skeleton, &JointMap),
+) -> Vec<Vec<Transform>> {
     let frames = clip.frame_count();
     let grounded = rt.with_source_floor_from(source, clip, src_map);
     let rt = &grounded;
-    let mut scratch = rt.scratch();
-    let mut src_local = source.rest_local().to_vec();
-    let mut poses: Vec<Vec<Transform>> = Vec::with_capacity(frames);
-    for f in 0..frames {
-        clip.sample(source, clip.frame_time(f), &mut src_local);
-        let mut out = target.rest_local().to_vec();
-        rt.retarget_pose(source, &src_local, &mut scratch, &mut out);
-        poses.push(out);
-    }
+    let runs = par::map_ranges(par, frames, FRAMES_PER_PIECE, &|range| {
+        let mut scratch = rt.scratch();
+        let mut src_local = source.rest_local().to_vec();
+        let mut poses = Vec::with_capacity(range.len());
+        for f in range {
+            clip.sample(source, clip.frame_time(f), &mut src_local);
+            let mut out = target.rest_local().to_vec();
+            rt.retarget_pose(source, &src_local, &mut scratch, &mut out);
+            poses.push(out);
+        }
+        poses
+    });
+    let mut poses: Vec<Vec<Transform>> = runs.into_iter().flatten().collect();
     if rt.options.foot_plant {
-        footplant::enforce(rt, source, clip, target, src_map, tgt_map, &mut poses);
+        footplant::enforce_on(par, rt, (source, clip, 0), target, (src_map, tgt_map), &mut poses);
     }
     poses
 }

@@ -40,12 +40,13 @@ pub use super::contacts::{detect_contacts, foot_contacts};
 use super::{
     Retargeter,
     ik::{self, TwoBoneChain},
-    world_fk,
+    with_ancestors, world_fk, world_fk_of,
 };
 use crate::{
     mapping::{JointMap, bone},
     math::Transform,
     motion::Clip,
+    par::{self, Parallel, Serial},
     skeleton::Skeleton,
 };
 
@@ -166,7 +167,7 @@ pub fn enforce_held(
     tgt_map: &JointMap,
     poses: &mut [Vec<Transform>],
 ) {
-    enforce_pins(rt, (source, clip, 0), target, (src_map, tgt_map), poses, Pins::Held);
+    enforce_pins(&Serial, rt, (source, clip, 0), target, (src_map, tgt_map), poses, Pins::Held);
 }
 
 /// [`enforce`] on a window of the clip: `poses[i]` is the transfer of source frame `first + i`.
@@ -185,11 +186,28 @@ pub fn enforce_from(
     tgt_map: &JointMap,
     poses: &mut [Vec<Transform>],
 ) {
-    enforce_pins(rt, (source, clip, first), target, (src_map, tgt_map), poses, Pins::Warped);
+    enforce_on(&Serial, rt, (source, clip, first), target, (src_map, tgt_map), poses);
 }
+
+/// [`enforce_from`] with its per-frame steps (the foot tracks and the IK) run as pieces of `par`;
+/// the poses are the same.
+pub fn enforce_on(
+    par: &dyn Parallel,
+    rt: &Retargeter,
+    (source, clip, first): (&Skeleton, &Clip, usize),
+    target: &Skeleton,
+    (src_map, tgt_map): (&JointMap, &JointMap),
+    poses: &mut [Vec<Transform>],
+) {
+    enforce_pins(par, rt, (source, clip, first), target, (src_map, tgt_map), poses, Pins::Warped);
+}
+
+/// Frames per piece of the per-frame steps worth handing to another thread.
+const FRAMES_PER_PIECE: usize = 128;
 
 /// The steps of [`enforce_from`], with plants that follow `pins`.
 fn enforce_pins(
+    par: &dyn Parallel,
     rt: &Retargeter,
     (source, clip, first): (&Skeleton, &Clip, usize),
     target: &Skeleton,
@@ -203,9 +221,10 @@ fn enforce_pins(
         return;
     }
     let (floor, _, _) = rt.target_world();
-    let mut fk = WorldPose::new(target.len());
-    place_detached(rt, target, poses);
-    let tracks = foot_tracks(rt, source, clip, first, target, &legs, poses, &mut fk);
+    place_detached_on(par, rt, target, poses);
+    // Only the legs' joints and their ancestors are posed in the steps below.
+    let joints = FkJoints::of(source, target, &legs);
+    let tracks = foot_tracks(par, rt, (source, clip, first), target, (&legs, &joints), poses);
     // Rest heights of the target ankle and toes above the floor: the lowest they may go.
     let rest_ankle_h: Vec<f32> = legs.iter().map(|l| rt.tgt.rest_pos[l.ankle].y - floor).collect();
     let rest_toe_h: Vec<f32> = legs.iter().map(|l| l.toe.map_or(0.0, |t| rt.tgt.rest_pos[t].y - floor)).collect();
@@ -220,7 +239,9 @@ fn enforce_pins(
     }
     let smooth = pelvis_drop(&legs, &tracks, &goals, &planted, frames, clip.frame_period());
     let hinges: Vec<Vec3> = tracks.iter().map(|t| t.hinge.normalize_or_zero()).collect();
-    apply_plants(rt, target, &legs, &goals, &hinges, &smooth, poses, &mut fk);
+    par::for_runs_mut(par, poses, FRAMES_PER_PIECE, &|first, run| {
+        apply_plants(rt, target, (&legs, &joints.target), (&goals, &hinges, &smooth), first, run);
+    });
 }
 
 /// Puts every joint that hangs elsewhere than under its bone's parent (an IK-style rig's feet
@@ -228,11 +249,21 @@ fn enforce_pins(
 /// otherwise (a walk blended from clips, whose hips travel while the root stays) would leave such
 /// a foot behind, and the leg's IK would reach for it.
 pub(crate) fn place_detached(rt: &Retargeter, target: &Skeleton, poses: &mut [Vec<Transform>]) {
-    let mut fk = WorldPose::new(target.len());
-    let fk = &mut fk;
+    place_detached_on(&Serial, rt, target, poses);
+}
+
+/// [`place_detached`], its frames run as pieces of `par`.
+fn place_detached_on(par: &dyn Parallel, rt: &Retargeter, target: &Skeleton, poses: &mut [Vec<Transform>]) {
     if rt.detached.is_empty() {
         return;
     }
+    par::for_runs_mut(par, poses, FRAMES_PER_PIECE, &|_, run| place_detached_run(rt, target, run));
+}
+
+/// [`place_detached`] on one run of frames.
+fn place_detached_run(rt: &Retargeter, target: &Skeleton, poses: &mut [Vec<Transform>]) {
+    let mut fk = WorldPose::new(target.len());
+    let fk = &mut fk;
     let (_, t_rot, t_scale) = rt.target_world();
     for pose in poses.iter_mut() {
         world_fk(target, pose, t_rot, t_scale, &mut fk.rot, &mut fk.pos, &mut fk.scale);
@@ -262,6 +293,33 @@ impl WorldPose {
     fn new(n: usize) -> Self {
         Self { rot: vec![Quat::IDENTITY; n], pos: vec![Vec3::ZERO; n], scale: vec![1.0; n] }
     }
+
+    fn outputs(&mut self) -> (&mut [Quat], &mut [Vec3], &mut [f32]) {
+        (&mut self.rot, &mut self.pos, &mut self.scale)
+    }
+}
+
+/// The joints the foot tracks and the IK pose: the legs' and their ancestors (increasing).
+struct FkJoints {
+    source: Vec<usize>,
+    /// `source` as a mask over the source's joints (which tracks to sample).
+    source_mask: Vec<bool>,
+    target: Vec<usize>,
+}
+
+impl FkJoints {
+    fn of(source: &Skeleton, target: &Skeleton, legs: &[Leg]) -> Self {
+        let source_joints = with_ancestors(source, legs.iter().flat_map(|l| [Some(l.src_ankle), l.src_toe]).flatten());
+        let mut source_mask = vec![false; source.len()];
+        for &j in &source_joints {
+            source_mask[j] = true;
+        }
+        let target = with_ancestors(
+            target,
+            legs.iter().flat_map(|l| [Some(l.hip), Some(l.knee), Some(l.ankle), l.toe]).flatten(),
+        );
+        Self { source: source_joints, source_mask, target }
+    }
 }
 
 /// One leg's world positions (metres) per frame: `src` the source heel (ankle) and toes, `tgt`
@@ -273,28 +331,59 @@ struct LegTrack {
     /// The knee's bend axis in the thigh's frame, from the transferred clip: the sum over frames
     /// of thigh × shin, so the frames that bend most decide it (zero if the knee never bends).
     hinge: Vec3,
+    /// Each frame's thigh × shin in the thigh's frame, whose sum is `hinge`.
+    bend: Vec<Vec3>,
     /// The leg's reach (thigh + shin) per frame in the transferred pose (a foot that hangs beside
     /// the leg is placed where the shin carries it, not at its rest).
     reach: Vec<f32>,
 }
 
 /// The source and target tracks of every leg over the window: the source sampled at frames
-/// `first..`, the target from the transferred `poses` (through `fk`, the target's buffers).
-#[allow(clippy::too_many_arguments)]
+/// `first..`, the target from the transferred `poses`; runs of frames as pieces of `par`, joined.
 fn foot_tracks(
+    par: &dyn Parallel,
     rt: &Retargeter,
-    source: &Skeleton,
-    clip: &Clip,
-    first: usize,
+    (source, clip, first): (&Skeleton, &Clip, usize),
     target: &Skeleton,
-    legs: &[Leg],
+    (legs, joints): (&[Leg], &FkJoints),
     poses: &[Vec<Transform>],
-    fk: &mut WorldPose,
+) -> Vec<LegTrack> {
+    let runs = par::map_ranges(par, poses.len(), FRAMES_PER_PIECE, &|range| {
+        let start = range.start;
+        foot_tracks_run(rt, (source, clip, first + start), target, (legs, joints), &poses[range])
+    });
+    let mut runs = runs.into_iter();
+    let mut tracks = runs.next().unwrap_or_default();
+    for run in runs {
+        for (track, more) in tracks.iter_mut().zip(run) {
+            for (a, b) in track.src.iter_mut().chain(track.tgt.iter_mut()).zip(more.src.into_iter().chain(more.tgt)) {
+                a.extend(b);
+            }
+            track.hip.extend(more.hip);
+            track.bend.extend(more.bend);
+            track.reach.extend(more.reach);
+        }
+    }
+    // Summed in frame order, so the hinge does not depend on how the frames were cut.
+    for track in &mut tracks {
+        track.hinge = track.bend.iter().sum();
+    }
+    tracks
+}
+
+/// [`foot_tracks`] over one run of frames, `poses[i]` the transfer of source frame `first + i`.
+fn foot_tracks_run(
+    rt: &Retargeter,
+    (source, clip, first): (&Skeleton, &Clip, usize),
+    target: &Skeleton,
+    (legs, joints): (&[Leg], &FkJoints),
+    poses: &[Vec<Transform>],
 ) -> Vec<LegTrack> {
     let frames = poses.len();
     let (_, s_rot, s_scale) = rt.source_world();
     let (_, t_rot, t_scale) = rt.target_world();
     let mut src_fk = WorldPose::new(source.len());
+    let mut fk = WorldPose::new(target.len());
     let mut local = source.rest_local().to_vec();
     let mut tracks: Vec<LegTrack> = legs
         .iter()
@@ -303,13 +392,14 @@ fn foot_tracks(
             tgt: [Vec::with_capacity(frames), Vec::with_capacity(frames)],
             hip: Vec::with_capacity(frames),
             hinge: Vec3::ZERO,
+            bend: Vec::with_capacity(frames),
             reach: Vec::with_capacity(frames),
         })
         .collect();
     for (f, pose) in poses.iter().enumerate() {
-        clip.sample(source, clip.frame_time(first + f), &mut local);
-        world_fk(source, &local, s_rot, s_scale, &mut src_fk.rot, &mut src_fk.pos, &mut src_fk.scale);
-        world_fk(target, pose, t_rot, t_scale, &mut fk.rot, &mut fk.pos, &mut fk.scale);
+        clip.sample_only(clip.frame_time(first + f), &joints.source_mask, &mut local);
+        world_fk_of(source, &local, (s_rot, s_scale), &joints.source, src_fk.outputs());
+        world_fk_of(target, pose, (t_rot, t_scale), &joints.target, fk.outputs());
         let (spos, tpos) = (&src_fk.pos, &fk.pos);
         for (leg, track) in legs.iter().zip(tracks.iter_mut()) {
             track.src[0].push(spos[leg.src_ankle]);
@@ -318,7 +408,7 @@ fn foot_tracks(
             track.tgt[1].push(leg.toe.map_or(tpos[leg.ankle], |t| tpos[t]));
             track.hip.push(tpos[leg.hip]);
             let bend = (tpos[leg.knee] - tpos[leg.hip]).cross(tpos[leg.ankle] - tpos[leg.knee]);
-            track.hinge += fk.rot[leg.hip].inverse() * bend;
+            track.bend.push(fk.rot[leg.hip].inverse() * bend);
             let reach = tpos[leg.knee].distance(tpos[leg.hip]) + tpos[leg.ankle].distance(tpos[leg.knee]);
             track.reach.push(reach);
         }
@@ -683,16 +773,16 @@ fn pelvis_drop(
 fn apply_plants(
     rt: &Retargeter,
     target: &Skeleton,
-    legs: &[Leg],
-    goals: &[Vec<Vec3>],
-    hinges: &[Vec3],
-    smooth: &[f32],
+    (legs, joints): (&[Leg], &[usize]),
+    (goals, hinges, smooth): (&[Vec<Vec3>], &[Vec3], &[f32]),
+    first: usize,
     poses: &mut [Vec<Transform>],
-    fk: &mut WorldPose,
 ) {
     let (_, t_rot, t_scale) = rt.target_world();
     let hips = rt.tgt_hips;
-    for (f, pose) in poses.iter_mut().enumerate() {
+    let fk = &mut WorldPose::new(target.len());
+    for (i, pose) in poses.iter_mut().enumerate() {
+        let f = first + i;
         if smooth[f] > 0.0 {
             let down_world = Vec3::new(0.0, -smooth[f], 0.0);
             let down_model = (t_rot.inverse() * down_world) / t_scale;
@@ -702,7 +792,7 @@ fn apply_plants(
         // Every frame is solved, planted or not, so the leg never switches between the
         // transferred pose and a solved one. One forward pass serves both legs: each leg's IK
         // changes only its own subtree.
-        world_fk(target, pose, t_rot, t_scale, &mut fk.rot, &mut fk.pos, &mut fk.scale);
+        world_fk_of(target, pose, (t_rot, t_scale), joints, fk.outputs());
         for (k, leg) in legs.iter().enumerate() {
             apply_ik(rt, target, pose, leg, goals[k][f], hinges[k], t_rot, fk);
         }

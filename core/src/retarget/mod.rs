@@ -37,7 +37,7 @@ pub mod footplant;
 pub mod ik;
 mod rules;
 
-pub use baking::{bake, bake_poses, bake_windowed, poses_to_clip};
+pub use baking::{bake, bake_poses, bake_poses_on, bake_windowed, poses_to_clip};
 
 use glam::{Mat3, Mat4, Quat, Vec3};
 
@@ -138,19 +138,59 @@ pub fn world_fk(
 ) {
     let n = skeleton.len().min(local.len()).min(out_rot.len()).min(out_pos.len()).min(out_scale.len());
     for j in 0..n {
-        let t = &local[j];
-        let s = (t.scale.x + t.scale.y + t.scale.z) / 3.0;
-        match skeleton.parent(j) {
-            Some(p) => {
-                out_pos[j] = out_pos[p] + out_rot[p] * (t.translation * out_scale[p]);
-                out_rot[j] = out_rot[p] * t.rotation;
-                out_scale[j] = out_scale[p] * s;
-            }
-            None => {
-                out_pos[j] = root_rot * (t.translation * root_scale);
-                out_rot[j] = root_rot * t.rotation;
-                out_scale[j] = root_scale * s;
-            }
+        fk_joint(skeleton, local, (root_rot, root_scale), j, (out_rot, out_pos, out_scale));
+    }
+}
+
+/// [`world_fk`] of `joints` alone (increasing, each one's ancestors among them: see
+/// [`with_ancestors`]); the other joints' outputs are left as they were.
+pub(crate) fn world_fk_of(
+    skeleton: &Skeleton,
+    local: &[Transform],
+    root: (Quat, f32),
+    joints: &[usize],
+    out: (&mut [Quat], &mut [Vec3], &mut [f32]),
+) {
+    let n = skeleton.len().min(local.len()).min(out.0.len()).min(out.1.len()).min(out.2.len());
+    for &j in joints.iter().filter(|&&j| j < n) {
+        fk_joint(skeleton, local, root, j, (&mut *out.0, &mut *out.1, &mut *out.2));
+    }
+}
+
+/// `joints` and every ancestor of theirs, in increasing order (parents come first).
+pub(crate) fn with_ancestors(skeleton: &Skeleton, joints: impl IntoIterator<Item = usize>) -> Vec<usize> {
+    let mut wanted = vec![false; skeleton.len()];
+    for j in joints {
+        let mut at = Some(j);
+        while let Some(k) = at.filter(|&k| k < wanted.len() && !wanted[k]) {
+            wanted[k] = true;
+            at = skeleton.parent(k);
+        }
+    }
+    (0..wanted.len()).filter(|&j| wanted[j]).collect()
+}
+
+/// One joint's world transform from its parent's (already computed) and its local.
+#[inline]
+fn fk_joint(
+    skeleton: &Skeleton,
+    local: &[Transform],
+    (root_rot, root_scale): (Quat, f32),
+    j: usize,
+    (out_rot, out_pos, out_scale): (&mut [Quat], &mut [Vec3], &mut [f32]),
+) {
+    let t = &local[j];
+    let s = (t.scale.x + t.scale.y + t.scale.z) / 3.0;
+    match skeleton.parent(j) {
+        Some(p) => {
+            out_pos[j] = out_pos[p] + out_rot[p] * (t.translation * out_scale[p]);
+            out_rot[j] = out_rot[p] * t.rotation;
+            out_scale[j] = out_scale[p] * s;
+        }
+        None => {
+            out_pos[j] = root_rot * (t.translation * root_scale);
+            out_rot[j] = root_rot * t.rotation;
+            out_scale[j] = root_scale * s;
         }
     }
 }

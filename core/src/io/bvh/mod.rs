@@ -6,7 +6,7 @@ mod parse;
 mod write;
 
 pub use euler::euler_degrees;
-pub use parse::{BvhError, BvhFile, Channel, parse, parse_header, sparse_clip};
+pub use parse::{BvhError, BvhFile, Channel, parse, parse_header, parse_on, sparse_clip};
 pub use write::{StreamWriter, write, write_poses};
 
 #[cfg(test)]

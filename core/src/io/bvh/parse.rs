@@ -7,6 +7,7 @@ use super::number::scan_number;
 use crate::{
     math::Transform,
     motion::{Clip, JointTrack, Timeline, shared_tracks},
+    par::{Parallel, Serial},
     skeleton::{RawJoint, RawSkeleton, Skeleton},
 };
 
@@ -95,14 +96,25 @@ const MAX_FRAMES: usize = 50_000_000;
 
 /// Parses BVH text. `clip_name` names the resulting clip.
 pub fn parse(bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
+    parse_on(&Serial, bytes, clip_name)
+}
+
+/// [`parse`] with the frame lines read in runs, as pieces of `par`; the file read is the same.
+pub fn parse_on(par: &dyn Parallel, bytes: &[u8], clip_name: &str) -> Result<BvhFile, BvhError> {
     let text = as_text(bytes);
     let mut lines = Lines { rest: &text, line: 0 };
     let (BvhFile { skeleton, channels, frame_time, mut warnings, .. }, frames) = read_header(&mut lines)?;
     let stride: usize = channels.iter().map(Vec::len).sum();
     // Room for no more rows than the file's size could hold (a hostile header cannot reserve more).
     let cap = frames.min(bytes.len() / 2 / stride.max(1) + 1);
-    let mut builder = ClipBuilder::new(&skeleton, &channels, cap);
-    read_frames(&mut lines, frames, stride, &mut builder, &mut warnings)?;
+    let builder = match read_frames_in_runs(par, lines.rest, frames, (&skeleton, &channels, stride)) {
+        Some(b) => b,
+        None => {
+            let mut builder = ClipBuilder::new(&skeleton, &channels, cap);
+            read_frames(&mut lines, frames, stride, &mut builder, &mut warnings)?;
+            builder
+        }
+    };
     let clip = if frames == 0 {
         None
     } else {
@@ -418,6 +430,58 @@ fn read_frames(
     Ok(())
 }
 
+/// Frame text worth a run of its own.
+const BYTES_PER_RUN: usize = 256 << 10;
+
+/// The frame lines (`text`, after `Frame Time:`) read in runs at once, each cut at a line start,
+/// then joined: `None` where the text is too short to split, or where any run finds anything
+/// but well-formed rows or the rows are not the `frames` declared, so that [`read_frames`]
+/// reads it again and says what is wrong and where, with its warnings.
+fn read_frames_in_runs(
+    par: &dyn Parallel,
+    text: &str,
+    frames: usize,
+    (skeleton, channels, stride): (&Skeleton, &[Vec<Channel>], usize),
+) -> Option<ClipBuilder> {
+    // A few runs per thread, so that threads that start late or run slowly share the work.
+    let pieces = (4 * par.width()).min(text.len() / BYTES_PER_RUN);
+    if par.width() < 2 || pieces < 2 || frames == 0 {
+        return None;
+    }
+    let mut cuts = vec![0];
+    for k in 1..pieces {
+        let at = text.len() * k / pieces;
+        let start = text.as_bytes().get(at..)?.iter().position(|&c| c == b'\n').map_or(text.len(), |i| at + i + 1);
+        cuts.push(start.max(cuts[cuts.len() - 1]));
+    }
+    cuts.push(text.len());
+    let run = |k: usize| -> Option<ClipBuilder> {
+        let part = text.get(cuts[k]..cuts[k + 1])?;
+        let cap = frames.min(part.len() / 2 / stride.max(1) + 1);
+        let mut builder = ClipBuilder::new(skeleton, channels, cap);
+        let mut lines = Lines { rest: part, line: 0 };
+        let mut row = vec![0.0; stride];
+        while let Some((_, line)) = lines.next_nonempty() {
+            read_frame_line(line, 0, 0, &mut row).ok()?;
+            builder.push(&row);
+        }
+        Some(builder)
+    };
+    let done: Vec<std::sync::Mutex<Option<ClipBuilder>>> = (0..pieces).map(|_| std::sync::Mutex::new(None)).collect();
+    par.run(pieces, &|k| {
+        if let (Some(b), Some(Ok(mut slot))) = (run(k), done.get(k).map(|m| m.lock())) {
+            *slot = Some(b);
+        }
+    });
+    // A run that is missing (malformed, or not run) sends the file to the serial reader.
+    let mut runs = done.into_iter().map(|m| m.into_inner().ok().flatten());
+    let mut builder = runs.next()??;
+    for more in runs {
+        builder.append(more?);
+    }
+    (builder.frames == frames).then_some(builder)
+}
+
 /// Reads one frame line (frame number `frame`, 1-based) of exactly `row.len()` finite numbers
 /// into `row`.
 fn read_frame_line(line: &str, l: usize, frame: usize, row: &mut [f32]) -> Result<(), BvhError> {
@@ -576,6 +640,24 @@ impl ClipBuilder {
             }
         }
         self.frames += 1;
+    }
+
+    /// The rows of `more`, read on from where this one ends: each rotation turned, as a whole
+    /// run, into the hemisphere of this one's last, as [`Self::push`] does frame to frame.
+    fn append(&mut self, mut more: ClipBuilder) {
+        let rc = self.rot_count;
+        if let (Some(last), true) = (self.frames.checked_sub(1), more.frames > 0 && rc == more.rot_count) {
+            for r in 0..rc {
+                if self.rot[last * rc + r].dot(more.rot[r]) < 0.0 {
+                    for q in more.rot.iter_mut().skip(r).step_by(rc) {
+                        *q = -*q;
+                    }
+                }
+            }
+        }
+        self.pos.append(&mut more.pos);
+        self.rot.append(&mut more.rot);
+        self.frames += more.frames;
     }
 
     fn finish(self, skeleton: &Skeleton, frame_time: f32, name: &str) -> Result<Clip, String> {
