@@ -39,21 +39,65 @@ pub fn write_atomic_with(
 /// reader never sees half a file, but without waiting for the disk (`sync_all`), which a file
 /// of the artist's own work (a map, a manifest) gets from [`write_atomic`].
 pub fn write_output(path: &Path, parts: &[&[u8]]) -> std::io::Result<()> {
+    write_output_with(path, |f| parts.iter().try_for_each(|p| f.write_all(p)))
+}
+
+/// [`write_output`] for a file written piece by piece: `write` gets the temporary file, which
+/// is renamed over `path` once it returns `Ok` (and removed if it fails).
+pub fn write_output_with<T>(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<T>,
+) -> std::io::Result<T> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path.file_name().map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
-        for p in parts {
-            f.write_all(p)?;
-        }
+        let out = write(&mut f)?;
         drop(f);
-        std::fs::rename(&tmp, path)
+        replace(&tmp, path)?;
+        Ok(out)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Moves `tmp` to `path`. Where `path` exists the two are swapped in one step and the old file
+/// then removed: ext4 makes a rename over an existing file wait while it allocates the new
+/// file's blocks (1.3 to 1.8 ms for a 2 MB BVH, measured), which an exchange does not. A reader
+/// sees the old file or the new one, never neither, as with a rename.
+fn replace(tmp: &Path, path: &Path) -> std::io::Result<()> {
+    if exchange::swap(tmp, path).is_ok() {
+        let _ = std::fs::remove_file(tmp);
+        return Ok(());
+    }
+    std::fs::rename(tmp, path)
+}
+
+#[cfg(target_os = "linux")]
+#[allow(unsafe_code)]
+mod exchange {
+    use std::{ffi::CString, os::unix::ffi::OsStrExt as _, path::Path};
+
+    /// Swaps two existing files atomically (`renameat2` with `RENAME_EXCHANGE`).
+    pub fn swap(a: &Path, b: &Path) -> std::io::Result<()> {
+        let c = |p: &Path| CString::new(p.as_os_str().as_bytes()).map_err(std::io::Error::other);
+        let (a, b) = (c(a)?, c(b)?);
+        // SAFETY: both are valid NUL-terminated paths that outlive the call; `AT_FDCWD` makes
+        // them relative to the working directory, as `std::fs::rename` takes them.
+        let r =
+            unsafe { libc::renameat2(libc::AT_FDCWD, a.as_ptr(), libc::AT_FDCWD, b.as_ptr(), libc::RENAME_EXCHANGE) };
+        if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+mod exchange {
+    pub fn swap(_: &std::path::Path, _: &std::path::Path) -> std::io::Result<()> {
+        Err(std::io::Error::other("no atomic exchange here"))
+    }
 }
 
 /// Removes temporary files that [`write_atomic`] left for `path` when a process died mid-write

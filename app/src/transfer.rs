@@ -10,12 +10,14 @@ use retarget_core::{
     Clip, Format, Imported,
     mapping::JointMap,
     metrics::{self, Metrics},
+    par::Parallel as _,
     retarget::{self, RetargetOptions, Retargeter, RootScale},
 };
 use serde_json::json;
 
 use crate::{
     behaviors::{ExportFormat, LONG_CLIP_FRAMES},
+    cores::Cores,
     job::{self, JobError},
     load::{self, LoadOptions},
 };
@@ -44,6 +46,9 @@ pub struct TransferRequest<'a> {
     /// Measure the transfer (a second one without foot plants, both read back from what was
     /// written): only when a report asks for it, since it costs more than the transfer.
     pub measure: bool,
+    /// The process exits once the transfer is done (the CLI): the job's memory (thousands of
+    /// allocations, half a millisecond to hand back for a 2 MB clip) is left to the system.
+    pub exiting: bool,
 }
 
 /// A clip transferred whole, with its metrics.
@@ -95,22 +100,25 @@ pub enum TransferOutcome {
 /// [`JobError::Other`] when there is no such clip, a character is not a humanoid, the
 /// retargeter cannot be built or the output cannot be written.
 pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> {
-    let opts = LoadOptions::default();
+    // A process that ends with the job maps both files (see `LoadOptions::mapped`).
+    let cores = Cores::detect();
+    let opts = LoadOptions { mapped: req.exiting, threads: cores.width(), ..LoadOptions::default() };
     // Both files at once. The target's own motion plays no part (its skeleton, rest and axes
     // do), so a BVH target is read as `map` reads it: the hierarchy and the frames the axis
     // detection samples.
-    let (src, tgt) = std::thread::scope(|s| {
-        let target = s.spawn(|| load::load_skeleton(req.target, &opts));
-        let source = load::load_path(req.source, &opts);
-        let target = target.join().unwrap_or_else(|_| {
-            Err(load::LoadError::Read {
-                path: req.target.to_path_buf(),
-                source: std::io::Error::other("the reader stopped unexpectedly"),
-            })
-        });
-        (source, target)
-    });
-    let (src, tgt) = (src?, tgt?);
+    let (src, tgt) = cores.join(
+        || {
+            let src = load::load_path(req.source, &opts)?;
+            let sm = job::joint_map(&src, req.source, req.source_map);
+            Ok::<_, JobError>((src, sm))
+        },
+        || {
+            let tgt = load::load_skeleton(req.target, &opts)?;
+            let tm = job::joint_map(&tgt, req.target, req.target_map);
+            Ok::<_, JobError>((tgt, tm))
+        },
+    );
+    let ((src, sm), (tgt, tm)) = (src?, tgt?);
     let clip = match req.clip {
         Some(name) => src.clips.iter().find(|c| c.name() == name),
         None => src.clips.first(),
@@ -123,8 +131,7 @@ pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> 
         );
         return Err(JobError::Other(format!("{}: {what}", req.source.display())));
     };
-    let sm = job::joint_map(&src, req.source, req.source_map)?;
-    let tm = job::joint_map(&tgt, req.target, req.target_map)?;
+    let (sm, tm) = (sm?, tm?);
     let root_scale = req.root_scale;
     let build = |foot_plant: bool| {
         Retargeter::new(
@@ -139,66 +146,48 @@ pub fn transfer(req: &TransferRequest<'_>) -> Result<TransferOutcome, JobError> 
     if req.format == ExportFormat::Bvh && clip.frame_count() > LONG_CLIP_FRAMES {
         return transfer_long(req.out, &rt, &src, &sm, clip, &tgt, &tm);
     }
-    let poses = retarget::bake_poses(&rt, &src.skeleton, clip, &tgt.skeleton, &sm, &tm);
+    let poses = retarget::bake_poses_on(&cores, &rt, (&src.skeleton, clip, &sm), (&tgt.skeleton, &tm));
     let period = clip.frame_period();
     let baked = || {
         retarget::poses_to_clip(clip.name(), period, &tgt.skeleton, &poses)
             .map_err(|e| JobError::Other(format!("cannot build the output clip: {e}")))
     };
-    // A BVH is written from the poses, without the clip they make, its frames on every core.
+    let cannot_write = |e: std::io::Error| JobError::Other(format!("{}: cannot write: {e}", req.out.display()));
+    // A BVH is written from the poses, without the clip they make, its frames on every core and
+    // written as they are ready; the other formats are made whole, then written.
     let parts = match req.format {
-        ExportFormat::Bvh => bvh_parts(&tgt.skeleton, &poses, period),
-        ExportFormat::Glb => vec![
-            retarget_core::io::gltf::export_glb(&tgt, &[&baked()?])
-                .map_err(|e| JobError::Other(format!("cannot write the GLB: {e}")))?,
-        ],
-        ExportFormat::Vrma => vec![
-            retarget_core::avatar::export_vrma(&tgt, &tm, &[&baked()?])
-                .map_err(|e| JobError::Other(format!("cannot write the VRMA: {e}")))?,
-        ],
+        ExportFormat::Bvh => {
+            crate::bvh_out::write(req.out, &tgt.skeleton, &poses, period, req.measure, &cores).map_err(cannot_write)?
+        }
+        ExportFormat::Glb | ExportFormat::Vrma => {
+            let bytes = if req.format == ExportFormat::Glb {
+                retarget_core::io::gltf::export_glb(&tgt, &[&baked()?])
+                    .map_err(|e| JobError::Other(format!("cannot write the GLB: {e}")))?
+            } else {
+                retarget_core::avatar::export_vrma(&tgt, &tm, &[&baked()?])
+                    .map_err(|e| JobError::Other(format!("cannot write the VRMA: {e}")))?
+            };
+            crate::save::write_output(req.out, &[&bytes]).map_err(cannot_write)?;
+            vec![bytes]
+        }
     };
-    let slices: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
-    crate::save::write_output(req.out, &slices)
-        .map_err(|e| JobError::Other(format!("{}: cannot write: {e}", req.out.display())))?;
     let quality = req.measure.then(|| {
-        let bytes = slices.concat();
+        let bytes = parts.concat();
         measure(req, (&src, &sm, clip), (&tgt, &tm), (&rt, &poses), &bytes)
     });
-    Ok(TransferOutcome::Whole(Box::new(WholeTransfer {
+    let r = Ok(TransferOutcome::Whole(Box::new(WholeTransfer {
         clip: clip.name().to_string(),
         frames: poses.len(),
         frame_rate: 1.0 / period,
         root_scale: rt.root_scale(),
         stride_scale: rt.stride_scale(),
         quality,
-    })))
-}
-
-/// BVH text of `poses` (see `io::bvh::write_poses`) in parts to be written one after another:
-/// the header, then the frames formatted in runs on all cores (clones of one writer write the
-/// same channels, so the runs join in order).
-fn bvh_parts(skeleton: &retarget_core::Skeleton, poses: &[Vec<retarget_core::Transform>], period: f32) -> Vec<Vec<u8>> {
-    let threads = std::thread::available_parallelism().map_or(1, std::num::NonZero::get).min(8);
-    // Short clips are not worth a thread.
-    let run = poses.len().div_ceil(threads).max(512);
-    if poses.len() <= run {
-        return vec![retarget_core::io::bvh::write_poses(skeleton, poses, period).into_bytes()];
+    })));
+    if req.exiting {
+        // The system takes the memory back at once when the process ends.
+        std::mem::forget((src, tgt, sm, tm, rt, poses, parts));
     }
-    let (writer, header) = retarget_core::io::bvh::StreamWriter::for_poses(skeleton, poses, period);
-    let format = |mut w: retarget_core::io::bvh::StreamWriter, frames: &[Vec<retarget_core::Transform>]| {
-        let mut out = String::with_capacity(frames.len() * w.line_bytes());
-        for p in frames {
-            w.frame(skeleton, p, &mut out);
-        }
-        out.into_bytes()
-    };
-    let mut parts = vec![header.into_bytes()];
-    std::thread::scope(|s| {
-        let runs: Vec<_> = poses.chunks(run).map(|c| (c, s.spawn(|| format(writer.clone(), c)))).collect();
-        // A run whose thread failed is formatted again here, so the file is never missing one.
-        parts.extend(runs.into_iter().map(|(c, h)| h.join().unwrap_or_else(|_| format(writer.clone(), c))));
-    });
-    parts
+    r
 }
 
 /// The quality of a whole transfer, read from `bytes` as written, and of the same transfer

@@ -96,7 +96,7 @@ pub struct FrameArgs {
 impl FrameArgs {
     /// The overrides as load options.
     fn options(&self) -> LoadOptions {
-        LoadOptions { up: self.up, unit: self.unit.clone() }
+        LoadOptions { up: self.up, unit: self.unit.clone(), ..LoadOptions::default() }
     }
 }
 

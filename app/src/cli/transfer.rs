@@ -73,6 +73,7 @@ pub(super) fn run(a: &TransferArgs, out: &mut dyn Write, err: &mut dyn Write) ->
             RootScaleArg::LegLength => RootScale::LegLength,
         },
         measure: a.report.is_some(),
+        exiting: true,
     };
     let t = match transfer::transfer(&req) {
         Ok(TransferOutcome::Whole(t)) => t,

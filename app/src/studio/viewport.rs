@@ -225,7 +225,7 @@ impl StudioApp {
         }
         self.camera_input(ui, &response, ppp_now, cmds);
         let ppp = ui.ctx().pixels_per_point();
-        let scenes = self.scenes(rect, ppp);
+        let mut scenes = self.scenes(rect, ppp);
         self.last_views = scenes.iter().map(|(slot, _, view, p, _)| (*slot, *view, p.clone(), rect, ppp)).collect();
         // Click: pick the joint under the cursor in the view it lands in.
         if response.clicked()
@@ -245,7 +245,7 @@ impl StudioApp {
                 _ => cmds.push(Command::Select(hit)),
             }
         }
-        let drawn = self.draw_gpu(frame, &scenes, rect, ppp, &painter);
+        let drawn = self.draw_gpu(frame, &mut scenes, rect, ppp, &painter);
         self.gpu_frames += u64::from(drawn);
         if !drawn {
             draw_with_painter(&painter, rect, ppp, &scenes);
@@ -353,11 +353,12 @@ impl StudioApp {
         }
     }
 
-    /// Renders the scenes with wgpu into a texture shown in `rect`. False without a device.
+    /// Renders the scenes with wgpu into a texture shown in `rect`, their meshes added to them.
+    /// False without a device.
     fn draw_gpu(
         &mut self,
         frame: &eframe::Frame,
-        scenes: &[SlotScene],
+        scenes: &mut [SlotScene],
         rect: egui::Rect,
         ppp: f32,
         painter: &egui::Painter,
@@ -412,9 +413,7 @@ impl StudioApp {
         gpu.meshes.retain(|(id, _)| {
             [&self.session.source, &self.session.target].iter().any(|d| d.as_ref().is_some_and(|d| d.id == *id))
         });
-        let mut with_meshes: Vec<Scene> = Vec::with_capacity(scenes.len());
-        for (slot, scene, _, _, pose) in scenes {
-            let mut scene = scene.clone();
+        for (slot, scene, _, _, pose) in scenes.iter_mut() {
             if self.show_mesh
                 && let Some(doc) = self.session.doc(*slot)
             {
@@ -430,12 +429,11 @@ impl StudioApp {
                         }
                         _ => (&NO_MORPHS, 0),
                     };
-                    crate::render::add_faced_meshes(&mut scene, &doc.imported, pose, up, face);
+                    crate::render::add_faced_meshes(scene, &doc.imported, pose, up, face);
                 }
             }
-            with_meshes.push(scene);
         }
-        let list: Vec<(&Scene, View)> = with_meshes.iter().zip(scenes).map(|(s, (_, _, v, _, _))| (s, *v)).collect();
+        let list: Vec<(&Scene, View)> = scenes.iter().map(|(_, s, v, _, _)| (s, *v)).collect();
         let Some((_, view, id, _)) = &gpu.target else { return false };
 
         let mut encoder =
