@@ -15,6 +15,8 @@ struct MeshUniform {
     color: vec4<f32>,
     // Direction toward the light, world space.
     light_dir: vec4<f32>,
+    // Skinning matrices and active morph targets of this draw (the buffers may hold more).
+    counts: vec4<u32>,
 };
 
 struct Vertex {
@@ -49,10 +51,11 @@ struct VertexOut {
 
 @vertex
 fn vs_main(v: Vertex, @builtin(vertex_index) vid: u32) -> VertexOut {
-    let n = arrayLength(&skin);
+    let n = min(arrayLength(&skin), mesh.counts.x);
     var position = v.position;
     let offsets = arrayLength(&morphs);
-    for (var k = 0u; k < arrayLength(&active_morphs); k = k + 1u) {
+    let active_count = min(arrayLength(&active_morphs), mesh.counts.y);
+    for (var k = 0u; k < active_count; k = k + 1u) {
         let a = active_morphs[k];
         let i = a.base + vid;
         if (a.weight != 0.0 && i < offsets) {

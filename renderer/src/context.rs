@@ -8,7 +8,8 @@
 use wgpu::util::DeviceExt as _;
 
 use crate::{
-    mesh::{GpuMesh, MeshData, MeshUniformGpu, MeshVertexGpu, MorphGpu},
+    frame::{FrameCache, Instances},
+    mesh::{GpuMesh, MeshData, MeshVertexGpu},
     scene::{DiscGpu, Scene, SegmentGpu, View},
     shaders,
 };
@@ -79,6 +80,8 @@ pub struct RenderContext {
     pipelines: Pipelines,
     /// Multisample count of every pass (1 or 4).
     pub samples: u32,
+    /// What draws keep for the next.
+    frame: std::sync::Mutex<FrameCache>,
 }
 
 /// Whether 4x multisampling of the colour and depth formats is supported by `adapter`.
@@ -163,7 +166,7 @@ impl RenderContext {
                 storage_entry(0),
                 wgpu::BindGroupLayoutEntry {
                     binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: false,
@@ -279,6 +282,7 @@ impl RenderContext {
             adapter,
             pipelines: Pipelines { lines, discs, mesh, shadows, globals_layout, mesh_layout },
             samples,
+            frame: std::sync::Mutex::new(FrameCache::default()),
         }
     }
 
@@ -385,6 +389,10 @@ impl RenderContext {
     /// rect becomes the viewport). `clear` clears the whole target first.
     /// `size` is the target's size in pixels (for the depth buffer). With multisampling the
     /// target's old content is not kept: give `clear`.
+    ///
+    /// The buffers a draw fills are kept for the next (see `frame.rs`): a frame like the last
+    /// creates no GPU object. Their contents are written through the queue, so submit each
+    /// draw's commands before the next draw.
     pub fn draw(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -393,149 +401,28 @@ impl RenderContext {
         scenes: &[(&Scene, View)],
         clear: Option<[f32; 4]>,
     ) {
-        // One uniform buffer, bind group and instance buffers per view.
-        struct Prepared {
-            bind: wgpu::BindGroup,
-            ground: Option<(wgpu::Buffer, u32)>,
-            shadows: Option<(wgpu::Buffer, u32)>,
-            segments: Option<(wgpu::Buffer, u32)>,
-            discs: Option<(wgpu::Buffer, u32)>,
-            meshes: Vec<(wgpu::BindGroup, std::sync::Arc<GpuMesh>)>,
-            rect: [u32; 4],
-        }
-        let extent = wgpu::Extent3d { width: size[0].max(1), height: size[1].max(1), depth_or_array_layers: 1 };
-        // Multisampled: draw into a temporary multisampled colour target, resolved into `target`.
-        let msaa = (self.samples > 1).then(|| {
-            self.device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some("retarget_msaa"),
-                    size: extent,
-                    mip_level_count: 1,
-                    sample_count: self.samples,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: FORMAT,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                    view_formats: &[],
-                })
-                .create_view(&wgpu::TextureViewDescriptor::default())
-        });
-        let depth = self.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("retarget_depth"),
-            size: extent,
-            mip_level_count: 1,
-            sample_count: self.samples,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
-        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
-        let prepared: Vec<Prepared> = scenes
-            .iter()
-            .map(|(scene, view)| {
-                let globals = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("retarget_globals"),
-                    contents: bytemuck::bytes_of(&view.globals()),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-                let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("retarget_globals_bind"),
-                    layout: &self.pipelines.globals_layout,
-                    entries: &[wgpu::BindGroupEntry { binding: 0, resource: globals.as_entire_binding() }],
-                });
-                let buf = |label: &str, bytes: &[u8]| {
-                    self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some(label),
-                        contents: bytes,
-                        usage: wgpu::BufferUsages::VERTEX,
-                    })
-                };
-                let segments = (!scene.segments.is_empty()).then(|| {
-                    (buf("retarget_segments", bytemuck::cast_slice(&scene.segments)), scene.segments.len() as u32)
-                });
-                let discs = (!scene.discs.is_empty())
-                    .then(|| (buf("retarget_discs", bytemuck::cast_slice(&scene.discs)), scene.discs.len() as u32));
-                let ground = (!scene.ground.is_empty())
-                    .then(|| (buf("retarget_ground", bytemuck::cast_slice(&scene.ground)), scene.ground.len() as u32));
-                // Light from above and behind the camera.
-                let eye = view.camera.eye() - view.camera.target;
-                let light = (eye.normalize_or_zero() + glam::Vec3::Y).normalize_or_zero();
-                let meshes = scene
-                    .meshes
-                    .iter()
-                    .filter(|m| !m.skin.is_empty() && m.mesh.index_count > 0)
-                    .map(|m| {
-                        let skin = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                            label: Some("retarget_skin"),
-                            contents: bytemuck::cast_slice(&m.skin),
-                            usage: wgpu::BufferUsages::STORAGE,
-                        });
-                        let uniform = MeshUniformGpu { color: m.mesh.color, light_dir: light.extend(0.0).to_array() };
-                        let uni = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                            label: Some("retarget_mesh_uniform"),
-                            contents: bytemuck::bytes_of(&uniform),
-                            usage: wgpu::BufferUsages::UNIFORM,
-                        });
-                        // The active morph targets (one with weight zero where none is).
-                        let mut active: Vec<MorphGpu> = m
-                            .morphs
-                            .iter()
-                            .filter(|(t, _)| *t < m.mesh.target_count)
-                            .map(|&(t, weight)| MorphGpu { base: t * m.mesh.vertex_count, weight })
-                            .collect();
-                        if active.is_empty() {
-                            active.push(MorphGpu { base: 0, weight: 0.0 });
-                        }
-                        let active = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                            label: Some("retarget_mesh_active_morphs"),
-                            contents: bytemuck::cast_slice(&active),
-                            usage: wgpu::BufferUsages::STORAGE,
-                        });
-                        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                            label: Some("retarget_mesh_bind"),
-                            layout: &self.pipelines.mesh_layout,
-                            entries: &[
-                                wgpu::BindGroupEntry { binding: 0, resource: skin.as_entire_binding() },
-                                wgpu::BindGroupEntry { binding: 1, resource: uni.as_entire_binding() },
-                                wgpu::BindGroupEntry { binding: 4, resource: m.mesh.morphs.as_entire_binding() },
-                                wgpu::BindGroupEntry { binding: 5, resource: active.as_entire_binding() },
-                                wgpu::BindGroupEntry {
-                                    binding: 2,
-                                    resource: wgpu::BindingResource::TextureView(&m.mesh.texture),
-                                },
-                                wgpu::BindGroupEntry {
-                                    binding: 3,
-                                    resource: wgpu::BindingResource::Sampler(&m.mesh.sampler),
-                                },
-                            ],
-                        });
-                        (bind, std::sync::Arc::clone(&m.mesh))
-                    })
-                    .collect();
-                let shadows = (!scene.shadows.is_empty()).then(|| {
-                    (buf("retarget_shadows", bytemuck::cast_slice(&scene.shadows)), scene.shadows.len() as u32)
-                });
-                Prepared { bind, ground, shadows, segments, discs, meshes, rect: view.rect }
-            })
-            .collect();
+        let mut cache = self.frame.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let cache = &mut *cache;
+        cache.prepare(self, scenes, size);
+        let (views, Some(att)) = cache.parts(scenes.len()) else { return };
         let load = match clear {
             Some(c) => {
                 wgpu::LoadOp::Clear(wgpu::Color { r: c[0].into(), g: c[1].into(), b: c[2].into(), a: c[3].into() })
             }
             // A fresh multisampled target has nothing to load: it starts transparent.
-            None if msaa.is_some() => wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+            None if att.msaa.is_some() => wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
             None => wgpu::LoadOp::Load,
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("retarget_pass"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: msaa.as_ref().unwrap_or(target),
-                resolve_target: msaa.as_ref().map(|_| target),
+                view: att.msaa.as_ref().unwrap_or(target),
+                resolve_target: att.msaa.as_ref().map(|_| target),
                 ops: wgpu::Operations { load, store: wgpu::StoreOp::Store },
                 depth_slice: None,
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &depth_view,
+                view: &att.depth,
                 depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Discard }),
                 stencil_ops: None,
             }),
@@ -543,43 +430,49 @@ impl RenderContext {
             timestamp_writes: None,
             multiview_mask: None,
         });
-        for p in &prepared {
-            let [x, y, w, h] = p.rect;
+        let instances = |pass: &mut wgpu::RenderPass<'_>, pipeline: &wgpu::RenderPipeline, i: &Instances| {
+            if let (Some(buf), n @ 1..) = (&i.buffer, i.count) {
+                pass.set_pipeline(pipeline);
+                pass.set_vertex_buffer(0, buf.slice(..));
+                pass.draw(0..6, 0..n);
+            }
+        };
+        for v in views {
+            let [x, y, w, h] = v.rect;
             if w == 0 || h == 0 {
                 continue;
             }
             pass.set_viewport(x as f32, y as f32, w as f32, h as f32, 0.0, 1.0);
             pass.set_scissor_rect(x, y, w, h);
-            pass.set_bind_group(0, &p.bind, &[]);
+            pass.set_bind_group(0, &v.bind, &[]);
             // Ground (grid, trajectories), then meshes over it, then the x-ray skeleton.
-            if let Some((buf, n)) = &p.ground {
-                pass.set_pipeline(&self.pipelines.lines);
-                pass.set_vertex_buffer(0, buf.slice(..));
-                pass.draw(0..6, 0..*n);
-            }
-            if let Some((buf, n)) = &p.shadows {
-                pass.set_pipeline(&self.pipelines.shadows);
-                pass.set_vertex_buffer(0, buf.slice(..));
-                pass.draw(0..6, 0..*n);
-            }
-            for (bind, mesh) in &p.meshes {
+            instances(&mut pass, &self.pipelines.lines, &v.ground);
+            instances(&mut pass, &self.pipelines.shadows, &v.shadows);
+            for m in &v.meshes[..v.mesh_count] {
                 pass.set_pipeline(&self.pipelines.mesh);
-                pass.set_bind_group(1, bind, &[]);
-                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+                pass.set_bind_group(1, &m.bind, &[]);
+                pass.set_vertex_buffer(0, m.mesh.vertices.slice(..));
+                pass.set_index_buffer(m.mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..m.mesh.index_count, 0, 0..1);
             }
-            if let Some((buf, n)) = &p.segments {
-                pass.set_pipeline(&self.pipelines.lines);
-                pass.set_vertex_buffer(0, buf.slice(..));
-                pass.draw(0..6, 0..*n);
-            }
-            if let Some((buf, n)) = &p.discs {
-                pass.set_pipeline(&self.pipelines.discs);
-                pass.set_vertex_buffer(0, buf.slice(..));
-                pass.draw(0..6, 0..*n);
-            }
+            instances(&mut pass, &self.pipelines.lines, &v.segments);
+            instances(&mut pass, &self.pipelines.discs, &v.discs);
         }
+    }
+
+    /// GPU objects (buffers, textures, bind groups) [`Self::draw`] has created so far: it stays
+    /// the same from one frame to a like one.
+    #[must_use]
+    pub fn created(&self) -> u64 {
+        self.frame.lock().map_or(0, |c| c.created)
+    }
+
+    pub(crate) fn globals_layout(&self) -> &wgpu::BindGroupLayout {
+        &self.pipelines.globals_layout
+    }
+
+    pub(crate) fn mesh_layout(&self) -> &wgpu::BindGroupLayout {
+        &self.pipelines.mesh_layout
     }
 
     /// Renders views into a new `width` x `height` image on `background`.

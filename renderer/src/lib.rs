@@ -7,12 +7,14 @@
 //!
 //! ```text
 //! caller: positions + colours --Scene::add_*--> Scene (CPU, Pod instance data)
-//! RenderContext::draw(encoder, target, &[(scene, View)])  -- one pass, a viewport per view
+//! RenderContext::draw(encoder, target, &[(scene, View)])  -- one pass, a viewport per view;
+//!                                                            buffers kept for the next frame
 //! RenderContext::render_to_image(..) -> RgbaImage          -- headless, for tests and the CLI
 //! ```
 
 pub mod camera;
 pub mod context;
+mod frame;
 pub mod mesh;
 pub mod scene;
 pub mod shaders;

@@ -32,10 +32,13 @@ pub struct MeshUniformGpu {
     pub color: [f32; 4],
     /// Direction toward the light (world), w unused.
     pub light_dir: [f32; 4],
+    /// How many skinning matrices and active morph targets this draw has (its buffers may hold
+    /// more), then two unused.
+    pub counts: [u32; 4],
 }
 
 const _: () = assert!(std::mem::size_of::<MeshVertexGpu>() == 64);
-const _: () = assert!(std::mem::size_of::<MeshUniformGpu>() == 32);
+const _: () = assert!(std::mem::size_of::<MeshUniformGpu>() == 48);
 
 /// A triangle list to upload.
 #[derive(Clone, Debug, Default, PartialEq)]

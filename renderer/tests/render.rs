@@ -298,3 +298,46 @@ fn the_gpu_timer_times_a_frame_where_the_adapter_has_timestamps() {
     println!("{}: a frame took {ms:.3} ms on the GPU", ctx.adapter);
     assert!(ms > 0.0 && ms < 10_000.0, "{ms} ms");
 }
+
+#[test]
+fn a_frame_like_the_last_creates_nothing_and_draws_the_same() {
+    let Some(ctx) = context() else { return };
+    let mut data = square([0.8, 0.4, 0.2, 1.0]);
+    data.morphs = vec![vec![[0.0, 0.1, 0.0]; 4], vec![[0.1, 0.0, 0.0]; 4]];
+    let mesh = ctx.upload_mesh(&data);
+    let skin = vec![glam::Mat4::IDENTITY.to_cols_array(); 2];
+    let (p, parents, colors) = test_skeleton();
+    let scene = |grid: f32, weights: &[f32]| {
+        let mut s = Scene::default();
+        s.add_grid(Vec3::ZERO, grid, 0.25, 0.0, [0.3, 0.3, 0.3, 1.0]);
+        s.add_shadow(Vec3::ZERO, 0.2, [0.0, 0.0, 0.0, 0.5]);
+        s.add_morphed_mesh(&mesh, skin.clone(), weights);
+        s.add_skeleton(&p, &parents, &SkeletonStyle { joint_colors: Some(colors.clone()), ..SkeletonStyle::default() });
+        s
+    };
+    let camera = OrbitCamera { target: Vec3::Y, distance: 3.0, ..Default::default() };
+    let views = [View { camera, rect: [0, 0, 160, 240] }, View { camera, rect: [160, 0, 160, 240] }];
+    let render = |a: &Scene, b: &Scene| {
+        ctx.render_to_image(&[(a, views[0]), (b, views[1])], 320, 240, BACKGROUND).expect("render")
+    };
+    let (small, morphed) = (scene(1.0, &[0.5]), scene(1.0, &[0.5, 0.7]));
+    let first = render(&small, &morphed);
+    let made = ctx.created();
+    assert!(made > 0);
+    // The same frame again, and one with other morph weights: nothing new, the same pixels.
+    assert_eq!(render(&small, &morphed), first);
+    let other = render(&morphed, &small);
+    assert_eq!(ctx.created(), made, "a like frame made GPU objects");
+    assert_ne!(other, first, "the weights moved the squares");
+    // A frame with more grid lines grows one buffer once; then nothing again.
+    let big = scene(2.0, &[0.5]);
+    let grown = render(&big, &small);
+    assert!(ctx.created() > made && ctx.created() <= made + 2, "{} -> {}", made, ctx.created());
+    let made = ctx.created();
+    assert_eq!(render(&big, &small), grown);
+    // One view where there were two, then the first frame again: nothing new, and the first
+    // frame's pixels (what an old, larger buffer still holds is not drawn).
+    let _ = ctx.render_to_image(&[(&small, views[0])], 320, 240, BACKGROUND).expect("render");
+    assert_eq!(render(&small, &morphed), first);
+    assert_eq!(ctx.created(), made);
+}
