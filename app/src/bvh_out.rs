@@ -28,6 +28,12 @@ pub fn write(
     keep: bool,
     cores: &Cores,
 ) -> std::io::Result<Vec<Vec<u8>>> {
+    if poses.is_empty() {
+        // No frame: the rest pose as the one frame, as `write_poses` writes it.
+        let bytes = retarget_core::io::bvh::write_poses(skeleton, poses, period).into_bytes();
+        crate::save::write_output(path, &[&bytes])?;
+        return Ok(if keep { vec![bytes] } else { Vec::new() });
+    }
     let (writer, header) = StreamWriter::for_poses(skeleton, poses, period);
     let runs: Vec<&[Vec<Transform>]> = poses.chunks(FRAMES_PER_RUN).collect();
     let format = |frames: &[Vec<Transform>]| {
@@ -147,5 +153,50 @@ impl Board {
             None if s.next_write < s.done.len() => Err(std::io::Error::other("a run of frames was not written")),
             None => Ok(()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_file_is_the_one_write_poses_makes_whatever_the_threads() {
+        let skeleton = retarget_core::canonical::skeleton();
+        let rest = skeleton.rest_local();
+        // 1000 frames of every joint turning a little, the root travelling.
+        let poses: Vec<Vec<Transform>> = (0..1000)
+            .map(|f| {
+                rest.iter()
+                    .enumerate()
+                    .map(|(j, r)| {
+                        let a = (f as f32 * 0.01 + j as f32).sin() * 0.3;
+                        let mut t = *r;
+                        t.rotation = r.rotation * glam::Quat::from_euler(glam::EulerRot::ZXY, a, -a * 0.5, a * 0.2);
+                        if j == 0 {
+                            t.translation += glam::Vec3::new(f as f32 * 0.01, 0.0, 0.0);
+                        }
+                        t
+                    })
+                    .collect()
+            })
+            .collect();
+        let expected = retarget_core::io::bvh::write_poses(&skeleton, &poses, 1.0 / 60.0).into_bytes();
+        let d = tempfile::tempdir().expect("tempdir");
+        for width in [1, 2, 5] {
+            let path = d.path().join("out.bvh");
+            let kept = write(&path, &skeleton, &poses, 1.0 / 60.0, true, &Cores::new(width)).expect("write");
+            assert_eq!(std::fs::read(&path).expect("read"), expected, "width {width}");
+            assert_eq!(kept.concat(), expected, "width {width}: what it kept is what it wrote");
+            assert!(write(&path, &skeleton, &poses, 1.0 / 60.0, false, &Cores::new(width)).expect("again").is_empty());
+            assert_eq!(std::fs::read(&path).expect("read"), expected);
+        }
+        assert!(write(&d.path().join("no/dir/out.bvh"), &skeleton, &poses, 0.1, false, &Cores::new(2)).is_err());
+        let none = d.path().join("none.bvh");
+        write(&none, &skeleton, &[], 0.1, false, &Cores::new(2)).expect("no frames");
+        assert_eq!(
+            std::fs::read(&none).expect("read"),
+            retarget_core::io::bvh::write_poses(&skeleton, &[], 0.1).into_bytes()
+        );
     }
 }

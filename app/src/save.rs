@@ -35,8 +35,8 @@ pub fn write_atomic_with(
 }
 
 /// Writes `parts`, one after another, to `path` for output that can be made again from its
-/// inputs (a transfer, an export, a render): through a temporary file renamed over `path`, so a
-/// reader never sees half a file, but without waiting for the disk (`sync_all`), which a file
+/// inputs (a transfer, an export, a render): through a temporary file put in `path`'s place
+/// (see `replace`), so a reader never sees half a file, but without waiting for the disk (`sync_all`), which a file
 /// of the artist's own work (a map, a manifest) gets from [`write_atomic`].
 pub fn write_output(path: &Path, parts: &[&[u8]]) -> std::io::Result<()> {
     write_output_with(path, |f| parts.iter().try_for_each(|p| f.write_all(p)))
@@ -133,5 +133,13 @@ mod tests {
         assert_eq!(std::fs::read(&p).expect("read"), b"three");
         assert_eq!(std::fs::read_dir(d.path()).expect("dir").count(), 1);
         assert!(write_output(&d.path().join("missing/dir/x"), &[b"x"]).is_err());
+        // A write that fails half way leaves the old file as it was, and no temporary.
+        let failed = write_output_with(&p, |f| {
+            f.write_all(b"half")?;
+            Err::<(), _>(std::io::Error::other("disk full"))
+        });
+        assert!(failed.is_err());
+        assert_eq!(std::fs::read(&p).expect("read"), b"three");
+        assert_eq!(std::fs::read_dir(d.path()).expect("dir").count(), 1);
     }
 }
