@@ -322,6 +322,25 @@ fn fuzzer_findings_stay_fixed() {
         r#""nodes":[{"name":"a","mesh":0}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA"}],"bufferViews":[{"buffer":0,"byteLength":36,"byteStride":4}],"accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[0,0,0]}]"#,
     );
     rejects(&write(d.path(), "stride.gltf", narrow.as_bytes()), &["accessors[0]", "byteStride is 4"]);
+    // gltf: a rotation sampler whose output is unsigned 32-bit integers (glTF allows float or
+    // normalised 8- and 16-bit) reached an `unreachable!` in the gltf crate's reader. The
+    // channel is left out with a warning; the rest of the file opens.
+    let rotation = |component: u32, kind: &str| {
+        gltf(&format!(
+            r#""nodes":[{{"name":"hips","children":[1]}},{{"name":"spine","translation":[0,0.5,0]}}],"buffers":[{{"byteLength":64,"uri":"data:application/octet-stream;base64,{}"}}],"bufferViews":[{{"buffer":0,"byteLength":8}},{{"buffer":0,"byteLength":24,"byteOffset":8}},{{"buffer":0,"byteLength":32,"byteOffset":32}}],"accessors":[{{"bufferView":0,"componentType":5126,"count":2,"type":"SCALAR","min":[0],"max":[0.5]}},{{"bufferView":1,"componentType":5126,"count":2,"type":"VEC3"}},{{"bufferView":2,"componentType":{component},"count":2,"type":"{kind}"}}],"animations":[{{"name":"turn","channels":[{{"sampler":0,"target":{{"node":0,"path":"translation"}}}},{{"sampler":1,"target":{{"node":1,"path":"rotation"}}}}],"samplers":[{{"input":0,"output":1}},{{"input":0,"output":2}}]}}]"#,
+            "AAAAAAAAAD8AAAAAAAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAAAAAAIA/AAAAAIEENT8AAAAAgQQ1Pw=="
+        ))
+    };
+    for (component, kind, label) in [(5125, "VEC4", "U32"), (5126, "VEC3", "Vec3")] {
+        let path = write(d.path(), "rotation.gltf", rotation(component, kind).as_bytes());
+        let (code, out, err) = run(&["inspect".as_ref(), path.as_os_str()]);
+        let text = out + &err;
+        assert_eq!(code, 0, "{label}: {text}");
+        assert!(
+            text.contains("channels[1]") && text.contains(label) && text.contains("channel ignored"),
+            "{label}: {text}"
+        );
+    }
     assert_bounded_memory();
 }
 

@@ -59,6 +59,45 @@ fn track_problem(e: &TrackError, name: &str, place: &str, warnings: &mut Vec<Str
     None
 }
 
+/// Why a channel's sampler cannot be read as its target path needs (the glTF crate's reader
+/// assumes the types the specification allows, and panics on others): times must be scalar
+/// floats; translations and scales three-component; rotations four-component and weights
+/// scalar, either of them float or normalised 8- or 16-bit integers.
+fn unreadable(ch: &gltf::animation::Channel<'_>) -> Option<String> {
+    use gltf::{
+        accessor::{DataType, Dimensions},
+        animation::Property,
+    };
+    let (input, output) = (ch.sampler().input(), ch.sampler().output());
+    if (input.data_type(), input.dimensions()) != (DataType::F32, Dimensions::Scalar) {
+        return Some(format!(
+            "its times (accessor {}) are {:?} {:?}, not scalar floats",
+            input.index(),
+            input.dimensions(),
+            input.data_type()
+        ));
+    }
+    let quantised = matches!(output.data_type(), DataType::I8 | DataType::U8 | DataType::I16 | DataType::U16);
+    let ok = match ch.target().property() {
+        Property::Translation | Property::Scale => output.dimensions() == Dimensions::Vec3,
+        Property::Rotation => {
+            output.dimensions() == Dimensions::Vec4 && (output.data_type() == DataType::F32 || quantised)
+        }
+        Property::MorphTargetWeights => {
+            output.dimensions() == Dimensions::Scalar && (output.data_type() == DataType::F32 || quantised)
+        }
+    };
+    (!ok).then(|| {
+        format!(
+            "its {:?} values (accessor {}) are {:?} {:?}, which glTF does not allow there",
+            ch.target().property(),
+            output.index(),
+            output.dimensions(),
+            output.data_type()
+        )
+    })
+}
+
 /// One animation as a clip (`None` when no channel animates a joint).
 fn read_animation(
     anim: &gltf::Animation,
@@ -74,6 +113,10 @@ fn read_animation(
     for ch in anim.channels() {
         let node = ch.target().node().index();
         let Some(&j) = node_to_joint.get(&node) else { continue };
+        if let Some(why) = unreadable(&ch) {
+            warnings.push(format!("animation {name:?} channels[{}]: {why}; channel ignored", ch.index()));
+            continue;
+        }
         let reader = ch.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
         let Some(times) = reader.read_inputs() else { continue };
         let times: Vec<f32> = times.collect();
