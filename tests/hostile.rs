@@ -341,6 +341,20 @@ fn fuzzer_findings_stay_fixed() {
             "{label}: {text}"
         );
     }
+    // gltf: an image in a bufferView without a mimeType (and one with neither a bufferView nor
+    // a uri) panicked in the gltf crate's `Image::source`. The first is read (its type guessed
+    // from its bytes), the second is left out with a warning or refused, never a panic.
+    let image = |images: &str| {
+        gltf(&format!(
+            r#""nodes":[{{"name":"hips","children":[1]}},{{"name":"spine","translation":[0,0.5,0]}}],"buffers":[{{"byteLength":8,"uri":"data:application/octet-stream;base64,iVBORw0KGgo="}}],"bufferViews":[{{"buffer":0,"byteLength":8}}],"images":{images}"#
+        ))
+    };
+    let path = write(d.path(), "image.gltf", image(r#"[{"bufferView":0}]"#).as_bytes());
+    let (code, out, err) = run(&["inspect".as_ref(), path.as_os_str()]);
+    assert_eq!(code, 0, "{out}{err}");
+    let path = write(d.path(), "image2.gltf", image(r#"[{"bufferView":0},{"name":"nothing"}]"#).as_bytes());
+    let (code, out, err) = run(&["inspect".as_ref(), path.as_os_str()]);
+    assert!((code == 0 && (out.clone() + &err).contains("images[1]")) || code == 2, "{code}: {out}{err}");
     assert_bounded_memory();
 }
 

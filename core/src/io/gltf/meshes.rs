@@ -32,12 +32,30 @@ pub(super) fn read_textures(
     let mut uri_images = Vec::new();
     for img in doc.images() {
         let place = format!("images[{}]", img.index());
-        let (bytes, mime, from_uri) = match img.source() {
-            gltf::image::Source::View { view, mime_type } => {
-                let b = &buffers[view.buffer().index()][view.offset()..view.offset() + view.length()];
-                (b.to_vec(), mime_type.to_string(), false)
+        // From the JSON, not `Image::source`, which panics on an image with a bufferView but no
+        // mimeType, or with neither a bufferView nor a uri (both found by the fuzzer).
+        let json = doc.as_json().images.get(img.index());
+        let mime_type = json.and_then(|j| j.mime_type.as_ref()).map(|m| m.0.as_str());
+        let view = json.and_then(|j| j.buffer_view.as_ref()).map(|v| v.value());
+        let uri = json.and_then(|j| j.uri.as_deref());
+        let (bytes, mime, from_uri) = match (view, uri) {
+            (Some(v), _) => {
+                let b = doc.views().nth(v).and_then(|view| {
+                    buffers.get(view.buffer().index())?.get(view.offset()..view.offset().checked_add(view.length())?)
+                });
+                match b {
+                    Some(b) => {
+                        let m = mime_type.map_or_else(|| guess_mime(b).to_string(), str::to_string);
+                        (b.to_vec(), m, false)
+                    }
+                    None => {
+                        warnings
+                            .push(format!("{place}: its bufferView {v} is not in the file; the texture is left out"));
+                        (Vec::new(), String::new(), false)
+                    }
+                }
             }
-            gltf::image::Source::Uri { uri, mime_type } => match load_uri(uri, resolve) {
+            (None, Some(uri)) => match load_uri(uri, resolve) {
                 Ok(b) => {
                     let m = mime_type.map_or_else(|| guess_mime(&b).to_string(), str::to_string);
                     (b, m, true)
@@ -47,6 +65,10 @@ pub(super) fn read_textures(
                     (Vec::new(), String::new(), true)
                 }
             },
+            (None, None) => {
+                warnings.push(format!("{place}: it has neither a bufferView nor a uri; the texture is left out"));
+                (Vec::new(), String::new(), false)
+            }
         };
         uri_images.push(if from_uri && !bytes.is_empty() { Some((bytes.clone(), mime.clone())) } else { None });
         let name = img.name().map_or_else(|| format!("image{}", img.index()), str::to_string);
