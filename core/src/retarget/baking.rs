@@ -26,9 +26,6 @@ pub fn bake_poses(
     bake_poses_on(&Serial, rt, (source, clip, src_map), (target, tgt_map))
 }
 
-/// Frames per piece of a transfer worth handing to another thread.
-const FRAMES_PER_PIECE: usize = 128;
-
 /// [`bake_poses`] with its frames (and the per-frame steps of the foot plants) run as pieces of
 /// `par`; the poses are the same.
 #[must_use]
@@ -41,7 +38,7 @@ pub fn bake_poses_on(
     let frames = clip.frame_count();
     let grounded = rt.with_source_floor_from(source, clip, src_map);
     let rt = &grounded;
-    let runs = par::map_ranges(par, frames, FRAMES_PER_PIECE, &|range| {
+    let runs = par::map_ranges(par, frames, footplant::FRAMES_PER_PIECE, &|range| {
         let mut scratch = rt.scratch();
         let mut src_local = source.rest_local().to_vec();
         let mut poses = Vec::with_capacity(range.len());

@@ -202,8 +202,9 @@ pub fn enforce_on(
     enforce_pins(par, rt, (source, clip, first), target, (src_map, tgt_map), poses, Pins::Warped);
 }
 
-/// Frames per piece of the per-frame steps worth handing to another thread.
-const FRAMES_PER_PIECE: usize = 128;
+/// Frames per piece of a transfer's per-frame steps (the bake's, the foot plants') worth
+/// handing to another thread.
+pub(super) const FRAMES_PER_PIECE: usize = 128;
 
 /// The steps of [`enforce_from`], with plants that follow `pins`.
 fn enforce_pins(
